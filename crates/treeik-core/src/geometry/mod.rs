@@ -1,0 +1,13 @@
+//! Planar geometry: points, closed segments, their intersection with an
+//! explicit tolerance, and a uniform grid that indexes obstacle segments.
+
+pub(crate) mod grid;
+mod segment;
+mod segment_segment;
+
+pub use grid::ObstacleIndex;
+pub use segment::{Point, Segment};
+pub use segment_segment::{segment_segment, segments_meet, Intersection};
+
+/// Default tolerance (board units) under which two segments count as touching.
+pub const DEFAULT_EPSILON: f64 = 1e-9;

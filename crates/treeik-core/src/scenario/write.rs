@@ -1,0 +1,65 @@
+//! Writing a scenario back as text, in the format it was read from.
+
+use super::Scenario;
+use std::fmt::Write;
+
+/// Shortest text that reads back as exactly the same `f64`.
+fn num(v: f64) -> String {
+    let s = format!("{v}");
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
+}
+
+impl Scenario {
+    /// The scenario as scenario-file text; parsing it gives back an equal scenario.
+    pub fn to_text(&self) -> String {
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "# treeik scenario (written from {})",
+            self.name.replace('\n', " ")
+        );
+        let _ = writeln!(
+            out,
+            "# board width\n{}\n# board height\n{}",
+            num(self.width),
+            num(self.height)
+        );
+        let _ = writeln!(
+            out,
+            "# start point\n{} {}",
+            num(self.start.x),
+            num(self.start.y)
+        );
+        let _ = writeln!(out, "# targets, matched to the leaves left to right");
+        for t in &self.targets {
+            let _ = writeln!(out, "{} {}", num(t.x), num(t.y));
+        }
+        let _ = writeln!(out, "# edges: PATH length min max");
+        for e in self.tree.edges() {
+            let _ = writeln!(
+                out,
+                "{} {} {} {}",
+                e.path,
+                num(e.length),
+                num(e.min),
+                num(e.max)
+            );
+        }
+        let _ = writeln!(out, "# obstacles: x1 y1 x2 y2");
+        for o in &self.obstacles {
+            let _ = writeln!(
+                out,
+                "{} {} {} {}",
+                num(o.a.x),
+                num(o.a.y),
+                num(o.b.x),
+                num(o.b.y)
+            );
+        }
+        out
+    }
+}

@@ -1,0 +1,18 @@
+//! `treeik._core`: the Python binding of treeik-core. One module, one list of
+//! everything Python can see; `python/treeik/_core.pyi` mirrors it.
+
+use pyo3::prelude::*;
+
+mod errors;
+mod scenario;
+
+/// The extension module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    m.add_class::<scenario::Scenario>()?;
+    m.add_class::<scenario::Edge>()?;
+    m.add_class::<scenario::Evaluation>()?;
+    Ok(())
+}

@@ -1,0 +1,34 @@
+"""treeik: inverse kinematics for planar limbs shaped as binary trees.
+
+The heavy lifting happens in the Rust core (``treeik._core``); this package
+re-exports it with a typed API and adds the command line, rendering and the
+browser workbench.
+"""
+
+from treeik._core import (
+    ConfigError,
+    DocumentError,
+    Edge,
+    Evaluation,
+    PoseError,
+    Scenario,
+    ScenarioError,
+    TreeikError,
+    __version__,
+)
+from treeik.bundled import bundled_path, bundled_scenarios, load_scenario
+
+__all__ = [
+    "ConfigError",
+    "DocumentError",
+    "Edge",
+    "Evaluation",
+    "PoseError",
+    "Scenario",
+    "ScenarioError",
+    "TreeikError",
+    "__version__",
+    "bundled_path",
+    "bundled_scenarios",
+    "load_scenario",
+]

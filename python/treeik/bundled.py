@@ -1,0 +1,33 @@
+"""The scenarios shipped inside the package, found by name."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from treeik._core import Scenario, ScenarioError
+
+_DIR = Path(__file__).with_name("scenarios")
+
+#: The scenario used when none is named.
+DEFAULT_SCENARIO = "report-example"
+
+
+def bundled_scenarios() -> list[str]:
+    """Names of the bundled scenarios (file names without ``.txt``), sorted."""
+    return sorted(p.stem for p in _DIR.glob("*.txt"))
+
+
+def bundled_path(name: str) -> Path:
+    """Path of the bundled scenario ``name``; raises ``ScenarioError`` listing the valid names."""
+    path = _DIR / f"{name}.txt"
+    if name not in bundled_scenarios():
+        raise ScenarioError(f"no bundled scenario named {name!r}; choose one of: {', '.join(bundled_scenarios())}")
+    return path
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a scenario from a file path, or a bundled scenario by name."""
+    p = Path(name_or_path)
+    if p.exists() or p.suffix or "/" in str(name_or_path):
+        return Scenario.load(p)
+    return Scenario.load(bundled_path(str(name_or_path)))
