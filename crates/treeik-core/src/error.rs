@@ -37,6 +37,17 @@ pub enum Error {
         /// Path of the edge whose angle is not finite.
         path: String,
     },
+    /// A joint angle lies outside its joint's limits.
+    AngleOutsideLimits {
+        /// Path of the edge.
+        path: String,
+        /// The angle given, degrees.
+        angle: f64,
+        /// The joint's lowest angle.
+        min: f64,
+        /// The joint's highest angle.
+        max: f64,
+    },
     /// A path names no edge of the scenario.
     UnknownPath {
         /// The path given.
@@ -66,6 +77,15 @@ impl fmt::Display for Error {
             Error::NonFiniteAngle { path } => {
                 write!(f, "angle of edge \"{path}\" is not a finite number")
             }
+            Error::AngleOutsideLimits {
+                path,
+                angle,
+                min,
+                max,
+            } => write!(
+                f,
+                "angle of edge \"{path}\": {angle} is outside the joint's limits [{min}, {max}]"
+            ),
             Error::UnknownPath { path } => write!(f, "no edge has the path \"{path}\""),
             Error::Document { source, message } => write!(f, "{source}: {message}"),
         }

@@ -189,9 +189,11 @@ impl Evaluator {
                 });
             }
             if !e.admits(*a) {
-                return Err(Error::Config {
-                    field: format!("angle of edge \"{}\"", e.path),
-                    message: format!("{a} is outside the joint's limits [{}, {}]", e.min, e.max),
+                return Err(Error::AngleOutsideLimits {
+                    path: e.path.clone(),
+                    angle: *a,
+                    min: e.min,
+                    max: e.max,
                 });
             }
         }
@@ -268,10 +270,7 @@ impl Evaluator {
         violations: &mut [u32],
     ) -> Result<()> {
         let n = self.scenario.tree.len();
-        if n == 0
-            || angles.len() % n != 0
-            || angles.len() / n != scores.len()
-            || scores.len() != violations.len()
+        if n == 0 || angles.len() != n * scores.len() || scores.len() != violations.len()
         {
             return Err(Error::AngleCount {
                 expected: n * scores.len(),

@@ -83,9 +83,10 @@ pub fn to_py(err: Error) -> PyErr {
                     field.clone().into_pyobject(py).unwrap().into_any().unbind(),
                 )],
             ),
-            Error::AngleCount { .. } | Error::NonFiniteAngle { .. } | Error::UnknownPath { .. } => {
-                (PoseError::new_err(message.clone()), vec![])
-            }
+            Error::AngleCount { .. }
+            | Error::NonFiniteAngle { .. }
+            | Error::AngleOutsideLimits { .. }
+            | Error::UnknownPath { .. } => (PoseError::new_err(message.clone()), vec![]),
             Error::Document { .. } => (DocumentError::new_err(message.clone()), vec![]),
             _ => (TreeikError::new_err(message.clone()), vec![]),
         };

@@ -107,7 +107,9 @@ impl Scenario {
             .collect()
     }
 
-    /// The same scenario moved by `(dx, dy)` (board grown to keep everything on it).
+    /// The same scenario with start, targets and obstacles moved by `(dx, dy)`.
+    /// The board (and so the walls) stays where it is: compare evaluations with
+    /// walls off, or move within a board large enough to keep everything clear of them.
     pub fn translated(&self, dx: f64, dy: f64) -> Scenario {
         let mv = |p: Point| Point::new(p.x + dx, p.y + dy);
         Scenario {

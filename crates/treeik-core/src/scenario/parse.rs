@@ -130,8 +130,14 @@ pub fn parse_bytes(bytes: &[u8], name: &str, limits: &Limits) -> Result<Scenario
             number(line.tokens[i], field).map_err(|k| err(line.number, k))
         };
         let first = line.tokens[0];
+        // A word that is not a number (`inf` and `nan` are numbers, refused as
+        // non-finite later) starting a four-field line before the obstacles is
+        // taken for a misspelt edge path; among the obstacles only a real path is.
         let edge_like = is_path(first)
-            || (first.as_bytes()[0].is_ascii_alphabetic() && n == 4 && number(first, "").is_err());
+            || (stage != Stage::Obstacles
+                && first.as_bytes()[0].is_ascii_alphabetic()
+                && n == 4
+                && matches!(number(first, ""), Err(K::NotANumber { .. })));
 
         match stage {
             Stage::Width | Stage::Height => {
@@ -287,6 +293,10 @@ pub fn parse_bytes(bytes: &[u8], name: &str, limits: &Limits) -> Result<Scenario
         }
     }
 
+    // A final line end does not start another line.
+    if bytes.ends_with(b"\n") {
+        last_line -= 1;
+    }
     let end_line = last_line.max(1);
     match stage {
         Stage::Width => return Err(err(1, K::Empty)),
