@@ -270,8 +270,7 @@ impl Evaluator {
         violations: &mut [u32],
     ) -> Result<()> {
         let n = self.scenario.tree.len();
-        if n == 0 || angles.len() != n * scores.len() || scores.len() != violations.len()
-        {
+        if n == 0 || angles.len() != n * scores.len() || scores.len() != violations.len() {
             return Err(Error::AngleCount {
                 expected: n * scores.len(),
                 found: angles.len(),
