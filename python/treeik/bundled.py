@@ -21,7 +21,8 @@ def bundled_path(name: str) -> Path:
     """Path of the bundled scenario ``name``; raises ``ScenarioError`` listing the valid names."""
     path = _DIR / f"{name}.txt"
     if name not in bundled_scenarios():
-        raise ScenarioError(f"no bundled scenario named {name!r}; choose one of: {', '.join(bundled_scenarios())}")
+        names = ", ".join(bundled_scenarios())
+        raise ScenarioError(f"no bundled scenario named {name!r}; choose one of: {names}")
     return path
 
 

@@ -44,7 +44,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
             continue
         print(_summary(sc))
         reach = sc.reach
-        for leaf, (tx, ty), r in zip(sc.leaves, sc.targets, reach):
+        for leaf, (tx, ty), r in zip(sc.leaves, sc.targets, reach, strict=True):
             d = ((tx - sc.start[0]) ** 2 + (ty - sc.start[1]) ** 2) ** 0.5
             if d > r + 1e-9:
                 print(
@@ -69,7 +69,11 @@ def cmd_render(args: argparse.Namespace) -> int:
         angles = read_solution(args.solution, sc)
         ev = sc.evaluate(angles, walls=not args.no_walls)
         limbs.append((ev.segments.tolist(), ev.feasible))
-    write_atomic(args.output, render.svg(sc, limbs, walls=not args.no_walls))
+    try:
+        write_atomic(args.output, render.svg(sc, limbs, walls=not args.no_walls))
+    except OSError as e:
+        print(f"treeik: {args.output}: cannot write: {e.strerror or e}", file=sys.stderr)
+        return EXIT_INPUT
     print(f"wrote {args.output}", file=sys.stderr)
     return EXIT_OK
 

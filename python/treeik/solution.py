@@ -50,11 +50,11 @@ def solution_document(
                 "start": [float(segs[i][0]), float(segs[i][1])],
                 "end": [float(segs[i][2]), float(segs[i][3])],
             }
-            for i, (p, a) in enumerate(zip(scenario.paths, angles))
+            for i, (p, a) in enumerate(zip(scenario.paths, angles, strict=True))
         ],
         "leaves": [
             {"path": p, "target": [float(t[0]), float(t[1])], "distance": float(d)}
-            for p, t, d in zip(ev.leaves, scenario.targets, ev.leaf_distances)
+            for p, t, d in zip(ev.leaves, scenario.targets, ev.leaf_distances, strict=True)
         ],
     }
 
