@@ -6,19 +6,39 @@ browser workbench.
 """
 
 from treeik._core import (
+    CROSSOVERS,
+    MUTATIONS,
+    OBJECTIVES,
+    PRESETS,
+    SELECTIONS,
+    STATISTICS_FIELDS,
     ConfigError,
     DocumentError,
     Edge,
     Evaluation,
+    Individual,
     PoseError,
+    Population,
     Scenario,
     ScenarioError,
+    Statistics,
     TreeikError,
     __version__,
 )
+from treeik.engine import Engine
 from treeik.bundled import bundled_path, bundled_scenarios, load_scenario
 
 __all__ = [
+    "CROSSOVERS",
+    "MUTATIONS",
+    "OBJECTIVES",
+    "PRESETS",
+    "SELECTIONS",
+    "STATISTICS_FIELDS",
+    "Engine",
+    "Individual",
+    "Population",
+    "Statistics",
     "ConfigError",
     "DocumentError",
     "Edge",

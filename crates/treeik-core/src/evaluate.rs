@@ -269,7 +269,7 @@ impl Evaluator {
     ) -> Result<()> {
         let n = self.scenario.tree.len();
         if n == 0
-            || angles.len() % n != 0
+            || !angles.len().is_multiple_of(n)
             || angles.len() / n != scores.len()
             || scores.len() != violations.len()
         {

@@ -8,6 +8,7 @@
 pub mod angle;
 pub mod error;
 pub mod evaluate;
+pub mod evolve;
 pub mod geometry;
 pub mod kinematics;
 pub mod rng;
@@ -16,6 +17,7 @@ pub mod tree;
 
 pub use error::{Error, ParseError, ParseErrorKind, Result};
 pub use evaluate::{Evaluation, Evaluator, Objective};
+pub use evolve::{Checkpoint, Config, Engine, Individual, Preset, Statistics};
 pub use geometry::{Point, Segment};
 pub use rng::Rng;
 pub use scenario::{Limits, Scenario};

@@ -3,6 +3,7 @@
 
 use pyo3::prelude::*;
 
+mod engine;
 mod errors;
 mod scenario;
 
@@ -14,5 +15,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::Scenario>()?;
     m.add_class::<scenario::Edge>()?;
     m.add_class::<scenario::Evaluation>()?;
+    m.add_class::<engine::Engine>()?;
+    m.add_class::<engine::Statistics>()?;
+    m.add_class::<engine::Population>()?;
+    m.add_class::<engine::Individual>()?;
+    engine::register_names(m)?;
     Ok(())
 }

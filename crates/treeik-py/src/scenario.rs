@@ -11,6 +11,7 @@ use treeik_core as core;
 /// A parsed scenario: board, start, targets, the limb's edges and obstacles.
 #[pyclass(module = "treeik._core", frozen)]
 pub struct Scenario {
+    /// The core scenario.
     pub inner: Arc<core::Scenario>,
 }
 

@@ -122,7 +122,7 @@ pub fn segment_segment(s: &Segment, t: &Segment, epsilon: f64) -> Intersection {
         )
     };
     if (hi - lo) * len2.sqrt() <= epsilon {
-        Intersection::Point(at(lo.min(hi).max(0.0).min(1.0)))
+        Intersection::Point(at(lo.min(hi).clamp(0.0, 1.0)))
     } else {
         Intersection::Overlap(at(lo), at(hi))
     }

@@ -1,0 +1,180 @@
+//! Crossover operators, registered by name. Both share the report's scheme: a
+//! sample of `tournament` parents is drawn, the child starts as a copy of a
+//! random member, and every listed subtree is rebuilt from the sample by the
+//! operator's own rule ([`Crossover::subtree`]).
+
+mod best_child;
+mod random_child;
+
+pub use best_child::BestChild;
+pub use random_child::RandomChild;
+
+use super::config::config_error;
+use super::individual::Individual;
+use super::OperatorContext;
+use crate::angle::shortest_difference;
+use crate::error::Result;
+use crate::rng::Rng;
+use crate::tree::Edge;
+use std::ops::Range;
+
+/// Every crossover's name, as the CLI, config JSON and GUI spell it.
+pub const NAMES: [&str; 2] = ["random-child", "best-child"];
+
+/// A crossover operator.
+pub trait Crossover: Send + Sync {
+    /// The registry name.
+    fn name(&self) -> &'static str;
+
+    /// Rebuild the subtree `range` (rooted at edge `range.start`) of `child` from
+    /// the sample.
+    fn subtree(
+        &self,
+        child: &mut Vec<f64>,
+        parents: &Parents<'_>,
+        range: Range<usize>,
+        rng: &mut Rng,
+        ctx: &mut OperatorContext<'_>,
+    );
+}
+
+/// The parents a subtree is made from.
+pub struct Parents<'a> {
+    /// The whole population.
+    pub population: &'a [Individual],
+    /// Indices of the sampled parents.
+    pub sample: &'a [usize],
+    /// The sample's best member on the subtree being made.
+    pub best: usize,
+}
+
+/// The crossover called `name`, or an error listing the valid names.
+pub fn by_name(name: &str) -> Result<Box<dyn Crossover>> {
+    match name {
+        "random-child" => Ok(Box::new(RandomChild)),
+        "best-child" => Ok(Box::new(BestChild)),
+        _ => Err(config_error(
+            "crossover",
+            format!(
+                "unknown crossover \"{name}\"; choose one of: {}",
+                NAMES.join(", ")
+            ),
+        )),
+    }
+}
+
+/// Make one child: the shared scheme of both operators.
+pub fn make_child(
+    op: &dyn Crossover,
+    population: &[Individual],
+    subtrees: &[usize],
+    rng: &mut Rng,
+    sample_buf: &mut Vec<usize>,
+    ctx: &mut OperatorContext<'_>,
+) -> Vec<f64> {
+    rng.sample_into(population.len(), ctx.config.tournament, sample_buf);
+    let sample: &[usize] = sample_buf;
+    let mut child = population[sample[rng.below(sample.len())]].angles.clone();
+    for &r in subtrees {
+        let best = *sample
+            .iter()
+            .min_by(|&&a, &&b| population[a].cmp_subtree(&population[b], r).then(a.cmp(&b)))
+            .expect("sample is not empty");
+        let range = ctx.tree.subtree(r);
+        op.subtree(
+            &mut child,
+            &Parents {
+                population,
+                sample,
+                best,
+            },
+            range,
+            rng,
+            ctx,
+        );
+    }
+    child
+}
+
+/// A random member of `sample` other than `best` (the sample has >= 2 members).
+pub(crate) fn other_than(sample: &[usize], best: usize, rng: &mut Rng) -> usize {
+    loop {
+        let c = sample[rng.below(sample.len())];
+        if c != best || sample.iter().all(|&s| s == best) {
+            return c;
+        }
+    }
+}
+
+/// The report's blend, angle by angle over `range`:
+/// `c1 = (a1 + a2 + beta (a1 - a2)) / 2` (`first`), `c2 = (a1 + a2 + beta (a2 - a1)) / 2`.
+/// Free joints blend along the shorter arc (the original averaged 350 and 10 into
+/// 180), so the child lies between its parents on the circle.
+pub fn blend(
+    out: &mut [f64],
+    a1: &[f64],
+    a2: &[f64],
+    beta: f64,
+    first: bool,
+    edges: &[Edge],
+    range: Range<usize>,
+) {
+    let w = if first {
+        (1.0 + beta) / 2.0
+    } else {
+        (1.0 - beta) / 2.0
+    };
+    for j in range {
+        let e = &edges[j];
+        out[j] = if e.is_free() {
+            e.clamp_angle(a2[j] + w * shortest_difference(a2[j], a1[j]))
+        } else {
+            e.clamp_angle(a2[j] + w * (a1[j] - a2[j]))
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn free(p: &str) -> Edge {
+        Edge {
+            path: p.into(),
+            length: 1.0,
+            min: 0.0,
+            max: 360.0,
+        }
+    }
+
+    #[test]
+    fn blend_formulas() {
+        let edges = [Edge {
+            path: "L".into(),
+            length: 1.0,
+            min: -90.0,
+            max: 90.0,
+        }];
+        let mut out = [0.0];
+        blend(&mut out, &[40.0], &[10.0], 0.5, true, &edges, 0..1);
+        assert!((out[0] - (40.0 + 10.0 + 0.5 * 30.0) / 2.0).abs() < 1e-12);
+        blend(&mut out, &[40.0], &[10.0], 0.5, false, &edges, 0..1);
+        assert!((out[0] - (40.0 + 10.0 + 0.5 * -30.0) / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn blend_crosses_the_seam_the_short_way() {
+        let edges = [free("L")];
+        let mut out = [0.0];
+        blend(&mut out, &[350.0], &[10.0], 0.0, true, &edges, 0..1);
+        assert!(
+            out[0].abs() < 1e-12 || (out[0] - 360.0).abs() < 1e-12,
+            "{}",
+            out[0]
+        );
+        blend(&mut out, &[350.0], &[10.0], 1.0, true, &edges, 0..1);
+        assert!((out[0] - 350.0).abs() < 1e-12);
+        blend(&mut out, &[350.0], &[10.0], 0.5, false, &edges, 0..1);
+        assert!((out[0] - 5.0).abs() < 1e-12, "{}", out[0]);
+    }
+}

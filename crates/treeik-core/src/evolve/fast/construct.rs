@@ -1,0 +1,414 @@
+//! Exact construction of a pose, bottom-up over candidate joint positions.
+//!
+//! A joint whose two child edges end at known points (targets, or candidate
+//! positions of deeper joints) lies on one of at most two intersections of the
+//! circles around those points, with the child edges' lengths as radii. Going
+//! up the tree, each joint's candidates come from pairs of its children's
+//! candidates; a root edge's end must in addition lie on the circle around the
+//! start point, which is matched by angle on that circle rather than by pairs.
+//! Candidates are pruned by reach from the start, the board, the joint limits of
+//! every edge whose direction is already fixed, and obstacle crossings. The
+//! subtrees hanging from the start point are independent and built separately.
+//! Sets are bounded; a subtree that exceeds the bounds (or has a joint with a
+//! single child below the root, whose positions form a continuum) is left to
+//! the evolution and the local refinement.
+
+use crate::evaluate::Evaluator;
+use crate::geometry::grid::IndexScratch;
+use crate::geometry::{Point, Segment};
+use crate::tree::{Edge, Tree};
+
+/// Most candidates kept for one joint.
+pub const MAX_CANDIDATES: usize = 200_000;
+/// Most candidate pairs examined in one construction.
+pub const MAX_PAIRS: u64 = 4_000_000;
+
+const NONE: u32 = u32::MAX;
+
+/// What the construction produced.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// A full pose: constructed subtrees, the fallback's angles elsewhere.
+    pub angles: Vec<f64>,
+    /// Paths of the root edges whose subtrees were constructed.
+    pub solved_roots: Vec<String>,
+    /// Candidates generated.
+    pub candidates: u64,
+}
+
+#[derive(Clone, Copy)]
+struct Cand {
+    p: Point,
+    kids: [u32; 2],
+    dirs: [f64; 2],
+}
+
+/// Direction (degrees) of the edge from `a` to `b`: `(sin d, cos d)` points along it.
+#[inline]
+pub fn direction(a: Point, b: Point) -> f64 {
+    (b.x - a.x).atan2(b.y - a.y).to_degrees()
+}
+
+/// `angle` moved by whole turns into the joint's range, if it fits (within a
+/// small tolerance; the result is clamped into the range).
+pub fn fit_angle(e: &Edge, angle: f64) -> Option<f64> {
+    if e.is_free() {
+        return Some(e.clamp_angle(angle));
+    }
+    const TOL: f64 = 1e-7;
+    let k = ((e.min - TOL - angle) / 360.0).ceil();
+    let a = angle + 360.0 * k;
+    (a <= e.max + TOL).then(|| a.clamp(e.min, e.max))
+}
+
+/// Intersections of two circles (at most two), tolerating a gap of `tol`
+/// (near-tangent circles give their tangent point).
+pub fn circle_intersections(
+    c1: Point,
+    r1: f64,
+    c2: Point,
+    r2: f64,
+    tol: f64,
+) -> ([Point; 2], usize) {
+    let (dx, dy) = (c2.x - c1.x, c2.y - c1.y);
+    let d = dx.hypot(dy);
+    let none = ([Point::default(); 2], 0);
+    if d < 1e-15 || d > r1 + r2 + tol || d < (r1 - r2).abs() - tol {
+        return none;
+    }
+    let a = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d);
+    let h2 = r1 * r1 - a * a;
+    let (ux, uy) = (dx / d, dy / d);
+    let base = Point::new(c1.x + a * ux, c1.y + a * uy);
+    if h2 <= 0.0 {
+        return ([base, base], 1);
+    }
+    let h = h2.sqrt();
+    if h < 1e-14 {
+        return ([base, base], 1);
+    }
+    (
+        [
+            Point::new(base.x - h * uy, base.y + h * ux),
+            Point::new(base.x + h * uy, base.y - h * ux),
+        ],
+        2,
+    )
+}
+
+struct Builder<'a> {
+    ev: &'a Evaluator,
+    tree: &'a Tree,
+    start: Point,
+    targets: &'a [Point],
+    cands: Vec<Vec<Cand>>,
+    reach_max: Vec<f64>,
+    reach_min: Vec<f64>,
+    tol: f64,
+    pairs: u64,
+    generated: u64,
+    scratch: IndexScratch,
+}
+
+impl<'a> Builder<'a> {
+    fn edge_free(&mut self, a: Point, b: Point) -> bool {
+        self.ev
+            .index()
+            .count_meeting(&Segment::new(a, b), &mut self.scratch)
+            == 0
+    }
+
+    fn inside(&self, p: Point) -> bool {
+        if !self.ev.walls() {
+            return true;
+        }
+        let sc = self.ev.scenario();
+        p.x > 0.0 && p.y > 0.0 && p.x < sc.width && p.y < sc.height
+    }
+
+    /// Options for child edge `c`: its target (leaf) or its joint's candidates.
+    fn options(&self, c: usize) -> Vec<(Point, u32)> {
+        match self.tree.leaf_index(c) {
+            Some(l) => vec![(self.targets[l], NONE)],
+            None => self.cands[c]
+                .iter()
+                .enumerate()
+                .map(|(i, k)| (k.p, i as u32))
+                .collect(),
+        }
+    }
+
+    /// The limits of `c`'s own children hold once `c` points along `dir_c`.
+    fn kids_ok(&self, c: usize, i: u32, dir_c: f64) -> bool {
+        if i == NONE {
+            return true;
+        }
+        let cand = &self.cands[c][i as usize];
+        let kids = self.tree.children(c);
+        kids.iter().enumerate().all(|(k, g)| match g {
+            Some(g) => fit_angle(&self.tree.edges()[*g], cand.dirs[k] - dir_c).is_some(),
+            None => true,
+        })
+    }
+
+    /// Some parent direction admits both children's joint angles.
+    fn siblings_ok(&self, c1: usize, d1: f64, c2: usize, d2: f64) -> bool {
+        let (e1, e2) = (&self.tree.edges()[c1], &self.tree.edges()[c2]);
+        if e1.is_free() || e2.is_free() {
+            return true;
+        }
+        let (a0, a1) = (d1 - e1.max, d1 - e1.min);
+        let (b0, b1) = (d2 - e2.max, d2 - e2.min);
+        let k0 = ((a0 - b1) / 360.0).floor() as i64 - 1;
+        let k1 = ((a1 - b0) / 360.0).ceil() as i64 + 1;
+        (k0..=k1).any(|k| {
+            let s = 360.0 * k as f64;
+            a0 <= b1 + s + 1e-7 && b0 + s <= a1 + 1e-7
+        })
+    }
+
+    /// Candidates of the joint at the end of inner, non-root edge `e`.
+    fn joint(&mut self, e: usize) -> bool {
+        let kids: Vec<usize> = self.tree.children(e).into_iter().flatten().collect();
+        if kids.len() != 2 {
+            return false; // a single child: the joint's positions form a continuum
+        }
+        let (c1, c2) = (kids[0], kids[1]);
+        let (l1, l2) = (self.tree.edges()[c1].length, self.tree.edges()[c2].length);
+        let (o1, o2) = (self.options(c1), self.options(c2));
+        let mut out = Vec::new();
+        for &(p1, i1) in &o1 {
+            for &(p2, i2) in &o2 {
+                self.pairs += 1;
+                if self.pairs > MAX_PAIRS {
+                    return false;
+                }
+                let (pts, m) = circle_intersections(p1, l1, p2, l2, self.tol);
+                for &v in &pts[..m] {
+                    let r = v.distance(self.start);
+                    if r > self.reach_max[e] + self.tol
+                        || r < self.reach_min[e] - self.tol
+                        || !self.inside(v)
+                    {
+                        continue;
+                    }
+                    let (d1, d2) = (direction(v, p1), direction(v, p2));
+                    if !self.siblings_ok(c1, d1, c2, d2)
+                        || !self.kids_ok(c1, i1, d1)
+                        || !self.kids_ok(c2, i2, d2)
+                    {
+                        continue;
+                    }
+                    if !self.edge_free(v, p1) || !self.edge_free(v, p2) {
+                        continue;
+                    }
+                    out.push(Cand {
+                        p: v,
+                        kids: [i1, i2],
+                        dirs: [d1, d2],
+                    });
+                    if out.len() > MAX_CANDIDATES {
+                        return false;
+                    }
+                }
+            }
+        }
+        self.generated += out.len() as u64;
+        self.cands[e] = out;
+        true
+    }
+
+    /// Check a root edge ending at `v` with children options; returns the root's
+    /// candidate if the whole subtree fits.
+    fn root_fits(&mut self, r: usize, v: Point, kids: &[(usize, Point, u32)]) -> Option<Cand> {
+        let dir_r = direction(self.start, v);
+        fit_angle(&self.tree.edges()[r], dir_r)?;
+        let mut c = Cand {
+            p: v,
+            kids: [NONE; 2],
+            dirs: [0.0; 2],
+        };
+        for (k, &(ch, p, i)) in kids.iter().enumerate() {
+            let d = direction(v, p);
+            fit_angle(&self.tree.edges()[ch], d - dir_r)?;
+            if !self.kids_ok(ch, i, d) {
+                return None;
+            }
+            c.kids[k] = i;
+            c.dirs[k] = d;
+        }
+        if !self.edge_free(self.start, v) {
+            return None;
+        }
+        for &(_, p, _) in kids {
+            if !self.edge_free(v, p) {
+                return None;
+            }
+        }
+        Some(c)
+    }
+
+    /// Construct the subtree of root edge `r`; returns end points of its edges.
+    fn root(&mut self, r: usize) -> Option<Vec<(usize, Point)>> {
+        let range = self.tree.subtree(r);
+        for e in range.clone().rev() {
+            if e != r && self.tree.leaf_index(e).is_none() && !self.joint(e) {
+                return None;
+            }
+        }
+        let lr = self.tree.edges()[r].length;
+        let s = self.start;
+        let kids: Vec<usize> = self.tree.children(r).into_iter().flatten().collect();
+        let found: Option<Cand> = match kids.len() {
+            0 => {
+                let t = self.targets[self.tree.leaf_index(r).expect("a childless edge is a leaf")];
+                if (t.distance(s) - lr).abs() > self.tol {
+                    return None;
+                }
+                self.root_fits(r, t, &[])
+            }
+            1 => {
+                let c = kids[0];
+                let lc = self.tree.edges()[c].length;
+                let mut hit = None;
+                'outer: for (p, i) in self.options(c) {
+                    let (pts, m) = circle_intersections(s, lr, p, lc, self.tol);
+                    for &v in &pts[..m] {
+                        if let Some(cand) = self.root_fits(r, v, &[(c, p, i)]) {
+                            hit = Some(cand);
+                            break 'outer;
+                        }
+                    }
+                }
+                hit
+            }
+            _ => {
+                let (c1, c2) = (kids[0], kids[1]);
+                let (l1, l2) = (self.tree.edges()[c1].length, self.tree.edges()[c2].length);
+                // Points of the start circle reachable from each child's options, by angle.
+                let on_circle = |opts: &[(Point, u32)], l: f64, tol: f64| {
+                    let mut out: Vec<(f64, Point, Point, u32)> = Vec::new();
+                    for &(p, i) in opts {
+                        let (pts, m) = circle_intersections(s, lr, p, l, tol);
+                        for &v in &pts[..m] {
+                            out.push(((v.x - s.x).atan2(v.y - s.y), v, p, i));
+                        }
+                    }
+                    out
+                };
+                let a = on_circle(&self.options(c1), l1, self.tol);
+                let mut b = on_circle(&self.options(c2), l2, self.tol);
+                b.sort_by(|x, y| x.0.total_cmp(&y.0));
+                let dtheta = (self.tol / lr).max(1e-12) * 4.0;
+                let mut hit = None;
+                'pairs: for &(ta, va, pa, ia) in &a {
+                    for shift in [0.0, std::f64::consts::TAU, -std::f64::consts::TAU] {
+                        let lo = b.partition_point(|x| x.0 < ta + shift - dtheta);
+                        for &(tb, _vb, pb, ib) in &b[lo..] {
+                            if tb > ta + shift + dtheta {
+                                break;
+                            }
+                            self.pairs += 1;
+                            if let Some(cand) = self.root_fits(r, va, &[(c1, pa, ia), (c2, pb, ib)])
+                            {
+                                hit = Some(cand);
+                                break 'pairs;
+                            }
+                        }
+                    }
+                }
+                hit
+            }
+        };
+        let root = found?;
+        // Walk down the chosen candidates to every edge's end point.
+        let mut ends = vec![(r, root.p)];
+        let mut stack = vec![(r, root)];
+        while let Some((e, cand)) = stack.pop() {
+            for (k, ch) in self.tree.children(e).into_iter().enumerate() {
+                let Some(ch) = ch else { continue };
+                match self.tree.leaf_index(ch) {
+                    Some(l) => ends.push((ch, self.targets[l])),
+                    None => {
+                        let sub = self.cands[ch][cand.kids[k] as usize];
+                        ends.push((ch, sub.p));
+                        stack.push((ch, sub));
+                    }
+                }
+            }
+        }
+        Some(ends)
+    }
+}
+
+/// Construct exact subtrees where possible; `fallback` supplies the angles of
+/// the subtrees that could not be constructed.
+pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
+    let sc = ev.scenario();
+    let tree = &sc.tree;
+    let n = tree.len();
+    let mut reach_max = vec![0.0; n];
+    let mut reach_min = vec![0.0; n];
+    let mut longest = vec![0.0f64; n];
+    for i in 0..n {
+        let l = tree.edges()[i].length;
+        let (sum, mx) = match tree.parent(i) {
+            Some(p) => (reach_max[p] + l, longest[p].max(l)),
+            None => (l, l),
+        };
+        reach_max[i] = sum;
+        longest[i] = mx;
+        reach_min[i] = (2.0 * mx - sum).max(0.0);
+    }
+    let scale = sc
+        .width
+        .max(sc.height)
+        .max(reach_max.iter().copied().fold(0.0, f64::max))
+        .max(1.0);
+    let mut b = Builder {
+        ev,
+        tree,
+        start: sc.start,
+        targets: &sc.targets,
+        cands: vec![Vec::new(); n],
+        reach_max,
+        reach_min,
+        tol: 1e-7 * scale,
+        pairs: 0,
+        generated: 0,
+        scratch: ev.index().scratch(),
+    };
+    let mut angles = fallback.to_vec();
+    let mut solved_roots = Vec::new();
+    for &r in tree.roots() {
+        let r = r as usize;
+        let Some(ends) = b.root(r) else { continue };
+        let mut end_of = vec![Point::default(); n];
+        for (e, p) in &ends {
+            end_of[*e] = *p;
+        }
+        let mut dirs = vec![0.0; n];
+        let mut ok = true;
+        for e in tree.subtree(r) {
+            let (origin, parent_dir) = match tree.parent(e) {
+                Some(p) => (end_of[p], dirs[p]),
+                None => (sc.start, 0.0),
+            };
+            dirs[e] = direction(origin, end_of[e]);
+            match fit_angle(&tree.edges()[e], dirs[e] - parent_dir) {
+                Some(a) => angles[e] = a,
+                None => ok = false,
+            }
+        }
+        if ok {
+            solved_roots.push(tree.edges()[r].path.clone());
+        } else {
+            angles[tree.subtree(r)].copy_from_slice(&fallback[tree.subtree(r)]);
+        }
+    }
+    Outcome {
+        angles,
+        solved_roots,
+        candidates: b.generated,
+    }
+}

@@ -1,0 +1,104 @@
+//! Per-generation statistics: the report's list and more.
+
+use super::individual::Individual;
+use crate::tree::Tree;
+use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
+
+/// Statistics of one generation's population.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Statistics {
+    /// Generation number (0 = the initial population).
+    pub generation: u64,
+    /// Evaluations made so far.
+    pub evaluations: u64,
+    /// Seconds spent stepping so far (excludes start-up).
+    pub seconds: f64,
+    /// Score of the best individual (lowest score).
+    pub best_score: f64,
+    /// Violations of that individual.
+    pub best_violations: u32,
+    /// Score of the best feasible individual, if any.
+    pub best_feasible_score: Option<f64>,
+    /// Largest leaf distance of the best feasible individual (else of the best).
+    pub best_max_distance: f64,
+    /// Mean score.
+    pub mean_score: f64,
+    /// Mean violations.
+    pub mean_violations: f64,
+    /// Variance of the scores.
+    pub var_score: f64,
+    /// Variance of the violation counts.
+    pub var_violations: f64,
+    /// Share of distinct individuals (angles equal to 1e-9 degrees count as one).
+    pub originality: f64,
+    /// Mean circular spread (1 - mean resultant length) of each joint's angles, 0..1.
+    pub diversity: f64,
+}
+
+/// Angles are compared after rounding to this many degrees when deciding originality.
+pub const ORIGINALITY_RESOLUTION: f64 = 1e-9;
+
+impl Statistics {
+    /// Statistics of `population` (sorted best first).
+    pub fn of(
+        population: &[Individual],
+        tree: &Tree,
+        generation: u64,
+        evaluations: u64,
+        seconds: f64,
+    ) -> Statistics {
+        let n = population.len().max(1) as f64;
+        let best = &population[0];
+        let best_feasible = population.iter().find(|i| i.feasible());
+        let mean_score = population.iter().map(|i| i.score).sum::<f64>() / n;
+        let mean_violations = population.iter().map(|i| i.violations as f64).sum::<f64>() / n;
+        let var_score = population
+            .iter()
+            .map(|i| (i.score - mean_score).powi(2))
+            .sum::<f64>()
+            / n;
+        let var_violations = population
+            .iter()
+            .map(|i| (i.violations as f64 - mean_violations).powi(2))
+            .sum::<f64>()
+            / n;
+        let mut distinct: HashSet<Vec<i64>> = HashSet::with_capacity(population.len());
+        for ind in population {
+            distinct.insert(
+                ind.angles
+                    .iter()
+                    .map(|a| (a / ORIGINALITY_RESOLUTION).round() as i64)
+                    .collect(),
+            );
+        }
+        let originality = distinct.len() as f64 / n;
+        let dof = tree.len();
+        let mut spread = 0.0;
+        for j in 0..dof {
+            let (mut s, mut c) = (0.0, 0.0);
+            for ind in population {
+                let (sj, cj) = crate::angle::sin_cos_deg(ind.angles[j]);
+                s += sj;
+                c += cj;
+            }
+            spread += 1.0 - (s.hypot(c) / n).min(1.0);
+        }
+        let diversity = if dof > 0 { spread / dof as f64 } else { 0.0 };
+        Statistics {
+            generation,
+            evaluations,
+            seconds,
+            best_score: best.score,
+            best_violations: best.violations,
+            best_feasible_score: best_feasible.map(|i| i.score),
+            best_max_distance: best_feasible.unwrap_or(best).max_distance,
+            mean_score,
+            mean_violations,
+            var_score,
+            var_violations,
+            originality,
+            diversity,
+        }
+    }
+}

@@ -1,0 +1,484 @@
+//! `Engine`, `Statistics`, `Population` and `Individual` as Python sees them.
+
+use crate::errors::{to_py, IntoPy};
+use crate::scenario::Scenario;
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use treeik_core as core;
+
+/// Statistics of one generation (read-only).
+#[pyclass(module = "treeik._core", frozen, get_all)]
+#[derive(Clone)]
+pub struct Statistics {
+    /// Generation number (0 = initial population).
+    pub generation: u64,
+    /// Evaluations so far.
+    pub evaluations: u64,
+    /// Seconds spent stepping so far.
+    pub seconds: f64,
+    /// Score of the best individual.
+    pub best_score: f64,
+    /// Its violations.
+    pub best_violations: u32,
+    /// Score of the best feasible individual, or None.
+    pub best_feasible_score: Option<f64>,
+    /// Largest leaf distance of the best feasible individual (else the best).
+    pub best_max_distance: f64,
+    /// Mean score.
+    pub mean_score: f64,
+    /// Mean violations.
+    pub mean_violations: f64,
+    /// Variance of the scores.
+    pub var_score: f64,
+    /// Variance of the violations.
+    pub var_violations: f64,
+    /// Share of distinct individuals.
+    pub originality: f64,
+    /// Mean circular spread of the angles.
+    pub diversity: f64,
+}
+
+/// Names of the statistics fields, in order (the CSV header).
+pub const STAT_FIELDS: [&str; 13] = [
+    "generation",
+    "evaluations",
+    "seconds",
+    "best_score",
+    "best_violations",
+    "best_feasible_score",
+    "best_max_distance",
+    "mean_score",
+    "mean_violations",
+    "var_score",
+    "var_violations",
+    "originality",
+    "diversity",
+];
+
+impl From<&core::Statistics> for Statistics {
+    fn from(s: &core::Statistics) -> Self {
+        Statistics {
+            generation: s.generation,
+            evaluations: s.evaluations,
+            seconds: s.seconds,
+            best_score: s.best_score,
+            best_violations: s.best_violations,
+            best_feasible_score: s.best_feasible_score,
+            best_max_distance: s.best_max_distance,
+            mean_score: s.mean_score,
+            mean_violations: s.mean_violations,
+            var_score: s.var_score,
+            var_violations: s.var_violations,
+            originality: s.originality,
+            diversity: s.diversity,
+        }
+    }
+}
+
+#[pymethods]
+impl Statistics {
+    /// The statistics as a dict (keys in `Statistics.FIELDS` order).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("generation", self.generation)?;
+        d.set_item("evaluations", self.evaluations)?;
+        d.set_item("seconds", self.seconds)?;
+        d.set_item("best_score", self.best_score)?;
+        d.set_item("best_violations", self.best_violations)?;
+        d.set_item("best_feasible_score", self.best_feasible_score)?;
+        d.set_item("best_max_distance", self.best_max_distance)?;
+        d.set_item("mean_score", self.mean_score)?;
+        d.set_item("mean_violations", self.mean_violations)?;
+        d.set_item("var_score", self.var_score)?;
+        d.set_item("var_violations", self.var_violations)?;
+        d.set_item("originality", self.originality)?;
+        d.set_item("diversity", self.diversity)?;
+        Ok(d)
+    }
+
+    /// Field names, in order.
+    #[classattr]
+    #[allow(non_snake_case)]
+    fn FIELDS() -> Vec<&'static str> {
+        STAT_FIELDS.to_vec()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Statistics(generation={}, best_score={}, best_violations={}, best_feasible_score={:?}, originality={})",
+            self.generation, self.best_score, self.best_violations, self.best_feasible_score, self.originality
+        )
+    }
+
+    fn __eq__(&self, other: &Statistics) -> bool {
+        // Timing is not part of a run's result.
+        let strip = |s: &Statistics| Statistics {
+            seconds: 0.0,
+            ..s.clone()
+        };
+        let (a, b) = (strip(self), strip(other));
+        a.generation == b.generation
+            && a.evaluations == b.evaluations
+            && a.best_score.to_bits() == b.best_score.to_bits()
+            && a.best_violations == b.best_violations
+            && a.best_feasible_score.map(f64::to_bits) == b.best_feasible_score.map(f64::to_bits)
+            && a.best_max_distance.to_bits() == b.best_max_distance.to_bits()
+            && a.mean_score.to_bits() == b.mean_score.to_bits()
+            && a.mean_violations.to_bits() == b.mean_violations.to_bits()
+            && a.var_score.to_bits() == b.var_score.to_bits()
+            && a.var_violations.to_bits() == b.var_violations.to_bits()
+            && a.originality.to_bits() == b.originality.to_bits()
+            && a.diversity.to_bits() == b.diversity.to_bits()
+    }
+}
+
+/// One individual: angles, score, violations.
+#[pyclass(module = "treeik._core", frozen)]
+pub struct Individual {
+    angles: Vec<f64>,
+    #[pyo3(get)]
+    score: f64,
+    #[pyo3(get)]
+    violations: u32,
+    #[pyo3(get)]
+    max_distance: f64,
+}
+
+#[pymethods]
+impl Individual {
+    /// Joint angles, degrees, depth-first edge order.
+    #[getter]
+    fn angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.angles)
+    }
+    /// No violations.
+    #[getter]
+    fn feasible(&self) -> bool {
+        self.violations == 0
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Individual(score={}, violations={}, max_distance={})",
+            self.score, self.violations, self.max_distance
+        )
+    }
+}
+
+impl From<&core::Individual> for Individual {
+    fn from(i: &core::Individual) -> Self {
+        Individual {
+            angles: i.angles.clone(),
+            score: i.score,
+            violations: i.violations,
+            max_distance: i.max_distance,
+        }
+    }
+}
+
+/// The population, best first.
+#[pyclass(module = "treeik._core", frozen)]
+pub struct Population {
+    angles: Vec<f64>,
+    rows: usize,
+    cols: usize,
+    scores: Vec<f64>,
+    violations: Vec<u32>,
+}
+
+#[pymethods]
+impl Population {
+    /// `(N, edges)` array of angles.
+    #[getter]
+    fn angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        PyArray1::from_slice(py, &self.angles)
+            .reshape([self.rows, self.cols])
+            .expect("shape fits")
+    }
+    /// Scores.
+    #[getter]
+    fn scores<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.scores)
+    }
+    /// Violations.
+    #[getter]
+    fn violations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
+        PyArray1::from_slice(py, &self.violations)
+    }
+    fn __len__(&self) -> usize {
+        self.rows
+    }
+}
+
+/// The evolutionary engine: `step()` advances one generation at a time.
+#[pyclass(module = "treeik._core", subclass)]
+pub struct Engine {
+    inner: core::Engine,
+    scenario: Py<Scenario>,
+}
+
+fn random_seed() -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u128(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0),
+    );
+    h.finish() >> 1 // keep it within i64 for JSON readers that use doubles or signed ints
+}
+
+#[pymethods]
+impl Engine {
+    #[new]
+    #[pyo3(signature = (scenario, *, preset = "fast", seed = None, population = None, infeasible_share = None,
+        mutation = None, mutation_chance = None, mutation_angle = None, generations_per_level = None,
+        crossover = None, crossover_paths = None, tournament = None, direct_inheritance = None,
+        objective = None, selection = None, walls = None, threads = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        scenario: Py<Scenario>,
+        preset: &str,
+        seed: Option<u64>,
+        population: Option<usize>,
+        infeasible_share: Option<f64>,
+        mutation: Option<String>,
+        mutation_chance: Option<f64>,
+        mutation_angle: Option<f64>,
+        generations_per_level: Option<u32>,
+        crossover: Option<String>,
+        crossover_paths: Option<Vec<String>>,
+        tournament: Option<usize>,
+        direct_inheritance: Option<f64>,
+        objective: Option<String>,
+        selection: Option<String>,
+        walls: Option<bool>,
+        threads: Option<usize>,
+    ) -> PyResult<Engine> {
+        let mut c = core::Preset::from_name(preset).py_err()?.config();
+        if let Some(v) = population {
+            c.population = v;
+        }
+        if let Some(v) = infeasible_share {
+            c.infeasible_share = v;
+        }
+        if let Some(v) = mutation {
+            c.mutation = v;
+        }
+        if let Some(v) = mutation_chance {
+            c.mutation_chance = v;
+        }
+        if let Some(v) = mutation_angle {
+            c.mutation_angle = v;
+        }
+        if let Some(v) = generations_per_level {
+            c.generations_per_level = v;
+        }
+        if let Some(v) = crossover {
+            c.crossover = v;
+        }
+        if crossover_paths.is_some() {
+            c.crossover_paths = crossover_paths;
+        }
+        if let Some(v) = tournament {
+            c.tournament = v;
+        }
+        if let Some(v) = direct_inheritance {
+            c.direct_inheritance = v;
+        }
+        if let Some(v) = objective {
+            c.objective = core::Objective::from_name(&v).py_err()?;
+        }
+        if let Some(v) = selection {
+            c.selection = v;
+        }
+        if let Some(v) = walls {
+            c.walls = v;
+        }
+        if threads.is_some() {
+            c.threads = threads;
+        }
+        let seed = seed.unwrap_or_else(random_seed);
+        let sc = scenario.get().inner.clone();
+        let inner = py.detach(|| core::Engine::new(sc, c, seed)).py_err()?;
+        Ok(Engine { inner, scenario })
+    }
+
+    /// Advance `n` generations (the GIL is released); returns their statistics.
+    #[pyo3(signature = (n = 1))]
+    fn step(&mut self, py: Python<'_>, n: u64) -> PyResult<Vec<Statistics>> {
+        let mut out = Vec::with_capacity(n.min(1 << 16) as usize);
+        for _ in 0..n {
+            let inner = &mut self.inner;
+            let st = py.detach(|| inner.step());
+            out.push(Statistics::from(&st));
+            py.check_signals()?;
+        }
+        Ok(out)
+    }
+
+    /// Generations stepped.
+    #[getter]
+    fn generation(&self) -> u64 {
+        self.inner.generation()
+    }
+    /// Evaluations so far.
+    #[getter]
+    fn evaluations(&self) -> u64 {
+        self.inner.evaluations()
+    }
+    /// Seconds spent stepping.
+    #[getter]
+    fn seconds(&self) -> f64 {
+        self.inner.seconds()
+    }
+    /// The run's seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.seed()
+    }
+    /// The preset name.
+    #[getter]
+    fn preset(&self) -> &'static str {
+        self.inner.config().preset.name()
+    }
+    /// The scenario.
+    #[getter]
+    fn scenario(&self, py: Python<'_>) -> Py<Scenario> {
+        self.scenario.clone_ref(py)
+    }
+    /// Every parameter, as JSON text (`Engine.config` gives the dict).
+    fn config_json(&self) -> String {
+        let mut v = serde_json::to_value(self.inner.config()).expect("config serialises");
+        v["seed"] = serde_json::json!(self.inner.seed());
+        v.to_string()
+    }
+    /// Statistics of every generation (0 first).
+    #[getter]
+    fn history(&self) -> Vec<Statistics> {
+        self.inner.history().iter().map(Statistics::from).collect()
+    }
+    /// Statistics of the current population.
+    fn statistics(&self) -> Statistics {
+        Statistics::from(&self.inner.statistics())
+    }
+    /// The population, best first.
+    #[getter]
+    fn population(&self) -> Population {
+        let pop = self.inner.population();
+        let cols = self.inner.scenario().dof();
+        Population {
+            angles: pop.iter().flat_map(|i| i.angles.iter().copied()).collect(),
+            rows: pop.len(),
+            cols,
+            scores: pop.iter().map(|i| i.score).collect(),
+            violations: pop.iter().map(|i| i.violations).collect(),
+        }
+    }
+    /// The lowest-score individual.
+    #[getter]
+    fn best(&self) -> Individual {
+        Individual::from(self.inner.best())
+    }
+    /// The lowest-score feasible individual, or None.
+    #[getter]
+    fn best_feasible(&self) -> Option<Individual> {
+        self.inner.best_feasible().map(Individual::from)
+    }
+    /// Whether the best feasible individual has every leaf within `target_distance`.
+    #[pyo3(signature = (target_distance = 1e-6))]
+    fn solved(&self, target_distance: f64) -> bool {
+        self.inner.solved(target_distance)
+    }
+    /// Edge segments `(k, edges, 4)` of the `k` best individuals (population order).
+    fn segments<'py>(&self, py: Python<'py>, k: usize) -> Bound<'py, PyArray3<f64>> {
+        let ev = self.inner.evaluator();
+        let pop = self.inner.population();
+        let k = k.min(pop.len());
+        let n = self.inner.scenario().dof();
+        let mut buf = ev.buffer();
+        let mut flat = Vec::with_capacity(k * n * 4);
+        for ind in &pop[..k] {
+            ev.evaluate(&ind.angles, &mut buf);
+            for i in 0..n {
+                let s = ev.edge_segment(&buf, i);
+                flat.extend_from_slice(&[s.a.x, s.a.y, s.b.x, s.b.y]);
+            }
+        }
+        PyArray1::from_vec(py, flat)
+            .reshape([k, n, 4])
+            .expect("shape fits")
+    }
+    /// The run as checkpoint JSON text.
+    fn checkpoint_json(&self, py: Python<'_>) -> String {
+        let inner = &self.inner;
+        py.detach(|| inner.checkpoint().to_json())
+    }
+    /// Continue a run from checkpoint JSON text.
+    #[staticmethod]
+    #[pyo3(signature = (scenario, text, source = "checkpoint"))]
+    fn from_checkpoint_json(
+        py: Python<'_>,
+        scenario: Py<Scenario>,
+        text: &str,
+        source: &str,
+    ) -> PyResult<Engine> {
+        let sc = scenario.get().inner.clone();
+        let inner = py
+            .detach(|| {
+                core::Checkpoint::from_json(text, source)
+                    .and_then(|cp| core::Engine::from_checkpoint(sc, cp))
+            })
+            .map_err(|e| match e {
+                core::Error::Document { message, .. } => to_py(core::Error::Document {
+                    source: source.into(),
+                    message,
+                }),
+                other => to_py(other),
+            })?;
+        Ok(Engine { inner, scenario })
+    }
+    /// Continue a run from checkpoint JSON text on the scenario stored inside it.
+    #[staticmethod]
+    #[pyo3(signature = (text, source = "checkpoint"))]
+    fn resume_json(py: Python<'_>, text: &str, source: &str) -> PyResult<Engine> {
+        let inner = py
+            .detach(|| core::Checkpoint::from_json(text, source).and_then(core::Engine::resume))
+            .map_err(|e| match e {
+                core::Error::Document { message, .. } => to_py(core::Error::Document {
+                    source: source.into(),
+                    message,
+                }),
+                other => to_py(other),
+            })?;
+        let scenario = Py::new(
+            py,
+            Scenario {
+                inner: inner.scenario().clone(),
+            },
+        )?;
+        Ok(Engine { inner, scenario })
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Engine(scenario={:?}, preset={:?}, seed={}, generation={})",
+            self.inner.scenario().name,
+            self.preset(),
+            self.inner.seed(),
+            self.inner.generation()
+        )
+    }
+}
+
+/// Name lists (the same strings as the CLI, GUI and config JSON use).
+pub fn register_names(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("PRESETS", core::Preset::NAMES.to_vec())?;
+    m.add("CROSSOVERS", core::evolve::crossover::NAMES.to_vec())?;
+    m.add("MUTATIONS", core::evolve::mutation::NAMES.to_vec())?;
+    m.add("SELECTIONS", core::evolve::selection::NAMES.to_vec())?;
+    m.add("OBJECTIVES", core::Objective::NAMES.to_vec())?;
+    m.add("STATISTICS_FIELDS", STAT_FIELDS.to_vec())?;
+    Ok(())
+}
