@@ -17,16 +17,16 @@ from treeik._core import (
     Edge,
     Evaluation,
     Individual,
-    PoseError,
     Population,
+    PoseError,
     Scenario,
     ScenarioError,
     Statistics,
     TreeikError,
     __version__,
 )
-from treeik.engine import Engine
 from treeik.bundled import bundled_path, bundled_scenarios, load_scenario
+from treeik.engine import Engine
 
 __all__ = [
     "CROSSOVERS",

@@ -227,10 +227,10 @@ def cmd_solve(args: argparse.Namespace) -> int:
     import json
     import time
 
+    from treeik._atomic import write_atomic
     from treeik.bundled import DEFAULT_SCENARIO, bundled_path
     from treeik.engine import Engine
     from treeik.statsio import stats_format, write_stats
-    from treeik._atomic import write_atomic
 
     if args.stats:
         stats_format(args.stats)

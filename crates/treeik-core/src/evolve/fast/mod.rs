@@ -22,6 +22,8 @@ pub const REFINE_BEST: usize = 4;
 pub const REFINE_RANDOM: usize = 2;
 /// Levenberg-Marquardt iterations per polish.
 pub const REFINE_ITERATIONS: usize = 25;
+/// Leaf distance below which a pose counts as exact (no polishing needed).
+pub const EXACT: f64 = 1e-9;
 /// Generations without improvement before a restart.
 pub const STAGNATION_LIMIT: u32 = 12;
 
@@ -59,6 +61,7 @@ impl FastState {
 /// One generation of the `fast` strategy.
 pub fn step(engine: &mut Engine) {
     let mut state = engine.fast.take().expect("fast state present");
+    let mut fully_constructed = false;
     if !state.constructed {
         state.constructed = true;
         let outcome = construct::construct(engine.evaluator(), &engine.best().angles);
@@ -71,12 +74,17 @@ pub fn step(engine: &mut Engine) {
             let (polished, evals) =
                 refine::refine(&engine.evaluator, &built, REFINE_ITERATIONS, &mut buf);
             engine.evaluations += evals;
+            fully_constructed = polished.feasible()
+                && outcome.solved_roots.len() == engine.scenario().tree.roots().len();
             insert(engine, polished);
         }
     } else {
         engine.evolve_generation();
     }
-    polish_population(engine);
+    // A constructed (and polished) or exact pose needs no further polishing this generation.
+    if !fully_constructed && !engine.solved(EXACT) {
+        polish_population(engine);
+    }
     let best = engine.best_feasible().map_or(f64::MAX, |i| i.score);
     if best < state.best_score - 1e-12 * state.best_score.abs().max(1e-300) {
         state.best_score = best;

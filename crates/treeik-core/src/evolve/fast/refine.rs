@@ -72,7 +72,6 @@ pub fn refine(
     let mut g = vec![0.0; n];
     let mut lambda = 1e-3;
     let mut trial = vec![0.0; n];
-    let mut best_eval_ends = ends.clone();
     for _ in 0..iterations {
         if score <= 1e-28 {
             break;
@@ -122,13 +121,14 @@ pub fn refine(
             ev.evaluate(&trial, buf);
             evaluations += 1;
             if buf.violations <= violations && buf.score < score {
+                let gain = score - buf.score;
                 x.copy_from_slice(&trial);
                 score = buf.score;
                 violations = buf.violations;
                 ends.copy_from_slice(&buf.ends);
-                best_eval_ends.copy_from_slice(&buf.ends);
                 lambda = (lambda / 3.0).max(1e-12);
-                accepted = true;
+                // Converged: the step no longer changes the score measurably.
+                accepted = gain > 1e-13 * score.max(1e-300);
                 break;
             }
             lambda *= 4.0;
@@ -137,7 +137,6 @@ pub fn refine(
             break;
         }
     }
-    let _ = best_eval_ends;
     if x == start.angles {
         return (start.clone(), evaluations);
     }

@@ -4,7 +4,7 @@ mod one_depth;
 mod random_subtree;
 mod uniform;
 
-pub use one_depth::OneDepth;
+pub use one_depth::{base_depth as one_depth_base_depth, OneDepth};
 pub use random_subtree::RandomSubtree;
 pub use uniform::{uniform_draw, Uniform};
 

@@ -1,0 +1,607 @@
+//! The engine and its operators behave as docs/algorithm.md describes.
+
+use std::sync::Arc;
+use treeik_core::evolve::crossover::{self, Parents};
+use treeik_core::evolve::mutation::{self, one_depth_base_depth};
+use treeik_core::evolve::selection;
+use treeik_core::evolve::OperatorContext;
+use treeik_core::{Config, Engine, Evaluator, Individual, Objective, Preset, Rng, Scenario};
+
+const REPORT: &str = include_str!("../../../python/treeik/scenarios/report-example.txt");
+const DEEP: &str = include_str!("../../../python/treeik/scenarios/deep-tree.txt");
+const LIMITS: &str = include_str!("../../../python/treeik/scenarios/joint-limits.txt");
+
+fn scenario(text: &str) -> Arc<Scenario> {
+    Arc::new(Scenario::parse(text, "test").expect("bundled scenario parses"))
+}
+
+fn random_population(ev: &Evaluator, n: usize, seed: u64) -> Vec<Individual> {
+    let mut rng = Rng::new(seed);
+    let mut buf = ev.buffer();
+    (0..n)
+        .map(|_| {
+            let a = ev
+                .scenario()
+                .tree
+                .edges()
+                .iter()
+                .map(|e| mutation::uniform_draw(e, &mut rng))
+                .collect();
+            Individual::evaluated(a, ev, &mut buf)
+        })
+        .collect()
+}
+
+fn with_ctx<R>(
+    ev: &Evaluator,
+    config: &Config,
+    generation: u64,
+    f: impl FnOnce(&mut OperatorContext<'_>) -> R,
+) -> R {
+    let mut buf = ev.buffer();
+    let mut evaluations = 0;
+    let mut ctx = OperatorContext {
+        evaluator: ev,
+        tree: &ev.scenario().tree,
+        config,
+        generation,
+        buf: &mut buf,
+        evaluations: &mut evaluations,
+    };
+    f(&mut ctx)
+}
+
+#[test]
+fn uniform_changes_all_or_nothing_and_stays_in_limits() {
+    let sc = scenario(LIMITS);
+    let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
+    let pop = random_population(&ev, 1, 1);
+    let op = mutation::by_name("uniform").unwrap();
+    let mut rng = Rng::new(2);
+    let mut cfg = Config {
+        mutation_chance: 0.0,
+        ..Config::default()
+    };
+    let mut child = pop[0].clone();
+    assert!(!with_ctx(&ev, &cfg, 0, |ctx| op.mutate(&mut child, &mut rng, ctx)));
+    assert_eq!(child.angles, pop[0].angles);
+    cfg.mutation_chance = 1.0;
+    assert!(with_ctx(&ev, &cfg, 0, |ctx| op.mutate(&mut child, &mut rng, ctx)));
+    for ((a, b), e) in child.angles.iter().zip(&pop[0].angles).zip(sc.tree.edges()) {
+        assert_ne!(a, b);
+        assert!(e.admits(*a), "{a} outside [{}, {}]", e.min, e.max);
+    }
+}
+
+#[test]
+fn one_depth_touches_only_its_level_and_spares_optimal_subtrees() {
+    let sc = scenario(DEEP);
+    let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
+    let tree = &sc.tree;
+    let op = mutation::by_name("one-depth").unwrap();
+    let cfg = Config {
+        mutation_chance: 1.0,
+        generations_per_level: 100,
+        ..Config::default()
+    };
+    let pop = random_population(&ev, 1, 3);
+    for generation in [0u64, 150, 250, 10_000] {
+        let base = one_depth_base_depth(generation, 100, tree.depth());
+        for s in 0..20 {
+            let mut child = pop[0].clone();
+            let mut rng = Rng::new(s);
+            with_ctx(&ev, &cfg, generation, |ctx| {
+                op.mutate(&mut child, &mut rng, ctx)
+            });
+            let changed: Vec<usize> = (0..tree.len())
+                .filter(|&i| child.angles[i] != pop[0].angles[i])
+                .collect();
+            assert!(!changed.is_empty());
+            let depth = tree.edges()[changed[0]].depth();
+            assert!(
+                depth + 1 >= base && depth <= base + 1,
+                "depth {depth} far from {base}"
+            );
+            for &i in &changed {
+                assert_eq!(tree.edges()[i].depth(), depth, "one level per mutation");
+                let step =
+                    treeik_core::angle::shortest_difference(pop[0].angles[i], child.angles[i])
+                        .abs();
+                assert!(
+                    step <= cfg.mutation_angle + 1e-9,
+                    "rotation {step} exceeds alpha"
+                );
+                assert!(tree.edges()[i].admits(child.angles[i]));
+            }
+        }
+    }
+    // An optimal subtree (score 0, no violations) is left alone.
+    let mut optimal = pop[0].clone();
+    let r = tree.find("L").unwrap();
+    for i in tree.subtree(r) {
+        optimal.subtree_score[i] = 0.0;
+        optimal.subtree_violations[i] = 0;
+    }
+    for s in 0..30 {
+        let mut child = optimal.clone();
+        let mut rng = Rng::new(100 + s);
+        with_ctx(&ev, &cfg, 0, |ctx| op.mutate(&mut child, &mut rng, ctx));
+        assert_eq!(
+            child.angles[tree.subtree(r)],
+            optimal.angles[tree.subtree(r)]
+        );
+    }
+}
+
+#[test]
+fn random_subtree_turns_the_edges_leaving_one_node_mostly_by_little() {
+    let sc = scenario(DEEP);
+    let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
+    let tree = &sc.tree;
+    let op = mutation::by_name("random-subtree").unwrap();
+    let cfg = Config {
+        mutation_chance: 1.0,
+        mutation_angle: 36.0,
+        ..Config::default()
+    };
+    let pop = random_population(&ev, 1, 4);
+    let mut steps = Vec::new();
+    for s in 0..400 {
+        let mut child = pop[0].clone();
+        let mut rng = Rng::new(s);
+        with_ctx(&ev, &cfg, 0, |ctx| op.mutate(&mut child, &mut rng, ctx));
+        let changed: Vec<usize> = (0..tree.len())
+            .filter(|&i| child.angles[i] != pop[0].angles[i])
+            .collect();
+        assert!(!changed.is_empty() && changed.len() <= 2);
+        let parents: Vec<Option<usize>> = changed.iter().map(|&i| tree.parent(i)).collect();
+        assert!(
+            parents.iter().all(|p| *p == parents[0]),
+            "all changed edges leave one node"
+        );
+        for &i in &changed {
+            steps.push(
+                treeik_core::angle::shortest_difference(pop[0].angles[i], child.angles[i]).abs(),
+            );
+        }
+    }
+    let small = steps.iter().filter(|&&d| d < 3.6).count();
+    let large = steps.iter().filter(|&&d| d >= 18.0).count();
+    assert!(steps.iter().all(|&d| d <= 36.0 + 1e-9));
+    assert!(small > 2 * large, "small {small} vs large {large}");
+}
+
+#[test]
+fn direct_inheritance_copies_the_best_subtree_exactly() {
+    let sc = scenario(REPORT);
+    let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
+    let pop = random_population(&ev, 30, 5);
+    let cfg = Config {
+        direct_inheritance: 1.0,
+        tournament: 5,
+        ..Config::default()
+    };
+    let op = crossover::by_name("random-child").unwrap();
+    let tree = &sc.tree;
+    let r = tree.find("R").unwrap();
+    for s in 0..20 {
+        let mut rng = Rng::new(s);
+        let mut sample = Vec::new();
+        rng.sample_into(pop.len(), cfg.tournament, &mut sample);
+        let best = *sample
+            .iter()
+            .min_by(|&&a, &&b| pop[a].cmp_subtree(&pop[b], r))
+            .unwrap();
+        let mut child = pop[sample[0]].angles.clone();
+        with_ctx(&ev, &cfg, 0, |ctx| {
+            op.subtree(
+                &mut child,
+                &Parents {
+                    population: &pop,
+                    sample: &sample,
+                    best,
+                },
+                tree.subtree(r),
+                &mut rng,
+                ctx,
+            )
+        });
+        assert_eq!(child[tree.subtree(r)], pop[best].angles[tree.subtree(r)]);
+        assert_eq!(
+            child[..r],
+            pop[sample[0]].angles[..r],
+            "other genes untouched"
+        );
+    }
+}
+
+#[test]
+fn blends_lie_between_the_parents() {
+    let sc = scenario(LIMITS);
+    let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
+    let pop = random_population(&ev, 10, 6);
+    let cfg = Config {
+        direct_inheritance: 0.0,
+        tournament: 2,
+        ..Config::default()
+    };
+    let op = crossover::by_name("random-child").unwrap();
+    let tree = &sc.tree;
+    let r = tree.roots()[0] as usize;
+    let sample = vec![0usize, 1];
+    let best = 0;
+    for s in 0..50 {
+        let mut rng = Rng::new(s);
+        let mut child = pop[1].angles.clone();
+        with_ctx(&ev, &cfg, 0, |ctx| {
+            op.subtree(
+                &mut child,
+                &Parents {
+                    population: &pop,
+                    sample: &sample,
+                    best,
+                },
+                tree.subtree(r),
+                &mut rng,
+                ctx,
+            )
+        });
+        for j in tree.subtree(r) {
+            let (a, b) = (
+                pop[0].angles[j].min(pop[1].angles[j]),
+                pop[0].angles[j].max(pop[1].angles[j]),
+            );
+            assert!(
+                child[j] >= a - 1e-9 && child[j] <= b + 1e-9,
+                "{} not in [{a}, {b}]",
+                child[j]
+            );
+        }
+    }
+}
+
+#[test]
+fn best_child_keeps_the_better_blend() {
+    let sc = scenario(REPORT);
+    let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
+    let pop = random_population(&ev, 10, 7);
+    let cfg = Config {
+        tournament: 2,
+        ..Config::default()
+    };
+    let op = crossover::by_name("best-child").unwrap();
+    let tree = &sc.tree;
+    let r = tree.find("L").unwrap();
+    for s in 0..30 {
+        let sample = vec![0usize, 1];
+        let best = if pop[0].cmp_subtree(&pop[1], r).is_le() {
+            0
+        } else {
+            1
+        };
+        let other = 1 - best;
+        let mut rng = Rng::new(s);
+        let mut child = pop[0].angles.clone();
+        let evals = with_ctx(&ev, &cfg, 0, |ctx| {
+            op.subtree(
+                &mut child,
+                &Parents {
+                    population: &pop,
+                    sample: &sample,
+                    best,
+                },
+                tree.subtree(r),
+                &mut rng,
+                ctx,
+            );
+            *ctx.evaluations
+        });
+        assert_eq!(evals, 2, "both children are evaluated");
+        // Rebuild both blends with the same draws and compare.
+        let mut rng2 = Rng::new(s);
+        // The same draws as the operator: the second parent (redrawn until it is not the best), then beta.
+        while sample[rng2.below(2)] == best {}
+        let beta = rng2.unit();
+        let mut c1 = pop[0].angles.clone();
+        let mut c2 = pop[0].angles.clone();
+        crossover::blend(
+            &mut c1,
+            &pop[best].angles,
+            &pop[other].angles,
+            beta,
+            true,
+            tree.edges(),
+            tree.subtree(r),
+        );
+        crossover::blend(
+            &mut c2,
+            &pop[best].angles,
+            &pop[other].angles,
+            beta,
+            false,
+            tree.edges(),
+            tree.subtree(r),
+        );
+        let e1 = ev.try_evaluate(&c1).unwrap();
+        let e2 = ev.try_evaluate(&c2).unwrap();
+        let want = if (e2.violations, e2.score) < (e1.violations, e1.score) {
+            &c2
+        } else {
+            &c1
+        };
+        let got = ev.try_evaluate(&child).unwrap();
+        let best_of = if (e2.violations, e2.score) < (e1.violations, e1.score) {
+            &e2
+        } else {
+            &e1
+        };
+        assert!(got.violations == best_of.violations && (got.score - best_of.score).abs() < 1e-12);
+        assert_eq!(&child, want);
+    }
+}
+
+#[test]
+fn selection_keeps_size_and_infeasible_cap_every_generation() {
+    let sc = scenario(REPORT);
+    let cfg = Config {
+        population: 80,
+        infeasible_share: 0.25,
+        ..Config::default()
+    };
+    let mut engine = Engine::new(sc, cfg, 11).unwrap();
+    let cap = (0.25f64 * 80.0).floor() as usize;
+    for _ in 0..30 {
+        engine.step();
+        let pop = engine.population();
+        assert_eq!(pop.len(), 80);
+        let feasible = pop.iter().filter(|i| i.feasible()).count();
+        // Infeasible beyond the cap only when feasible ones ran short.
+        assert!(pop.len() - feasible <= cap || feasible < 80 - cap);
+        assert!(
+            pop.windows(2).all(|w| w[0].cmp_score(&w[1]).is_le()),
+            "sorted best first"
+        );
+    }
+}
+
+#[test]
+fn idea_ranked_selection_runs_and_keeps_size() {
+    let sc = scenario(DEEP);
+    let cfg = Config {
+        population: 50,
+        selection: "idea-ranked".into(),
+        ..Config::default()
+    };
+    let mut engine = Engine::new(sc, cfg, 12).unwrap();
+    engine.run(10);
+    assert_eq!(engine.population().len(), 50);
+    let objs: Vec<(f64, f64)> = (0..20).map(|i| ((i % 7) as f64, (i % 5) as f64)).collect();
+    let fronts = selection::non_dominated_fronts(&objs);
+    assert_eq!(fronts.iter().map(Vec::len).sum::<usize>(), 20);
+}
+
+fn run_history(
+    preset: Preset,
+    text: &str,
+    seed: u64,
+    threads: Option<usize>,
+    generations: u64,
+) -> (Vec<Vec<f64>>, Vec<(u64, f64, u32, Option<f64>, f64)>) {
+    let cfg = Config {
+        threads,
+        population: 60,
+        tournament: 5,
+        ..preset.config()
+    };
+    let mut engine = Engine::new(scenario(text), cfg, seed).unwrap();
+    engine.run(generations);
+    let stats = engine
+        .history()
+        .iter()
+        .map(|s| {
+            (
+                s.evaluations,
+                s.best_score,
+                s.best_violations,
+                s.best_feasible_score,
+                s.mean_score,
+            )
+        })
+        .collect();
+    (
+        engine
+            .population()
+            .iter()
+            .map(|i| i.angles.clone())
+            .collect(),
+        stats,
+    )
+}
+
+#[test]
+fn same_seed_same_run_whatever_the_threads() {
+    for preset in [Preset::Seed, Preset::Fast] {
+        let a = run_history(preset, DEEP, 42, Some(1), 8);
+        let b = run_history(preset, DEEP, 42, Some(2), 8);
+        let c = run_history(preset, DEEP, 42, Some(3), 8);
+        assert_eq!(a, b, "{preset:?}: 1 vs 2 threads");
+        assert_eq!(a, c, "{preset:?}: 1 vs 3 threads");
+        let d = run_history(preset, DEEP, 43, Some(2), 8);
+        assert_ne!(a.0, d.0, "another seed, another run");
+    }
+}
+
+#[test]
+fn best_feasible_never_worsens_under_seed_selection() {
+    for (text, seed) in [(REPORT, 1u64), (DEEP, 2), (LIMITS, 3)] {
+        let cfg = Config {
+            population: 100,
+            ..Config::default()
+        };
+        let mut engine = Engine::new(scenario(text), cfg, seed).unwrap();
+        engine.run(60);
+        let mut last = f64::INFINITY;
+        for s in engine.history() {
+            if let Some(b) = s.best_feasible_score {
+                assert!(b <= last, "generation {}: {b} > {last}", s.generation);
+                last = b;
+            }
+            assert!(s.originality > 0.0 && s.originality <= 1.0);
+            assert!((0.0..=1.0).contains(&s.diversity));
+            assert!(s.var_score >= 0.0 && s.var_violations >= 0.0);
+        }
+        assert!(last.is_finite(), "feasible individuals appear");
+    }
+}
+
+#[test]
+fn checkpoint_resumes_bit_identically() {
+    for preset in [Preset::Seed, Preset::Fast] {
+        let cfg = Config {
+            population: 40,
+            tournament: 4,
+            ..preset.config()
+        };
+        let mut whole = Engine::new(scenario(LIMITS), cfg.clone(), 9).unwrap();
+        whole.run(12);
+        let mut first = Engine::new(scenario(LIMITS), cfg, 9).unwrap();
+        first.run(6);
+        let json = first.checkpoint().to_json();
+        let mut resumed =
+            Engine::resume(treeik_core::Checkpoint::from_json(&json, "cp").unwrap()).unwrap();
+        resumed.run(6);
+        assert_eq!(whole.population(), resumed.population(), "{preset:?}");
+        let strip = |e: &Engine| {
+            e.history()
+                .iter()
+                .map(|s| {
+                    (
+                        s.generation,
+                        s.evaluations,
+                        s.best_score.to_bits(),
+                        s.mean_score.to_bits(),
+                    )
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(strip(&whole), strip(&resumed));
+    }
+}
+
+#[test]
+fn checkpoint_for_another_scenario_is_refused() {
+    let e = Engine::new(
+        scenario(REPORT),
+        Config {
+            population: 10,
+            tournament: 3,
+            ..Config::default()
+        },
+        1,
+    )
+    .unwrap();
+    let err = Engine::from_checkpoint(scenario(DEEP), e.checkpoint()).unwrap_err();
+    assert!(err.to_string().contains("another scenario"), "{err}");
+}
+
+#[test]
+fn invalid_parameters_name_their_field() {
+    let bad = [
+        (
+            Config {
+                tournament: 600,
+                ..Config::default()
+            },
+            "tournament",
+        ),
+        (
+            Config {
+                population: 1,
+                ..Config::default()
+            },
+            "population",
+        ),
+        (
+            Config {
+                mutation: "nope".into(),
+                ..Config::default()
+            },
+            "mutation",
+        ),
+        (
+            Config {
+                crossover: "nope".into(),
+                ..Config::default()
+            },
+            "crossover",
+        ),
+        (
+            Config {
+                selection: "nope".into(),
+                ..Config::default()
+            },
+            "selection",
+        ),
+        (
+            Config {
+                infeasible_share: 1.5,
+                ..Config::default()
+            },
+            "infeasible_share",
+        ),
+        (
+            Config {
+                mutation_angle: f64::NAN,
+                ..Config::default()
+            },
+            "mutation_angle",
+        ),
+        (
+            Config {
+                crossover_paths: Some(vec!["LX".into()]),
+                ..Config::default()
+            },
+            "crossover_paths",
+        ),
+        (
+            Config {
+                threads: Some(0),
+                ..Config::default()
+            },
+            "threads",
+        ),
+    ];
+    for (cfg, field) in bad {
+        match Engine::new(scenario(REPORT), cfg, 1) {
+            Err(treeik_core::Error::Config { field: f, message }) => {
+                assert_eq!(f, field, "{message}");
+                assert!(!message.is_empty());
+            }
+            other => panic!("{field}: expected a config error, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn fast_preset_solves_the_bundled_solvable_scenarios() {
+    for (name, text) in [("report", REPORT), ("deep", DEEP), ("limits", LIMITS)] {
+        for seed in 0..3 {
+            let mut engine = Engine::new(scenario(text), Preset::Fast.config(), seed).unwrap();
+            let mut g = 0;
+            while !engine.solved(1e-6) && g < 500 {
+                engine.step();
+                g += 1;
+            }
+            assert!(
+                engine.solved(1e-6),
+                "{name} seed {seed} unsolved after {g} generations"
+            );
+            let best = engine.best_feasible().unwrap();
+            let ev = engine.evaluator();
+            for (a, e) in best.angles.iter().zip(ev.scenario().tree.edges()) {
+                assert!(e.admits(*a));
+            }
+            assert_eq!(ev.try_evaluate(&best.angles).unwrap().violations, 0);
+        }
+    }
+}
