@@ -89,6 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", required=True, metavar="OUT.svg")
     r.add_argument("--no-walls", action="store_true", help="do not count the board's borders as obstacles")
     r.set_defaults(func=cmd_render)
+
+    from treeik import bench, generate
+
+    generate.add_parser(sub)
+    bench.add_parser(sub)
     return p
 
 
