@@ -64,8 +64,17 @@ class PenalisedObjective:
         self.t0 = time.perf_counter()
 
     def angles(self, x: np.ndarray) -> np.ndarray:
-        """Joint angles (degrees) of encoded points ``x`` (..., E), clipped to [0, 1]."""
-        a = self.lo + np.clip(x, 0.0, 1.0) * self.span
+        """Joint angles (degrees) of encoded points ``x`` (..., E).
+
+        Inside [0, 1] the map is linear. Outside, a free joint's coordinate wraps
+        around (its range is a circle) and a limited joint's is reflected at the
+        bounds, so an unbounded optimiser can be used without a bound handler.
+        """
+        x = np.asarray(x, dtype=float)
+        y = np.mod(x, 2.0)
+        y = np.where(y > 1.0, 2.0 - y, y)
+        y = np.where(self.free, np.mod(x, 1.0), y)
+        a = self.lo + y * self.span
         return np.where(self.free, np.mod(a, 360.0), a)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
@@ -108,8 +117,10 @@ def cma_es(scenario: Scenario, seed: int, budget: int, max_seconds: float = math
     """CMA-ES (pycma) with IPOP restarts (population doubled at each restart) until success or budget.
 
     Each restart starts from a uniformly random point of [0, 1]^E with step size
-    0.3; the tolerances on function value are off so that a run can descend to
-    the 1e-12 squared score of an exact pose.
+    0.3 (a third of every joint's range). pycma runs unbounded: the objective wraps free joints and reflects
+    limited ones at their bounds (pycma's own bound handler costs more time per
+    sample than the pose evaluation). The tolerances on function value are lowered
+    (1e-14) so that a run can descend to the 1e-12 squared score of an exact pose.
     """
     import cma
 
@@ -123,13 +134,12 @@ def cma_es(scenario: Scenario, seed: int, budget: int, max_seconds: float = math
         try:
             while True:
                 opts = {
-                    "bounds": [0.0, 1.0],
                     "popsize": popsize,
                     "seed": int(rng.integers(1, 2**31 - 1)),
                     "verbose": -9,
-                    "tolfun": 0.0,
-                    "tolfunhist": 0.0,
-                    "tolx": 1e-13,
+                    "tolfun": 1e-14,
+                    "tolfunhist": 1e-14,
+                    "tolx": 1e-10,
                     "maxfevals": budget,
                 }
                 es = cma.CMAEvolutionStrategy(rng.random(dim).tolist(), 0.3, opts)

@@ -206,26 +206,30 @@ def plot(records: Sequence[Any], path: str | Path) -> None:
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
+    from matplotlib.ticker import NullFormatter
+
     fig = Figure(figsize=(11, 4.2), dpi=110)
     ax_t, ax_e = fig.subplots(1, 2)
     solvable = [r for r in records if r.solvable]
-    for s in _solvers(records):
-        rows = [r for r in solvable if r.solver == s]
-        if not rows:
-            continue
-        for ax, key in ((ax_t, "seconds"), (ax_e, "evaluations")):
+    for ax, key, label in ((ax_t, "seconds", "time to success (s)"), (ax_e, "evaluations", "evaluations to success")):
+        every = [max(float(getattr(r, key)), 1e-7) for r in solvable] or [1.0]
+        lo, hi = min(every) / 2, max(every) * 2  # the longest run, solved or not, ends the axis
+        for s in _solvers(records):
+            rows = [r for r in solvable if r.solver == s]
+            if not rows:
+                continue
             xs = np.sort([max(float(getattr(r, key)), 1e-7) for r in rows if r.solved])
             ys = np.arange(1, len(xs) + 1) / len(rows)
-            if len(xs):
-                ax.step(np.concatenate([[xs[0]], xs]), np.concatenate([[0.0], ys]), where="post", label=s)
-            else:
-                ax.plot([], [], label=f"{s} (none solved)")
-    for ax, label in ((ax_t, "time to success (s)"), (ax_e, "evaluations to success")):
+            final = ys[-1] if len(ys) else 0.0
+            ax.step(np.concatenate([[lo], xs, [hi]]), np.concatenate([[0.0], ys, [final]]), where="post",
+                    label=f"{s} ({100 * final:.0f}%)")
         ax.set_xscale("log")
+        ax.set_xlim(lo, hi)
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_ylim(0, 1.02)
         ax.set_xlabel(label)
         ax.set_ylabel("share of runs solved")
-        ax.grid(True, which="both", alpha=0.3)
+        ax.grid(True, which="major", alpha=0.3)
         ax.legend(loc="upper left", fontsize="small")
     fig.suptitle("treeik bench: runs on solvable scenarios solved (max leaf distance <= 1e-6, no violations)")
     fig.tight_layout()

@@ -132,6 +132,31 @@ def run(
     run's seed); each solver gets the same scenario, seed and evaluation budget.
     """
     records: list[Record] = []
+    with _one_blas_thread():
+        _run(cases, seeds, chosen, max_seconds, progress, records)
+    return records
+
+
+def _one_blas_thread() -> Any:
+    """Limit BLAS to one thread: pycma's small eigendecompositions are many times slower when
+    OpenBLAS threads compete with each other and the engine's threads on a small machine."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def _run(
+    cases: Sequence[Case],
+    seeds: int,
+    chosen: dict[str, Solver],
+    max_seconds: float,
+    progress: Callable[[str], None] | None,
+    records: list[Record],
+) -> None:
     for case in cases:
         for seed in range(seeds):
             scenario, reference = case.scenario(seed)
@@ -152,7 +177,6 @@ def run(
                 for n in chosen
             ]
             progress(f"{case.name}: " + ", ".join(parts))
-    return records
 
 
 def command(args: argparse.Namespace) -> str:

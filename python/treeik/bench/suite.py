@@ -47,7 +47,7 @@ class Case:
 
 
 def _budget(edges: int) -> int:
-    return 20_000 if edges <= 30 else 50_000
+    return 10_000 if edges <= 30 else 20_000
 
 
 def _gen(name: str, mode: str, size: int, edges: int, **kw: Any) -> Case:
