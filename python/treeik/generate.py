@@ -27,8 +27,8 @@ MODES = ("depth", "leaves", "chain")
 MAX_EDGES = 8190
 #: Most obstacles a generated scenario may have.
 MAX_OBSTACLES = 100_000
-#: Rejection-sampling tries per requested obstacle before giving up.
-TRIES_PER_OBSTACLE = 2000
+#: Rejected obstacle candidates in a row before the generator gives up.
+MAX_REJECTIONS = 5_000
 
 
 class GeneratorError(TreeikError):
@@ -214,6 +214,7 @@ def generate(
     seed: int = 0,
     limits: float | None = None,
     unreachable: float | None = None,
+    clearance: float | None = None,
     scenario_name: str = "<generated>",
 ) -> tuple[str, dict[str, Any] | None]:
     """A random scenario as text, and its reference pose as a solution document.
@@ -223,9 +224,13 @@ def generate(
     row). The reference pose is exact (score 0, no violations) unless
     ``unreachable`` is given: then some targets are moved out of reach and the
     document holds the pose from before the move, with its score (> 0) in the
-    moved scenario. The result is the same for the same arguments.
+    moved scenario. Obstacles keep at least ``clearance`` from every edge of the
+    reference pose (default: a quarter of the shortest edge, at least 0.05).
+    The result is the same for the same arguments.
     """
     _check(mode, size, obstacles, seed, limits, unreachable)
+    if clearance is not None and not (math.isfinite(clearance) and clearance > 0):
+        raise GeneratorError(f"clearance must be a positive number, not {clearance!r}")
     rng = np.random.Generator(np.random.PCG64(seed))
     limb = _limb(mode, size, limits, rng)
     paths = limb.paths
@@ -248,7 +253,8 @@ def generate(
     height = math.ceil((start[1] + hi[1] + margin) * 10) / 10
     segs_abs = segs + np.tile(start, 2)
 
-    clearance = max(0.05, 0.25 * float(limb.lengths.min()))
+    if clearance is None:
+        clearance = max(0.05, 0.25 * float(limb.lengths.min()))
     obs = _obstacles(obstacles, segs_abs, width, height, clearance, float(limb.lengths.mean()), rng)
 
     # Exact targets: take the leaf ends from the core's own kinematics, so the reference pose scores 0.
@@ -357,15 +363,14 @@ def _obstacles(
     from the pose after rounding.
     """
     out: list[tuple[float, float, float, float]] = []
-    tries = 0
-    limit = TRIES_PER_OBSTACLE * max(count, 1)
+    rejected = 0
     while len(out) < count:
-        tries += 1
-        if tries > limit:
+        if rejected >= MAX_REJECTIONS:
             raise GeneratorError(
-                f"could only place {len(out)} of {count} obstacles with clearance {clearance:.3g} "
-                f"from the limb in {limit} tries; ask for fewer obstacles"
+                f"could only place {len(out)} of {count} obstacles at least {clearance:.3g} from the limb: "
+                f"{MAX_REJECTIONS} candidates in a row were too close or off the board; ask for fewer obstacles"
             )
+        rejected += 1
         if rng.random() < 0.5:
             c = rng.uniform((0.0, 0.0), (width, height))
         else:
@@ -381,6 +386,7 @@ def _obstacles(
         if float(_segment_distances(seg, pose).min()) < clearance:
             continue
         out.append((float(seg[0]), float(seg[1]), float(seg[2]), float(seg[3])))
+        rejected = 0
     return out
 
 
