@@ -92,7 +92,7 @@ class PenalisedObjective:
             if scores[i] < self.best_sq:
                 self.best_sq = float(scores[i])
                 self.best_angles = a[i].copy()
-            # sum of squares <= leaves * t^2 is necessary for max distance <= t; check the few candidates exactly
+            # sum of squares <= leaves * t^2 is necessary for max distance <= t: check those few exactly
             for j in np.flatnonzero(feasible & (scores <= self.leaves * TARGET_DISTANCE**2)):
                 if self.scenario.evaluate(a[j].tolist()).max_distance <= TARGET_DISTANCE:
                     self.best_sq, self.best_angles = float(scores[j]), a[j].copy()
@@ -154,7 +154,9 @@ def cma_es(scenario: Scenario, seed: int, budget: int, max_seconds: float = math
     return obj.outcome(f"{restarts} restarts")
 
 
-def differential_evolution(scenario: Scenario, seed: int, budget: int, max_seconds: float = math.inf) -> Outcome:
+def differential_evolution(
+    scenario: Scenario, seed: int, budget: int, max_seconds: float = math.inf
+) -> Outcome:
     """scipy's differential evolution (best1bin, vectorised, no polishing), restarted when it converges.
 
     The population is 15 x E for up to 20 edges, else about 300 (at least 2 x E).

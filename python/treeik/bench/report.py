@@ -86,8 +86,9 @@ def markdown(
         HEADING,
         "",
         "treeik's presets `fast` and `seed` against two generic black-box optimisers on the same scenarios,",
-        "in one process on one machine, one run after another: CMA-ES (pycma, IPOP restarts: the population",
-        "doubles at each restart) and scipy's differential evolution (best1bin, restarted when it converges).",
+        "in one process on one machine, one run after another: CMA-ES (pycma, IPOP restarts: the",
+        "population doubles at each restart) and scipy's differential evolution (best1bin, restarted when",
+        "it converges).",
         "Both baselines minimise the squared score plus a penalty per violation (number of leaves times the",
         "board's squared diagonal, so any feasible pose beats any infeasible one) over angles encoded in",
         "[0, 1] per joint, mapped onto the joint's limits (or [0, 360) for a free joint). A run **succeeds**",
@@ -98,7 +99,7 @@ def markdown(
         "same evaluation budget per run (below; the presets may overshoot it by one generation), and a",
         "run also stops after the `--max-seconds` limit. Generated scenarios are made anew for every",
         "seed (the generator's seed is the run's seed), so each seed is a different scenario of the same",
-        "kind. Quantiles count an unsolved run as infinitely long: a \"—\" means fewer runs succeeded",
+        'kind. Quantiles count an unsolved run as infinitely long: a "—" means fewer runs succeeded',
         "than the quantile needs.",
         "",
         "Command (took " + f"{wall_seconds / 60:.1f} min" + "):",
@@ -114,8 +115,10 @@ def markdown(
         out += [f"![Share of runs solved against time, one curve per solver]({plot})", ""]
 
     out += ["### Summary over all solvable scenarios", ""]
-    out += ["| solver | runs | success | median time | 90% time | median evaluations | 90% evaluations |",
-            "|---|---:|---:|---:|---:|---:|---:|"]
+    out += [
+        "| solver | runs | success | median time | 90% time | median evaluations | 90% evaluations |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
     for s in solvers:
         st = _stats([r for r in records if r.solver == s and r.solvable])
         if st["runs"]:
@@ -126,32 +129,41 @@ def markdown(
     out.append("")
 
     if solvable:
-        out += ["### Solvable scenarios", "",
-                "Success share, time and evaluations to success; the last column is the median over runs of the "
-                "largest leaf distance of the best feasible pose (how close a solver got).", "",
-                "| scenario | edges | obstacles | budget | solver | success | median time | 90% time "
-                "| median evals | 90% evals | median max distance |",
-                "|---|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|"]
+        out += [
+            "### Solvable scenarios",
+            "",
+            "Success share, time and evaluations to success; the last column is the median over runs of the "
+            "largest leaf distance of the best feasible pose (how close a solver got).",
+            "",
+            "| scenario | edges | obstacles | budget | solver | success | median time | 90% time "
+            "| median evals | 90% evals | median max distance |",
+            "|---|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|",
+        ]
         for n in solvable:
             rows = [r for r in records if r.case == n]
             edges, obst = _span([r.edges for r in rows]), _span([r.obstacles for r in rows])
             for s in solvers:
                 st = _stats([r for r in rows if r.solver == s])
                 out.append(
-                    f"| {n} | {edges} | {obst} | {_count(by_case[n].budget)} | {s} | {st['solved']}/{st['runs']} | "
+                    f"| {n} | {edges} | {obst} | {_count(by_case[n].budget)} | {s} | "
+                    f"{st['solved']}/{st['runs']} | "
                     f"{_time(st['t50'])} | {_time(st['t90'])} | {_count(st['e50'])} | {_count(st['e90'])} | "
                     f"{_score(st['d50'])} |"
                 )
         out.append("")
 
     if unsolvable:
-        out += ["### Scenarios with no exact pose", "",
-                "The linear score of the best feasible pose at the end of the budget (lower is better); for "
-                "generated scenarios the last column is the median score of the generator's pose from before the "
-                "targets were moved (feasible, an upper bound of the optimum).", "",
-                "| scenario | edges | obstacles | budget | solver | runs with a feasible pose | median score "
-                "| 90% score | median evaluations used | generator's pose |",
-                "|---|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
+        out += [
+            "### Scenarios with no exact pose",
+            "",
+            "The linear score of the best feasible pose at the end of the budget (lower is better); for "
+            "generated scenarios the last column is the median score of the generator's pose from before the "
+            "targets were moved (feasible, an upper bound of the optimum).",
+            "",
+            "| scenario | edges | obstacles | budget | solver | runs with a feasible pose | median score "
+            "| 90% score | median evaluations used | generator's pose |",
+            "|---|---:|---:|---:|---|---:|---:|---:|---:|---:|",
+        ]
         for n in unsolvable:
             rows = [r for r in records if r.case == n]
             edges, obst = _span([r.edges for r in rows]), _span([r.obstacles for r in rows])
@@ -160,7 +172,8 @@ def markdown(
             for s in solvers:
                 st = _stats([r for r in rows if r.solver == s])
                 out.append(
-                    f"| {n} | {edges} | {obst} | {_count(by_case[n].budget)} | {s} | {st['feasible']}/{st['runs']} | "
+                    f"| {n} | {edges} | {obst} | {_count(by_case[n].budget)} | {s} | "
+                    f"{st['feasible']}/{st['runs']} | "
                     f"{_score(st['s50'])} | {_score(st['s90'])} | {_count(st['used50'])} | {ref} |"
                 )
         out.append("")
@@ -205,13 +218,15 @@ def plot(records: Sequence[Any], path: str | Path) -> None:
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
-
     from matplotlib.ticker import NullFormatter
 
     fig = Figure(figsize=(11, 4.2), dpi=110)
     ax_t, ax_e = fig.subplots(1, 2)
     solvable = [r for r in records if r.solvable]
-    for ax, key, label in ((ax_t, "seconds", "time to success (s)"), (ax_e, "evaluations", "evaluations to success")):
+    for ax, key, label in (
+        (ax_t, "seconds", "time to success (s)"),
+        (ax_e, "evaluations", "evaluations to success"),
+    ):
         every = [max(float(getattr(r, key)), 1e-7) for r in solvable] or [1.0]
         lo, hi = min(every) / 2, max(every) * 2  # the longest run, solved or not, ends the axis
         for s in _solvers(records):
@@ -221,8 +236,12 @@ def plot(records: Sequence[Any], path: str | Path) -> None:
             xs = np.sort([max(float(getattr(r, key)), 1e-7) for r in rows if r.solved])
             ys = np.arange(1, len(xs) + 1) / len(rows)
             final = ys[-1] if len(ys) else 0.0
-            ax.step(np.concatenate([[lo], xs, [hi]]), np.concatenate([[0.0], ys, [final]]), where="post",
-                    label=f"{s} ({100 * final:.0f}%)")
+            ax.step(
+                np.concatenate([[lo], xs, [hi]]),
+                np.concatenate([[0.0], ys, [final]]),
+                where="post",
+                label=f"{s} ({100 * final:.0f}%)",
+            )
         ax.set_xscale("log")
         ax.set_xlim(lo, hi)
         ax.xaxis.set_minor_formatter(NullFormatter())

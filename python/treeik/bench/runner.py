@@ -164,9 +164,20 @@ def _run(
                 out = solve(scenario, seed, case.budget, max_seconds)
                 records.append(
                     Record(
-                        case.name, name, seed, case.solvable, scenario.dof, len(scenario.obstacles), case.budget,
-                        out.solved, out.seconds, out.evaluations, out.best_score, out.best_max_distance,
-                        reference, out.note,
+                        case.name,
+                        name,
+                        seed,
+                        case.solvable,
+                        scenario.dof,
+                        len(scenario.obstacles),
+                        case.budget,
+                        out.solved,
+                        out.seconds,
+                        out.evaluations,
+                        out.best_score,
+                        out.best_max_distance,
+                        reference,
+                        out.note,
                     )
                 )
         if progress is not None:
@@ -241,7 +252,9 @@ def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | Non
         raise BenchError("the plot needs matplotlib: pip install 'treeik[bench]'") from None
 
     t0 = time.perf_counter()
-    records = run(cases, args.seeds, chosen, max_seconds=args.max_seconds, progress=lambda s: print(s, file=sys.stderr))
+    records = run(
+        cases, args.seeds, chosen, max_seconds=args.max_seconds, progress=lambda s: print(s, file=sys.stderr)
+    )
     wall = time.perf_counter() - t0
     if args.raw:
         from treeik._atomic import write_atomic
@@ -250,8 +263,14 @@ def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | Non
         print(f"wrote {args.raw}", file=sys.stderr)
     report.plot(records, args.plot)
     print(f"wrote {args.plot}", file=sys.stderr)
-    section = report.markdown(records, cases, command=command(args), environment=environment(), wall_seconds=wall,
-                              plot=os.path.relpath(args.plot, Path(args.out).parent or "."))
+    section = report.markdown(
+        records,
+        cases,
+        command=command(args),
+        environment=environment(),
+        wall_seconds=wall,
+        plot=os.path.relpath(args.plot, Path(args.out).parent or "."),
+    )
     report.write_section(args.out, section)
     print(f"wrote {args.out} (section '{report.HEADING}') in {wall:.0f} s", file=sys.stderr)
     return 0
@@ -266,15 +285,34 @@ def add_parser(sub: Any) -> None:
         "generated scenarios; write a Markdown section (tables and the command) and a plot.",
     )
     b.add_argument("--quick", action="store_true", help="a few small scenarios, small budgets, 2 seeds")
-    b.add_argument("--seeds", type=int, metavar="N", help="runs per scenario and solver, seeds 0..N-1 (default 20)")
-    b.add_argument("--solvers", default=",".join(SOLVERS), metavar="LIST",
-                   help=f"comma-separated solvers (default {','.join(SOLVERS)})")
+    b.add_argument(
+        "--seeds", type=int, metavar="N", help="runs per scenario and solver, seeds 0..N-1 (default 20)"
+    )
+    b.add_argument(
+        "--solvers",
+        default=",".join(SOLVERS),
+        metavar="LIST",
+        help=f"comma-separated solvers (default {','.join(SOLVERS)})",
+    )
     b.add_argument("--only", metavar="TEXT", help="only the scenarios whose name contains TEXT")
-    b.add_argument("--max-seconds", type=float, default=DEFAULT_MAX_SECONDS, metavar="S",
-                   help=f"stop a run after S seconds even within its budget (default {DEFAULT_MAX_SECONDS:g})")
-    b.add_argument("--out", default="docs/performance.md", metavar="FILE.md",
-                   help="Markdown file whose 'Solver comparison' section is (re)written (default docs/performance.md)")
-    b.add_argument("--plot", default="docs/bench.png", metavar="FILE.png",
-                   help="plot of success against time (default docs/bench.png)")
+    b.add_argument(
+        "--max-seconds",
+        type=float,
+        default=DEFAULT_MAX_SECONDS,
+        metavar="S",
+        help=f"stop a run after S seconds even within its budget (default {DEFAULT_MAX_SECONDS:g})",
+    )
+    b.add_argument(
+        "--out",
+        default="docs/performance.md",
+        metavar="FILE.md",
+        help="Markdown file whose 'Solver comparison' section is (re)written (default docs/performance.md)",
+    )
+    b.add_argument(
+        "--plot",
+        default="docs/bench.png",
+        metavar="FILE.png",
+        help="plot of success against time (default docs/bench.png)",
+    )
     b.add_argument("--raw", metavar="FILE.json", help="also write every run as JSON")
     b.set_defaults(func=cmd_bench)

@@ -32,7 +32,9 @@ class Case:
         from treeik.generate import command_line
 
         g = self.generator
-        return command_line(g["mode"], g["size"], g.get("obstacles", 0), seed, g.get("limits"), g.get("unreachable"))
+        return command_line(
+            g["mode"], g["size"], g.get("obstacles", 0), seed, g.get("limits"), g.get("unreachable")
+        )
 
     def scenario(self, seed: int) -> tuple[Scenario, float | None]:
         """The scenario of run ``seed`` and the linear score of its known reference pose (if any)."""
@@ -55,7 +57,14 @@ def _gen(name: str, mode: str, size: int, edges: int, **kw: Any) -> Case:
 
 
 #: The bundled scenarios in the benchmark (all of them).
-BUNDLED = ("report-example", "narrow-passage", "joint-limits", "chain-and-unbalanced", "deep-tree", "unreachable")
+BUNDLED = (
+    "report-example",
+    "narrow-passage",
+    "joint-limits",
+    "chain-and-unbalanced",
+    "deep-tree",
+    "unreachable",
+)
 
 
 def full_suite() -> list[Case]:
@@ -91,6 +100,9 @@ def quick_suite() -> list[Case]:
         Case("report-example", 1_500, bundled="report-example"),
         Case("unreachable", 1_500, bundled="unreachable"),
         Case("gen-chain3-obst5", 1_500, generator={"mode": "chain", "size": 3, "obstacles": 5}),
-        Case("gen-depth2-obst5-unreachable0.3", 1_500, generator={"mode": "depth", "size": 2, "obstacles": 5,
-                                                                   "unreachable": 0.3}),
+        Case(
+            "gen-depth2-obst5-unreachable0.3",
+            1_500,
+            generator={"mode": "depth", "size": 2, "obstacles": 5, "unreachable": 0.3},
+        ),
     ]
