@@ -265,6 +265,7 @@ def test_bench_bad_arguments_exit_2(tmp_path, capsys) -> None:
         (["--solvers", "cma-es,nope"], "unknown solver 'nope'"),
         (["--solvers", "de", "--only", "no-such-case"], "matches no benchmark scenario"),
         (["--solvers", "de", "--max-seconds", "-1"], "--max-seconds must be"),
+        (["--solvers", "de", "--raw", str(tmp_path / "no" / "r.json")], "does not exist"),
     ]:
         assert main([*base, *extra]) == 2
         err = capsys.readouterr().err
@@ -286,3 +287,12 @@ def test_command_line_reproduces_the_arguments() -> None:
         raw=None,
     )
     assert command(args) == "treeik bench --seeds 20 --out docs/performance.md --plot docs/bench.png"
+
+
+def test_bench_quick_runs_with_the_real_engine(tmp_path) -> None:
+    out, png = tmp_path / "performance.md", tmp_path / "bench.png"
+    assert main(["bench", "--quick", "--seeds", "1", "--out", str(out), "--plot", str(png)]) == 0
+    text = out.read_text()
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for solver in SOLVERS:
+        assert f"| report-example | 6 | 11 | 1,500 | {solver} |" in text

@@ -212,3 +212,10 @@ def test_bad_arguments_exit_2_with_a_message(tmp_path, capsys, argv: list[str], 
 def test_impossible_obstacles_fail_clearly() -> None:
     with pytest.raises(GeneratorError, match="could only place 0 of 5 obstacles"):
         generate("depth", 2, obstacles=5, seed=1, clearance=1000.0)
+
+
+def test_unwritable_output_exits_2_without_a_traceback(tmp_path, capsys) -> None:
+    out = tmp_path / "missing-folder" / "x.txt"
+    assert main(["generate", "--depth", "2", "--seed", "1", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot write" in err and "Traceback" not in err

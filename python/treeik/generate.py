@@ -460,12 +460,17 @@ def cmd_generate(args: argparse.Namespace) -> int:
         unreachable=args.unreachable,
         scenario_name=str(args.output),
     )
-    write_atomic(args.output, text)
-    print(f"wrote {args.output}", file=sys.stderr)
+    files = [(Path(args.output), text)]
     if doc is not None:
-        ref = companion_path(args.output, args.unreachable is not None)
-        write_atomic(ref, json.dumps(doc, indent=2) + "\n")
-        print(f"wrote {ref}", file=sys.stderr)
+        files.append(
+            (companion_path(args.output, args.unreachable is not None), json.dumps(doc, indent=2) + "\n")
+        )
+    for path, data in files:
+        try:
+            write_atomic(path, data)
+        except OSError as e:
+            raise GeneratorError(f"{path}: cannot write: {e.strerror or e}") from None
+        print(f"wrote {path}", file=sys.stderr)
     return 0
 
 

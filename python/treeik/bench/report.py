@@ -77,6 +77,13 @@ def markdown(
 ) -> str:
     """The "Solver comparison" section: method, command, summary, per-scenario tables and the plot."""
     solvers = _solvers(records)
+    per_budget: dict[int, list[int]] = {}
+    for r in records:
+        per_budget.setdefault(r.budget, []).append(r.edges)
+    budgets = "; ".join(
+        f"{b:,} evaluations per run for scenarios of {min(e)}–{max(e)} edges"
+        for b, e in sorted(per_budget.items())
+    )
     seeds = len({r.seed for r in records})
     by_case = {c.name: c for c in cases}
     names = list(dict.fromkeys(r.case for r in records))
@@ -100,9 +107,12 @@ def markdown(
         "run also stops after the `--max-seconds` limit. Generated scenarios are made anew for every",
         "seed (the generator's seed is the run's seed), so each seed is a different scenario of the same",
         'kind. Quantiles count an unsolved run as infinitely long: a "—" means fewer runs succeeded',
-        "than the quantile needs.",
+        "than the quantile needs. BLAS runs on one thread (pycma's small eigendecompositions are much",
+        "slower with competing OpenBLAS threads); the presets use their own default threads.",
         "",
-        "Command (took " + f"{wall_seconds / 60:.1f} min" + "):",
+        f"Budgets: {budgets}.",
+        "",
+        f"Command (took {wall_seconds / 60:.1f} min):",
         "",
         "```sh",
         command,
@@ -156,7 +166,8 @@ def markdown(
         out += [
             "### Scenarios with no exact pose",
             "",
-            "The linear score of the best feasible pose at the end of the budget (lower is better); for "
+            "The linear score (sum of leaf distances; the baselines minimise the squared one) of the best "
+            "feasible pose at the end of the budget (lower is better); for "
             "generated scenarios the last column is the median score of the generator's pose from before the "
             "targets were moved (feasible, an upper bound of the optimum).",
             "",
@@ -176,6 +187,24 @@ def markdown(
                     f"{st['feasible']}/{st['runs']} | "
                     f"{_score(st['s50'])} | {_score(st['s90'])} | {_count(st['used50'])} | {ref} |"
                 )
+        out.append("")
+
+    failed = [r for r in records if r.solver == "fast" and r.solvable and not r.solved]
+    if failed:
+        out += [
+            "### Unsolved runs of `fast`",
+            "",
+            "Each can be reproduced with `treeik solve FILE --preset fast --seed S`"
+            " on the scenario named (made by the generator command below with the same seed S).",
+            "",
+        ]
+        out += [
+            f"- `{r.solver}` seed {r.seed} on `{r.case}`: best max distance {_score(r.best_max_distance)}, "
+            f"{r.evaluations:,} evaluations"
+            for r in failed[:40]
+        ]
+        if len(failed) > 40:
+            out.append(f"- … and {len(failed) - 40} more (see the raw JSON)")
         out.append("")
 
     gen = [c for c in cases if c.bundled is None and c.name in names]

@@ -251,6 +251,10 @@ def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | Non
     except ImportError:
         raise BenchError("the plot needs matplotlib: pip install 'treeik[bench]'") from None
 
+    for target in (args.out, args.plot, args.raw):
+        folder = Path(target).parent if target else None
+        if folder is not None and not folder.is_dir():
+            raise BenchError(f"{target}: cannot write: folder {folder} does not exist")
     t0 = time.perf_counter()
     records = run(
         cases, args.seeds, chosen, max_seconds=args.max_seconds, progress=lambda s: print(s, file=sys.stderr)
