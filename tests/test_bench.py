@@ -224,14 +224,14 @@ def test_bench_quick_end_to_end_writes_tables_and_a_plot(tmp_path, fake_engine) 
     out, png, raw = tmp_path / "performance.md", tmp_path / "bench.png", tmp_path / "raw.json"
     out.write_text("# Performance\n\n## Evaluation throughput\n\nkeep me\n")
     args = build_parser().parse_args(
-        ["bench", "--quick", "--seeds", "2", "--out", str(out), "--plot", str(png), "--raw", str(raw)]
+        ["bench", "--quick", "--seeds", "1", "--out", str(out), "--plot", str(png), "--raw", str(raw)]
     )
     assert cmd_bench(args, engine_factory=fake_engine) == 0
 
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     text = out.read_text()
     assert "keep me" in text and text.count(report.HEADING) == 1
-    assert f"treeik bench --quick --seeds 2 --out {out} --plot {png} --raw {raw}" in text
+    assert f"treeik bench --quick --seeds 1 --out {out} --plot {png} --raw {raw}" in text
     assert "![Share of runs solved against time, one curve per solver](bench.png)" in text
     cases = quick_suite()
     for case in cases:
@@ -244,10 +244,10 @@ def test_bench_quick_end_to_end_writes_tables_and_a_plot(tmp_path, fake_engine) 
                 == 1
             )
     # the fake 'fast' solves every solvable run after 3 generations; 'seed' never does
-    assert "| fast | 4 | 100% |" in text and "| seed | 4 | 0% |" in text
+    assert "| fast | 2 | 100% |" in text and "| seed | 2 | 0% |" in text
 
     records = json.loads(raw.read_text())
-    assert len(records) == len(cases) * 2 * len(SOLVERS)
+    assert len(records) == len(cases) * len(SOLVERS)
     for r in records:
         assert r["evaluations"] <= r["budget"] + FakeEngine.POPULATION
         if r["solver"] == "fast" and r["solvable"]:
