@@ -319,6 +319,11 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--stats", metavar="OUT.csv|OUT.jsonl", help="per-generation statistics file")
     add_engine_options(so)
     so.set_defaults(func=cmd_solve)
+
+    from treeik import bench, generate
+
+    generate.add_parser(sub)
+    bench.add_parser(sub)
     return p
 
 
