@@ -22,6 +22,12 @@ use crate::tree::{Edge, Tree};
 pub const MAX_CANDIDATES: usize = 200_000;
 /// Most candidate pairs examined in one construction.
 pub const MAX_PAIRS: u64 = 4_000_000;
+/// Directions sampled around a joint with a single child (its positions form a circle).
+pub const CIRCLE_SAMPLES: usize = 32;
+/// Candidates kept for a joint whose subtree holds sampled joints (a beam).
+pub const BEAM: usize = 400;
+/// Nearest angle matches tried at a root edge whose subtree was sampled.
+pub const ROOT_TRIES: usize = 400;
 
 const NONE: u32 = u32::MAX;
 
@@ -30,8 +36,12 @@ const NONE: u32 = u32::MAX;
 pub struct Outcome {
     /// A full pose: constructed subtrees, the fallback's angles elsewhere.
     pub angles: Vec<f64>,
-    /// Paths of the root edges whose subtrees were constructed.
+    /// Paths of the root edges whose subtrees were constructed exactly.
     pub solved_roots: Vec<String>,
+    /// Paths of the root edges whose subtrees were built approximately (sampled
+    /// joints matched to the start circle within a tolerance): a starting point
+    /// for the refinement, not an exact pose.
+    pub approximate_roots: Vec<String>,
     /// Candidates generated.
     pub candidates: u64,
 }
@@ -108,6 +118,10 @@ struct Builder<'a> {
     pairs: u64,
     generated: u64,
     scratch: IndexScratch,
+    /// Whether an edge's joint candidates sample a continuum (approximate).
+    sampled: Vec<bool>,
+    /// Whether the last root was matched only approximately.
+    approximate: bool,
 }
 
 impl<'a> Builder<'a> {
@@ -144,11 +158,10 @@ impl<'a> Builder<'a> {
             return true;
         }
         let cand = &self.cands[c][i as usize];
-        let kids = self.tree.children(c);
-        kids.iter().enumerate().all(|(k, g)| match g {
-            Some(g) => fit_angle(&self.tree.edges()[*g], cand.dirs[k] - dir_c).is_some(),
-            None => true,
-        })
+        let kids: Vec<usize> = self.tree.children(c).into_iter().flatten().collect();
+        kids.iter()
+            .enumerate()
+            .all(|(k, &g)| fit_angle(&self.tree.edges()[g], cand.dirs[k] - dir_c).is_some())
     }
 
     /// Some parent direction admits both children's joint angles.
@@ -170,10 +183,12 @@ impl<'a> Builder<'a> {
     /// Candidates of the joint at the end of inner, non-root edge `e`.
     fn joint(&mut self, e: usize) -> bool {
         let kids: Vec<usize> = self.tree.children(e).into_iter().flatten().collect();
-        if kids.len() != 2 {
-            return false; // a single child: the joint's positions form a continuum
+        if kids.len() == 1 {
+            return self.sampled_joint(e, kids[0]);
         }
         let (c1, c2) = (kids[0], kids[1]);
+        let sampled = self.sampled[c1] || self.sampled[c2];
+        self.sampled[e] = sampled;
         let (l1, l2) = (self.tree.edges()[c1].length, self.tree.edges()[c2].length);
         let (o1, o2) = (self.options(c1), self.options(c2));
         let mut out = Vec::new();
@@ -208,14 +223,77 @@ impl<'a> Builder<'a> {
                         dirs: [d1, d2],
                     });
                     if out.len() > MAX_CANDIDATES {
-                        return false;
+                        if !sampled {
+                            return false;
+                        }
+                        break;
                     }
                 }
             }
         }
         self.generated += out.len() as u64;
+        if sampled {
+            self.keep_beam(e, &mut out);
+        }
         self.cands[e] = out;
         true
+    }
+
+    /// A joint with a single child `c`: its positions form a circle around each
+    /// of `c`'s candidate ends; sample directions of `c` evenly and keep a beam.
+    fn sampled_joint(&mut self, e: usize, c: usize) -> bool {
+        self.sampled[e] = true;
+        let lc = self.tree.edges()[c].length;
+        let offset = (e as f64 * 0.618_033_988_75).fract() * 360.0 / CIRCLE_SAMPLES as f64;
+        let mut out = Vec::new();
+        for (p, i) in self.options(c) {
+            for k in 0..CIRCLE_SAMPLES {
+                let d = offset + 360.0 * k as f64 / CIRCLE_SAMPLES as f64;
+                let (sn, cs) = crate::angle::sin_cos_deg(d);
+                let v = Point::new(p.x - lc * sn, p.y - lc * cs);
+                let r = v.distance(self.start);
+                if r > self.reach_max[e] + self.tol
+                    || r < self.reach_min[e] - self.tol
+                    || !self.inside(v)
+                {
+                    continue;
+                }
+                if !self.kids_ok(c, i, d) || !self.edge_free(v, p) {
+                    continue;
+                }
+                out.push(Cand {
+                    p: v,
+                    kids: [i, NONE],
+                    dirs: [d, 0.0],
+                });
+            }
+            self.pairs += CIRCLE_SAMPLES as u64;
+            if self.pairs > MAX_PAIRS {
+                return false;
+            }
+        }
+        self.generated += out.len() as u64;
+        self.keep_beam(e, &mut out);
+        self.cands[e] = out;
+        !self.cands[e].is_empty()
+    }
+
+    /// Keep the `BEAM` candidates most comfortably within reach of the start
+    /// (distance nearest the middle of the reachable range), in a stable order.
+    fn keep_beam(&self, e: usize, out: &mut Vec<Cand>) {
+        if out.len() <= BEAM {
+            return;
+        }
+        let mid = 0.5 * (self.reach_min[e] + self.reach_max[e]);
+        let start = self.start;
+        out.sort_by(|a, b| {
+            (a.p.distance(start) - mid)
+                .abs()
+                .total_cmp(&(b.p.distance(start) - mid).abs())
+        });
+        // Every other of the best 2 * BEAM: comfortable, but not all in one place.
+        let keep: Vec<Cand> = out.iter().take(2 * BEAM).step_by(2).copied().collect();
+        *out = keep;
     }
 
     /// Check a root edge ending at `v` with children options; returns the root's
@@ -301,6 +379,38 @@ impl<'a> Builder<'a> {
                 b.sort_by(|x, y| x.0.total_cmp(&y.0));
                 let dtheta = (self.tol / lr).max(1e-12) * 4.0;
                 let mut hit = None;
+                if self.sampled[c1] || self.sampled[c2] {
+                    // Sampled subtrees meet the start circle only approximately: try the
+                    // nearest angle matches; the local refinement closes the gap.
+                    let mut near: Vec<(f64, usize, usize)> = Vec::new();
+                    for (ai, &(ta, ..)) in a.iter().enumerate() {
+                        for shift in [0.0, std::f64::consts::TAU, -std::f64::consts::TAU] {
+                            let at = b.partition_point(|x| x.0 < ta + shift);
+                            for bi in [at.wrapping_sub(1), at] {
+                                if let Some(&(tb, ..)) = b.get(bi) {
+                                    near.push(((ta + shift - tb).abs(), ai, bi));
+                                }
+                            }
+                        }
+                    }
+                    near.sort_by(|x, y| x.0.total_cmp(&y.0));
+                    for &(_, ai, bi) in near.iter().take(ROOT_TRIES) {
+                        let (ta, _, pa, ia) = a[ai];
+                        let (tb, _, pb, ib) = b[bi];
+                        let mut t = 0.5 * (ta + tb);
+                        if (ta - tb).abs() > std::f64::consts::PI {
+                            t += std::f64::consts::PI;
+                        }
+                        let v = Point::new(s.x + lr * t.sin(), s.y + lr * t.cos());
+                        self.pairs += 1;
+                        if let Some(cand) = self.root_fits(r, v, &[(c1, pa, ia), (c2, pb, ib)]) {
+                            hit = Some(cand);
+                            break;
+                        }
+                    }
+                    self.approximate = hit.is_some();
+                    return hit.map(|root| self.walk(r, root));
+                }
                 'pairs: for &(ta, va, pa, ia) in &a {
                     for shift in [0.0, std::f64::consts::TAU, -std::f64::consts::TAU] {
                         let lo = b.partition_point(|x| x.0 < ta + shift - dtheta);
@@ -321,12 +431,15 @@ impl<'a> Builder<'a> {
             }
         };
         let root = found?;
-        // Walk down the chosen candidates to every edge's end point.
+        Some(self.walk(r, root))
+    }
+
+    /// Walk down the chosen candidates from root edge `r` to every edge's end point.
+    fn walk(&self, r: usize, root: Cand) -> Vec<(usize, Point)> {
         let mut ends = vec![(r, root.p)];
         let mut stack = vec![(r, root)];
         while let Some((e, cand)) = stack.pop() {
-            for (k, ch) in self.tree.children(e).into_iter().enumerate() {
-                let Some(ch) = ch else { continue };
+            for (k, ch) in self.tree.children(e).into_iter().flatten().enumerate() {
                 match self.tree.leaf_index(ch) {
                     Some(l) => ends.push((ch, self.targets[l])),
                     None => {
@@ -337,7 +450,7 @@ impl<'a> Builder<'a> {
                 }
             }
         }
-        Some(ends)
+        ends
     }
 }
 
@@ -377,11 +490,15 @@ pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
         pairs: 0,
         generated: 0,
         scratch: ev.index().scratch(),
+        sampled: vec![false; n],
+        approximate: false,
     };
     let mut angles = fallback.to_vec();
     let mut solved_roots = Vec::new();
+    let mut approximate_roots = Vec::new();
     for &r in tree.roots() {
         let r = r as usize;
+        b.approximate = false;
         let Some(ends) = b.root(r) else { continue };
         let mut end_of = vec![Point::default(); n];
         for (e, p) in &ends {
@@ -401,7 +518,11 @@ pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
             }
         }
         if ok {
-            solved_roots.push(tree.edges()[r].path.clone());
+            if b.approximate {
+                approximate_roots.push(tree.edges()[r].path.clone());
+            } else {
+                solved_roots.push(tree.edges()[r].path.clone());
+            }
         } else {
             angles[tree.subtree(r)].copy_from_slice(&fallback[tree.subtree(r)]);
         }
@@ -409,6 +530,7 @@ pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
     Outcome {
         angles,
         solved_roots,
+        approximate_roots,
         candidates: b.generated,
     }
 }

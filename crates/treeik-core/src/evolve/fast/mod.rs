@@ -67,7 +67,7 @@ pub fn step(engine: &mut Engine) {
         let outcome = construct::construct(engine.evaluator(), &engine.best().angles);
         state.candidates = outcome.candidates;
         state.constructed_subtrees = outcome.solved_roots.clone();
-        if !outcome.solved_roots.is_empty() {
+        if !outcome.solved_roots.is_empty() || !outcome.approximate_roots.is_empty() {
             let mut buf = engine.evaluator.buffer();
             let built = Individual::evaluated(outcome.angles, &engine.evaluator, &mut buf);
             engine.evaluations += 1;
@@ -75,7 +75,9 @@ pub fn step(engine: &mut Engine) {
                 refine::refine(&engine.evaluator, &built, REFINE_ITERATIONS, &mut buf);
             engine.evaluations += evals;
             fully_constructed = polished.feasible()
-                && outcome.solved_roots.len() == engine.scenario().tree.roots().len();
+                && polished.max_distance <= 1e-6
+                && outcome.solved_roots.len() + outcome.approximate_roots.len()
+                    == engine.scenario().tree.roots().len();
             insert(engine, polished);
         }
     } else {

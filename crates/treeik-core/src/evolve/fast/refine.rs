@@ -106,12 +106,48 @@ pub fn refine(
         }
         let mut accepted = false;
         for _attempt in 0..8 {
-            let mut m = a.clone();
-            let mut step: Vec<f64> = g.iter().map(|v| -v).collect();
-            for i in 0..n {
-                m[i * n + i] += lambda * (a[i * n + i] + 1e-9);
+            // Active set: a limited joint resting on a bound that the step would push
+            // past is held fixed, and the step re-solved without it.
+            let mut fixed = vec![false; n];
+            let mut step = Vec::new();
+            let mut solved = false;
+            for _pass in 0..3 {
+                let mut m = a.clone();
+                step = g.iter().map(|v| -v).collect();
+                for i in 0..n {
+                    m[i * n + i] += lambda * (a[i * n + i] + 1e-9);
+                    if fixed[i] {
+                        for j in 0..n {
+                            m[i * n + j] = 0.0;
+                            m[j * n + i] = 0.0;
+                        }
+                        m[i * n + i] = 1.0;
+                        step[i] = 0.0;
+                    }
+                }
+                if !cholesky_solve(&mut m, &mut step, n) {
+                    break;
+                }
+                solved = true;
+                let mut more = false;
+                for j in 0..n {
+                    let e = &edges[j];
+                    if fixed[j] || e.is_free() {
+                        continue;
+                    }
+                    let at_min = x[j] <= e.min + 1e-12 && step[j] < 0.0;
+                    let at_max = x[j] >= e.max - 1e-12 && step[j] > 0.0;
+                    if at_min || at_max {
+                        fixed[j] = true;
+                        more = true;
+                    }
+                }
+                if !more {
+                    break;
+                }
+                solved = false;
             }
-            if !cholesky_solve(&mut m, &mut step, n) {
+            if !solved {
                 lambda *= 10.0;
                 continue;
             }
