@@ -380,13 +380,16 @@ fn idea_ranked_selection_runs_and_keeps_size() {
     assert_eq!(fronts.iter().map(Vec::len).sum::<usize>(), 20);
 }
 
+/// Final angles and a per-generation digest of the statistics.
+type RunTrace = (Vec<Vec<f64>>, Vec<(u64, f64, u32, Option<f64>, f64)>);
+
 fn run_history(
     preset: Preset,
     text: &str,
     seed: u64,
     threads: Option<usize>,
     generations: u64,
-) -> (Vec<Vec<f64>>, Vec<(u64, f64, u32, Option<f64>, f64)>) {
+) -> RunTrace {
     let cfg = Config {
         threads,
         population: 60,
