@@ -211,7 +211,7 @@ impl Population {
 }
 
 /// The evolutionary engine: `step()` advances one generation at a time.
-#[pyclass(module = "treeik._core", subclass)]
+#[pyclass(module = "treeik._core")]
 pub struct Engine {
     inner: core::Engine,
     scenario: Py<Scenario>,
