@@ -233,7 +233,7 @@ impl<'a> Builder<'a> {
         }
         self.generated += out.len() as u64;
         if sampled {
-            self.keep_beam(e, &mut out);
+            self.keep_beam(&mut out);
         }
         self.cands[e] = out;
         true
@@ -273,26 +273,52 @@ impl<'a> Builder<'a> {
             }
         }
         self.generated += out.len() as u64;
-        self.keep_beam(e, &mut out);
+        self.keep_beam(&mut out);
         self.cands[e] = out;
         !self.cands[e].is_empty()
     }
 
-    /// Keep the `BEAM` candidates most comfortably within reach of the start
-    /// (distance nearest the middle of the reachable range), in a stable order.
-    fn keep_beam(&self, e: usize, out: &mut Vec<Cand>) {
+    /// Keep `BEAM` candidates spread over the plane: the candidates' bounding box
+    /// is cut into about `BEAM` cells and the cells are visited round-robin, so
+    /// stretched and folded configurations both survive (a beam that kept only the
+    /// most comfortable reach lost the nearly straight chains).
+    fn keep_beam(&self, out: &mut Vec<Cand>) {
         if out.len() <= BEAM {
             return;
         }
-        let mid = 0.5 * (self.reach_min[e] + self.reach_max[e]);
-        let start = self.start;
-        out.sort_by(|a, b| {
-            (a.p.distance(start) - mid)
-                .abs()
-                .total_cmp(&(b.p.distance(start) - mid).abs())
-        });
-        // Every other of the best 2 * BEAM: comfortable, but not all in one place.
-        let keep: Vec<Cand> = out.iter().take(2 * BEAM).step_by(2).copied().collect();
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for c in out.iter() {
+            x0 = x0.min(c.p.x);
+            y0 = y0.min(c.p.y);
+            x1 = x1.max(c.p.x);
+            y1 = y1.max(c.p.y);
+        }
+        let h = (((x1 - x0).max(1e-9) * (y1 - y0).max(1e-9)) / BEAM as f64)
+            .sqrt()
+            .max(1e-12);
+        let mut cells: std::collections::BTreeMap<(i64, i64), Vec<usize>> =
+            std::collections::BTreeMap::new();
+        for (i, c) in out.iter().enumerate() {
+            let key = (((c.p.x - x0) / h) as i64, ((c.p.y - y0) / h) as i64);
+            cells.entry(key).or_default().push(i);
+        }
+        let mut keep = Vec::with_capacity(BEAM);
+        let mut round = 0;
+        while keep.len() < BEAM {
+            let before = keep.len();
+            for members in cells.values() {
+                if let Some(&i) = members.get(round) {
+                    keep.push(out[i]);
+                    if keep.len() == BEAM {
+                        break;
+                    }
+                }
+            }
+            if keep.len() == before {
+                break;
+            }
+            round += 1;
+        }
         *out = keep;
     }
 
