@@ -89,6 +89,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", required=True, metavar="OUT.svg")
     r.add_argument("--no-walls", action="store_true", help="do not count the board's borders as obstacles")
     r.set_defaults(func=cmd_render)
+
+    from treeik.gui import add_parser as add_gui_parser
+
+    add_gui_parser(sub)
     return p
 
 
