@@ -51,13 +51,15 @@ FRAME_INTERVAL = 1.0 / 30.0
 DEFAULT_MAX_RUNS = 16
 #: Default idle timeout in seconds: a run with no message and no evolution for this long is freed.
 DEFAULT_IDLE_TIMEOUT = 1800.0
+# plotly.min.js (the full bundle inside the plotly wheel) builds some functions from strings,
+# so scripts may 'unsafe-eval'; they still come only from this server ('self').
 _SECURITY_HEADERS = [
     (b"x-content-type-options", b"nosniff"),
     (b"x-frame-options", b"DENY"),
     (b"referrer-policy", b"no-referrer"),
     (
         b"content-security-policy",
-        b"default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+        b"default-src 'self'; script-src 'self' 'unsafe-eval'; style-src 'self' 'unsafe-inline'; "
         b"img-src 'self' data: blob:; connect-src 'self'; "
         b"frame-ancestors 'none'; base-uri 'none'; form-action 'none'",
     ),
