@@ -824,11 +824,17 @@ def serve(
     """Listen on ``host:port`` (port 0: any free port), print the address and serve until interrupted."""
     import uvicorn
 
+    if cli_file is not None:
+        Scenario.load(cli_file)  # a malformed file is refused (with its line) before anything listens
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    sock.bind((host, port))
-    sock.listen(128)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((host, port))
+        sock.listen(128)
+    except OSError:
+        sock.close()
+        raise
     port = sock.getsockname()[1]
     app = create_app(cli_file, host=host, port=port, max_runs=max_runs, idle_timeout=idle_timeout)
     shown = "127.0.0.1" if host in ("0.0.0.0", "::", "") else (f"[{host}]" if ":" in host else host)
