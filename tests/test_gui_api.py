@@ -70,7 +70,9 @@ class Socket:
         raise AssertionError(f"no {kind} message in {limit}")
 
     def error(self) -> dict[str, Any]:
-        msg = self.recv()
+        """The next error message, skipping the frames and states of a streaming run."""
+        while (msg := self.recv())["type"] in ("frame", "state"):
+            pass
         assert msg["type"] == "error", msg
         assert isinstance(msg["message"], str) and msg["message"]
         return msg
@@ -346,7 +348,8 @@ def test_exports(sock: Socket) -> None:
 
     sock.send("export", what="statistics-json")
     doc = json.loads(sock.until("export")["text"])
-    assert len(doc["statistics"]) == 5 and doc["config"]["population"] == 500
+    assert len(doc["statistics"]) == 5
+    assert doc["config"]["population"] == treeik.Engine(sc, seed=9).config["population"]  # the preset's
 
     sock.send("export", what="board-svg")
     e = sock.until("export")

@@ -110,9 +110,9 @@ def params() -> list[Param]:
         Param(
             "preset",
             "choice",
-            "fast",
+            "seed",
             "Preset",
-            "the algorithm's variant: its values fill the form",
+            "seed: the 2012 report's algorithm (the original defaults); fast: exact construction and refinement",
             choices=tuple(treeik.PRESETS),
         ),
         Param("population", "int", 500, "Population size", "individuals per generation", 2, MAX_POPULATION),
