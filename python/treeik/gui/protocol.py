@@ -112,7 +112,7 @@ def params() -> list[Param]:
             "choice",
             "seed",
             "Preset",
-            "seed: the 2012 report's algorithm (the original defaults); fast: exact construction and refinement",
+            "seed: the 2012 report's algorithm (original defaults); fast: exact construction + refinement",
             choices=tuple(treeik.PRESETS),
         ),
         Param("population", "int", 500, "Population size", "individuals per generation", 2, MAX_POPULATION),
