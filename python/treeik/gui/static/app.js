@@ -33,6 +33,7 @@ const sock = new RunSocket(`${location.protocol === "https:" ? "wss" : "ws"}://$
 const board = new Board($("board"));
 const charts = new Charts($("chart-score"), $("chart-diversity"));
 const stats = new StatsTable($("stats"));
+app.board = board;
 let form = null;
 
 // ------------------------------------------------------------------ helpers
@@ -277,6 +278,7 @@ sock.on("loaded", (msg) => {
   $("scenario-title").textContent = `${msg.scenario.label} · ${summaryText(msg.scenario)}`;
   $("scenario-info").textContent = summaryText(msg.scenario);
   $("picked").textContent = "Hover or click a limb to see its score and violations.";
+  pendingStats = [];
   board.setScenario(msg.scenario, msg.config.walls !== false);
   stats.reset();
   charts.reset();
@@ -284,18 +286,34 @@ sock.on("loaded", (msg) => {
   updateControls();
 });
 
+// Frames are taken in at once but drawn at most once per animation frame, so a slow page
+// never lets messages pile up (and a hidden tab only collects the statistics).
+let pendingStats = [];
+let drawScheduled = false;
+
 sock.on("frame", (msg) => {
   app.generation = msg.generation;
   app.kept = msg.kept;
   app.live = msg.individuals;
   app.runState = msg.state;
-  charts.extend(msg.stats);
-  if (msg.stats.length > 0) stats.show(msg.stats[msg.stats.length - 1]);
-  if (app.replaying === null) board.setIndividuals(msg.individuals);
-  else if (app.replaying < msg.kept[0]) goLive();
+  for (const s of msg.stats) pendingStats.push(s);
+  if (!drawScheduled) {
+    drawScheduled = true;
+    requestAnimationFrame(drawFrame);
+  }
+});
+
+function drawFrame() {
+  drawScheduled = false;
+  const batch = pendingStats;
+  pendingStats = [];
+  charts.extend(batch);
+  if (batch.length > 0) stats.show(batch[batch.length - 1]);
+  if (app.replaying === null) board.setIndividuals(app.live);
+  else if (app.replaying < app.kept[0]) goLive();
   updateReplay();
   updateControls();
-});
+}
 
 sock.on("state", (msg) => {
   app.runState = msg.state;
