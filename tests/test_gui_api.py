@@ -154,9 +154,7 @@ def test_defaults_are_the_original_programs(client: TestClient) -> None:
 
 def test_parse_accepts_a_good_file(client: TestClient) -> None:
     text = bundled_path("report-example").read_bytes()
-    r = client.post(
-        "/api/scenarios/parse?name=report.txt", content=text, headers={"content-type": "text/plain"}
-    )
+    r = client.post("/api/scenarios/parse?name=report.txt", content=text, headers={"content-type": "text/plain"})
     assert r.status_code == 200
     doc = r.json()
     assert doc["ok"] and doc["scenario"]["dof"] == 6 and len(doc["scenario"]["targets"]) == 4
@@ -184,9 +182,7 @@ def test_parse_refuses_oversized_uploads(client: TestClient) -> None:
 
 
 # ---------------------------------------------------------------- Host and Origin
-@pytest.mark.parametrize(
-    "host", ["evil.example", "evil.example:8000", "127.0.0.1:9999", "localhost.evil.example:8000"]
-)
+@pytest.mark.parametrize("host", ["evil.example", "evil.example:8000", "127.0.0.1:9999", "localhost.evil.example:8000"])
 def test_foreign_host_header_is_refused(client: TestClient, host: str) -> None:
     r = client.get("/api/scenarios", headers={"host": host})
     assert r.status_code == 400
@@ -201,9 +197,7 @@ def test_own_host_forms_are_accepted(client: TestClient, host: str) -> None:
     assert client.get("/api/scenarios", headers={"host": host}).status_code == 200
 
 
-@pytest.mark.parametrize(
-    "origin", ["http://evil.example", "http://127.0.0.1:9999", "null", "file://", "ws://x"]
-)
+@pytest.mark.parametrize("origin", ["http://evil.example", "http://127.0.0.1:9999", "null", "file://", "ws://x"])
 def test_foreign_origin_is_refused(client: TestClient, origin: str) -> None:
     with pytest.raises(WebSocketDisconnect) as e:
         with client.websocket_connect(WS, headers={"origin": origin}):
@@ -377,9 +371,7 @@ def test_config_export_loads_again_identically(sock: Socket) -> None:
     assert cfg["params"]["population"] == 120 and cfg["params"]["objective"] == "squared"
     assert isinstance(cfg["seed"], str)
     # load it again: same configuration, same seed, the same first generation
-    sock.send(
-        "load", scenario=cfg["scenario"], params=cfg["params"], seed=cfg["seed"], visible=cfg["visible"]
-    )
+    sock.send("load", scenario=cfg["scenario"], params=cfg["params"], seed=cfg["seed"], visible=cfg["visible"])
     again = sock.until("loaded")
     assert again["seed"] == cfg["seed"] and again["config"] == cfg["params"]
     sock.until("frame")
@@ -443,9 +435,7 @@ BAD_BEFORE_LOAD: list[tuple[str, str | None]] = [
 
 
 @pytest.mark.parametrize(("text", "field"), BAD_BEFORE_LOAD)
-def test_bad_message_before_load_is_answered_and_the_socket_stays_usable(
-    sock: Socket, text: str, field: str | None
-) -> None:
+def test_bad_message_before_load_is_answered_and_the_socket_stays_usable(sock: Socket, text: str, field: str | None) -> None:
     sock.ws.send_text(text)
     err = sock.error()
     if field is not None:
@@ -496,9 +486,7 @@ BAD_AFTER_LOAD: list[tuple[str, str | None]] = [
 
 
 @pytest.mark.parametrize(("text", "field"), BAD_AFTER_LOAD)
-def test_bad_message_after_load_is_answered_and_the_run_survives(
-    sock: Socket, text: str, field: str | None
-) -> None:
+def test_bad_message_after_load_is_answered_and_the_run_survives(sock: Socket, text: str, field: str | None) -> None:
     sock.load(seed=77)
     sock.send("step")
     assert sock.until("frame")["generation"] == 1

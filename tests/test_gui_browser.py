@@ -112,8 +112,7 @@ def _limb_point(page: Any) -> dict[str, Any]:
 
 def _stats(page: Any) -> dict[str, str]:
     return {
-        k: page.text_content(f"#stat-{k}") or ""
-        for k in ("generation", "best_score", "mean_score", "evaluations", "originality")
+        k: page.text_content(f"#stat-{k}") or "" for k in ("generation", "best_score", "mean_score", "evaluations", "originality")
     }
 
 
@@ -182,9 +181,7 @@ def test_workbench_in_chromium(server: str, browser: Any, tmp_path: Path) -> Non
     page.wait_for_selector("#board-badge", state="hidden")
 
     # a broken upload shows its error with the line
-    page.set_input_files(
-        "#upload-input", files=[{"name": "broken.txt", "mimeType": "text/plain", "buffer": BROKEN}]
-    )
+    page.set_input_files("#upload-input", files=[{"name": "broken.txt", "mimeType": "text/plain", "buffer": BROKEN}])
     page.wait_for_selector("#scenario-error:not([hidden])")
     error = page.text_content("#scenario-error") or ""
     assert "Line 6" in error and "broken.txt:6:" in error

@@ -10,15 +10,9 @@ import sys
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Register the ``gui`` subcommand on the CLI's subparsers."""
     g = sub.add_parser("gui", help="open the workbench in the browser")
-    g.add_argument(
-        "file", nargs="?", metavar="FILE", help="a scenario file to offer besides the bundled ones"
-    )
-    g.add_argument(
-        "--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1, this machine only)"
-    )
-    g.add_argument(
-        "--port", type=int, default=8000, help="port to listen on (default: 8000; 0: any free port)"
-    )
+    g.add_argument("file", nargs="?", metavar="FILE", help="a scenario file to offer besides the bundled ones")
+    g.add_argument("--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1, this machine only)")
+    g.add_argument("--port", type=int, default=8000, help="port to listen on (default: 8000; 0: any free port)")
     g.add_argument("--no-browser", action="store_true", help="do not open a browser window")
     g.add_argument(
         "--max-runs",

@@ -204,9 +204,7 @@ def params() -> list[Param]:
             "sum of leaf distances (linear) or of their squares",
             choices=tuple(treeik.OBJECTIVES),
         ),
-        Param(
-            "selection", "choice", "seed", "Selection", "selection scheme", choices=tuple(treeik.SELECTIONS)
-        ),
+        Param("selection", "choice", "seed", "Selection", "selection scheme", choices=tuple(treeik.SELECTIONS)),
         Param("walls", "bool", True, "Walls", "the board's borders count as obstacles"),
     ]
 
@@ -309,9 +307,7 @@ class ScenarioRef:
 def check_scenario_ref(raw: Any, bundled: list[str], cli_name: str | None) -> ScenarioRef:
     """Validate the ``scenario`` field of a ``load`` message."""
     if not isinstance(raw, dict):
-        raise ProtocolError(
-            'scenario must be an object such as {"source": "bundled", "name": "report-example"}', "scenario"
-        )
+        raise ProtocolError('scenario must be an object such as {"source": "bundled", "name": "report-example"}', "scenario")
     source = raw.get("source")
     if source == "bundled":
         name = raw.get("name")
@@ -330,13 +326,9 @@ def check_scenario_ref(raw: Any, bundled: list[str], cli_name: str | None) -> Sc
         if not isinstance(text, str):
             raise ProtocolError("scenario.text must be the uploaded file's content", "scenario.text")
         if len(text.encode("utf-8", "surrogatepass")) > MAX_UPLOAD_BYTES:
-            raise ProtocolError(
-                f"the uploaded file is over the {MAX_UPLOAD_BYTES} byte limit", "scenario.text"
-            )
+            raise ProtocolError(f"the uploaded file is over the {MAX_UPLOAD_BYTES} byte limit", "scenario.text")
         return ScenarioRef("upload", upload_label(raw.get("name")), text)
-    raise ProtocolError(
-        f"scenario.source must be bundled, cli or upload, got {_show(source)}", "scenario.source"
-    )
+    raise ProtocolError(f"scenario.source must be bundled, cli or upload, got {_show(source)}", "scenario.source")
 
 
 def upload_label(raw: Any) -> str:

@@ -118,9 +118,7 @@ class GuardMiddleware:
         reason = None
         if self.allowed is not None and host not in self.allowed:
             reason = f"Host {host!r} is not this server; open it as http://{sorted(self.allowed)[0]}/"
-        elif origin is not None and (
-            scope["type"] == "websocket" or scope.get("method") not in ("GET", "HEAD")
-        ):
+        elif origin is not None and (scope["type"] == "websocket" or scope.get("method") not in ("GET", "HEAD")):
             if not origin_allowed(origin, host, self.allowed):
                 reason = f"Origin {origin!r} may not use this server"
         if reason is not None:
@@ -214,9 +212,7 @@ class Workbench:
         self.max_runs = max_runs
         self.idle_timeout = idle_timeout
         self.runs: set[Run] = set()
-        self.executor = ThreadPoolExecutor(
-            max_workers=max(2, os.cpu_count() or 2), thread_name_prefix="treeik-run"
-        )
+        self.executor = ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 2), thread_name_prefix="treeik-run")
         self._presets: dict[str, Any] | None = None
 
     def bundled(self) -> list[str]:
@@ -290,9 +286,7 @@ class Run:
             if self.ws.client_state == WebSocketState.CONNECTED:
                 await self.ws.send_text(text)
 
-    async def error(
-        self, message: str, request: str | None = None, field: str | None = None, **extra: Any
-    ) -> None:
+    async def error(self, message: str, request: str | None = None, field: str | None = None, **extra: Any) -> None:
         """Answer a bad message; the socket stays open."""
         msg: dict[str, Any] = {"type": "error", "message": message}
         if request is not None:
@@ -424,14 +418,11 @@ class Run:
     # ------------------------------------------------------------ handlers
     def _check_sizes(self, sc: Scenario, params: dict[str, Any], visible: int) -> None:
         if sc.dof > P.MAX_EDGES:
-            raise ProtocolError(
-                f"the scenario has {sc.dof} edges; the workbench runs at most {P.MAX_EDGES}", "scenario"
-            )
+            raise ProtocolError(f"the scenario has {sc.dof} edges; the workbench runs at most {P.MAX_EDGES}", "scenario")
         population = int(params.get("population", 500))
         if population * sc.dof > P.MAX_GENES:
             raise ProtocolError(
-                f"population {population} x {sc.dof} edges is over the {P.MAX_GENES} gene limit; "
-                "choose a smaller population",
+                f"population {population} x {sc.dof} edges is over the {P.MAX_GENES} gene limit; choose a smaller population",
                 "params.population",
             )
         if visible * sc.dof > P.MAX_FRAME_SEGMENTS:
@@ -499,9 +490,7 @@ class Run:
         self._need_engine()
         n = P.int_in(P.require(msg, "generations"), "generations", 1, P.MAX_GENERATIONS)
         if self.state != "idle":
-            raise ProtocolError(
-                f"the run is already evolving ({self.remaining} generations left); stop it first"
-            )
+            raise ProtocolError(f"the run is already evolving ({self.remaining} generations left); stop it first")
         self.state, self.remaining = "running", n
         self.resume_event.set()
         await self.send(self.state_msg())
@@ -582,9 +571,7 @@ class Run:
         engine = self._need_engine()
         g = P.int_in(P.require(msg, "generation"), "generation", 0, int(engine.generation))
         snap = self._find(g)
-        await self.send(
-            {"type": "replay", "generation": g, "individuals": snap.individuals(), "kept": self._kept()}
-        )
+        await self.send({"type": "replay", "generation": g, "individuals": snap.individuals(), "kept": self._kept()})
 
     def _find(self, g: int) -> Snapshot:
         with self.replay_lock:
@@ -592,9 +579,7 @@ class Run:
                 if snap.generation == g:
                     return snap
             first, last = (self.replay[0].generation, self.replay[-1].generation) if self.replay else (0, 0)
-        raise ProtocolError(
-            f"generation {g} is no longer kept for replay; kept: {first} to {last}", "generation"
-        )
+        raise ProtocolError(f"generation {g} is no longer kept for replay; kept: {first} to {last}", "generation")
 
     async def on_export(self, msg: dict[str, Any]) -> None:
         engine = self._need_engine()
@@ -625,9 +610,7 @@ class Run:
             else:
                 with self.replay_lock:
                     snap = self.replay[-1]
-            limbs = [
-                (snap.segments[i].tolist(), bool(snap.violations[i] == 0)) for i in range(len(snap.segments))
-            ]
+            limbs = [(snap.segments[i].tolist(), bool(snap.violations[i] == 0)) for i in range(len(snap.segments))]
             text = render.svg(
                 self.scenario,
                 limbs,
@@ -780,8 +763,7 @@ def create_app(
                 json.dumps(
                     {
                         "type": "error",
-                        "message": f"too many runs open (at most {bench.max_runs}); "
-                        "close another tab and reload",
+                        "message": f"too many runs open (at most {bench.max_runs}); close another tab and reload",
                     }
                 )
             )
