@@ -630,3 +630,23 @@ def test_cli_reports_a_port_in_use(capsys: pytest.CaptureFixture[str]) -> None:
         port = s.getsockname()[1]
         assert cli.main(["gui", "--no-browser", "--port", str(port)]) == 2
     assert "cannot listen" in capsys.readouterr().err
+
+
+def test_messages_during_a_streaming_run_never_race_the_engine(sock: Socket) -> None:
+    # every handler answers from cached figures while a worker thread steps the engine
+    sock.load("deep-tree", params={"population": 2000}, seed=1)
+    sock.send("evolve", generations=P.MAX_GENERATIONS)
+    sock.until("state", state="running")
+    for i in range(40):
+        sock.send("speed", generations_per_frame=1 + i % 3)
+        sock.send("export", what="config")
+        sock.send("replay", generation=0)
+    answers = {"state": 0, "export": 0, "replay": 0}
+    while sum(answers.values()) < 120:
+        msg = sock.recv()
+        assert msg["type"] != "error" or "no longer kept" in msg["message"], msg
+        if msg["type"] in answers:
+            answers[msg["type"]] += 1
+    assert answers == {"state": 40, "export": 40, "replay": 40}
+    sock.send("stop")
+    sock.until("state", state="idle")

@@ -14,6 +14,7 @@ import asyncio
 import csv
 import io
 import json
+import logging
 import math
 import os
 import re
@@ -44,6 +45,7 @@ from treeik.bundled import DEFAULT_SCENARIO, bundled_path, bundled_scenarios
 from treeik.gui import protocol as P
 from treeik.gui.protocol import ProtocolError
 
+log = logging.getLogger("treeik.gui")
 STATIC = Path(__file__).with_name("static")
 #: Shortest time between two frames of a streaming run (at most ~30 frames a second).
 FRAME_INTERVAL = 1.0 / 30.0
@@ -179,6 +181,7 @@ class Snapshot:
     """The drawn individuals of one generation, kept for replay."""
 
     generation: int
+    evaluations: int
     segments: np.ndarray  # (k, E, 4) float32
     scores: np.ndarray  # (k,)
     violations: np.ndarray  # (k,)
@@ -261,6 +264,11 @@ class Run:
         self.state = "idle"  # idle | running | paused
         self.remaining = 0
         self.task: asyncio.Task[None] | None = None
+        # the engine's fixed and latest figures, read under the engine lock and cached here, so that
+        # no message handler touches the engine while a worker thread steps it
+        self.config: dict[str, Any] = {}
+        self.seed = 0
+        self.generation = 0
         self.end_reason: str | None = None
         self.resume_event = asyncio.Event()
         self.last_activity = time.monotonic()
@@ -331,6 +339,11 @@ class Run:
             await self.error(str(e), kind, "scenario", line=e.line)
         except TreeikError as e:
             await self.error(str(e), kind, getattr(e, "field", None))
+        except (WebSocketDisconnect, asyncio.CancelledError):
+            raise
+        except Exception as e:  # a bug must not kill the socket: report it and carry on
+            log.exception("treeik gui: %s message failed", kind)
+            await self.error(f"internal error while handling {kind}: {type(e).__name__}: {e}", kind)
 
     async def close(self) -> None:
         """Free the run: stop evolving (the current chunk finishes in its thread) and drop the engine."""
@@ -358,6 +371,7 @@ class Run:
         pop = engine.population
         snap = Snapshot(
             int(engine.generation),
+            int(engine.evaluations),
             segs,
             np.asarray(pop.scores[:k], dtype=np.float64).copy(),
             np.asarray(pop.violations[:k]).copy(),
@@ -389,7 +403,7 @@ class Run:
             "generations_per_frame": self.generations_per_frame,
         }
         if self.engine is not None:
-            msg["generation"] = int(self.engine.generation)
+            msg["generation"] = self.generation
         if reason is not None:
             msg["reason"] = reason
         return msg
@@ -402,11 +416,12 @@ class Run:
 
     async def send_frame(self, stats: list[Any], snap: Snapshot) -> None:
         """Stream the statistics since the last frame and the top individuals."""
+        self.generation = snap.generation
         await self.send(
             {
                 "type": "frame",
                 "generation": snap.generation,
-                "evaluations": int(self.engine.evaluations) if self.engine is not None else 0,
+                "evaluations": snap.evaluations,
                 "stats": [stats_dict(s) for s in stats],
                 "individuals": snap.individuals(),
                 "kept": self._kept(),
@@ -456,18 +471,20 @@ class Run:
         with self.replay_lock:
             self.replay = deque(maxlen=keep)
         snap = await self.in_worker(self._snapshot, engine)
+        history = await self.in_worker(lambda: list(engine.history))
+        self.config, self.seed = engine_config(engine), int(engine.seed)  # fixed for the run: read once
         self.state, self.remaining = "idle", 0
         await self.send(
             {
                 "type": "loaded",
                 "scenario": scenario_summary(scenario, ref),
-                "config": engine_config(engine),
-                "seed": str(int(engine.seed)),
+                "config": self.config,
+                "seed": str(self.seed),
                 "visible": visible,
                 "replay_generations": keep,
             }
         )
-        await self.send_frame(list(engine.history), snap)
+        await self.send_frame(history, snap)
 
     async def on_load(self, msg: dict[str, Any]) -> None:
         ref = P.check_scenario_ref(P.require(msg, "scenario"), self.bench.bundled(), self.bench.cli_name)
@@ -518,8 +535,13 @@ class Run:
             self.state, self.remaining = "idle", 0
             await self.error(str(e), "evolve")
             await self.send(self.state_msg("failed"))
-        except (WebSocketDisconnect, RuntimeError):
+        except WebSocketDisconnect:
             self.state, self.remaining = "idle", 0
+        except Exception as e:  # a bug must not end the run silently
+            log.exception("treeik gui: evolution failed")
+            self.state, self.remaining = "idle", 0
+            await self.error(f"internal error while evolving: {type(e).__name__}: {e}", "evolve")
+            await self.send(self.state_msg("failed"))
 
     async def halt(self) -> bool:
         """Stop a streaming evolution (after its current chunk); True when one was stopped."""
@@ -568,8 +590,8 @@ class Run:
         await self.send(self.state_msg("speed"))
 
     async def on_replay(self, msg: dict[str, Any]) -> None:
-        engine = self._need_engine()
-        g = P.int_in(P.require(msg, "generation"), "generation", 0, int(engine.generation))
+        self._need_engine()
+        g = P.int_in(P.require(msg, "generation"), "generation", 0, self.generation)
         snap = self._find(g)
         await self.send({"type": "replay", "generation": g, "individuals": snap.individuals(), "kept": self._kept()})
 
@@ -598,7 +620,7 @@ class Run:
             filename, mime, text = f"{stem}-statistics.csv", "text/csv", buf.getvalue()
         elif what == "statistics-json":
             rows = await self.in_worker(lambda: [stats_dict(s) for s in engine.history])
-            doc = {"scenario": self.ref.name, "config": engine_config(engine), "statistics": rows}
+            doc = {"scenario": self.ref.name, "config": self.config, "statistics": rows}
             filename, mime, text = (
                 f"{stem}-statistics.json",
                 "application/json",
@@ -606,7 +628,7 @@ class Run:
             )
         elif what == "board-svg":
             if "generation" in msg:
-                snap = self._find(P.int_in(msg["generation"], "generation", 0, int(engine.generation)))
+                snap = self._find(P.int_in(msg["generation"], "generation", 0, self.generation))
             else:
                 with self.replay_lock:
                     snap = self.replay[-1]
@@ -615,7 +637,7 @@ class Run:
                 self.scenario,
                 limbs,
                 title=f"{self.ref.name}, generation {snap.generation}",
-                walls=bool(engine.config.get("walls", True)),
+                walls=bool(self.config.get("walls", True)),
             )
             filename, mime = f"{stem}-generation-{snap.generation}.svg", "image/svg+xml"
         elif what == "solution":
@@ -640,8 +662,8 @@ class Run:
             "treeik": "gui-config",
             "version": 1,
             "scenario": scenario,
-            "params": engine_config(self.engine),
-            "seed": str(int(self.engine.seed)),
+            "params": dict(self.config),
+            "seed": str(self.seed),
             "visible": self.visible,
             "generations_per_frame": self.generations_per_frame,
         }
