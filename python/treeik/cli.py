@@ -321,9 +321,11 @@ def build_parser() -> argparse.ArgumentParser:
     so.set_defaults(func=cmd_solve)
 
     from treeik import bench, generate
+    from treeik.gui import add_parser as add_gui_parser
 
     generate.add_parser(sub)
     bench.add_parser(sub)
+    add_gui_parser(sub)
     return p
 
 
