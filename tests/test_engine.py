@@ -590,3 +590,34 @@ def test_unreachable_is_never_solved(preset: str) -> None:
     # The file's documented bound: every pose scores at least 3.570307 (linear).
     assert sc.evaluate(bf.angles).score >= 3.570307
     assert e.solution()["max_distance"] > 1e-6
+
+
+# Regressions found in review: restarts keep the best feasible, type errors name their field.
+
+
+def test_fast_restart_keeps_the_best_feasible() -> None:
+    text, _ = generate("chain", 20, obstacles=40, seed=0, limits=90.0)
+    e = Engine(Scenario.parse(text, name="chain20"), seed=2)
+    best = None
+    for _ in range(60):
+        e.step()
+        s = e.history[-1].best_feasible_score
+        if best is not None:
+            assert s is not None and s <= best, (e.generation, best, s)
+        best = s
+
+@pytest.mark.parametrize("kw, field", [
+    ({"population": -5}, "population"), ({"threads": -1}, "threads"),
+    ({"tournament": 2**70}, "tournament"), ({"generations_per_level": 2**33}, "generations_per_level"),
+    ({"walls": "yes"}, "walls"), ({"crossover_paths": "L"}, "crossover_paths"),
+    ({"seed": -1}, "seed"), ({"bogus": 1}, "bogus")])
+def test_wrong_type_names_the_field(kw: dict, field: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        Engine(load_scenario("report-example"), preset="seed", **kw)
+    assert str(info.value).startswith(f"{field}:")
+    assert getattr(info.value, "field", None) == field
+
+@pytest.mark.parametrize("kw", [{"generations_per_level": True}, {"mutation_chance": True}, {"direct_inheritance": True}])
+def test_booleans_are_not_numbers(kw: dict) -> None:
+    with pytest.raises(ConfigError):
+        Engine(load_scenario("report-example"), **{"preset": "seed", "population": 40, "tournament": 5, **kw})

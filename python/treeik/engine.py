@@ -37,6 +37,36 @@ PARAMETERS = (
 )
 
 
+_INTS = {"population": 2**32, "generations_per_level": 2**32, "tournament": 2**32, "threads": 2**32}
+_FLOATS = ("infeasible_share", "mutation_chance", "mutation_angle", "direct_inheritance")
+_NAMES = ("mutation", "crossover", "objective", "selection")
+
+
+def _config_error(field: str, message: str) -> _core.ConfigError:
+    err = _core.ConfigError(f"{field}: {message}")
+    err.field = field  # type: ignore[attr-defined]
+    return err
+
+
+def _check_type(name: str, value: Any) -> None:
+    """Refuse a value of the wrong type, naming the parameter (booleans are not numbers)."""
+    if name in _INTS:
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < _INTS[name]:
+            raise _config_error(name, f"must be a non-negative integer, got {value!r}")
+    elif name in _FLOATS:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise _config_error(name, f"must be a number, got {value!r}")
+    elif name in _NAMES:
+        if not isinstance(value, str):
+            raise _config_error(name, f"must be a name, got {value!r}")
+    elif name == "walls":
+        if not isinstance(value, bool):
+            raise _config_error(name, f"must be true or false, got {value!r}")
+    elif name == "crossover_paths":
+        if isinstance(value, str) or not isinstance(value, (list, tuple)) or not all(isinstance(p, str) for p in value):
+            raise _config_error(name, f"must be a list of subtree paths such as ['L', 'R'], got {value!r}")
+
+
 class Engine:
     """A seeded evolutionary run on one scenario; ``step()`` advances it.
 
@@ -48,15 +78,18 @@ class Engine:
     def __init__(self, scenario: Scenario, *, preset: str = "fast", seed: int | None = None, **params: Any):
         unknown = sorted(set(params) - set(PARAMETERS))
         if unknown:
-            raise _core.ConfigError(
-                f"{unknown[0]}: unknown parameter; valid ones: preset, seed, {', '.join(PARAMETERS)}"
-            )
+            raise _config_error(unknown[0], f"unknown parameter; valid ones: preset, seed, {', '.join(PARAMETERS)}")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64):
-            raise _core.ConfigError(f"seed: must be an integer in [0, 2**64), got {seed!r}")
+            raise _config_error("seed", f"must be an integer in [0, 2**64), got {seed!r}")
+        if not isinstance(preset, str):
+            raise _config_error("preset", f"must be a preset name, got {preset!r}")
+        for name, value in params.items():
+            if value is not None:
+                _check_type(name, value)
         try:
             self._core = _core.Engine(scenario, preset=preset, seed=seed, **params)
-        except (TypeError, OverflowError) as e:
-            raise _core.ConfigError(f"invalid parameter value: {e}") from None
+        except (TypeError, OverflowError) as e:  # _check_type should have caught these
+            raise _config_error("parameters", f"invalid value: {e}") from None
 
     @classmethod
     def _wrap(cls, core: _core.Engine) -> Engine:

@@ -94,7 +94,7 @@ pub fn step(engine: &mut Engine) {
     } else {
         state.stagnant += 1;
     }
-    if state.stagnant >= STAGNATION_LIMIT && !engine.solved(0.0) {
+    if state.stagnant >= STAGNATION_LIMIT && !engine.solved(EXACT) {
         restart(engine, state.restarts);
         state.restarts += 1;
         state.stagnant = 0;
@@ -153,7 +153,7 @@ fn polish_population(engine: &mut Engine) {
     engine.population.sort_by(|a, b| a.cmp_score(b));
 }
 
-/// Keep the best individual; redraw everyone else.
+/// Keep the best individual and the best feasible one; redraw everyone else.
 fn restart(engine: &mut Engine, restarts: u32) {
     let seed = engine.seed;
     let tag = engine.generation;
@@ -178,7 +178,16 @@ fn restart(engine: &mut Engine, restarts: u32) {
             .collect()
     });
     engine.evaluations += fresh.len() as u64;
+    let best_feasible = engine.best_feasible().cloned();
     engine.population.truncate(1);
+    let mut fresh = fresh;
+    if let Some(bf) = best_feasible {
+        if !engine.population[0].feasible() {
+            // The lowest score may be infeasible: the best feasible must survive too.
+            fresh.pop();
+            engine.population.push(bf);
+        }
+    }
     engine.population.extend(fresh);
     engine.population.sort_by(|a, b| a.cmp_score(b));
 }
