@@ -32,7 +32,7 @@ class Outcome:
     solved: bool
     seconds: float  # to success, else the whole run
     evaluations: int  # to success, else the whole run
-    best_score: float | None  # linear score of the best feasible pose found, None if none was feasible
+    best_score: float | None  # squared score of the best feasible pose found, None if none was feasible
     best_max_distance: float | None  # its largest leaf distance
     note: str = ""
 
@@ -106,7 +106,7 @@ class PenalisedObjective:
         """The run's outcome so far."""
         best_score = best_max = None
         if self.best_angles is not None:
-            ev = self.scenario.evaluate(self.best_angles.tolist(), objective="linear")
+            ev = self.scenario.evaluate(self.best_angles.tolist(), objective="squared")
             best_score, best_max = float(ev.score), float(ev.max_distance)
         if self.solved_at is not None:
             return Outcome(True, self.solved_at[0], self.solved_at[1], best_score, best_max, note)

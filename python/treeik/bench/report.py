@@ -166,7 +166,8 @@ def markdown(
         out += [
             "### Scenarios with no exact pose",
             "",
-            "The linear score (sum of leaf distances; the baselines minimise the squared one) of the best "
+            "The squared score (sum of squared leaf distances: what `fast`, CMA-ES and DE minimise; "
+            "`seed` minimises the linear one) of the best "
             "feasible pose at the end of the budget (lower is better); for "
             "generated scenarios the last column is the median score of the generator's pose from before the "
             "targets were moved (feasible, an upper bound of the optimum).",

@@ -79,7 +79,7 @@ def engine_solver(preset: str, factory: Callable[..., Any] | None = None) -> Sol
         note = f"{engine.generation} generations"
         if best is not None:
             try:
-                ev = scenario.evaluate([float(a) for a in best.angles], objective="linear")
+                ev = scenario.evaluate([float(a) for a in best.angles], objective="squared")
             except TreeikError as e:
                 note += f"; best feasible pose refused: {e}"
                 solved = False

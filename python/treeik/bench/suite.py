@@ -37,7 +37,7 @@ class Case:
         )
 
     def scenario(self, seed: int) -> tuple[Scenario, float | None]:
-        """The scenario of run ``seed`` and the linear score of its known reference pose (if any)."""
+        """The scenario of run ``seed`` and the squared score of its known reference pose (if any)."""
         if self.bundled is not None:
             return Scenario.load(bundled_path(self.bundled)), (0.0 if self.solvable else None)
         from treeik.generate import generate
@@ -45,7 +45,12 @@ class Case:
         g = dict(self.generator)
         mode, size = g.pop("mode"), g.pop("size")
         text, doc = generate(mode, size, seed=seed, scenario_name=self.name, **g)
-        return Scenario.parse(text, name=self.name), (None if doc is None else float(doc["score"]))
+        sc = Scenario.parse(text, name=self.name)
+        if doc is None:
+            return sc, None
+        from treeik.solution import parse_solution
+
+        return sc, float(sc.evaluate(parse_solution(doc, sc), objective="squared").score)
 
 
 def _budget(edges: int) -> int:
