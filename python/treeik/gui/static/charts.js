@@ -48,7 +48,7 @@ export class Charts {
     );
     const divLayout = baseLayout(this.revision);
     divLayout.yaxis = { title: { text: "originality" }, range: [0, 1.05], gridcolor: "#eef1f5", tickformat: ".0%" };
-    divLayout.yaxis2 = { title: { text: "diversity (°)" }, overlaying: "y", side: "right", rangemode: "tozero", showgrid: false };
+    divLayout.yaxis2 = { title: { text: "diversity (circular spread, 0..1)" }, overlaying: "y", side: "right", rangemode: "tozero", showgrid: false };
     const div2 = line("diversity", "#9467bd");
     div2.yaxis = "y2";
     this.plotly.react(this.diversityDiv, [line("originality", "#ff7f0e"), div2], divLayout, this.config);

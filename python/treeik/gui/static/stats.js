@@ -12,7 +12,7 @@ const FIGURES = {
   var_score: { better: -1, fmt: num },
   var_violations: { better: -1, fmt: num },
   originality: { better: +1, fmt: (v) => (100 * v).toFixed(1) + " %" },
-  diversity: { better: +1, fmt: (v) => num(v) + "°" },
+  diversity: { better: +1, fmt: (v) => num(v) },
   evaluations: { better: 0, fmt: (v) => Number(v).toLocaleString("en-US") },
 };
 
