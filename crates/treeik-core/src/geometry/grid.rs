@@ -88,9 +88,15 @@ impl ObstacleIndex {
                 }
                 let tick = scratch.tick;
                 let (cx0, cy0, cx1, cy1) = g.cell_range(edge, self.epsilon);
+                // A slanted edge whose box spans several cells in both directions
+                // passes through only some of them: skip the others.
+                let slanted = cx1 > cx0 && cy1 > cy0;
                 let mut count = 0;
                 for cy in cy0..=cy1 {
                     for cx in cx0..=cx1 {
+                        if slanted && !g.cell_touches(cx, cy, edge, self.epsilon) {
+                            continue;
+                        }
                         let c = cy * g.nx + cx;
                         let range = g.cell_start[c] as usize..g.cell_start[c + 1] as usize;
                         for &o in &g.items[range] {
