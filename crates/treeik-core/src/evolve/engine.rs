@@ -434,11 +434,33 @@ impl Engine {
                 cp.population.len()
             )));
         }
-        if cp.history.len() as u64 != cp.generation + 1 {
+        if cp.generation.checked_add(1) != Some(cp.history.len() as u64) {
             return Err(bad(format!(
                 "history has {} entries for generation {}",
                 cp.history.len(),
                 cp.generation
+            )));
+        }
+        if !(cp.seconds.is_finite() && cp.seconds >= 0.0) {
+            return Err(bad(format!(
+                "seconds must be a non-negative number, got {}",
+                cp.seconds
+            )));
+        }
+        // Far beyond any real run, and still exact in a JSON reader's doubles;
+        // refusing more keeps the counters from overflowing as the run continues.
+        const MAX_COUNT: u64 = 1 << 53;
+        if cp.generation > MAX_COUNT || cp.evaluations > MAX_COUNT {
+            return Err(bad(format!(
+                "generation {} or evaluations {} beyond {MAX_COUNT}",
+                cp.generation, cp.evaluations
+            )));
+        }
+        if cp.evaluations < cp.population.len() as u64 {
+            return Err(bad(format!(
+                "{} evaluations cannot have made {} individuals",
+                cp.evaluations,
+                cp.population.len()
             )));
         }
         for (k, angles) in cp.population.iter().enumerate() {

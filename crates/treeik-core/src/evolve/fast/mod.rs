@@ -82,11 +82,11 @@ pub fn step(engine: &mut Engine) {
         state.best_score = best;
         state.stagnant = 0;
     } else {
-        state.stagnant += 1;
+        state.stagnant = state.stagnant.saturating_add(1);
     }
     if state.stagnant >= STAGNATION_LIMIT && !engine.solved(0.0) {
         restart(engine, state.restarts);
-        state.restarts += 1;
+        state.restarts = state.restarts.wrapping_add(1);
         state.stagnant = 0;
     }
     engine.fast = Some(state);
