@@ -132,11 +132,15 @@ class Engine:
 
     def solved(self, target_distance: float = 1e-6) -> bool:
         """Whether the best feasible individual has every leaf within ``target_distance``."""
+        if isinstance(target_distance, bool) or not isinstance(target_distance, (int, float)):
+            raise _core.ConfigError(f"target_distance: must be a number, got {target_distance!r}")
         return self._core.solved(target_distance)
 
     def segments(self, k: int) -> np.ndarray:
         """Edge segments ``(k, edges, 4)`` of the ``k`` best individuals, for drawing."""
-        return self._core.segments(k)
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise _core.ConfigError(f"k: must be a non-negative integer, got {k!r}")
+        return self._core.segments(min(k, len(self._core.population)))
 
     def solution(self, scenario_name: str | None = None) -> dict[str, Any]:
         """The solution JSON (a dict) of the best feasible individual, else the best."""

@@ -70,18 +70,43 @@ const TOKENS: [&str; 24] = [
 /// One way of damaging a file.
 #[derive(Debug, Clone)]
 enum Mutation {
-    FlipByte { at: usize, bit: u8 },
-    SetByte { at: usize, byte: u8 },
-    DeleteLine { at: usize },
-    DuplicateLine { at: usize },
-    SwapLines { a: usize, b: usize },
-    InsertToken { line: usize, token: usize },
-    ReplaceToken { line: usize, field: usize, token: usize },
-    LongPath { line: usize, len: usize },
+    FlipByte {
+        at: usize,
+        bit: u8,
+    },
+    SetByte {
+        at: usize,
+        byte: u8,
+    },
+    DeleteLine {
+        at: usize,
+    },
+    DuplicateLine {
+        at: usize,
+    },
+    SwapLines {
+        a: usize,
+        b: usize,
+    },
+    InsertToken {
+        line: usize,
+        token: usize,
+    },
+    ReplaceToken {
+        line: usize,
+        field: usize,
+        token: usize,
+    },
+    LongPath {
+        line: usize,
+        len: usize,
+    },
     CrLf,
     Bom,
     Tabs,
-    Truncate { at: usize },
+    Truncate {
+        at: usize,
+    },
 }
 
 fn mutation() -> impl Strategy<Value = Mutation> {
@@ -93,9 +118,8 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Mutation::SwapLines { a, b }),
         (any::<usize>(), 0..TOKENS.len())
             .prop_map(|(line, token)| Mutation::InsertToken { line, token }),
-        (any::<usize>(), 0usize..5, 0..TOKENS.len()).prop_map(|(line, field, token)| {
-            Mutation::ReplaceToken { line, field, token }
-        }),
+        (any::<usize>(), 0usize..5, 0..TOKENS.len())
+            .prop_map(|(line, field, token)| { Mutation::ReplaceToken { line, field, token } }),
         (any::<usize>(), 1usize..5000).prop_map(|(line, len)| Mutation::LongPath { line, len }),
         Just(Mutation::CrLf),
         Just(Mutation::Bom),
@@ -221,7 +245,9 @@ fn exercise(sc: Scenario, seed: u64) {
     let sc = Arc::new(sc);
     let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
     let pose: Vec<f64> = sc.tree.edges().iter().map(|e| e.min).collect();
-    let eval = ev.try_evaluate(&pose).expect("the min angles are a valid pose");
+    let eval = ev
+        .try_evaluate(&pose)
+        .expect("the min angles are a valid pose");
     assert_eq!(eval.leaf_distances.len(), sc.targets.len());
     if sc.dof() <= 128 && sc.obstacles.len() <= 128 {
         for preset in [Preset::Seed, Preset::Fast] {

@@ -1,6 +1,6 @@
 //! `Engine`, `Statistics`, `Population` and `Individual` as Python sees them.
 
-use crate::errors::{to_py, IntoPy};
+use crate::errors::{guard, to_py, IntoPy};
 use crate::scenario::Scenario;
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::prelude::*;
@@ -217,6 +217,11 @@ pub struct Engine {
     scenario: Py<Scenario>,
 }
 
+/// [`guard`] for a closure returning a core `Result` (kept for the caller to map).
+fn guard_core<T>(f: impl FnOnce() -> core::Result<T>) -> PyResult<core::Result<T>> {
+    guard(|| Ok(f()))
+}
+
 fn random_seed() -> u64 {
     use std::hash::{BuildHasher, Hasher};
     let mut h = std::collections::hash_map::RandomState::new().build_hasher();
@@ -302,7 +307,7 @@ impl Engine {
         }
         let seed = seed.unwrap_or_else(random_seed);
         let sc = scenario.get().inner.clone();
-        let inner = py.detach(|| core::Engine::new(sc, c, seed)).py_err()?;
+        let inner = guard(|| py.detach(|| core::Engine::new(sc, c, seed)).py_err())?;
         Ok(Engine { inner, scenario })
     }
 
@@ -312,7 +317,7 @@ impl Engine {
         let mut out = Vec::with_capacity(n.min(1 << 16) as usize);
         for _ in 0..n {
             let inner = &mut self.inner;
-            let st = py.detach(|| inner.step());
+            let st = guard(|| Ok(py.detach(|| inner.step())))?;
             out.push(Statistics::from(&st));
             py.check_signals()?;
         }
@@ -393,28 +398,13 @@ impl Engine {
         self.inner.solved(target_distance)
     }
     /// Edge segments `(k, edges, 4)` of the `k` best individuals (population order).
-    fn segments<'py>(&self, py: Python<'py>, k: usize) -> Bound<'py, PyArray3<f64>> {
-        let ev = self.inner.evaluator();
-        let pop = self.inner.population();
-        let k = k.min(pop.len());
-        let n = self.inner.scenario().dof();
-        let mut buf = ev.buffer();
-        let mut flat = Vec::with_capacity(k * n * 4);
-        for ind in &pop[..k] {
-            ev.evaluate(&ind.angles, &mut buf);
-            for i in 0..n {
-                let s = ev.edge_segment(&buf, i);
-                flat.extend_from_slice(&[s.a.x, s.a.y, s.b.x, s.b.y]);
-            }
-        }
-        PyArray1::from_vec(py, flat)
-            .reshape([k, n, 4])
-            .expect("shape fits")
+    fn segments<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        guard(|| Ok(self.segments_of(py, k)))
     }
-    /// The run as checkpoint JSON text.
-    fn checkpoint_json(&self, py: Python<'_>) -> String {
+    /// The checkpoint JSON text of the run.
+    fn checkpoint_json(&self, py: Python<'_>) -> PyResult<String> {
         let inner = &self.inner;
-        py.detach(|| inner.checkpoint().to_json())
+        guard(|| Ok(py.detach(|| inner.checkpoint().to_json())))
     }
     /// Continue a run from checkpoint JSON text.
     #[staticmethod]
@@ -426,33 +416,35 @@ impl Engine {
         source: &str,
     ) -> PyResult<Engine> {
         let sc = scenario.get().inner.clone();
-        let inner = py
-            .detach(|| {
+        let inner = guard_core(|| {
+            py.detach(|| {
                 core::Checkpoint::from_json(text, source)
                     .and_then(|cp| core::Engine::from_checkpoint(sc, cp))
             })
-            .map_err(|e| match e {
-                core::Error::Document { message, .. } => to_py(core::Error::Document {
-                    source: source.into(),
-                    message,
-                }),
-                other => to_py(other),
-            })?;
+        })?
+        .map_err(|e| match e {
+            core::Error::Document { message, .. } => to_py(core::Error::Document {
+                source: source.into(),
+                message,
+            }),
+            other => to_py(other),
+        })?;
         Ok(Engine { inner, scenario })
     }
     /// Continue a run from checkpoint JSON text on the scenario stored inside it.
     #[staticmethod]
     #[pyo3(signature = (text, source = "checkpoint"))]
     fn resume_json(py: Python<'_>, text: &str, source: &str) -> PyResult<Engine> {
-        let inner = py
-            .detach(|| core::Checkpoint::from_json(text, source).and_then(core::Engine::resume))
-            .map_err(|e| match e {
-                core::Error::Document { message, .. } => to_py(core::Error::Document {
-                    source: source.into(),
-                    message,
-                }),
-                other => to_py(other),
-            })?;
+        let inner = guard_core(|| {
+            py.detach(|| core::Checkpoint::from_json(text, source).and_then(core::Engine::resume))
+        })?
+        .map_err(|e| match e {
+            core::Error::Document { message, .. } => to_py(core::Error::Document {
+                source: source.into(),
+                message,
+            }),
+            other => to_py(other),
+        })?;
         let scenario = Py::new(
             py,
             Scenario {
@@ -469,6 +461,28 @@ impl Engine {
             self.inner.seed(),
             self.inner.generation()
         )
+    }
+}
+
+impl Engine {
+    /// Edge segments `(k, edges, 4)` of the `k` best individuals.
+    fn segments_of<'py>(&self, py: Python<'py>, k: usize) -> Bound<'py, PyArray3<f64>> {
+        let ev = self.inner.evaluator();
+        let pop = self.inner.population();
+        let k = k.min(pop.len());
+        let n = self.inner.scenario().dof();
+        let mut buf = ev.buffer();
+        let mut flat = Vec::with_capacity(k * n * 4);
+        for ind in &pop[..k] {
+            ev.evaluate(&ind.angles, &mut buf);
+            for i in 0..n {
+                let s = ev.edge_segment(&buf, i);
+                flat.extend_from_slice(&[s.a.x, s.a.y, s.b.x, s.b.y]);
+            }
+        }
+        PyArray1::from_vec(py, flat)
+            .reshape([k, n, 4])
+            .expect("shape fits")
     }
 }
 

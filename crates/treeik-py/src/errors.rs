@@ -108,3 +108,30 @@ impl<T> IntoPy<T> for Result<T, Error> {
         self.map_err(to_py)
     }
 }
+
+/// Run `f`, turning a panic into a `TreeikError`. A panic is a bug, never the
+/// expected answer to any input; PyO3 would raise `PanicException`, which is not
+/// an `Exception` and so escapes every `except TreeikError` (the CLI's included)
+/// as a crash with a traceback.
+pub fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(TreeikError::new_err(format!(
+                "internal error (a bug in treeik, please report it): {what}"
+            )))
+        }
+    }
+}
+
+/// Panics with `message` inside [`guard`]: lets the test suite check that a
+/// Rust panic reaches Python as a `TreeikError`, not as a crash.
+#[pyfunction]
+pub fn _panic_for_tests(message: &str) -> PyResult<()> {
+    guard(|| panic!("{message}"))
+}

@@ -12,6 +12,7 @@ mod scenario;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
+    m.add_function(wrap_pyfunction!(errors::_panic_for_tests, m)?)?;
     m.add_class::<scenario::Scenario>()?;
     m.add_class::<scenario::Edge>()?;
     m.add_class::<scenario::Evaluation>()?;

@@ -1,6 +1,6 @@
 //! `Scenario`, `Edge` and `Evaluation` as Python sees them.
 
-use crate::errors::IntoPy;
+use crate::errors::{guard, IntoPy};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -133,7 +133,11 @@ impl Evaluation {
 /// Angles from a mapping path -> angle or a sequence / 1-D array in depth-first order.
 pub fn angles_from(sc: &core::Scenario, angles: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     if let Ok(map) = angles.cast::<PyDict>() {
-        let map: HashMap<String, f64> = map.extract()?;
+        let map: HashMap<String, f64> = map.extract().map_err(|_| {
+            crate::errors::PoseError::new_err(
+                "a mapping of angles must map edge paths (str) to degrees (numbers)",
+            )
+        })?;
         let mut out = vec![f64::NAN; sc.dof()];
         for (path, a) in &map {
             let i = sc.tree.find(path).ok_or_else(|| {
@@ -155,6 +159,34 @@ pub fn angles_from(sc: &core::Scenario, angles: &Bound<'_, PyAny>) -> PyResult<V
         )
     })?;
     Ok(v)
+}
+
+/// A `(population, edges)` float array from an array or nested sequence of
+/// numbers; anything else is a `PoseError`, not a `TypeError`.
+fn pose_array<'py>(
+    py: Python<'py>,
+    angles: &Bound<'py, PyAny>,
+) -> PyResult<PyReadonlyArray2<'py, f64>> {
+    if let Ok(a) = angles.extract::<PyReadonlyArray2<'py, f64>>() {
+        return Ok(a);
+    }
+    let bad = || {
+        crate::errors::PoseError::new_err(
+            "angles must be a 2-D array (population, edges) of numbers",
+        )
+    };
+    let arr = py
+        .import("numpy")?
+        .call_method1("asarray", (angles, "float64"))
+        .map_err(|_| bad())?;
+    let ndim: usize = arr.getattr("ndim")?.extract()?;
+    if ndim != 2 {
+        return Err(crate::errors::PoseError::new_err(format!(
+            "angles must be a 2-D array (population, edges), got {ndim} dimension(s)"
+        )));
+    }
+    arr.extract::<PyReadonlyArray2<'py, f64>>()
+        .map_err(|_| bad())
 }
 
 pub fn evaluation_from(ev: &core::Evaluator, e: &core::Evaluation) -> Evaluation {
@@ -188,7 +220,7 @@ impl Scenario {
     /// Read and parse a scenario file. Raises `ScenarioError` (with `file`, `line`).
     #[staticmethod]
     fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Scenario> {
-        let sc = py.detach(|| core::Scenario::load(&path)).py_err()?;
+        let sc = guard(|| py.detach(|| core::Scenario::load(&path)).py_err())?;
         Ok(Scenario {
             inner: Arc::new(sc),
         })
@@ -200,13 +232,19 @@ impl Scenario {
     fn parse(py: Python<'_>, text: &Bound<'_, PyAny>, name: &str) -> PyResult<Scenario> {
         let bytes: Vec<u8> = if let Ok(s) = text.extract::<String>() {
             s.into_bytes()
+        } else if let Ok(b) = text.extract::<Vec<u8>>() {
+            b
         } else {
-            text.extract::<Vec<u8>>()?
+            return Err(crate::errors::ScenarioError::new_err(format!(
+                "{name}: scenario text must be str or bytes, not {}",
+                text.get_type().name()?
+            )));
         };
         let name = name.to_string();
-        let sc = py
-            .detach(|| core::scenario::parse_bytes(&bytes, &name, &core::Limits::DEFAULT))
-            .map_err(|e| crate::errors::to_py(e.into()))?;
+        let sc = guard(|| {
+            py.detach(|| core::scenario::parse_bytes(&bytes, &name, &core::Limits::DEFAULT))
+                .map_err(|e| crate::errors::to_py(e.into()))
+        })?;
         Ok(Scenario {
             inner: Arc::new(sc),
         })
@@ -340,8 +378,10 @@ impl Scenario {
         let a = angles_from(&self.inner, angles)?;
         let obj = core::Objective::from_name(objective).py_err()?;
         let ev = core::Evaluator::new(self.inner.clone(), obj, walls);
-        let e = angles.py().detach(|| ev.try_evaluate(&a)).py_err()?;
-        Ok(evaluation_from(&ev, &e))
+        guard(|| {
+            let e = angles.py().detach(|| ev.try_evaluate(&a)).py_err()?;
+            Ok(evaluation_from(&ev, &e))
+        })
     }
 
     /// Evaluate a `(population, edges)` array; returns `(scores, violations)` arrays.
@@ -349,11 +389,12 @@ impl Scenario {
     fn evaluate_many<'py>(
         &self,
         py: Python<'py>,
-        angles: PyReadonlyArray2<'py, f64>,
+        angles: &Bound<'py, PyAny>,
         objective: &str,
         walls: bool,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let obj = core::Objective::from_name(objective).py_err()?;
+        let angles = pose_array(py, angles)?;
         let shape = angles.shape().to_vec();
         if shape[1] != self.inner.dof() {
             return Err(crate::errors::to_py(core::Error::AngleCount {
@@ -368,8 +409,10 @@ impl Scenario {
         let ev = core::Evaluator::new(self.inner.clone(), obj, walls);
         let mut scores = vec![0.0; shape[0]];
         let mut viol = vec![0u32; shape[0]];
-        py.detach(|| ev.evaluate_many(&flat, &mut scores, &mut viol))
-            .py_err()?;
+        guard(|| {
+            py.detach(|| ev.evaluate_many(&flat, &mut scores, &mut viol))
+                .py_err()
+        })?;
         PyTuple::new(
             py,
             [
