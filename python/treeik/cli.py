@@ -347,6 +347,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return EXIT_OK
+    except OSError as e:  # an output (or input) file that cannot be written or read
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"treeik: {where}{e.strerror or e}", file=sys.stderr)
+        return EXIT_INPUT
 
 
 if __name__ == "__main__":
