@@ -13,10 +13,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import treeik
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-import treeik
 from treeik import DocumentError, Engine, Scenario, ScenarioError, TreeikError
 from treeik.solution import parse_solution, read_solution
 

@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-
 import treeik
 from treeik import ConfigError, DocumentError, Engine, PoseError, Scenario, ScenarioError, TreeikError, _core
 from treeik._atomic import write_atomic
@@ -268,13 +267,44 @@ def test_sigkill_while_checkpointing_never_leaves_a_broken_file(tmp_path: Path) 
     scenario = treeik.bundled_path("deep-tree")
     seen = -1
     for delay in (0.05, 0.2, 0.45):
-        args = ["run", scenario, "--generations", "100000", "--checkpoint", ck, "--checkpoint-every", "1",
-                "--stats", stats, "--preset", "seed", "--population", "200", "--seed", "9"]
+        args = [
+            "run",
+            scenario,
+            "--generations",
+            "100000",
+            "--checkpoint",
+            ck,
+            "--checkpoint-every",
+            "1",
+            "--stats",
+            stats,
+            "--preset",
+            "seed",
+            "--population",
+            "200",
+            "--seed",
+            "9",
+        ]
         if ck.exists():
-            args = ["run", "--resume", ck, "--generations", "100000", "--checkpoint", ck, "--checkpoint-every", "1",
-                    "--stats", stats]
-        proc = subprocess.Popen([sys.executable, "-m", "treeik.cli", *map(str, args)], cwd=tmp_path,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            args = [
+                "run",
+                "--resume",
+                ck,
+                "--generations",
+                "100000",
+                "--checkpoint",
+                ck,
+                "--checkpoint-every",
+                "1",
+                "--stats",
+                stats,
+            ]
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "treeik.cli", *map(str, args)],
+            cwd=tmp_path,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:  # wait until this process has written a checkpoint of its own
             if ck.exists() and Engine.load(ck).generation > seen + 1:
@@ -348,8 +378,18 @@ def test_api_save_load_is_bit_identical(tmp_path: Path) -> None:
 
 
 def test_checkpoint_of_another_scenario_is_refused(cli: Callable[..., Any], tmp_path: Path) -> None:
-    r = cli("run", treeik.bundled_path("report-example"), "--generations", "1", "--checkpoint", "c.json",
-            "--preset", "seed", "--population", "20")
+    r = cli(
+        "run",
+        treeik.bundled_path("report-example"),
+        "--generations",
+        "1",
+        "--checkpoint",
+        "c.json",
+        "--preset",
+        "seed",
+        "--population",
+        "20",
+    )
     assert r.returncode == 0, r.stderr
     with pytest.raises(DocumentError, match="made for another scenario"):
         Engine.load(tmp_path / "c.json", treeik.load_scenario("narrow-passage"))
