@@ -1,0 +1,156 @@
+"""A bounded load test over loopback: 50 simultaneous WebSocket runs on a real
+uvicorn server, each loading a scenario and stepping, all answered; the run
+cap holds; every run is freed afterwards and memory stays bounded. Latencies
+are printed (``pytest -s tests/test_load.py``) for docs/reliability.md, never
+asserted."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+import statistics
+import threading
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+import uvicorn
+import websockets
+from treeik.gui.server import create_app
+
+pytestmark = pytest.mark.timeout(240)
+
+RUNS = 50
+STEPS = 10
+
+
+def _rss_mib() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return 0.0
+
+
+class Server:
+    """The workbench on a free loopback port, in a thread."""
+
+    def __init__(self, max_runs: int) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(256)
+        self.port = self.sock.getsockname()[1]
+        self.app = create_app(host="127.0.0.1", port=self.port, max_runs=max_runs)
+        config = uvicorn.Config(self.app, log_level="warning", lifespan="off", ws="websockets-sansio")
+        self.server = uvicorn.Server(config)
+        self.thread = threading.Thread(target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True)
+
+    @property
+    def runs(self) -> set[Any]:
+        return self.app.state.bench.runs
+
+    def __enter__(self) -> Server:
+        self.thread.start()
+        deadline = time.monotonic() + 30
+        while not self.server.started:
+            assert time.monotonic() < deadline, "server did not start"
+            time.sleep(0.02)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.server.should_exit = True
+        self.thread.join(timeout=30)
+        self.sock.close()
+
+
+@pytest.fixture
+def server() -> Iterator[Server]:
+    with Server(max_runs=RUNS) as s:
+        yield s
+
+
+async def _until(ws: Any, kind: str) -> dict[str, Any]:
+    while True:
+        msg = json.loads(await ws.recv())
+        assert msg["type"] != "error" or kind == "error", msg
+        if msg["type"] == kind:
+            return msg
+
+
+async def _client(url: str, origin: str, opened: asyncio.Barrier, release: asyncio.Event) -> list[float]:
+    """One tab: load, then STEPS steps, timing each from send to its frame."""
+    async with websockets.connect(url, origin=origin, max_size=2**24) as ws:
+        assert json.loads(await ws.recv())["type"] == "hello"
+        await ws.send(
+            json.dumps(
+                {
+                    "type": "load",
+                    "scenario": {"source": "bundled", "name": "report-example"},
+                    "params": {"population": 60, "tournament": 4},
+                    "seed": "1",
+                    "visible": 10,
+                }
+            )
+        )
+        await _until(ws, "loaded")
+        await _until(ws, "frame")
+        await opened.wait()  # every run is open at once before anyone steps
+        times = []
+        for g in range(1, STEPS + 1):
+            t0 = time.perf_counter()
+            await ws.send(json.dumps({"type": "step"}))
+            frame = await _until(ws, "frame")
+            times.append(time.perf_counter() - t0)
+            assert frame["generation"] == g
+        await release.wait()  # hold the socket until the cap has been checked
+        return times
+
+
+async def _load(port: int, server: Server) -> tuple[list[list[float]], int]:
+    url, origin = f"ws://127.0.0.1:{port}/ws", f"http://127.0.0.1:{port}"
+    opened = asyncio.Barrier(RUNS + 1)
+    release = asyncio.Event()
+    tasks = [asyncio.create_task(_client(url, origin, opened, release)) for _ in range(RUNS)]
+    await asyncio.wait_for(opened.wait(), timeout=120)
+    assert len(server.runs) == RUNS
+    # One more tab while all 50 are open: refused with an error and close code 1013.
+    async with websockets.connect(url, origin=origin) as extra:
+        msg = json.loads(await extra.recv())
+        assert msg["type"] == "error" and "too many runs" in msg["message"]
+        with pytest.raises(websockets.ConnectionClosed) as info:
+            await extra.recv()
+        refused = info.value.rcvd.code if info.value.rcvd else -1
+    release.set()
+    results = await asyncio.wait_for(asyncio.gather(*tasks), timeout=180)
+    return results, refused
+
+
+def test_fifty_concurrent_runs(server: Server) -> None:
+    rss0 = _rss_mib()
+    results, refused = asyncio.run(_load(server.port, server))
+    assert refused == 1013
+    assert len(results) == RUNS and all(len(r) == STEPS for r in results)
+    deadline = time.monotonic() + 30
+    while server.runs and time.monotonic() < deadline:  # closing sockets free their runs
+        time.sleep(0.05)
+    assert not server.runs
+    rss1 = _rss_mib()
+    latencies = sorted(t for r in results for t in r)
+    p50 = statistics.median(latencies)
+    p99 = latencies[int(0.99 * (len(latencies) - 1))]
+    print(
+        f"\nload: {RUNS} runs x {STEPS} steps: step latency p50 {p50 * 1000:.1f} ms, "
+        f"p99 {p99 * 1000:.1f} ms, max {latencies[-1] * 1000:.1f} ms; RSS {rss0:.0f} -> {rss1:.0f} MiB"
+    )
+    # 50 runs of 60 individuals hold a few MiB each; far more growth would mean runs are not freed.
+    assert rss1 - rss0 < 400
+
+    # The server is still responsive for a new tab.
+    async def again() -> None:
+        async with websockets.connect(f"ws://127.0.0.1:{server.port}/ws", origin=f"http://127.0.0.1:{server.port}") as ws:
+            assert json.loads(await ws.recv())["type"] == "hello"
+
+    asyncio.run(again())
