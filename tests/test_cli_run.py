@@ -266,3 +266,18 @@ def test_seed_preset_statistics_behave(cli: Cli, tmp_path: Path, name: str) -> N
         if row["best_feasible_score"]:
             assert float(row["best_feasible_score"]) >= float(row["best_score"])
         assert math.isfinite(float(row["best_max_distance"]))
+
+
+def test_resume_refuses_parameter_flags(tmp_path: Path) -> None:
+    """A resumed run keeps its checkpoint's parameters; flags that would change them are refused."""
+    from treeik.cli import main
+
+    ckpt = tmp_path / "c.json"
+    sc = str(Path(treeik.bundled_path("report-example")))
+    assert main([
+        "run", sc, "--preset", "seed", "--population", "30", "--tournament", "4",
+        "--generations", "2", "--checkpoint", str(ckpt), "--seed", "1",
+    ]) == 0
+    assert main(["run", "--resume", str(ckpt), "--generations", "1", "--population", "40"]) == 2
+    assert main(["run", "--resume", str(ckpt), "--generations", "1", "--seed", "3"]) == 2
+    assert main(["run", "--resume", str(ckpt), "--generations", "1"]) == 0

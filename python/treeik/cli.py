@@ -191,6 +191,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.stats:
         stats_format(args.stats)
     if args.resume:
+        given = sorted(engine_params(args)) + (["seed"] if args.seed is not None else [])
+        if given or args.preset != "fast":
+            names = ", ".join("--" + g.replace("_", "-") for g in (given or ["preset"]))
+            raise_input(f"run: {names}: a resumed run keeps the parameters of its checkpoint")
         if args.file:
             sc = Scenario.load(args.file)
             engine = Engine.load(args.resume, sc)

@@ -14,14 +14,26 @@ fn scenario(obstacles: usize) -> Scenario {
     }
     for d in 1..=6usize {
         for b in 0..(1u32 << d) {
-            let p: String = (0..d).map(|k| if (b >> (d - 1 - k)) & 1 == 1 { 'R' } else { 'L' }).collect();
+            let p: String = (0..d)
+                .map(|k| {
+                    if (b >> (d - 1 - k)) & 1 == 1 {
+                        'R'
+                    } else {
+                        'L'
+                    }
+                })
+                .collect();
             text += &format!("{p} {} -90 90\n", 7.0 - d as f64);
         }
     }
     let mut orng = Rng::new(99);
     for _ in 0..obstacles {
         let (x, y) = (orng.uniform(0.0, 100.0), orng.uniform(0.0, 100.0));
-        text += &format!("{x} {y} {} {}\n", x + orng.uniform(-4.0, 4.0), y + orng.uniform(-4.0, 4.0));
+        text += &format!(
+            "{x} {y} {} {}\n",
+            x + orng.uniform(-4.0, 4.0),
+            y + orng.uniform(-4.0, 4.0)
+        );
     }
     Scenario::parse(&text, "scaling").expect("parses")
 }
