@@ -89,6 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", required=True, metavar="OUT.svg")
     r.add_argument("--no-walls", action="store_true", help="do not count the board's borders as obstacles")
     r.set_defaults(func=cmd_render)
+
+    from treeik.sweep import report, runner
+
+    runner.add_parser(sub)
+    report.add_parser(sub)
     return p
 
 

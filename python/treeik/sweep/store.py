@@ -1,0 +1,172 @@
+"""The results folder of a sweep: ``runs.jsonl`` (one row per finished run, appended,
+flushed and fsynced by the driver alone), ``histories/<run id>.csv`` (written atomically)
+and a copy of the spec. A killed sweep leaves at most a truncated last line, which is
+dropped when the folder is opened again."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from treeik._atomic import write_atomic
+from treeik._core import TreeikError
+
+RUNS = "runs.jsonl"
+HISTORIES = "histories"
+SPEC_COPY = "spec.toml"
+LOG = "sweep.log"
+
+#: Column order of a history CSV (the keys of ``Statistics.to_dict()``).
+HISTORY_COLUMNS = (
+    "generation",
+    "evaluations",
+    "seconds",
+    "best_score",
+    "best_violations",
+    "best_feasible_score",
+    "mean_score",
+    "mean_violations",
+    "var_score",
+    "var_violations",
+    "originality",
+    "diversity",
+    "best_max_distance",
+)
+
+
+class StoreError(TreeikError):
+    """A results folder that cannot be read or written."""
+
+
+def read_rows(folder: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """Rows of ``folder/runs.jsonl``, first row per run id; a truncated last line is ignored."""
+    rows, _ = _scan(Path(folder) / RUNS)
+    return rows
+
+
+def _scan(path: Path) -> tuple[list[dict[str, Any]], int]:
+    """Rows of a runs file and the byte length of its intact part (everything up to the last whole row)."""
+    if not path.exists():
+        return [], 0
+    data = path.read_bytes()
+    rows: list[dict[str, Any]] = []
+    seen: set[str] = set()
+    good = 0
+    pos = 0
+    lineno = 0
+    while pos < len(data):
+        end = data.find(b"\n", pos)
+        lineno += 1
+        last = end == -1
+        chunk = data[pos:] if last else data[pos:end]
+        try:
+            row = json.loads(chunk) if chunk.strip() else None
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            if last or not data[end + 1 :].strip():
+                break  # a row cut off by a kill: drop it, the run will be done again
+            raise StoreError(f"{path}:{lineno}: not a JSON row; the file was edited or damaged") from None
+        if last:
+            break  # no newline yet: the write of this row did not finish
+        if row is not None:
+            if not isinstance(row, dict) or "run_id" not in row:
+                raise StoreError(f"{path}:{lineno}: a row without a run_id")
+            if row["run_id"] not in seen:
+                seen.add(row["run_id"])
+                rows.append(row)
+        pos = end + 1
+        good = pos
+    return rows, good
+
+
+class RunStore:
+    """Writer of a results folder; only the sweep's driver process holds one."""
+
+    def __init__(self, folder: str | os.PathLike[str], *, resume: bool = False) -> None:
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        (self.folder / HISTORIES).mkdir(exist_ok=True)
+        runs = self.folder / RUNS
+        rows, good = _scan(runs)
+        if rows and not resume:
+            raise StoreError(
+                f"{self.folder}: already holds {len(rows)} finished runs; pass --resume to continue "
+                f"that sweep, or choose another --out folder"
+            )
+        if runs.exists() and runs.stat().st_size != good:
+            with open(runs, "r+b") as f:  # cut the half-written last row so the next append starts a line
+                f.truncate(good)
+                f.flush()
+                os.fsync(f.fileno())
+        self.done: set[str] = {r["run_id"] for r in rows}
+        self._file = open(runs, "ab")  # noqa: SIM115 - kept open for the whole sweep
+        self._log = open(self.folder / LOG, "a", encoding="utf-8")  # noqa: SIM115
+
+    def write_spec(self, text: str) -> None:
+        """Keep a copy of the specification beside the results."""
+        write_atomic(self.folder / SPEC_COPY, text)
+
+    def log(self, message: str) -> None:
+        """Append one line to ``sweep.log``."""
+        self._log.write(message.rstrip("\n") + "\n")
+        self._log.flush()
+
+    def add(self, row: dict[str, Any], history: Sequence[dict[str, Any]]) -> bool:
+        """Store a finished run (history first, then its row); ``False`` if the run id is already stored."""
+        run_id = row["run_id"]
+        if run_id in self.done:
+            return False
+        write_atomic(self.folder / HISTORIES / f"{run_id}.csv", history_csv(history))
+        line = json.dumps(row, sort_keys=True, separators=(",", ":"), allow_nan=False) + "\n"
+        self._file.write(line.encode("utf-8"))
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self.done.add(run_id)
+        return True
+
+    def close(self) -> None:
+        """Close the files."""
+        self._file.close()
+        self._log.close()
+
+    def __enter__(self) -> RunStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def history_csv(history: Sequence[dict[str, Any]]) -> str:
+    """Per-generation statistics as CSV text (an empty cell for a missing value)."""
+    buf = io.StringIO()
+    extra = sorted({k for h in history for k in h} - set(HISTORY_COLUMNS))
+    cols = [*HISTORY_COLUMNS, *extra]
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for h in history:
+        w.writerow(
+            ["" if h.get(c) is None else repr(h[c]) if isinstance(h[c], float) else h[c] for c in cols]
+        )
+    return buf.getvalue()
+
+
+def read_history(folder: str | os.PathLike[str], run_id: str) -> list[dict[str, float | None]]:
+    """The per-generation statistics of one run, as floats (``None`` for an empty cell)."""
+    path = Path(folder) / HISTORIES / f"{run_id}.csv"
+    with open(path, newline="", encoding="utf-8") as f:
+        return [{k: (float(v) if v != "" else None) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def iter_histories(
+    folder: str | os.PathLike[str], rows: Sequence[dict[str, Any]]
+) -> Iterator[tuple[dict[str, Any], list[dict[str, float | None]]]]:
+    """Each row with its history (rows whose history file is missing are skipped)."""
+    for row in rows:
+        try:
+            yield row, read_history(folder, row["run_id"])
+        except FileNotFoundError:
+            continue
