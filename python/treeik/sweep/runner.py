@@ -203,6 +203,7 @@ def run_sweep(
         if not quiet:
             print(f"treeik sweep: {msg}", file=sys.stderr)
 
+    RunStore.check(out, resume=resume)
     check_engine(spec, engine)
     with RunStore(out, resume=resume) as store:
         store.write_spec(spec.text)

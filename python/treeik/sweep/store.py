@@ -86,17 +86,23 @@ def _scan(path: Path) -> tuple[list[dict[str, Any]], int]:
 class RunStore:
     """Writer of a results folder; only the sweep's driver process holds one."""
 
+    @staticmethod
+    def check(folder: str | os.PathLike[str], *, resume: bool = False) -> None:
+        """Raise ``StoreError`` if ``folder`` holds finished runs and ``resume`` is not set."""
+        rows, _ = _scan(Path(folder) / RUNS)
+        if rows and not resume:
+            raise StoreError(
+                f"{folder}: already holds {len(rows)} finished runs; pass --resume to continue "
+                f"that sweep, or choose another --out folder"
+            )
+
     def __init__(self, folder: str | os.PathLike[str], *, resume: bool = False) -> None:
+        self.check(folder, resume=resume)
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         (self.folder / HISTORIES).mkdir(exist_ok=True)
         runs = self.folder / RUNS
         rows, good = _scan(runs)
-        if rows and not resume:
-            raise StoreError(
-                f"{self.folder}: already holds {len(rows)} finished runs; pass --resume to continue "
-                f"that sweep, or choose another --out folder"
-            )
         if runs.exists() and runs.stat().st_size != good:
             with open(runs, "r+b") as f:  # cut the half-written last row so the next append starts a line
                 f.truncate(good)
