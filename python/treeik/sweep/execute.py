@@ -57,6 +57,7 @@ def execute(task: dict[str, Any], engine: EngineFactory | None = None) -> dict[s
     row = {
         "run_id": task["run_id"],
         "group": task["group"],
+        "spec_index": task.get("index", 0),
         "scenario": task["scenario"],
         "scenario_sha256": task["scenario_sha256"],
         "preset": task["preset"],

@@ -82,7 +82,7 @@ def group_rows(rows: Sequence[dict[str, Any]]) -> tuple[list[str], dict[str, lis
         k for k in keys if len({json.dumps(r["combination"].get(k), sort_keys=True) for r in rows}) > 1
     ]
     out: dict[str, dict[str, Combination]] = {}
-    for r in rows:
+    for r in sorted(rows, key=lambda r: (r.get("spec_index", 0), r["run_id"])):  # the spec's order
         values = {k: r["combination"].get(k, "default") for k in varying}
         key = json.dumps(values, sort_keys=True)
         combos = out.setdefault(r["scenario"], {})

@@ -143,6 +143,7 @@ class Run:
     seed: int
     stop: StopRule
     group: str = ""
+    index: int = 0  # position in the spec, for ordering tables
 
     @property
     def combination(self) -> dict[str, Any]:
@@ -173,6 +174,7 @@ class Run:
             "seed": self.seed,
             "stop": self.stop.to_dict(),
             "group": self.group,
+            "index": self.index,
         }
 
 
@@ -342,7 +344,7 @@ def parse_spec(text: str, *, path: str | Path = "<string>") -> Spec:
         for scenario, preset, values, seed in itertools.product(
             scenarios, preset_list, itertools.product(*(params[k] for k in keys)), seeds
         ):
-            run = Run(scenario, preset, dict(zip(keys, values, strict=True)), seed, stop, gname)
+            run = Run(scenario, preset, dict(zip(keys, values, strict=True)), seed, stop, gname, len(runs))
             if run.run_id not in seen:  # groups may overlap: each combination runs once
                 seen.add(run.run_id)
                 runs.append(run)
