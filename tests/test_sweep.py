@@ -302,8 +302,7 @@ def test_local_sweep_stores_every_run_once(local_run: Path) -> None:
 
 
 def test_dask_gives_the_same_rows_as_local(local_run: Path, cluster: Any, tmp_path: Path) -> None:
-    spec = load_spec(_write(tmp_path, SMALL))
-    run_sweep(spec, tmp_path / "dask", scheduler=cluster.scheduler_address, engine=ENGINE_GIVEN, quiet=True)
+    _sweep(_write(tmp_path, SMALL), tmp_path / "dask", "--scheduler", cluster.scheduler_address)
     assert _by_id(tmp_path / "dask") == _by_id(local_run)
     assert _histories(tmp_path / "dask") == _histories(local_run)
 
@@ -340,11 +339,18 @@ def _sweep(spec: Path, out: Path, *args: str) -> None:
     """``treeik sweep SPEC --out OUT ARGS`` (through the API while the stand-in engine is in use)."""
     if ENGINE_GIVEN is None:
         assert main(["sweep", str(spec), "--out", str(out), *args]) == 0
-    else:
-        workers = int(args[args.index("--workers") + 1]) if "--workers" in args else None
-        run_sweep(
-            load_spec(spec), out, workers=workers, resume="--resume" in args, engine=ENGINE_GIVEN, quiet=True
-        )
+        return
+    opt = {a: args[i + 1] for i, a in enumerate(args) if a in ("--workers", "--scheduler")}
+    workers = int(opt["--workers"]) if "--workers" in opt else None
+    run_sweep(
+        load_spec(spec),
+        out,
+        workers=workers,
+        scheduler=opt.get("--scheduler"),
+        resume="--resume" in args,
+        engine=ENGINE_GIVEN,
+        quiet=True,
+    )
 
 
 def _slow_spec(tmp_path: Path) -> Path:

@@ -83,7 +83,7 @@ def group_rows(rows: Sequence[dict[str, Any]]) -> tuple[list[str], dict[str, lis
     ]
     out: dict[str, dict[str, Combination]] = {}
     for r in sorted(rows, key=lambda r: (r.get("spec_index", 0), r["run_id"])):  # the spec's order
-        values = {k: r["combination"].get(k, "default") for k in varying}
+        values = {k: r["combination"].get(k, "(preset)") for k in varying}
         key = json.dumps(values, sort_keys=True)
         combos = out.setdefault(r["scenario"], {})
         combos.setdefault(key, Combination(r["scenario"], values)).rows.append(r)
