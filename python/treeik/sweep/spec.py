@@ -508,24 +508,34 @@ def _scenarios(
 
 
 def _generated(ck: _Checker, path: list[str | int], settings: dict[str, Any]) -> ScenarioEntry:
+    """A scenario from ``treeik.generate.generate``; ``{depth = 3, ...}`` is short for
+    ``{mode = "depth", size = 3, ...}`` (likewise ``leaves`` and ``chain``)."""
     try:
-        from treeik.generate import generate
+        from treeik import generate as gen
     except ImportError:
         raise ck.fail(
-            path, "needs the scenario generator (treeik.generate), which this installation lacks"
+            path, "needs the scenario generator (treeik.generate), which is not installed"
         ) from None
+    kwargs = dict(settings)
+    modes = [m for m in getattr(gen, "MODES", ("depth", "leaves", "chain")) if m in kwargs]
+    if "mode" not in kwargs and len(modes) == 1:
+        kwargs["mode"], kwargs["size"] = modes[0], kwargs.pop(modes[0])
+    elif len(modes) > 1:
+        raise ck.fail(path, f"give one of {', '.join(modes)}, not several")
     try:
-        made = generate(**settings)
+        made = gen.generate(**kwargs)
     except TypeError as e:
         raise ck.fail(path, f"bad generator settings: {e}") from None
     except TreeikError as e:
         raise ck.fail(path, f"the generator refused these settings: {e}") from None
+    if isinstance(made, tuple):  # (text, reference solution)
+        made = made[0]
     text = made.to_text() if isinstance(made, Scenario) else str(made)
     try:
         Scenario.parse(text)
     except TreeikError as e:
         raise ck.fail(path, f"the generator made a scenario that does not parse: {e}") from None
-    label = "generated-" + "-".join(f"{k}{v}" for k, v in sorted(settings.items()))
+    label = "generated-" + "-".join(f"{k}{v}" for k, v in settings.items())
     return ScenarioEntry(label, text)
 
 
