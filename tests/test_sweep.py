@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 import treeik
 from treeik.cli import main
@@ -22,92 +21,11 @@ from treeik.sweep.spec import SpecError
 from treeik.sweep.store import HISTORIES, LOG, RUNS, read_rows
 
 
-# --- a stand-in engine with the contract's API, used until treeik.Engine exists -----------------------------
-class _FakeStats:
-    def __init__(self, d: dict[str, Any]) -> None:
-        self._d = d
-
-    def to_dict(self) -> dict[str, Any]:
-        return dict(self._d)
-
-
-class _FakeIndividual:
-    def __init__(self, score: float, angles: np.ndarray) -> None:
-        self.score = score
-        self.violations = 0
-        self.feasible = True
-        self.max_distance = score
-        self.angles = angles
-
-
-class FakeEngine:
-    """Deterministic per (scenario, params, seed): the score shrinks by a seeded random factor."""
-
-    def __init__(
-        self, scenario: Any, *, preset: str = "fast", seed: int | None = None, **params: Any
-    ) -> None:
-        self.scenario = scenario
-        self.preset = preset
-        self.seed = 0 if seed is None else seed
-        mix = sum(map(ord, json.dumps(params, sort_keys=True) + preset + scenario.name))
-        self._rng = np.random.default_rng([self.seed, mix])
-        self._score = 1.0 + float(self._rng.random())
-        self.generation = 0
-        self.evaluations = params.get("population", 50)
-        self.config = {"preset": preset, "seed": self.seed, **params}
-        self.history: list[_FakeStats] = [self._stats()]
-
-    def _stats(self) -> _FakeStats:
-        feasible = self._score if self.generation >= 2 else None
-        return _FakeStats(
-            {
-                "generation": self.generation,
-                "evaluations": self.evaluations,
-                "seconds": 0.0,
-                "best_score": self._score,
-                "best_violations": 0,
-                "best_feasible_score": feasible,
-                "mean_score": 2 * self._score,
-                "mean_violations": 0.5,
-                "var_score": 0.1,
-                "var_violations": 0.1,
-                "originality": 0.9,
-                "diversity": 0.3,
-                "best_max_distance": self._score,
-            }
-        )
-
-    def step(self, n: int = 1) -> list[_FakeStats]:
-        out = []
-        for _ in range(n):
-            self.generation += 1
-            self.evaluations += self.config.get("population", 50)
-            self._score *= 0.2 + 0.7 * float(self._rng.random())
-            out.append(self._stats())
-        self.history.extend(out)
-        return out
-
-    @property
-    def best(self) -> _FakeIndividual:
-        return _FakeIndividual(self._score, np.zeros(self.scenario.dof))
-
-    @property
-    def best_feasible(self) -> _FakeIndividual | None:
-        return self.best if self.generation >= 2 else None
-
-    def solved(self, target_distance: float = 1e-6) -> bool:
-        return self.generation >= 2 and self._score <= target_distance
-
-
-ENGINE: Any = getattr(treeik, "Engine", None) or FakeEngine
-ENGINE_GIVEN = None if ENGINE is getattr(treeik, "Engine", None) else FakeEngine
-
-
 class SlowEngine:
     """The engine, slowed down per generation so that a test can kill a worker while runs are going on."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self._engine = ENGINE(*args, **kwargs)
+        self._engine = treeik.Engine(*args, **kwargs)
 
     def step(self, n: int = 1) -> list[Any]:
         time.sleep(0.03 * n)
@@ -284,7 +202,7 @@ def cluster() -> Any:
 def local_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     tmp = tmp_path_factory.mktemp("local")
     spec = load_spec(_write(tmp, SMALL))
-    run_sweep(spec, tmp / "out", workers=2, engine=ENGINE_GIVEN, quiet=True)
+    assert main(["sweep", str(tmp / "spec.toml"), "--workers", "2", "--out", str(tmp / "out")]) == 0
     return tmp / "out"
 
 
@@ -336,21 +254,8 @@ def test_resume_runs_only_what_is_missing(
 
 
 def _sweep(spec: Path, out: Path, *args: str) -> None:
-    """``treeik sweep SPEC --out OUT ARGS`` (through the API while the stand-in engine is in use)."""
-    if ENGINE_GIVEN is None:
-        assert main(["sweep", str(spec), "--out", str(out), *args]) == 0
-        return
-    opt = {a: args[i + 1] for i, a in enumerate(args) if a in ("--workers", "--scheduler")}
-    workers = int(opt["--workers"]) if "--workers" in opt else None
-    run_sweep(
-        load_spec(spec),
-        out,
-        workers=workers,
-        scheduler=opt.get("--scheduler"),
-        resume="--resume" in args,
-        engine=ENGINE_GIVEN,
-        quiet=True,
-    )
+    """``treeik sweep SPEC --out OUT ARGS``, which must succeed."""
+    assert main(["sweep", str(spec), "--out", str(out), *args]) == 0
 
 
 def _slow_spec(tmp_path: Path) -> Path:
@@ -389,7 +294,7 @@ def test_dask_worker_killed_mid_sweep_loses_and_duplicates_nothing(cluster: Any,
     rows = _raw_lines(tmp_path / "dask")
     assert sorted(r["run_id"] for r in rows) == sorted(r.run_id for r in spec.runs)
     reference = tmp_path / "reference"
-    run_sweep(spec, reference, workers=2, engine=ENGINE_GIVEN, quiet=True)
+    run_sweep(spec, reference, workers=2, quiet=True)
     assert _by_id(tmp_path / "dask") == _by_id(reference)
     assert _histories(tmp_path / "dask") == _histories(reference)
     with Client(cluster.scheduler_address) as client:
