@@ -129,6 +129,7 @@ BAD_SPECS = [  # (what, text added to a good spec, key named in the message, tex
         "group[1].mutation",
         "mutation =",
     ),
+    ("a value the engine refuses", "[params]\npopulation = [50, 0]", "params.population", "population"),
     ("TOML syntax", "[params\npopulation = 3", "not valid TOML", "[params"),
 ]
 
@@ -201,7 +202,7 @@ def cluster() -> Any:
 @pytest.fixture(scope="module")
 def local_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     tmp = tmp_path_factory.mktemp("local")
-    spec = load_spec(_write(tmp, SMALL))
+    _write(tmp, SMALL)
     assert main(["sweep", str(tmp / "spec.toml"), "--workers", "2", "--out", str(tmp / "out")]) == 0
     return tmp / "out"
 

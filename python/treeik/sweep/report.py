@@ -20,6 +20,9 @@ import numpy as np
 from treeik._atomic import write_atomic
 from treeik.sweep.store import RUNS, SPEC_COPY, StoreError, read_history, read_rows
 
+#: Table cell of a key the combination leaves to its preset.
+UNSET = "–"
+
 #: Scores below this are drawn at it on the logarithmic axis (a solved run can reach 0).
 LOG_FLOOR = 1e-9
 
@@ -35,7 +38,7 @@ class Combination:
     @property
     def label(self) -> str:
         """Short name for legends: the values of the varying keys."""
-        return " / ".join(str(v) for v in self.values.values()) or "all runs"
+        return " / ".join(str(v) for v in self.values.values() if v is not UNSET) or "all runs"
 
 
 def _quartiles(values: Sequence[float]) -> tuple[float, float, float]:
@@ -59,10 +62,16 @@ def _fmt(x: float, digits: int = 3) -> str:
     return f"{x:.{digits}g}"
 
 
-def _cell(values: Sequence[float], digits: int = 3) -> str:
+def _cell(values: Sequence[float], digits: int = 3, whole: bool = False) -> str:
     med, q1, q3 = _quartiles(values)
     if math.isnan(med):
         return "n/a"
+    if whole:  # counts: plain whole numbers (a median of two may end in .5)
+
+        def count(x: float) -> str:
+            return f"{x:.0f}" if x == int(x) else f"{x:.1f}"
+
+        return f"{count(med)} [{count(q1)}, {count(q3)}]"
     return f"{_fmt(med, digits)} [{_fmt(q1, digits)}, {_fmt(q3, digits)}]"
 
 
@@ -73,17 +82,13 @@ def _slug(text: str) -> str:
 def group_rows(rows: Sequence[dict[str, Any]]) -> tuple[list[str], dict[str, list[Combination]]]:
     """The combination keys whose value varies across ``rows`` and, per scenario, the combinations in
     first-seen order."""
-    keys: list[str] = []
-    for r in rows:
-        for k in r["combination"]:
-            if k not in keys:
-                keys.append(k)
+    keys = sorted({k for r in rows for k in r["combination"]}, key=lambda k: (k != "preset", k))
     varying = [
         k for k in keys if len({json.dumps(r["combination"].get(k), sort_keys=True) for r in rows}) > 1
     ]
     out: dict[str, dict[str, Combination]] = {}
     for r in sorted(rows, key=lambda r: (r.get("spec_index", 0), r["run_id"])):  # the spec's order
-        values = {k: r["combination"].get(k, "(preset)") for k in varying}
+        values = {k: r["combination"].get(k, UNSET) for k in varying}
         key = json.dumps(values, sort_keys=True)
         combos = out.setdefault(r["scenario"], {})
         combos.setdefault(key, Combination(r["scenario"], values)).rows.append(r)
@@ -121,7 +126,7 @@ def _plot_convergence(folder: Path, combos: Sequence[Combination], path: Path, t
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7.5, 4.5), dpi=100)
+    fig = Figure(figsize=(10, 4.5), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     colours = _colours(len(combos))
@@ -136,7 +141,16 @@ def _plot_convergence(folder: Path, combos: Sequence[Combination], path: Path, t
         lo = np.where(np.isfinite(q1), np.maximum(q1, LOG_FLOOR), np.nan)
         hi = np.where(np.isfinite(q3), np.maximum(q3, LOG_FLOOR), np.nan)
         if np.isfinite(med).any():
-            ax.plot(gens, med, color=colour, label=f"{combo.label} (n={curves.shape[0]})", linewidth=1.4)
+            short = len(gens) <= 10  # e.g. solved in a generation or two: show the points
+            ax.plot(
+                gens,
+                med,
+                color=colour,
+                label=f"{combo.label} (n={curves.shape[0]})",
+                linewidth=1.4,
+                marker="o" if short else None,
+                markersize=4,
+            )
             drawn = True
         if np.isfinite(lo).any():
             ax.fill_between(
@@ -150,7 +164,7 @@ def _plot_convergence(folder: Path, combos: Sequence[Combination], path: Path, t
             )
     if drawn:
         ax.set_yscale("log")
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     else:
         ax.text(0.5, 0.5, "no run found a feasible pose", ha="center", va="center", transform=ax.transAxes)
     ax.set_xlabel("generation")
@@ -165,7 +179,7 @@ def _plot_success(combos: Sequence[Combination], path: Path, title: str) -> None
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7.5, 4.5), dpi=100)
+    fig = Figure(figsize=(10, 4.5), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     longest = max((float(r["seconds"]) for c in combos for r in c.rows), default=1.0)
@@ -182,7 +196,7 @@ def _plot_success(combos: Sequence[Combination], path: Path, title: str) -> None
     ax.set_ylabel("share of runs solved")
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     fig.tight_layout()
     fig.savefig(path, format="png", metadata={"Software": None})
 
@@ -233,7 +247,8 @@ def write_report(folder: str | os.PathLike[str], output: str | os.PathLike[str] 
         "Each cell is the median across seeds with the first and third quartiles in brackets. *Score* is the "
         "best individual's score at the end of the run, *feasible* its best feasible (collision-free) "
         'individual\'s score ("none": no feasible pose in that share of runs), *solved* the share of runs '
-        "whose best feasible pose put every leaf on its target, *seconds* the run's time on one core.",
+        "whose best feasible pose put every leaf on its target, *seconds* the run's time on one core; "
+        f"{UNSET} marks a parameter left to the preset.",
         "",
         "## Solved share per scenario and combination",
         "",
@@ -278,8 +293,8 @@ def write_report(folder: str | os.PathLike[str], output: str | os.PathLike[str] 
                 _cell([float(r["final"]["best_score"]) if r.get("final") else math.nan for r in c.rows]),
                 _cell([_feasible_score(r) for r in c.rows]),
                 _cell([float(r["seconds"]) for r in c.rows]),
-                _cell([float(r["evaluations"]) for r in c.rows], 4),
-                _cell([float(r["generations"]) for r in c.rows], 4),
+                _cell([float(r["evaluations"]) for r in c.rows], whole=True),
+                _cell([float(r["generations"]) for r in c.rows], whole=True),
             ]
             lines.append("| " + " | ".join(cells) + " |")
         conv = out.parent / f"{stem}-{_slug(scenario)}-convergence.png"
