@@ -189,9 +189,11 @@ impl Evaluator {
                 });
             }
             if !e.admits(*a) {
-                return Err(Error::Config {
-                    field: format!("angle of edge \"{}\"", e.path),
-                    message: format!("{a} is outside the joint's limits [{}, {}]", e.min, e.max),
+                return Err(Error::AngleOutsideLimits {
+                    path: e.path.clone(),
+                    angle: *a,
+                    min: e.min,
+                    max: e.max,
                 });
             }
         }
