@@ -191,6 +191,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.stats:
         stats_format(args.stats)
     if args.resume:
+        given = sorted(engine_params(args)) + (["seed"] if args.seed is not None else [])
+        if given or args.preset != "fast":
+            names = ", ".join("--" + g.replace("_", "-") for g in (given or ["preset"]))
+            raise_input(f"run: {names}: a resumed run keeps the parameters of its checkpoint")
         if args.file:
             sc = Scenario.load(args.file)
             engine = Engine.load(args.resume, sc)
@@ -321,9 +325,11 @@ def build_parser() -> argparse.ArgumentParser:
     so.set_defaults(func=cmd_solve)
 
     from treeik import bench, generate
+    from treeik.gui import add_parser as add_gui_parser
 
     generate.add_parser(sub)
     bench.add_parser(sub)
+    add_gui_parser(sub)
 
     from treeik.sweep import report, runner
 
@@ -352,6 +358,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return EXIT_OK
+    except OSError as e:  # an output (or input) file that cannot be written or read
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"treeik: {where}{e.strerror or e}", file=sys.stderr)
+        return EXIT_INPUT
 
 
 if __name__ == "__main__":
