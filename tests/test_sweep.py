@@ -83,9 +83,7 @@ def test_grid_is_the_product_and_ids_are_stable(tmp_path: Path) -> None:
     assert len({r.run_id for r in spec.runs}) == len(spec.runs)
     again = parse_spec(SMALL, path=tmp_path / "elsewhere.toml")
     assert [r.run_id for r in again.runs] == [r.run_id for r in spec.runs]
-    other_stop = parse_spec(
-        SMALL.replace("max_generations = 12", "max_generations = 13"), path=tmp_path / "x"
-    )
+    other_stop = parse_spec(SMALL.replace("max_generations = 12", "max_generations = 13"), path=tmp_path / "x")
     assert not {r.run_id for r in other_stop.runs} & {r.run_id for r in spec.runs}
 
 
@@ -137,11 +135,7 @@ BAD_SPECS = [  # (what, text added to a good spec, key named in the message, tex
 def _spec_with(extra: str) -> str:
     """A good spec with ``extra`` added (replacing the good spec's line or table of the same key)."""
     head = extra.split("\n")[0]
-    top = [
-        t
-        for k, t in (("scenarios", 'scenarios = ["report-example"]'), ("seeds", "seeds = [1]"))
-        if not head.startswith(k)
-    ]
+    top = [t for k, t in (("scenarios", 'scenarios = ["report-example"]'), ("seeds", "seeds = [1]")) if not head.startswith(k)]
     tables = [] if head.startswith("[stop") else ["[stop]\nmax_generations = 3"]
     if head.startswith("["):
         return "\n".join([*top, *tables, extra]) + "\n"
@@ -169,10 +163,7 @@ def test_missing_stop_rule_and_generator_errors_are_named(tmp_path: Path) -> Non
         parse_spec('scenarios = ["report-example"]\nseeds = [1]\n')
     with pytest.raises(SpecError, match=r"max_generations or time_limit"):
         parse_spec('scenarios = ["report-example"]\nseeds = [1]\n[stop]\ntarget_distance = 0.1\n')
-    text = (
-        "scenarios = [{generate = {depth = 3, obstacles = 20, seed = 1}}]\n"
-        "seeds = [1]\n[stop]\nmax_generations = 1\n"
-    )
+    text = "scenarios = [{generate = {depth = 3, obstacles = 20, seed = 1}}]\nseeds = [1]\n[stop]\nmax_generations = 1\n"
     try:
         import treeik.generate  # noqa: F401
     except ImportError:
@@ -226,9 +217,7 @@ def test_dask_gives_the_same_rows_as_local(local_run: Path, cluster: Any, tmp_pa
     assert _histories(tmp_path / "dask") == _histories(local_run)
 
 
-def test_resume_runs_only_what_is_missing(
-    local_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_resume_runs_only_what_is_missing(local_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "out"
     out.mkdir()
     lines = (local_run / RUNS).read_text().splitlines(keepends=True)
@@ -262,9 +251,7 @@ def _sweep(spec: Path, out: Path, *args: str) -> None:
 def _slow_spec(tmp_path: Path) -> Path:
     return _write(
         tmp_path,
-        SMALL.replace("seeds = [1, 2]", "seeds = [1, 2, 3]").replace(
-            "target_distance = 0.05", "target_distance = 0.0"
-        ),
+        SMALL.replace("seeds = [1, 2]", "seeds = [1, 2, 3]").replace("target_distance = 0.05", "target_distance = 0.0"),
     )
 
 
@@ -377,9 +364,7 @@ def test_report_tables_hold_medians_and_quartiles(tmp_path: Path) -> None:
         assert f"]({png})" in md
 
 
-def test_report_of_a_real_sweep_and_bad_folders(
-    local_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_report_of_a_real_sweep_and_bad_folders(local_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "r" / "page.md"
     assert main(["report", str(local_run), "-o", str(out)]) == 0
     md = out.read_text()

@@ -46,11 +46,7 @@ def _quartiles(values: Sequence[float]) -> tuple[float, float, float]:
     if arr.size == 0:
         return (math.nan, math.nan, math.nan)
     # "inverted_cdf" picks observed values, so a quartile is inf only if that many runs had no feasible pose
-    q = (
-        np.percentile(arr, [25, 50, 75], method="inverted_cdf")
-        if np.isinf(arr).any()
-        else np.percentile(arr, [25, 50, 75])
-    )
+    q = np.percentile(arr, [25, 50, 75], method="inverted_cdf") if np.isinf(arr).any() else np.percentile(arr, [25, 50, 75])
     return float(q[1]), float(q[0]), float(q[2])
 
 
@@ -83,9 +79,7 @@ def group_rows(rows: Sequence[dict[str, Any]]) -> tuple[list[str], dict[str, lis
     """The combination keys whose value varies across ``rows`` and, per scenario, the combinations in
     first-seen order."""
     keys = sorted({k for r in rows for k in r["combination"]}, key=lambda k: (k != "preset", k))
-    varying = [
-        k for k in keys if len({json.dumps(r["combination"].get(k), sort_keys=True) for r in rows}) > 1
-    ]
+    varying = [k for k in keys if len({json.dumps(r["combination"].get(k), sort_keys=True) for r in rows}) > 1]
     out: dict[str, dict[str, Combination]] = {}
     for r in sorted(rows, key=lambda r: (r.get("spec_index", 0), r["run_id"])):  # the spec's order
         values = {k: r["combination"].get(k, UNSET) for k in varying}
@@ -109,9 +103,7 @@ def _curves(folder: Path, combo: Combination) -> np.ndarray:
             hist = read_history(folder, row["run_id"])
         except FileNotFoundError:
             continue
-        series.append(
-            [math.inf if h.get("best_feasible_score") is None else h["best_feasible_score"] for h in hist]
-        )
+        series.append([math.inf if h.get("best_feasible_score") is None else h["best_feasible_score"] for h in hist])
     if not series:
         return np.empty((0, 0))
     length = max(len(s) for s in series)
@@ -344,7 +336,5 @@ def add_parser(sub: Any) -> None:
         "convergence and success plots as PNG beside it) of a sweep's --out folder.",
     )
     p.add_argument("dir", metavar="DIR", help="the --out folder of treeik sweep")
-    p.add_argument(
-        "-o", "--output", metavar="REPORT.md", help="where to write the report (default DIR/report.md)"
-    )
+    p.add_argument("-o", "--output", metavar="REPORT.md", help="where to write the report (default DIR/report.md)")
     p.set_defaults(func=cmd_report)

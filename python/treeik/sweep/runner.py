@@ -112,10 +112,7 @@ def _local_results(
             pool.shutdown(wait=finished, cancel_futures=True)
         if broken:
             restarts += 1
-            log(
-                f"a worker process died; restarting the pool ({restarts}/{POOL_RESTARTS}), "
-                f"{len(pending)} runs to go"
-            )
+            log(f"a worker process died; restarting the pool ({restarts}/{POOL_RESTARTS}), {len(pending)} runs to go")
             if restarts > POOL_RESTARTS:
                 raise TreeikError(f"worker processes keep dying; {len(pending)} runs left undone")
 
@@ -134,10 +131,7 @@ def _dask_results(
     try:
         fn = execute if engine is None else partial(execute, engine=engine)
         futures = {client.submit(fn, t, key=f"treeik-run-{t['run_id']}", pure=False): t for t in tasks}
-        log(
-            f"submitted {len(futures)} runs to {scheduler} "
-            f"({len(client.scheduler_info()['workers'])} workers)"
-        )
+        log(f"submitted {len(futures)} runs to {scheduler} ({len(client.scheduler_info()['workers'])} workers)")
         for fut in as_completed(futures):
             task = futures[fut]
             try:
@@ -172,8 +166,7 @@ class _Progress:
         eta = elapsed / self.done * (self.total - self.done)
         fail = f", {self.failed} failed" if self.failed else ""
         self.stream.write(
-            f"\r[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} runs{fail}, "
-            f"{elapsed:.0f} s, ~{eta:.0f} s left "
+            f"\r[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} runs{fail}, {elapsed:.0f} s, ~{eta:.0f} s left "
         )
         self.stream.flush()
 
@@ -210,13 +203,8 @@ def run_sweep(
         by_id: dict[str, Run] = {r.run_id: r for r in spec.runs}
         todo = [r.task() for r in spec.runs if r.run_id not in store.done]
         skipped = len(spec.runs) - len(todo)
-        where = (
-            f"Dask scheduler {scheduler}" if scheduler else f"{workers or os.cpu_count() or 1} local workers"
-        )
-        say(
-            f"{len(spec.runs)} runs in {spec.path.name}, {skipped} already done, "
-            f"{len(todo)} to run on {where}"
-        )
+        where = f"Dask scheduler {scheduler}" if scheduler else f"{workers or os.cpu_count() or 1} local workers"
+        say(f"{len(spec.runs)} runs in {spec.path.name}, {skipped} already done, {len(todo)} to run on {where}")
         for t in todo:
             store.log(f"queued {t['run_id']}")
         stored = 0
@@ -261,9 +249,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise SpecError("--workers must be at least 1")
     spec = load_spec(args.spec)
-    result = run_sweep(
-        spec, Path(args.out), workers=args.workers, scheduler=args.scheduler, resume=args.resume
-    )
+    result = run_sweep(spec, Path(args.out), workers=args.workers, scheduler=args.scheduler, resume=args.resume)
     return 1 if result.failed else 0
 
 
@@ -277,14 +263,8 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("spec", metavar="SPEC.toml")
     where = p.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers", type=int, metavar="N", help="local worker processes (default: every core)"
-    )
-    where.add_argument(
-        "--scheduler", metavar="ADDRESS", help="a Dask distributed scheduler, e.g. tcp://host:8786"
-    )
-    p.add_argument(
-        "--out", required=True, metavar="DIR", help="results folder (runs.jsonl, histories/, spec.toml)"
-    )
+    where.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: every core)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a Dask distributed scheduler, e.g. tcp://host:8786")
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder (runs.jsonl, histories/, spec.toml)")
     p.add_argument("--resume", action="store_true", help="skip runs already stored in DIR")
     p.set_defaults(func=cmd_sweep)

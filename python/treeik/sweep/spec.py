@@ -312,9 +312,7 @@ def parse_spec(text: str, *, path: str | Path = "<string>") -> Spec:
         if not isinstance(gname, str):
             raise ck.fail([*gpath, "name"], "must be a string")
 
-        def pick(
-            key: str, g: dict[str, Any] = g, gpath: list[str | int] = gpath
-        ) -> tuple[Any, list[str | int]]:
+        def pick(key: str, g: dict[str, Any] = g, gpath: list[str | int] = gpath) -> tuple[Any, list[str | int]]:
             if key in g:
                 return g[key], [*gpath, key]
             return base.get(key), [key]
@@ -361,17 +359,13 @@ def _stop(ck: _Checker, raw: Any) -> StopRule:
     if gens is not None and (isinstance(gens, bool) or not isinstance(gens, int) or gens < 0):
         raise ck.fail(["stop", "max_generations"], f"must be a whole number >= 0, not {gens!r}")
     limit = raw.get("time_limit")
-    if limit is not None and (
-        isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0
-    ):
+    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0):
         raise ck.fail(["stop", "time_limit"], f"must be a number of seconds > 0, not {limit!r}")
     target = raw.get("target_distance", DEFAULT_TARGET_DISTANCE)
     if isinstance(target, bool) or not isinstance(target, (int, float)) or not target >= 0:
         raise ck.fail(["stop", "target_distance"], f"must be a distance >= 0, not {target!r}")
     if gens is None and limit is None:
-        raise ck.fail(
-            ["stop"], "needs max_generations or time_limit (or both), else a run that never solves never ends"
-        )
+        raise ck.fail(["stop"], "needs max_generations or time_limit (or both), else a run that never solves never ends")
     return StopRule(gens, None if limit is None else float(limit), float(target))
 
 
@@ -460,9 +454,7 @@ def _param_value(ck: _Checker, path: list[str | int], kind: str, v: Any) -> Any:
     return v
 
 
-def _scenarios(
-    ck: _Checker, raw: Any, path: list[str | int], base: Path, cache: dict[str, ScenarioEntry]
-) -> list[ScenarioEntry]:
+def _scenarios(ck: _Checker, raw: Any, path: list[str | int], base: Path, cache: dict[str, ScenarioEntry]) -> list[ScenarioEntry]:
     from treeik.bundled import bundled_path, bundled_scenarios
 
     entries = _as_list(raw)
@@ -494,14 +486,10 @@ def _scenarios(
         elif isinstance(item, dict):
             ck.keys(item, _GENERATE_KEYS, path)
             if "generate" not in item or not isinstance(item["generate"], dict):
-                raise ck.fail(
-                    path, "a scenario table must be {generate = {depth = ..., obstacles = ..., seed = ...}}"
-                )
+                raise ck.fail(path, "a scenario table must be {generate = {depth = ..., obstacles = ..., seed = ...}}")
             entry = _generated(ck, [*path, "generate"], item["generate"])
         else:
-            raise ck.fail(
-                path, f"a scenario is a bundled name, a file or {{generate = {{...}}}}, not {item!r}"
-            )
+            raise ck.fail(path, f"a scenario is a bundled name, a file or {{generate = {{...}}}}, not {item!r}")
         cache[ident] = entry
         out.append(entry)
     return list({e.sha256 + e.label: e for e in out}.values())
@@ -513,9 +501,7 @@ def _generated(ck: _Checker, path: list[str | int], settings: dict[str, Any]) ->
     try:
         from treeik import generate as gen
     except ImportError:
-        raise ck.fail(
-            path, "needs the scenario generator (treeik.generate), which is not installed"
-        ) from None
+        raise ck.fail(path, "needs the scenario generator (treeik.generate), which is not installed") from None
     kwargs = dict(settings)
     modes = [m for m in getattr(gen, "MODES", ("depth", "leaves", "chain")) if m in kwargs]
     if "mode" not in kwargs and len(modes) == 1:

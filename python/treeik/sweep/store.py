@@ -154,9 +154,7 @@ def history_csv(history: Sequence[dict[str, Any]]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
     for h in history:
-        w.writerow(
-            ["" if h.get(c) is None else repr(h[c]) if isinstance(h[c], float) else h[c] for c in cols]
-        )
+        w.writerow(["" if h.get(c) is None else repr(h[c]) if isinstance(h[c], float) else h[c] for c in cols])
     return buf.getvalue()
 
 
