@@ -330,6 +330,11 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_parser(sub)
     bench.add_parser(sub)
     add_gui_parser(sub)
+
+    from treeik.sweep import report, runner
+
+    runner.add_parser(sub)
+    report.add_parser(sub)
     return p
 
 
