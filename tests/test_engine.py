@@ -106,7 +106,11 @@ def test_preset_defaults(report: Scenario, preset: str, table: dict[str, Any]) -
     assert cfg == {**table, "seed": 3}
     assert e.preset == preset
     assert e.seed == 3
-    assert len(e.population) == table["population"]
+    if preset == "seed":
+        assert len(e.population) == table["population"]
+    else:
+        # fast draws a few individuals before its construction, the rest only if it falls short.
+        assert 1 <= len(e.population) <= table["population"]
 
 
 def test_default_preset_is_fast_and_seed_is_drawn(report: Scenario) -> None:
@@ -175,7 +179,9 @@ def test_step_counts_generations(report: Scenario, preset: str) -> None:
     e = Engine(report, preset=preset, seed=5, population=30, tournament=4)
     assert e.generation == 0
     assert len(e.history) == 1 and e.history[0].generation == 0
-    assert e.history[0].evaluations == 30 == e.evaluations
+    # fast draws only a few individuals before its construction (docs/algorithm.md).
+    initial = 30 if preset == "seed" else len(e.population)
+    assert e.history[0].evaluations == initial == e.evaluations
     assert e.step(0) == []
     stats = e.step(3)
     assert len(stats) == 3 and all(isinstance(s, Statistics) for s in stats)

@@ -260,7 +260,13 @@ fn exercise(sc: Scenario, seed: u64) {
             let mut engine = Engine::new(sc.clone(), config, seed).expect("a valid configuration");
             engine.step();
             assert_eq!(engine.generation(), 1);
-            assert_eq!(engine.population().len(), 6);
+            // The fast preset draws its population only when its construction falls short.
+            let len = engine.population().len();
+            if preset == Preset::Fast {
+                assert!((1..=6).contains(&len), "{len}");
+            } else {
+                assert_eq!(len, 6);
+            }
         }
     }
 }

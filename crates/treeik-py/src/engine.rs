@@ -79,21 +79,11 @@ impl From<&core::Statistics> for Statistics {
 #[pymethods]
 impl Statistics {
     /// The statistics as a dict (keys in `Statistics.FIELDS` order).
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        d.set_item("generation", self.generation)?;
-        d.set_item("evaluations", self.evaluations)?;
-        d.set_item("seconds", self.seconds)?;
-        d.set_item("best_score", self.best_score)?;
-        d.set_item("best_violations", self.best_violations)?;
-        d.set_item("best_feasible_score", self.best_feasible_score)?;
-        d.set_item("best_max_distance", self.best_max_distance)?;
-        d.set_item("mean_score", self.mean_score)?;
-        d.set_item("mean_violations", self.mean_violations)?;
-        d.set_item("var_score", self.var_score)?;
-        d.set_item("var_violations", self.var_violations)?;
-        d.set_item("originality", self.originality)?;
-        d.set_item("diversity", self.diversity)?;
+    fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(slf.py());
+        for field in STAT_FIELDS {
+            d.set_item(field, slf.getattr(field)?)?;
+        }
         Ok(d)
     }
 

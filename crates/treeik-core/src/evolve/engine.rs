@@ -104,30 +104,45 @@ impl Engine {
     pub fn new(scenario: Arc<Scenario>, config: Config, seed: u64) -> Result<Engine> {
         let mut engine = Self::prepare(scenario, config, seed)?;
         let n = engine.config.population;
-        let edges = engine.evaluator.scenario().tree.edges().to_vec();
-        let ev = &engine.evaluator;
-        let make = |i: usize| {
-            let mut rng = Rng::derive(seed, 0, i as u64);
-            let angles: Vec<f64> = edges
-                .iter()
-                .map(|e| mutation::uniform_draw(e, &mut rng))
-                .collect();
-            let mut buf = ev.buffer();
-            Individual::evaluated(angles, ev, &mut buf)
+        // The fast preset draws only a few individuals before its construction
+        // (which needs none); the rest are drawn if the construction falls short.
+        let first = if engine.config.preset == Preset::Fast {
+            n.min(super::fast::INITIAL)
+        } else {
+            n
         };
-        let mut population: Vec<Individual> = match &engine.pool {
-            Some(pool) => pool.install(|| (0..n).into_par_iter().map(make).collect()),
-            None => (0..n).into_par_iter().map(make).collect(),
-        };
+        let mut population = engine.draw_initial(0..first);
         population.sort_by(|a, b| a.cmp_score(b));
+        engine.evaluations = population.len() as u64;
         engine.population = population;
-        engine.evaluations = n as u64;
         if engine.config.preset == Preset::Fast {
             engine.fast = Some(FastState::new(&engine));
         }
         let st = engine.statistics();
         engine.history.push(st);
         Ok(engine)
+    }
+
+    /// Individuals `range` of the initial population, drawn uniformly within the
+    /// joint limits (individual `i` from the stream `(seed, 0, i)`) and evaluated.
+    pub(crate) fn draw_initial(&self, range: std::ops::Range<usize>) -> Vec<Individual> {
+        let seed = self.seed;
+        let edges = self.evaluator.scenario().tree.edges();
+        let ev = &self.evaluator;
+        let make = |buf: &mut crate::evaluate::Evaluation, i: usize| {
+            let mut rng = Rng::derive(seed, 0, i as u64);
+            let angles: Vec<f64> = edges
+                .iter()
+                .map(|e| mutation::uniform_draw(e, &mut rng))
+                .collect();
+            Individual::evaluated(angles, ev, buf)
+        };
+        self.install(|| {
+            range
+                .into_par_iter()
+                .map_init(|| ev.buffer(), make)
+                .collect()
+        })
     }
 
     fn prepare(scenario: Arc<Scenario>, config: Config, seed: u64) -> Result<Engine> {
@@ -428,7 +443,11 @@ impl Engine {
         }
         let mut engine = Self::prepare(scenario, cp.config, cp.seed)?;
         let n = engine.config.population;
-        if cp.population.len() != n {
+        // The fast preset may hold fewer individuals until its construction ran.
+        let short_ok = engine.config.preset == Preset::Fast
+            && !cp.population.is_empty()
+            && cp.population.len() < n;
+        if cp.population.len() != n && !short_ok {
             return Err(bad(format!(
                 "holds {} individuals, the population size is {n}",
                 cp.population.len()

@@ -28,6 +28,8 @@ pub const CIRCLE_SAMPLES: usize = 32;
 pub const BEAM: usize = 400;
 /// Nearest angle matches tried at a root edge whose subtree was sampled.
 pub const ROOT_TRIES: usize = 400;
+/// Approximate matches kept per such root (each a start for the refinement).
+pub const ALTERNATIVES: usize = 6;
 
 const NONE: u32 = u32::MAX;
 
@@ -42,6 +44,8 @@ pub struct Outcome {
     /// joints matched to the start circle within a tolerance): a starting point
     /// for the refinement, not an exact pose.
     pub approximate_roots: Vec<String>,
+    /// Further full poses from other approximate matches at those roots.
+    pub alternatives: Vec<Vec<f64>>,
     /// Candidates generated.
     pub candidates: u64,
 }
@@ -122,6 +126,8 @@ struct Builder<'a> {
     sampled: Vec<bool>,
     /// Whether the last root was matched only approximately.
     approximate: bool,
+    /// Further approximate matches of the last root (edge end points).
+    alternatives: Vec<Vec<(usize, Point)>>,
 }
 
 impl<'a> Builder<'a> {
@@ -430,8 +436,15 @@ impl<'a> Builder<'a> {
                         let v = Point::new(s.x + lr * t.sin(), s.y + lr * t.cos());
                         self.pairs += 1;
                         if let Some(cand) = self.root_fits(r, v, &[(c1, pa, ia), (c2, pb, ib)]) {
-                            hit = Some(cand);
-                            break;
+                            if hit.is_none() {
+                                hit = Some(cand);
+                            } else {
+                                let ends = self.walk(r, cand);
+                                self.alternatives.push(ends);
+                                if self.alternatives.len() + 1 >= ALTERNATIVES {
+                                    break;
+                                }
+                            }
                         }
                     }
                     self.approximate = hit.is_some();
@@ -480,6 +493,35 @@ impl<'a> Builder<'a> {
     }
 }
 
+/// Joint angles of root `r`'s subtree from its edges' end points, written into
+/// `angles`; false if some joint limit cannot be met.
+fn subtree_angles(
+    sc: &crate::scenario::Scenario,
+    r: usize,
+    ends: &[(usize, Point)],
+    angles: &mut [f64],
+) -> bool {
+    let tree = &sc.tree;
+    let n = tree.len();
+    let mut end_of = vec![Point::default(); n];
+    for (e, p) in ends {
+        end_of[*e] = *p;
+    }
+    let mut dirs = vec![0.0; n];
+    for e in tree.subtree(r) {
+        let (origin, parent_dir) = match tree.parent(e) {
+            Some(p) => (end_of[p], dirs[p]),
+            None => (sc.start, 0.0),
+        };
+        dirs[e] = direction(origin, end_of[e]);
+        match fit_angle(&tree.edges()[e], dirs[e] - parent_dir) {
+            Some(a) => angles[e] = a,
+            None => return false,
+        }
+    }
+    true
+}
+
 /// Construct exact subtrees where possible; `fallback` supplies the angles of
 /// the subtrees that could not be constructed.
 pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
@@ -518,45 +560,55 @@ pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
         scratch: ev.index().scratch(),
         sampled: vec![false; n],
         approximate: false,
+        alternatives: Vec::new(),
     };
     let mut angles = fallback.to_vec();
     let mut solved_roots = Vec::new();
     let mut approximate_roots = Vec::new();
+    // Per approximately matched root: the angles of its subtree in further matches.
+    let mut alt_subtrees: Vec<(usize, Vec<Vec<f64>>)> = Vec::new();
     for &r in tree.roots() {
         let r = r as usize;
         b.approximate = false;
+        b.alternatives.clear();
         let Some(ends) = b.root(r) else { continue };
-        let mut end_of = vec![Point::default(); n];
-        for (e, p) in &ends {
-            end_of[*e] = *p;
-        }
-        let mut dirs = vec![0.0; n];
-        let mut ok = true;
-        for e in tree.subtree(r) {
-            let (origin, parent_dir) = match tree.parent(e) {
-                Some(p) => (end_of[p], dirs[p]),
-                None => (sc.start, 0.0),
-            };
-            dirs[e] = direction(origin, end_of[e]);
-            match fit_angle(&tree.edges()[e], dirs[e] - parent_dir) {
-                Some(a) => angles[e] = a,
-                None => ok = false,
-            }
-        }
-        if ok {
-            if b.approximate {
-                approximate_roots.push(tree.edges()[r].path.clone());
-            } else {
-                solved_roots.push(tree.edges()[r].path.clone());
-            }
-        } else {
+        if !subtree_angles(sc, r, &ends, &mut angles) {
             angles[tree.subtree(r)].copy_from_slice(&fallback[tree.subtree(r)]);
+            continue;
+        }
+        if b.approximate {
+            approximate_roots.push(tree.edges()[r].path.clone());
+            let mut alts = Vec::new();
+            for alt in std::mem::take(&mut b.alternatives) {
+                let mut pose = fallback.to_vec();
+                if subtree_angles(sc, r, &alt, &mut pose) {
+                    alts.push(pose[tree.subtree(r)].to_vec());
+                }
+            }
+            alt_subtrees.push((r, alts));
+        } else {
+            solved_roots.push(tree.edges()[r].path.clone());
+        }
+    }
+    let mut alternatives = Vec::new();
+    for k in 0..ALTERNATIVES.saturating_sub(1) {
+        let mut pose = angles.clone();
+        let mut changed = false;
+        for (r, alts) in &alt_subtrees {
+            if let Some(sub) = alts.get(k) {
+                pose[tree.subtree(*r)].copy_from_slice(sub);
+                changed = true;
+            }
+        }
+        if changed {
+            alternatives.push(pose);
         }
     }
     Outcome {
         angles,
         solved_roots,
         approximate_roots,
+        alternatives,
         candidates: b.generated,
     }
 }

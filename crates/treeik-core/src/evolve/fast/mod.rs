@@ -16,6 +16,9 @@ use crate::rng::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// Individuals drawn before the construction (the rest of the population is
+/// drawn only if the construction does not already give the pose).
+pub const INITIAL: usize = 4;
 /// Individuals polished per generation: the best distinct ones...
 pub const REFINE_BEST: usize = 4;
 /// ...plus this many drawn at random from the rest.
@@ -71,9 +74,39 @@ pub fn step(engine: &mut Engine) {
             let mut buf = engine.evaluator.buffer();
             let built = Individual::evaluated(outcome.angles, &engine.evaluator, &mut buf);
             engine.evaluations += 1;
-            let (polished, evals) =
+            let (mut polished, evals) =
                 refine::refine(&engine.evaluator, &built, REFINE_ITERATIONS, &mut buf);
             engine.evaluations += evals;
+            // An approximate construction that the refinement did not close: polish the
+            // other approximate matches too and keep them all (in order, deterministic).
+            if polished.max_distance > EXACT && !outcome.alternatives.is_empty() {
+                let ev = &engine.evaluator;
+                let tried: Vec<(Individual, u64)> = engine.install(|| {
+                    outcome
+                        .alternatives
+                        .par_iter()
+                        .map_init(
+                            || ev.buffer(),
+                            |buf, a| {
+                                let start = Individual::evaluated(a.clone(), ev, buf);
+                                let (r, e) = refine::refine(ev, &start, REFINE_ITERATIONS, buf);
+                                (r, e + 1)
+                            },
+                        )
+                        .collect()
+                });
+                for (ind, e) in tried {
+                    engine.evaluations += e;
+                    let better =
+                        (ind.violations, ind.score) < (polished.violations, polished.score);
+                    if better {
+                        let old = std::mem::replace(&mut polished, ind);
+                        insert(engine, old);
+                    } else {
+                        insert(engine, ind);
+                    }
+                }
+            }
             fully_constructed = polished.feasible()
                 && polished.max_distance <= 1e-6
                 && outcome.solved_roots.len() + outcome.approximate_roots.len()
@@ -82,6 +115,13 @@ pub fn step(engine: &mut Engine) {
         }
     } else {
         engine.evolve_generation();
+    }
+    if !fully_constructed && engine.population.len() < engine.config.population {
+        // The construction fell short: complete the initial population.
+        let more = engine.draw_initial(engine.population.len()..engine.config.population);
+        engine.evaluations += more.len() as u64;
+        engine.population.extend(more);
+        engine.population.sort_by(|a, b| a.cmp_score(b));
     }
     // A constructed (and polished) or exact pose needs no further polishing this generation.
     if !fully_constructed && !engine.solved(EXACT) {
