@@ -66,13 +66,22 @@ pub fn direction(a: Point, b: Point) -> f64 {
 /// `angle` moved by whole turns into the joint's range, if it fits (within a
 /// small tolerance; the result is clamped into the range).
 pub fn fit_angle(e: &Edge, angle: f64) -> Option<f64> {
+    fit_angle_within(e, angle, EXACT_TOL)
+}
+
+/// Tolerance (degrees) of the joint-limit checks of exact constructions.
+pub const EXACT_TOL: f64 = 1e-7;
+
+/// As [`fit_angle`], accepting angles up to `tol` degrees outside the range
+/// (clamped onto it): sampled joints are only accurate to their sampling step,
+/// and the refinement closes the gap.
+pub fn fit_angle_within(e: &Edge, angle: f64, tol: f64) -> Option<f64> {
     if e.is_free() {
         return Some(e.clamp_angle(angle));
     }
-    const TOL: f64 = 1e-7;
-    let k = ((e.min - TOL - angle) / 360.0).ceil();
+    let k = ((e.min - tol - angle) / 360.0).ceil();
     let a = angle + 360.0 * k;
-    (a <= e.max + TOL).then(|| a.clamp(e.min, e.max))
+    (a <= e.max + tol).then(|| a.clamp(e.min, e.max))
 }
 
 /// Intersections of two circles (at most two), tolerating a gap of `tol`
@@ -126,6 +135,8 @@ struct Builder<'a> {
     sampled: Vec<bool>,
     /// Whether the last root was matched only approximately.
     approximate: bool,
+    /// Tolerance of the joint-limit checks for the current root's subtree.
+    limit_tol: f64,
     /// Further approximate matches of the last root (edge end points).
     alternatives: Vec<Vec<(usize, Point)>>,
 }
@@ -165,9 +176,9 @@ impl<'a> Builder<'a> {
         }
         let cand = &self.cands[c][i as usize];
         let kids: Vec<usize> = self.tree.children(c).into_iter().flatten().collect();
-        kids.iter()
-            .enumerate()
-            .all(|(k, &g)| fit_angle(&self.tree.edges()[g], cand.dirs[k] - dir_c).is_some())
+        kids.iter().enumerate().all(|(k, &g)| {
+            fit_angle_within(&self.tree.edges()[g], cand.dirs[k] - dir_c, self.limit_tol).is_some()
+        })
     }
 
     /// Some parent direction admits both children's joint angles.
@@ -332,7 +343,7 @@ impl<'a> Builder<'a> {
     /// candidate if the whole subtree fits.
     fn root_fits(&mut self, r: usize, v: Point, kids: &[(usize, Point, u32)]) -> Option<Cand> {
         let dir_r = direction(self.start, v);
-        fit_angle(&self.tree.edges()[r], dir_r)?;
+        fit_angle_within(&self.tree.edges()[r], dir_r, self.limit_tol)?;
         let mut c = Cand {
             p: v,
             kids: [NONE; 2],
@@ -340,7 +351,7 @@ impl<'a> Builder<'a> {
         };
         for (k, &(ch, p, i)) in kids.iter().enumerate() {
             let d = direction(v, p);
-            fit_angle(&self.tree.edges()[ch], d - dir_r)?;
+            fit_angle_within(&self.tree.edges()[ch], d - dir_r, self.limit_tol)?;
             if !self.kids_ok(ch, i, d) {
                 return None;
             }
@@ -500,6 +511,8 @@ fn subtree_angles(
     r: usize,
     ends: &[(usize, Point)],
     angles: &mut [f64],
+    tol: f64,
+    clamped: &mut bool,
 ) -> bool {
     let tree = &sc.tree;
     let n = tree.len();
@@ -514,8 +527,14 @@ fn subtree_angles(
             None => (sc.start, 0.0),
         };
         dirs[e] = direction(origin, end_of[e]);
-        match fit_angle(&tree.edges()[e], dirs[e] - parent_dir) {
-            Some(a) => angles[e] = a,
+        let raw = dirs[e] - parent_dir;
+        match fit_angle_within(&tree.edges()[e], raw, tol) {
+            Some(a) => {
+                if fit_angle(&tree.edges()[e], raw).is_none() {
+                    *clamped = true;
+                }
+                angles[e] = a;
+            }
             None => return false,
         }
     }
@@ -560,6 +579,7 @@ pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
         scratch: ev.index().scratch(),
         sampled: vec![false; n],
         approximate: false,
+        limit_tol: EXACT_TOL,
         alternatives: Vec::new(),
     };
     let mut angles = fallback.to_vec();
@@ -571,17 +591,33 @@ pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
         let r = r as usize;
         b.approximate = false;
         b.alternatives.clear();
-        let Some(ends) = b.root(r) else { continue };
-        if !subtree_angles(sc, r, &ends, &mut angles) {
+        // Strict joint limits first; a subtree with sampled joints that fails is
+        // tried again with the limits checked only to the sampling step (clamped
+        // onto the limits; the refinement closes the gap).
+        b.limit_tol = EXACT_TOL;
+        let mut built = b.root(r);
+        let sampled = tree
+            .subtree(r)
+            .any(|e| e != r && tree.children(e).iter().flatten().count() == 1);
+        if built.is_none() && sampled {
+            b.limit_tol = 360.0 / CIRCLE_SAMPLES as f64;
+            b.approximate = false;
+            b.alternatives.clear();
+            built = b.root(r);
+        }
+        let Some(ends) = built else { continue };
+        let mut clamped = false;
+        if !subtree_angles(sc, r, &ends, &mut angles, b.limit_tol, &mut clamped) {
             angles[tree.subtree(r)].copy_from_slice(&fallback[tree.subtree(r)]);
             continue;
         }
-        if b.approximate {
+        if b.approximate || clamped {
             approximate_roots.push(tree.edges()[r].path.clone());
             let mut alts = Vec::new();
             for alt in std::mem::take(&mut b.alternatives) {
                 let mut pose = fallback.to_vec();
-                if subtree_angles(sc, r, &alt, &mut pose) {
+                let mut alt_clamped = false;
+                if subtree_angles(sc, r, &alt, &mut pose, b.limit_tol, &mut alt_clamped) {
                     alts.push(pose[tree.subtree(r)].to_vec());
                 }
             }

@@ -23,6 +23,8 @@ pub const INITIAL: usize = 4;
 pub const REFINE_BEST: usize = 4;
 /// ...plus this many drawn at random from the rest.
 pub const REFINE_RANDOM: usize = 2;
+/// Levenberg-Marquardt iterations for a constructed pose (it starts close).
+pub const CONSTRUCT_ITERATIONS: usize = 25;
 /// Levenberg-Marquardt iterations per polish.
 pub const REFINE_ITERATIONS: usize = 25;
 /// Leaf distance below which a pose counts as exact (no polishing needed).
@@ -75,7 +77,7 @@ pub fn step(engine: &mut Engine) {
             let built = Individual::evaluated(outcome.angles, &engine.evaluator, &mut buf);
             engine.evaluations += 1;
             let (mut polished, evals) =
-                refine::refine(&engine.evaluator, &built, REFINE_ITERATIONS, &mut buf);
+                refine::refine(&engine.evaluator, &built, CONSTRUCT_ITERATIONS, &mut buf);
             engine.evaluations += evals;
             // An approximate construction that the refinement did not close: polish the
             // other approximate matches too and keep them all (in order, deterministic).
@@ -89,7 +91,7 @@ pub fn step(engine: &mut Engine) {
                             || ev.buffer(),
                             |buf, a| {
                                 let start = Individual::evaluated(a.clone(), ev, buf);
-                                let (r, e) = refine::refine(ev, &start, REFINE_ITERATIONS, buf);
+                                let (r, e) = refine::refine(ev, &start, CONSTRUCT_ITERATIONS, buf);
                                 (r, e + 1)
                             },
                         )
