@@ -253,47 +253,31 @@ impl Engine {
         threads: Option<usize>,
     ) -> PyResult<Engine> {
         let mut c = core::Preset::from_name(preset).py_err()?.config();
-        if let Some(v) = population {
-            c.population = v;
+        // Parameters given override the preset's values.
+        macro_rules! given {
+            ($($name:ident),*) => { $( if let Some(v) = $name { c.$name = v; } )* };
         }
-        if let Some(v) = infeasible_share {
-            c.infeasible_share = v;
-        }
-        if let Some(v) = mutation {
-            c.mutation = v;
-        }
-        if let Some(v) = mutation_chance {
-            c.mutation_chance = v;
-        }
-        if let Some(v) = mutation_angle {
-            c.mutation_angle = v;
-        }
-        if let Some(v) = generations_per_level {
-            c.generations_per_level = v;
-        }
-        if let Some(v) = crossover {
-            c.crossover = v;
-        }
+        given!(
+            population,
+            infeasible_share,
+            mutation,
+            mutation_chance,
+            mutation_angle,
+            generations_per_level,
+            crossover,
+            tournament,
+            direct_inheritance,
+            selection,
+            walls
+        );
         if crossover_paths.is_some() {
             c.crossover_paths = crossover_paths;
         }
-        if let Some(v) = tournament {
-            c.tournament = v;
-        }
-        if let Some(v) = direct_inheritance {
-            c.direct_inheritance = v;
+        if threads.is_some() {
+            c.threads = threads;
         }
         if let Some(v) = objective {
             c.objective = core::Objective::from_name(&v).py_err()?;
-        }
-        if let Some(v) = selection {
-            c.selection = v;
-        }
-        if let Some(v) = walls {
-            c.walls = v;
-        }
-        if threads.is_some() {
-            c.threads = threads;
         }
         let seed = seed.unwrap_or_else(random_seed);
         let sc = scenario.get().inner.clone();
