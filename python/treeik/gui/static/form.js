@@ -37,7 +37,7 @@ export class ParamForm {
       input = document.createElement("input");
       if (spec.kind === "paths") {
         input.type = "text";
-        input.placeholder = "all edges";
+        input.placeholder = "L, R (the first branching level)";
         label.classList.add("wide");
       } else {
         input.type = "number";
