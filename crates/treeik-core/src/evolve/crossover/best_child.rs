@@ -2,7 +2,7 @@
 //! evaluated, and the better kept. (The original compared them without
 //! re-evaluating; here each is evaluated and the evaluations counted.)
 
-use super::{blend, other_than, Crossover, Parents};
+use super::{blend, Crossover, Parents};
 use crate::evolve::OperatorContext;
 use crate::rng::Rng;
 use std::ops::Range;
@@ -23,10 +23,7 @@ impl Crossover for BestChild {
         rng: &mut Rng,
         ctx: &mut OperatorContext<'_>,
     ) {
-        let (population, sample, best) = (parents.population, parents.sample, parents.best);
-        let a1 = &population[best].angles;
-        let a2 = &population[other_than(sample, best, rng)].angles;
-        let beta = rng.unit();
+        let (a1, a2, beta) = parents.blend_pair(rng);
         let edges = ctx.tree.edges();
         let mut c2 = child.clone();
         blend(child, a1, a2, beta, true, edges, range.clone());

@@ -96,6 +96,16 @@ pub fn make_child(
     child
 }
 
+impl Parents<'_> {
+    /// The report's blend parents and weight: a1 = the best on the subtree, a2 =
+    /// a random other member of the sample, beta uniform in [0, 1) (drawn in that order).
+    pub fn blend_pair(&self, rng: &mut Rng) -> (&[f64], &[f64], f64) {
+        let a1 = &self.population[self.best].angles;
+        let a2 = &self.population[other_than(self.sample, self.best, rng)].angles;
+        (a1, a2, rng.unit())
+    }
+}
+
 /// A random member of `sample` other than `best` (the sample has >= 2 members).
 pub(crate) fn other_than(sample: &[usize], best: usize, rng: &mut Rng) -> usize {
     loop {

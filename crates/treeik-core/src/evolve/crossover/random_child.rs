@@ -1,7 +1,7 @@
 //! `random-child`: direct inheritance of the best subtree with probability
 //! p_direct, otherwise one of the two blends c1, c2 with 50% each.
 
-use super::{blend, other_than, Crossover, Parents};
+use super::{blend, Crossover, Parents};
 use crate::evolve::OperatorContext;
 use crate::rng::Rng;
 use std::ops::Range;
@@ -22,14 +22,12 @@ impl Crossover for RandomChild {
         rng: &mut Rng,
         ctx: &mut OperatorContext<'_>,
     ) {
-        let (population, sample, best) = (parents.population, parents.sample, parents.best);
-        let a1 = &population[best].angles;
         if rng.chance(ctx.config.direct_inheritance) {
-            child[range.clone()].copy_from_slice(&a1[range]);
+            let best = &parents.population[parents.best].angles;
+            child[range.clone()].copy_from_slice(&best[range]);
             return;
         }
-        let a2 = &population[other_than(sample, best, rng)].angles;
-        let beta = rng.unit();
+        let (a1, a2, beta) = parents.blend_pair(rng);
         let first = rng.chance(0.5);
         blend(child, a1, a2, beta, first, ctx.tree.edges(), range);
     }

@@ -36,17 +36,12 @@ impl Mutation for RandomSubtree {
         }
         let tree = ctx.tree;
         // Nodes: 0 = the start point, then 1 + i for every inner edge i.
-        let inner: usize = (0..tree.len())
-            .filter(|&i| tree.leaf_index(i).is_none())
-            .count();
-        let pick = rng.below(inner + 1);
+        let inner = || (0..tree.len()).filter(|&i| tree.leaf_index(i).is_none());
+        let pick = rng.below(inner().count() + 1);
         let outgoing: Vec<usize> = if pick == 0 {
             tree.roots().iter().map(|&r| r as usize).collect()
         } else {
-            let i = (0..tree.len())
-                .filter(|&i| tree.leaf_index(i).is_none())
-                .nth(pick - 1)
-                .expect("in range");
+            let i = inner().nth(pick - 1).expect("in range");
             tree.children(i).into_iter().flatten().collect()
         };
         let alpha = ctx.config.mutation_angle;
