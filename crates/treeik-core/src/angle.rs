@@ -1,4 +1,36 @@
-//! Degrees: exact-at-quadrant sine and cosine, wrapping, circular arithmetic.
+//! Degrees: exact-at-quadrant sine and cosine, wrapping, circular arithmetic,
+//! directions of segments and fitting an angle into a joint's range.
+
+use crate::geometry::Point;
+use crate::tree::Edge;
+
+/// Tolerance (degrees) of the joint-limit checks of exact constructions.
+pub const EXACT_TOL: f64 = 1e-7;
+
+/// Direction (degrees) of the edge from `a` to `b` in the kinematics'
+/// convention: `(sin d, cos d)` points along it.
+#[inline]
+pub fn direction(a: Point, b: Point) -> f64 {
+    (b.x - a.x).atan2(b.y - a.y).to_degrees()
+}
+
+/// `angle` moved by whole turns into the joint's range, if it fits (within
+/// [`EXACT_TOL`]; the result is clamped into the range).
+pub fn fit_angle(e: &Edge, angle: f64) -> Option<f64> {
+    fit_angle_within(e, angle, EXACT_TOL)
+}
+
+/// As [`fit_angle`], accepting angles up to `tol` degrees outside the range
+/// (clamped onto it): sampled joints are only accurate to their sampling step,
+/// and the refinement closes the gap.
+pub fn fit_angle_within(e: &Edge, angle: f64, tol: f64) -> Option<f64> {
+    if e.is_free() {
+        return Some(e.clamp_angle(angle));
+    }
+    let k = ((e.min - tol - angle) / 360.0).ceil();
+    let a = angle + 360.0 * k;
+    (a <= e.max + tol).then(|| a.clamp(e.min, e.max))
+}
 
 /// Wrap `deg` into `[0, 360)`.
 #[inline]
@@ -56,6 +88,20 @@ mod tests {
             assert!((s - d.to_radians().sin()).abs() < 1e-12, "{d}");
             assert!((c - d.to_radians().cos()).abs() < 1e-12, "{d}");
         }
+    }
+
+    #[test]
+    fn angles_fit_by_whole_turns() {
+        let e = Edge {
+            path: "L".into(),
+            length: 1.0,
+            min: -30.0,
+            max: 30.0,
+        };
+        assert_eq!(fit_angle(&e, 350.0), Some(-10.0));
+        assert_eq!(fit_angle(&e, 31.0), None);
+        assert_eq!(fit_angle_within(&e, 31.0, 2.0), Some(30.0));
+        assert!((direction(Point::new(0.0, 0.0), Point::new(1.0, 0.0)) - 90.0).abs() < 1e-12);
     }
 
     #[test]

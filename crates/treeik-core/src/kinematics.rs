@@ -43,25 +43,70 @@ pub fn edge_origin(tree: &Tree, start: Point, ends: &[Point], i: usize) -> Point
     tree.parent(i).map_or(start, |p| ends[p])
 }
 
-/// The Jacobian of leaf positions with respect to joint angles (radians per
-/// degree folded in): `jac[(2 * leaf + k) * n + j]` is d(leaf.xy[k]) / d(angle j),
-/// nonzero only when edge `j` lies on the leaf's path. Rotating joint `j` by
-/// `da` degrees moves every point `q` beyond it by `da * pi/180 * (q.y - o.y, -(q.x - o.x))`
-/// where `o` is the joint's position.
-pub fn leaf_jacobian(tree: &Tree, start: Point, ends: &[Point], jac: &mut [f64]) {
-    let n = tree.len();
-    let k = tree.leaves().len();
-    debug_assert_eq!(jac.len(), 2 * k * n);
-    jac.iter_mut().for_each(|v| *v = 0.0);
+/// Jacobian product `J v`: how far every edge end moves, to first order, when
+/// the joint angles change by `dangles` (degrees), in O(edges).
+///
+/// Rotating joint `j` by `da` degrees moves every point `q` beyond it by
+/// `da · π/180 · (q.y − o.y, −(q.x − o.x))`, `o` the joint's position; the
+/// motions add up along the path from the start. `ends` are the pose's edge
+/// ends; `moves` gets one displacement per edge (a leaf's is its row pair of `J v`).
+pub fn jacobian_product(
+    tree: &Tree,
+    start: Point,
+    ends: &[Point],
+    dangles: &[f64],
+    moves: &mut [Point],
+) {
     let rad = std::f64::consts::PI / 180.0;
-    for (li, &leaf) in tree.leaves().iter().enumerate() {
-        let q = ends[leaf as usize];
-        let mut j = Some(leaf as usize);
-        while let Some(e) = j {
-            let o = edge_origin(tree, start, ends, e);
-            jac[(2 * li) * n + e] = rad * (q.y - o.y);
-            jac[(2 * li + 1) * n + e] = -rad * (q.x - o.x);
-            j = tree.parent(e);
+    let parents = tree.parents_raw();
+    // Per edge: the accumulated rotation rate of its body.
+    let mut omega = vec![0.0; tree.len()];
+    for i in 0..tree.len() {
+        let p = parents[i];
+        let (w0, u0, o) = if p == NONE {
+            (0.0, Point::default(), start)
+        } else {
+            (omega[p as usize], moves[p as usize], ends[p as usize])
+        };
+        let w = w0 + rad * dangles[i];
+        omega[i] = w;
+        let q = ends[i];
+        moves[i] = Point::new(u0.x + w * (q.y - o.y), u0.y - w * (q.x - o.x));
+    }
+}
+
+/// Transposed Jacobian product `Jᵀ f`: for a vector `forces[l]` per leaf (left
+/// to right), `out[j] = Σ_{leaves l below j} f_l · ∂(leaf l)/∂(angle j)`, in
+/// O(edges): the forces and their moments are summed from the leaves to the root.
+pub fn jacobian_transpose_product(
+    tree: &Tree,
+    start: Point,
+    ends: &[Point],
+    forces: &[Point],
+    out: &mut [f64],
+) {
+    let rad = std::f64::consts::PI / 180.0;
+    let n = tree.len();
+    let parents = tree.parents_raw();
+    // Per inner edge: the total force beyond its end and its moment about the end.
+    let mut force = vec![Point::default(); n];
+    let mut moment = vec![0.0; n];
+    for j in (0..n).rev() {
+        let o = edge_origin(tree, start, ends, j);
+        let b = Point::new(ends[j].x - o.x, ends[j].y - o.y);
+        // Moment about o of the forces acting beyond j's end: m_end + f · R(b).
+        let (f, m_end) = match tree.leaf_index(j) {
+            Some(l) => (forces[l], 0.0),
+            None => (force[j], moment[j]),
+        };
+        let m = m_end + f.x * b.y - f.y * b.x;
+        out[j] = rad * m;
+        if parents[j] != NONE {
+            let p = parents[j] as usize;
+            force[p].x += f.x;
+            force[p].y += f.y;
+            // j's joint is p's end: its moment is already taken about p's end.
+            moment[p] += m;
         }
     }
 }

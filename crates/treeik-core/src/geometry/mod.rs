@@ -1,10 +1,13 @@
 //! Planar geometry: points, closed segments, their intersection with an
-//! explicit tolerance, and a uniform grid that indexes obstacle segments.
+//! explicit tolerance, circle-circle intersection, and a uniform grid that
+//! indexes obstacle segments.
 
+mod circle_circle;
 pub(crate) mod grid;
 mod segment;
 mod segment_segment;
 
+pub use circle_circle::circle_intersections;
 pub use grid::ObstacleIndex;
 pub use segment::{Point, Segment};
 pub use segment_segment::{segment_segment, segments_meet, Intersection};

@@ -13,10 +13,11 @@
 //! single child below the root, whose positions form a continuum) is left to
 //! the evolution and the local refinement.
 
+use crate::angle::{direction, fit_angle, fit_angle_within, EXACT_TOL};
 use crate::evaluate::Evaluator;
 use crate::geometry::grid::IndexScratch;
-use crate::geometry::{Point, Segment};
-use crate::tree::{Edge, Tree};
+use crate::geometry::{circle_intersections, Point, Segment};
+use crate::tree::Tree;
 
 /// Most candidates kept for one joint.
 pub const MAX_CANDIDATES: usize = 200_000;
@@ -55,68 +56,6 @@ struct Cand {
     p: Point,
     kids: [u32; 2],
     dirs: [f64; 2],
-}
-
-/// Direction (degrees) of the edge from `a` to `b`: `(sin d, cos d)` points along it.
-#[inline]
-pub fn direction(a: Point, b: Point) -> f64 {
-    (b.x - a.x).atan2(b.y - a.y).to_degrees()
-}
-
-/// `angle` moved by whole turns into the joint's range, if it fits (within a
-/// small tolerance; the result is clamped into the range).
-pub fn fit_angle(e: &Edge, angle: f64) -> Option<f64> {
-    fit_angle_within(e, angle, EXACT_TOL)
-}
-
-/// Tolerance (degrees) of the joint-limit checks of exact constructions.
-pub const EXACT_TOL: f64 = 1e-7;
-
-/// As [`fit_angle`], accepting angles up to `tol` degrees outside the range
-/// (clamped onto it): sampled joints are only accurate to their sampling step,
-/// and the refinement closes the gap.
-pub fn fit_angle_within(e: &Edge, angle: f64, tol: f64) -> Option<f64> {
-    if e.is_free() {
-        return Some(e.clamp_angle(angle));
-    }
-    let k = ((e.min - tol - angle) / 360.0).ceil();
-    let a = angle + 360.0 * k;
-    (a <= e.max + tol).then(|| a.clamp(e.min, e.max))
-}
-
-/// Intersections of two circles (at most two), tolerating a gap of `tol`
-/// (near-tangent circles give their tangent point).
-pub fn circle_intersections(
-    c1: Point,
-    r1: f64,
-    c2: Point,
-    r2: f64,
-    tol: f64,
-) -> ([Point; 2], usize) {
-    let (dx, dy) = (c2.x - c1.x, c2.y - c1.y);
-    let d = dx.hypot(dy);
-    let none = ([Point::default(); 2], 0);
-    if d < 1e-15 || d > r1 + r2 + tol || d < (r1 - r2).abs() - tol {
-        return none;
-    }
-    let a = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d);
-    let h2 = r1 * r1 - a * a;
-    let (ux, uy) = (dx / d, dy / d);
-    let base = Point::new(c1.x + a * ux, c1.y + a * uy);
-    if h2 <= 0.0 {
-        return ([base, base], 1);
-    }
-    let h = h2.sqrt();
-    if h < 1e-14 {
-        return ([base, base], 1);
-    }
-    (
-        [
-            Point::new(base.x - h * uy, base.y + h * ux),
-            Point::new(base.x + h * uy, base.y - h * ux),
-        ],
-        2,
-    )
 }
 
 struct Builder<'a> {

@@ -76,8 +76,13 @@ pub fn step(engine: &mut Engine) {
             let mut buf = engine.evaluator.buffer();
             let built = Individual::evaluated(outcome.angles, &engine.evaluator, &mut buf);
             engine.evaluations += 1;
-            let (mut polished, evals) =
-                refine::refine(&engine.evaluator, &built, CONSTRUCT_ITERATIONS, &mut buf);
+            let (mut polished, evals) = refine::refine(
+                &engine.evaluator,
+                &built,
+                CONSTRUCT_ITERATIONS,
+                &mut buf,
+                &|| false,
+            );
             engine.evaluations += evals;
             // An approximate construction that the refinement did not close: polish the
             // other approximate matches too and keep them all (in order, deterministic).
@@ -91,7 +96,10 @@ pub fn step(engine: &mut Engine) {
                             || ev.buffer(),
                             |buf, a| {
                                 let start = Individual::evaluated(a.clone(), ev, buf);
-                                let (r, e) = refine::refine(ev, &start, CONSTRUCT_ITERATIONS, buf);
+                                let (r, e) =
+                                    refine::refine(ev, &start, CONSTRUCT_ITERATIONS, buf, &|| {
+                                        false
+                                    });
                                 (r, e + 1)
                             },
                         )
@@ -182,7 +190,7 @@ fn polish_population(engine: &mut Engine) {
             .map_init(
                 || ev.buffer(),
                 |buf, &i| {
-                    let (r, e) = refine::refine(ev, &pop[i], REFINE_ITERATIONS, buf);
+                    let (r, e) = refine::refine(ev, &pop[i], REFINE_ITERATIONS, buf, &|| false);
                     (i, r, e)
                 },
             )

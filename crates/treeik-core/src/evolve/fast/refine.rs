@@ -1,60 +1,260 @@
-//! Local refinement: projected Levenberg-Marquardt on the leaf residuals with
-//! the tree's analytic Jacobian. Joint limits are respected by projection
-//! (clamping; free joints wrap); a step is accepted only if it lowers the
-//! run's objective without adding violations. For the linear objective the
-//! residuals are reweighted each iteration (IRLS, weight 1/distance), so the
-//! sum of distances rather than of squares is minimised.
+//! Local refinement: projected Levenberg-Marquardt on the leaf residuals. Joint
+//! limits are respected by projection (clamping; free joints wrap); a step is
+//! accepted only if it lowers the run's objective without adding violations.
+//! For the linear objective the residuals are reweighted each iteration (IRLS,
+//! weight 1/distance), so the sum of distances rather than of squares is minimised.
+//!
+//! The damped normal equations `(JᵀWJ + λ·diag) δ = −JᵀW r` are never formed:
+//! [`TreeSolver`] solves them in O(edges) time and memory by eliminating from
+//! the leaves to the root, as articulated-body algorithms do (docs/algorithm.md).
 
 use crate::evaluate::{Evaluation, Evaluator, Objective};
 use crate::evolve::individual::Individual;
-use crate::kinematics::leaf_jacobian;
+use crate::geometry::Point;
+use crate::tree::{Tree, NONE};
 
-/// Solve `a x = b` for symmetric positive definite `a` (n x n, row-major) by
-/// Cholesky, in place; returns false if `a` is not positive definite.
-pub fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
+const RAD: f64 = std::f64::consts::PI / 180.0;
+
+/// A symmetric 3 x 3 matrix, upper triangle `[00, 01, 02, 11, 12, 22]`, over the
+/// coordinates of a planar rigid motion `(ω, vx, vy)`.
+type Sym3 = [f64; 6];
+
+/// Solves the damped Gauss-Newton (Levenberg-Marquardt) normal equations of the
+/// leaf residuals in linear time, with buffers reused between solves.
+///
+/// A small change of the joint angles moves every edge rigidly; the motion of
+/// the body beyond joint `j`, measured at the joint's position `o_j`, is a
+/// *twist* `(ω, vx, vy)`: a point `q` of it moves by `(vx, vy) + ω (q.y − o_j.y,
+/// −(q.x − o_j.x))`. Joint `j` adds `(δ_j·π/180, 0, 0)` to its parent's twist
+/// (moved to `o_j`). A leaf's damped least-squares cost is a quadratic in its
+/// edge's twist, so one pass from the leaves to the root condenses every
+/// subtree into a quadratic in its input twist (a 3 x 3 matrix and a 3-vector,
+/// the joint's own step eliminated by one rank-one update), and one pass from
+/// the root back gives every step. No edges x edges matrix exists anywhere.
+#[derive(Debug, Clone, Default)]
+pub struct TreeSolver {
+    /// Per edge: the subtree's quadratic before the joint's own step is eliminated.
+    h: Vec<Sym3>,
+    g: Vec<[f64; 3]>,
+    /// Per edge: the same after elimination (what the parent sees).
+    hc: Vec<Sym3>,
+    gc: Vec<[f64; 3]>,
+    /// Per edge: the pivot `μ_j + s·H s` of the elimination.
+    pivot: Vec<f64>,
+    /// Per edge: `end − origin`, the offset between its joint and its children's.
+    b: Vec<Point>,
+    /// Per edge: leaf-weight moments about the joint (for the diagonal of JᵀWJ).
+    m0: Vec<f64>,
+    m1: Vec<Point>,
+    m2: Vec<f64>,
+    /// Per edge: the twist of the edge's body in the forward pass.
+    twist: Vec<[f64; 3]>,
+}
+
+/// `Xᵀ H X` for the change of reference point by `b` (twists measured at `o`
+/// instead of `o + b`): `X = [[1,0,0],[b.y,1,0],[−b.x,0,1]]`.
+#[inline]
+fn shift_sym(h: &Sym3, b: Point) -> Sym3 {
+    let (p, q) = (b.y, -b.x);
+    let [a00, a01, a02, a11, a12, a22] = *h;
+    // H X: column 0 becomes col0 + p col1 + q col2; columns 1, 2 unchanged.
+    let c0 = [
+        a00 + p * a01 + q * a02,
+        a01 + p * a11 + q * a12,
+        a02 + p * a12 + q * a22,
+    ];
+    // Xᵀ (H X): row 0 becomes row0 + p row1 + q row2.
+    [
+        c0[0] + p * c0[1] + q * c0[2],
+        a01 + p * a11 + q * a12,
+        a02 + p * a12 + q * a22,
+        a11,
+        a12,
+        a22,
+    ]
+}
+
+/// `Xᵀ g` for the same change of reference point.
+#[inline]
+fn shift_vec(g: &[f64; 3], b: Point) -> [f64; 3] {
+    [g[0] + b.y * g[1] - b.x * g[2], g[1], g[2]]
+}
+
+/// `X t`: a twist measured at `o` moved to `o + b`.
+#[inline]
+fn move_twist(t: &[f64; 3], b: Point) -> [f64; 3] {
+    [t[0], t[1] + t[0] * b.y, t[2] - t[0] * b.x]
+}
+
+#[inline]
+fn add_sym(a: &mut Sym3, b: &Sym3) {
+    for k in 0..6 {
+        a[k] += b[k];
+    }
+}
+
+impl TreeSolver {
+    /// A solver with buffers for `tree`.
+    pub fn new(tree: &Tree) -> TreeSolver {
+        let n = tree.len();
+        TreeSolver {
+            h: vec![[0.0; 6]; n],
+            g: vec![[0.0; 3]; n],
+            hc: vec![[0.0; 6]; n],
+            gc: vec![[0.0; 3]; n],
+            pivot: vec![0.0; n],
+            b: vec![Point::default(); n],
+            m0: vec![0.0; n],
+            m1: vec![Point::default(); n],
+            m2: vec![0.0; n],
+            twist: vec![[0.0; 3]; n],
         }
-        if d.is_nan() || d <= 0.0 || !d.is_finite() {
-            return false;
+    }
+
+    /// Set up the least-squares problem for the pose whose edge ends are `ends`,
+    /// with leaf residuals `residuals` (leaf end minus target, left to right) and
+    /// leaf weights `weights`. Independent of the damping and the fixed joints,
+    /// so one set-up serves every [`TreeSolver::solve`] of an LM iteration.
+    pub fn set_up(
+        &mut self,
+        tree: &Tree,
+        start: Point,
+        ends: &[Point],
+        residuals: &[Point],
+        weights: &[f64],
+    ) {
+        let n = tree.len();
+        if self.h.len() != n {
+            *self = TreeSolver::new(tree);
         }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
+        let parents = tree.parents_raw();
+        for j in (0..n).rev() {
+            let o = if parents[j] == NONE {
+                start
+            } else {
+                ends[parents[j] as usize]
+            };
+            let b = Point::new(ends[j].x - o.x, ends[j].y - o.y);
+            self.b[j] = b;
+            let (mut m0, mut m1, mut m2) = (0.0, Point::default(), 0.0);
+            match tree.leaf_index(j) {
+                Some(l) => {
+                    // A leaf end moves by u = v + ω R(b), R(b) = (b.y, −b.x), so its
+                    // residual is r + C t with C = [[b.y, 1, 0], [−b.x, 0, 1]]:
+                    // w |r + C t|² = tᵀ (w CᵀC) t + 2 (w Cᵀr)ᵀ t + const.
+                    let (w, r) = (weights[l], residuals[l]);
+                    self.h[j] = [w * (b.x * b.x + b.y * b.y), w * b.y, -w * b.x, w, 0.0, w];
+                    self.g[j] = [w * (b.y * r.x - b.x * r.y), w * r.x, w * r.y];
+                    m0 = w;
+                    m1 = Point::new(w * b.x, w * b.y);
+                    m2 = w * (b.x * b.x + b.y * b.y);
+                }
+                None => {
+                    for c in tree.children(j).into_iter().flatten() {
+                        // Moments about o from moments about the child's joint o + b.
+                        let (c0, c1, c2) = (self.m0[c], self.m1[c], self.m2[c]);
+                        m0 += c0;
+                        m1.x += c1.x + c0 * b.x;
+                        m1.y += c1.y + c0 * b.y;
+                        m2 += c2 + 2.0 * (b.x * c1.x + b.y * c1.y) + c0 * (b.x * b.x + b.y * b.y);
+                    }
+                }
             }
-            a[i * n + j] = s / d;
+            self.m0[j] = m0;
+            self.m1[j] = m1;
+            self.m2[j] = m2;
         }
     }
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[i * n + k] * b[k];
-        }
-        b[i] = s / a[i * n + i];
+
+    /// Diagonal entry `j` of `JᵀWJ` (degrees folded in), from the last set-up.
+    pub fn diagonal(&self, j: usize) -> f64 {
+        RAD * RAD * self.m2[j]
     }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= a[k * n + i] * b[k];
+
+    /// Solve `(JᵀWJ + λ (diag(JᵀWJ) + 1e-9)) δ = −JᵀW r` with the joints marked in
+    /// `fixed` held at `δ = 0` (their rows and columns removed), writing δ
+    /// (degrees) into `step`. Returns false if the system is not positive definite.
+    pub fn solve(&mut self, tree: &Tree, lambda: f64, fixed: &[bool], step: &mut [f64]) -> bool {
+        let n = tree.len();
+        let parents = tree.parents_raw();
+        // Leaves to root: each subtree's quadratic in its input twist, the joint's
+        // own step eliminated (a Schur complement of rank one).
+        for j in (0..n).rev() {
+            if tree.leaf_index(j).is_none() {
+                let b = self.b[j];
+                let (mut h, mut g) = ([0.0; 6], [0.0; 3]);
+                for c in tree.children(j).into_iter().flatten() {
+                    add_sym(&mut h, &shift_sym(&self.hc[c], b));
+                    let gs = shift_vec(&self.gc[c], b);
+                    for k in 0..3 {
+                        g[k] += gs[k];
+                    }
+                }
+                self.h[j] = h;
+                self.g[j] = g;
+            }
+            let (h, g) = (self.h[j], self.g[j]);
+            if fixed[j] {
+                self.hc[j] = h;
+                self.gc[j] = g;
+                continue;
+            }
+            // The joint's step s = (π/180, 0, 0): minimise μ δ² + F(t + δ s).
+            let mu = lambda * (self.diagonal(j) + 1e-9);
+            let d = mu + RAD * RAD * h[0];
+            if !(d.is_finite() && d > 0.0) {
+                return false;
+            }
+            self.pivot[j] = d;
+            let f = RAD * RAD / d;
+            self.hc[j] = [
+                h[0] - f * h[0] * h[0],
+                h[1] - f * h[0] * h[1],
+                h[2] - f * h[0] * h[2],
+                h[3] - f * h[1] * h[1],
+                h[4] - f * h[1] * h[2],
+                h[5] - f * h[2] * h[2],
+            ];
+            self.gc[j] = [
+                g[0] - f * h[0] * g[0],
+                g[1] - f * h[1] * g[0],
+                g[2] - f * h[2] * g[0],
+            ];
         }
-        b[i] = s / a[i * n + i];
+        // Root to leaves: each joint's step from the twist its parent passes on.
+        for j in 0..n {
+            let t_in = if parents[j] == NONE {
+                [0.0; 3]
+            } else {
+                let p = parents[j] as usize;
+                move_twist(&self.twist[p], self.b[p])
+            };
+            let mut t = t_in;
+            if fixed[j] {
+                step[j] = 0.0;
+            } else {
+                let h = &self.h[j];
+                let ht = h[0] * t_in[0] + h[1] * t_in[1] + h[2] * t_in[2];
+                let dj = -RAD * (ht + self.g[j][0]) / self.pivot[j];
+                step[j] = dj;
+                t[0] += RAD * dj;
+            }
+            self.twist[j] = t;
+        }
+        step.iter().all(|v| v.is_finite())
     }
-    true
 }
 
 /// Polish `start` with up to `iterations` accepted-or-rejected LM steps.
 /// Returns the refined individual (never worse than `start`) and the number of
-/// evaluations spent.
+/// evaluations spent. `cancel` is asked before every iteration: when it says
+/// yes, the best pose so far is returned.
 pub fn refine(
     ev: &Evaluator,
     start: &Individual,
     iterations: usize,
     buf: &mut Evaluation,
+    cancel: &dyn Fn() -> bool,
 ) -> (Individual, u64) {
     let sc = ev.scenario();
     let tree = &sc.tree;
@@ -67,65 +267,35 @@ pub fn refine(
     let mut score = buf.score;
     let mut violations = buf.violations;
     let mut ends = buf.ends.clone();
-    let mut jac = vec![0.0; 2 * k * n];
-    let mut a = vec![0.0; n * n];
-    let mut g = vec![0.0; n];
+    let mut solver = TreeSolver::new(tree);
+    let mut res = vec![Point::default(); k];
+    let mut w = vec![1.0; k];
     let mut lambda = 1e-3;
     let mut trial = vec![0.0; n];
+    let mut step = vec![0.0; n];
+    let mut fixed = vec![false; n];
     for _ in 0..iterations {
-        if score <= 1e-28 {
+        if score <= 1e-28 || cancel() {
             break;
         }
-        leaf_jacobian(tree, sc.start, &ends, &mut jac);
         // Weighted residuals: r = leaf - target; weight per leaf.
-        let mut res = vec![0.0; 2 * k];
-        let mut w = vec![1.0; k];
         for (li, &leaf) in tree.leaves().iter().enumerate() {
             let p = ends[leaf as usize];
             let t = sc.targets[li];
-            res[2 * li] = p.x - t.x;
-            res[2 * li + 1] = p.y - t.y;
+            res[li] = Point::new(p.x - t.x, p.y - t.y);
             if ev.objective() == Objective::Linear {
-                let d = (res[2 * li].powi(2) + res[2 * li + 1].powi(2)).sqrt();
-                w[li] = 1.0 / d.max(1e-9);
+                w[li] = 1.0 / res[li].x.hypot(res[li].y).max(1e-9);
             }
         }
-        // Normal equations A = J^T W J, g = J^T W r.
-        a.iter_mut().for_each(|v| *v = 0.0);
-        g.iter_mut().for_each(|v| *v = 0.0);
-        for row in 0..2 * k {
-            let wr = w[row / 2];
-            let jr = &jac[row * n..(row + 1) * n];
-            let nz: Vec<usize> = (0..n).filter(|&j| jr[j] != 0.0).collect();
-            for &i in &nz {
-                g[i] += wr * jr[i] * res[row];
-                for &j in &nz {
-                    a[i * n + j] += wr * jr[i] * jr[j];
-                }
-            }
-        }
+        solver.set_up(tree, sc.start, &ends, &res, &w);
         let mut accepted = false;
         for _attempt in 0..8 {
             // Active set: a limited joint resting on a bound that the step would push
             // past is held fixed, and the step re-solved without it.
-            let mut fixed = vec![false; n];
-            let mut step = Vec::new();
+            fixed.iter_mut().for_each(|f| *f = false);
             let mut solved = false;
             for _pass in 0..3 {
-                let mut m = a.clone();
-                step = g.iter().map(|v| -v).collect();
-                for i in 0..n {
-                    m[i * n + i] += lambda * (a[i * n + i] + 1e-9);
-                    if fixed[i] {
-                        for j in 0..n {
-                            m[i * n + j] = 0.0;
-                            m[j * n + i] = 0.0;
-                        }
-                        m[i * n + i] = 1.0;
-                        step[i] = 0.0;
-                    }
-                }
-                if !cholesky_solve(&mut m, &mut step, n) {
+                if !solver.solve(tree, lambda, &fixed, &mut step) {
                     break;
                 }
                 solved = true;
@@ -189,19 +359,4 @@ pub fn refine(
         },
         evaluations,
     )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn cholesky_solves() {
-        let mut a = vec![4.0, 2.0, 2.0, 3.0];
-        let mut b = vec![2.0, 1.0];
-        assert!(cholesky_solve(&mut a, &mut b, 2));
-        assert!((b[0] - 0.5).abs() < 1e-12 && b[1].abs() < 1e-12, "{b:?}");
-        let mut not_pd = vec![1.0, 2.0, 2.0, 1.0];
-        assert!(!cholesky_solve(&mut not_pd, &mut [1.0, 1.0], 2));
-    }
 }
