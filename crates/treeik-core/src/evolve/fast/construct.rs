@@ -9,9 +9,15 @@
 //! Candidates are pruned by reach from the start, the board, the joint limits of
 //! every edge whose direction is already fixed, and obstacle crossings. The
 //! subtrees hanging from the start point are independent and built separately.
-//! Sets are bounded; a subtree that exceeds the bounds (or has a joint with a
-//! single child below the root, whose positions form a continuum) is left to
-//! the evolution and the local refinement.
+//!
+//! The work is bounded whatever the tree: a joint pairs at most a budget of its
+//! children's candidates (subsamples spread over the plane when there are more)
+//! and keeps at most [`KEEP`]; the joints just below a root edge are built in
+//! rounds of growing subsamples until the two sides meet on the start circle
+//! closely enough (a full tree has far more near-exact poses than the one it was
+//! made from, so a subsample finds one). Joints with a single child (their
+//! positions form a continuum) are sampled; such subtrees are built
+//! approximately and left to the local refinement.
 
 use crate::angle::{direction, fit_angle, fit_angle_within, EXACT_TOL};
 use crate::evaluate::Evaluator;
@@ -19,18 +25,33 @@ use crate::geometry::grid::IndexScratch;
 use crate::geometry::{circle_intersections, Point, Segment};
 use crate::tree::Tree;
 
-/// Most candidates kept for one joint.
-pub const MAX_CANDIDATES: usize = 200_000;
-/// Most candidate pairs examined in one construction.
-pub const MAX_PAIRS: u64 = 4_000_000;
+/// Pairs of candidates (circle intersections) one construction examines at most.
+pub const MAX_PAIRS: u64 = 40_000_000;
+/// Pairs shared out among the joints below the roots' children (each gets this
+/// divided by the number of inner joints, within the two bounds below).
+pub const LOW_PAIRS: u64 = 16_000_000;
+/// Most pairs one joint below a root's children examines.
+pub const JOINT_PAIRS: u64 = 262_144;
+/// Fewest pairs one joint may examine, however large the tree.
+pub const MIN_JOINT_PAIRS: u64 = 1_024;
+/// Most candidates kept for one joint below a root's children (spread over the plane).
+pub const KEEP: usize = 4_096;
+/// Options per child paired in the first round at a root's child joint; each
+/// further round doubles it, up to [`TOP_LAST`].
+pub const TOP_FIRST: usize = 64;
+/// Options per child paired in the last round at a root's child joint.
+pub const TOP_LAST: usize = 2_048;
 /// Directions sampled around a joint with a single child (its positions form a circle).
 pub const CIRCLE_SAMPLES: usize = 32;
-/// Candidates kept for a joint whose subtree holds sampled joints (a beam).
-pub const BEAM: usize = 400;
-/// Nearest angle matches tried at a root edge whose subtree was sampled.
+/// Candidates kept for a joint whose subtree holds sampled joints (a beam):
+/// a subtree is tried with each beam in turn until it is built.
+pub const BEAMS: [usize; 3] = [25, 100, 400];
+/// Nearest start-circle matches tried at a root edge.
 pub const ROOT_TRIES: usize = 400;
-/// Approximate matches kept per such root (each a start for the refinement).
+/// Matches kept per approximately matched root (each a start for the refinement).
 pub const ALTERNATIVES: usize = 6;
+/// How often (in pairs) the cancel callback is asked.
+const CANCEL_EVERY: u64 = 1 << 14;
 
 const NONE: u32 = u32::MAX;
 
@@ -42,13 +63,15 @@ pub struct Outcome {
     /// Paths of the root edges whose subtrees were constructed exactly.
     pub solved_roots: Vec<String>,
     /// Paths of the root edges whose subtrees were built approximately (sampled
-    /// joints matched to the start circle within a tolerance): a starting point
-    /// for the refinement, not an exact pose.
+    /// joints, or two sides that met on the start circle only within a
+    /// tolerance): a starting point for the refinement, not an exact pose.
     pub approximate_roots: Vec<String>,
     /// Further full poses from other approximate matches at those roots.
     pub alternatives: Vec<Vec<f64>>,
     /// Candidates generated.
     pub candidates: u64,
+    /// Whether the cancel callback stopped the construction early.
+    pub cancelled: bool,
 }
 
 #[derive(Clone, Copy)]
@@ -56,6 +79,104 @@ struct Cand {
     p: Point,
     kids: [u32; 2],
     dirs: [f64; 2],
+}
+
+/// A verified start-circle match: the mismatch (board units) and the root's candidate.
+type Match = (f64, Cand);
+
+/// A number in `[0, 4)` that grows with the polar angle of `(x, y)` (cheaper
+/// than `atan2`, and enough to sort points around a circle).
+#[inline]
+fn pseudo_angle(x: f64, y: f64) -> f64 {
+    let t = x.abs() + y.abs();
+    if t == 0.0 {
+        return 0.0;
+    }
+    let (x, y) = (x / t, y / t);
+    if y >= 0.0 {
+        if x >= 0.0 {
+            y
+        } else {
+            1.0 - x
+        }
+    } else if x < 0.0 {
+        2.0 - y
+    } else {
+        3.0 + x
+    }
+}
+
+/// A splitmix64 step: a deterministic scramble of grid cells.
+#[inline]
+fn scramble(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Subsample sizes for pairing `n1` with `n2` options within `budget` pairs.
+fn subsample(n1: usize, n2: usize, budget: u64) -> (usize, usize) {
+    if (n1 as u64) * (n2 as u64) <= budget {
+        return (n1, n2);
+    }
+    let root = (budget as f64).sqrt() as usize;
+    let (small, large) = (n1.min(n2), n1.max(n2));
+    let (s_small, s_large) = if small <= root {
+        (small, ((budget / small.max(1) as u64) as usize).min(large))
+    } else {
+        (root, root)
+    };
+    if n1 <= n2 {
+        (s_small.max(1), s_large.max(1))
+    } else {
+        (s_large.max(1), s_small.max(1))
+    }
+}
+
+/// An order of `points` in which every prefix is spread over the plane: the
+/// points' bounding box is cut into about `cells` cells, visited round-robin
+/// in a scrambled (deterministic) order, so stretched and folded
+/// configurations both survive any cut. (A beam that kept only the most
+/// comfortable reach lost the nearly straight chains.)
+fn spread_order(points: impl Iterator<Item = Point> + Clone, cells: usize) -> Vec<u32> {
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    let mut n = 0;
+    for p in points.clone() {
+        x0 = x0.min(p.x);
+        y0 = y0.min(p.y);
+        x1 = x1.max(p.x);
+        y1 = y1.max(p.y);
+        n += 1;
+    }
+    if n == 0 {
+        return Vec::new();
+    }
+    let h = (((x1 - x0).max(1e-9) * (y1 - y0).max(1e-9)) / cells.max(1) as f64)
+        .sqrt()
+        .max(1e-12);
+    // (cell rank, scrambled cell, index): sort by cell, number the members, then
+    // sort by (member number, cell) for the round-robin.
+    let mut keyed: Vec<(u64, u32, u32)> = points
+        .enumerate()
+        .map(|(i, p)| {
+            let kx = ((p.x - x0) / h) as u64;
+            let ky = ((p.y - y0) / h) as u64;
+            (scramble(kx.wrapping_mul(0x1_0000_0001) ^ ky), 0, i as u32)
+        })
+        .collect();
+    keyed.sort_unstable_by_key(|k| (k.0, k.2));
+    let mut rank = 0;
+    for i in 0..keyed.len() {
+        rank = if i > 0 && keyed[i].0 == keyed[i - 1].0 {
+            rank + 1
+        } else {
+            0
+        };
+        keyed[i].1 = rank;
+    }
+    keyed.sort_unstable_by_key(|k| (k.1, k.0, k.2));
+    keyed.into_iter().map(|k| k.2).collect()
 }
 
 struct Builder<'a> {
@@ -67,17 +188,31 @@ struct Builder<'a> {
     reach_max: Vec<f64>,
     reach_min: Vec<f64>,
     tol: f64,
+    /// Pairs examined so far, and the most allowed.
     pairs: u64,
+    budget: u64,
+    /// Pairs one joint below the roots' children may examine.
+    joint_pairs: u64,
     generated: u64,
     scratch: IndexScratch,
     /// Whether an edge's joint candidates sample a continuum (approximate).
     sampled: Vec<bool>,
+    /// Whether an edge's candidates need their child edges' directions (some
+    /// joint limit among its children or grandchildren is checked with them).
+    need_dirs: Vec<bool>,
+    /// Whether an edge's joint candidates still need their child edges checked
+    /// for obstacles (a root's child joints, checked only when matched).
+    unchecked: Vec<bool>,
+    /// Candidates kept for a joint whose subtree holds sampled joints.
+    beam: usize,
     /// Whether the last root was matched only approximately.
     approximate: bool,
     /// Tolerance of the joint-limit checks for the current root's subtree.
     limit_tol: f64,
     /// Further approximate matches of the last root (edge end points).
     alternatives: Vec<Vec<(usize, Point)>>,
+    cancel: &'a dyn Fn() -> bool,
+    cancelled: bool,
 }
 
 impl<'a> Builder<'a> {
@@ -96,15 +231,31 @@ impl<'a> Builder<'a> {
         p.x > 0.0 && p.y > 0.0 && p.x < sc.width && p.y < sc.height
     }
 
-    /// Options for child edge `c`: its target (leaf) or its joint's candidates.
-    fn options(&self, c: usize) -> Vec<(Point, u32)> {
+    /// Count `count` pairs against the budget, asking the cancel callback now
+    /// and then; false when the construction must stop.
+    fn spend(&mut self, count: u64) -> bool {
+        let before = self.pairs;
+        self.pairs += count;
+        if before / CANCEL_EVERY != self.pairs / CANCEL_EVERY && (self.cancel)() {
+            self.cancelled = true;
+        }
+        !self.cancelled && self.pairs <= self.budget
+    }
+
+    /// Number of options of child edge `c`: 1 for a leaf, else its candidates.
+    fn option_count(&self, c: usize) -> usize {
         match self.tree.leaf_index(c) {
-            Some(l) => vec![(self.targets[l], NONE)],
-            None => self.cands[c]
-                .iter()
-                .enumerate()
-                .map(|(i, k)| (k.p, i as u32))
-                .collect(),
+            Some(_) => 1,
+            None => self.cands[c].len(),
+        }
+    }
+
+    /// Option `i` of child edge `c`: its target (leaf) or its joint's candidate.
+    #[inline]
+    fn option(&self, c: usize, i: usize) -> (Point, u32) {
+        match self.tree.leaf_index(c) {
+            Some(l) => (self.targets[l], NONE),
+            None => (self.cands[c][i].p, i as u32),
         }
     }
 
@@ -114,10 +265,32 @@ impl<'a> Builder<'a> {
             return true;
         }
         let cand = &self.cands[c][i as usize];
-        let kids: Vec<usize> = self.tree.children(c).into_iter().flatten().collect();
-        kids.iter().enumerate().all(|(k, &g)| {
-            fit_angle_within(&self.tree.edges()[g], cand.dirs[k] - dir_c, self.limit_tol).is_some()
-        })
+        self.tree
+            .children(c)
+            .into_iter()
+            .flatten()
+            .enumerate()
+            .all(|(k, g)| {
+                fit_angle_within(&self.tree.edges()[g], cand.dirs[k] - dir_c, self.limit_tol)
+                    .is_some()
+            })
+    }
+
+    /// The child edges of candidate `i` of `c` (if `c`'s candidates are still
+    /// unchecked) meet no obstacle.
+    fn kids_free(&mut self, c: usize, i: u32) -> bool {
+        if i == NONE || !self.unchecked[c] {
+            return true;
+        }
+        let cand = self.cands[c][i as usize];
+        let kids: [Option<usize>; 2] = self.tree.children(c);
+        for (k, g) in kids.into_iter().flatten().enumerate() {
+            let (p, _) = self.option(g, cand.kids[k] as usize);
+            if !self.edge_free(cand.p, p) {
+                return false;
+            }
+        }
+        true
     }
 
     /// Some parent direction admits both children's joint angles.
@@ -136,8 +309,145 @@ impl<'a> Builder<'a> {
         })
     }
 
-    /// Candidates of the joint at the end of inner, non-root edge `e`.
+    /// Whether `v` is a possible position of the joint at the end of `e`: within
+    /// reach of the start point and on the board.
+    #[inline]
+    fn reachable(&self, e: usize, v: Point) -> bool {
+        let r2 = (v.x - self.start.x).powi(2) + (v.y - self.start.y).powi(2);
+        let hi = self.reach_max[e] + self.tol;
+        let lo = (self.reach_min[e] - self.tol).max(0.0);
+        r2 <= hi * hi && r2 >= lo * lo && self.inside(v)
+    }
+
+    /// Candidates of the joint at the end of `e` from the pairs of options
+    /// `(i, j)` of children `c1` and `c2` with `i < s1`, `j < s2`, except those
+    /// with `i < p1` and `j < p2` (made by an earlier round), appended to `out`,
+    /// with the cheap checks (reach, board, joint limits) but not the obstacles.
+    /// False when the budget runs out or the construction is cancelled.
+    #[allow(clippy::too_many_arguments)]
+    fn pair_candidates(
+        &mut self,
+        e: usize,
+        c1: usize,
+        c2: usize,
+        (s1, s2): (usize, usize),
+        (p1, p2): (usize, usize),
+        out: &mut Vec<Cand>,
+    ) -> bool {
+        let before = out.len();
+        let ok = self.pair_block(e, c1, c2, 0..p1.min(s1), p2.min(s2)..s2, out)
+            && self.pair_block(e, c1, c2, p1.min(s1)..s1, 0..s2, out);
+        self.generated += (out.len() - before) as u64;
+        ok
+    }
+
+    /// The pairs of options `is` of `c1` and `js` of `c2` whose circles meet,
+    /// found through a grid over `c2`'s options with cells as wide as the two
+    /// edges together.
+    fn pair_block(
+        &mut self,
+        e: usize,
+        c1: usize,
+        c2: usize,
+        is: std::ops::Range<usize>,
+        js: std::ops::Range<usize>,
+        out: &mut Vec<Cand>,
+    ) -> bool {
+        if is.is_empty() || js.is_empty() {
+            return true;
+        }
+        let (l1, l2) = (self.tree.edges()[c1].length, self.tree.edges()[c2].length);
+        let far = l1 + l2 + self.tol;
+        let near = ((l1 - l2).abs() - self.tol).max(0.0);
+        let (far2, near2) = (far * far, near * near);
+        let need_dirs = self.need_dirs[e];
+        let cell = far.max(1e-9);
+        let key = |p: Point| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+        let mut grid: Vec<(i64, i64, u32)> = js
+            .map(|j| {
+                let (k0, k1) = key(self.option(c2, j).0);
+                (k0, k1, j as u32)
+            })
+            .collect();
+        grid.sort_unstable();
+        for i in is {
+            let (p1, i1) = self.option(c1, i);
+            let (cx, cy) = key(p1);
+            let mut examined = 0;
+            for x in cx - 1..=cx + 1 {
+                let lo = grid.partition_point(|g| (g.0, g.1) < (x, cy - 1));
+                for &(gx, gy, j) in &grid[lo..] {
+                    if gx != x || gy > cy + 1 {
+                        break;
+                    }
+                    let (p2, i2) = self.option(c2, j as usize);
+                    let d2 = (p1.x - p2.x).powi(2) + (p1.y - p2.y).powi(2);
+                    if d2 > far2 || d2 < near2 {
+                        continue;
+                    }
+                    examined += 1;
+                    let (pts, m) = circle_intersections(p1, l1, p2, l2, self.tol);
+                    for &v in &pts[..m] {
+                        if !self.reachable(e, v) {
+                            continue;
+                        }
+                        // Directions matter only where a joint limit will be checked.
+                        let dirs = if need_dirs {
+                            let (d1, d2) = (direction(v, p1), direction(v, p2));
+                            if !self.siblings_ok(c1, d1, c2, d2)
+                                || !self.kids_ok(c1, i1, d1)
+                                || !self.kids_ok(c2, i2, d2)
+                            {
+                                continue;
+                            }
+                            [d1, d2]
+                        } else {
+                            [f64::NAN; 2]
+                        };
+                        out.push(Cand {
+                            p: v,
+                            kids: [i1, i2],
+                            dirs,
+                        });
+                    }
+                }
+            }
+            if !self.spend(examined + 1) {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Keep at most `keep` of the raw candidates of joint `e` whose child edges
+    /// meet no obstacle, in an order whose every prefix is spread over the plane.
+    fn keep_free(&mut self, e: usize, raw: Vec<Cand>, keep: usize) -> Vec<Cand> {
+        let order = spread_order(raw.iter().map(|c| c.p), keep);
+        let kids: Vec<usize> = self.tree.children(e).into_iter().flatten().collect();
+        let mut out = Vec::with_capacity(keep.min(raw.len()));
+        for i in order {
+            let c = raw[i as usize];
+            let free = kids.iter().enumerate().all(|(k, &g)| {
+                let (p, _) = self.option(g, c.kids[k] as usize);
+                self.edge_free(c.p, p)
+            });
+            if free {
+                out.push(c);
+                if out.len() == keep {
+                    break;
+                }
+            }
+        }
+        out
+    }
+
+    /// Candidates of the joint at the end of inner, non-root edge `e` (below a
+    /// root's children): pairs within the joint's budget, at most `KEEP` kept.
     fn joint(&mut self, e: usize) -> bool {
+        if (self.cancel)() {
+            self.cancelled = true;
+            return false;
+        }
         let kids: Vec<usize> = self.tree.children(e).into_iter().flatten().collect();
         if kids.len() == 1 {
             return self.sampled_joint(e, kids[0]);
@@ -145,54 +455,42 @@ impl<'a> Builder<'a> {
         let (c1, c2) = (kids[0], kids[1]);
         let sampled = self.sampled[c1] || self.sampled[c2];
         self.sampled[e] = sampled;
-        let (l1, l2) = (self.tree.edges()[c1].length, self.tree.edges()[c2].length);
-        let (o1, o2) = (self.options(c1), self.options(c2));
-        let mut out = Vec::new();
-        for &(p1, i1) in &o1 {
-            for &(p2, i2) in &o2 {
-                self.pairs += 1;
-                if self.pairs > MAX_PAIRS {
-                    return false;
-                }
-                let (pts, m) = circle_intersections(p1, l1, p2, l2, self.tol);
-                for &v in &pts[..m] {
-                    let r = v.distance(self.start);
-                    if r > self.reach_max[e] + self.tol
-                        || r < self.reach_min[e] - self.tol
-                        || !self.inside(v)
-                    {
-                        continue;
-                    }
-                    let (d1, d2) = (direction(v, p1), direction(v, p2));
-                    if !self.siblings_ok(c1, d1, c2, d2)
-                        || !self.kids_ok(c1, i1, d1)
-                        || !self.kids_ok(c2, i2, d2)
-                    {
-                        continue;
-                    }
-                    if !self.edge_free(v, p1) || !self.edge_free(v, p2) {
-                        continue;
-                    }
-                    out.push(Cand {
-                        p: v,
-                        kids: [i1, i2],
-                        dirs: [d1, d2],
-                    });
-                    if out.len() > MAX_CANDIDATES {
-                        if !sampled {
-                            return false;
-                        }
-                        break;
-                    }
-                }
-            }
+        let sizes = subsample(
+            self.option_count(c1),
+            self.option_count(c2),
+            self.joint_pairs,
+        );
+        let mut raw = Vec::new();
+        if !self.pair_candidates(e, c1, c2, sizes, (0, 0), &mut raw) {
+            return false;
         }
-        self.generated += out.len() as u64;
-        if sampled {
-            self.keep_beam(&mut out);
+        let keep = if sampled { self.beam } else { KEEP };
+        self.cands[e] = self.keep_free(e, raw, keep);
+        self.unchecked[e] = false;
+        !self.cands[e].is_empty()
+    }
+
+    /// Candidates of a root's child joint `e` (two children) from the first
+    /// `round` options of each child (or more of one if the other has fewer),
+    /// obstacles left unchecked until matched; the pairs of earlier rounds are
+    /// kept, not made again. Returns whether every pair of options has been used,
+    /// or None when the construction must stop.
+    fn top_joint(&mut self, e: usize, round: usize, used: &mut (usize, usize)) -> Option<bool> {
+        let kids: Vec<usize> = self.tree.children(e).into_iter().flatten().collect();
+        let (c1, c2) = (kids[0], kids[1]);
+        self.sampled[e] = self.sampled[c1] || self.sampled[c2];
+        let (n1, n2) = (self.option_count(c1), self.option_count(c2));
+        let sizes = subsample(n1, n2, (round * round) as u64);
+        let sizes = (sizes.0.max(used.0), sizes.1.max(used.1));
+        if *used == (0, 0) {
+            self.cands[e].clear();
         }
+        let mut out = std::mem::take(&mut self.cands[e]);
+        let ok = self.pair_candidates(e, c1, c2, sizes, *used, &mut out);
         self.cands[e] = out;
-        true
+        self.unchecked[e] = true;
+        *used = sizes;
+        ok.then_some(sizes == (n1, n2))
     }
 
     /// A joint with a single child `c`: its positions form a circle around each
@@ -201,81 +499,35 @@ impl<'a> Builder<'a> {
         self.sampled[e] = true;
         let lc = self.tree.edges()[c].length;
         let offset = (e as f64 * 0.618_033_988_75).fract() * 360.0 / CIRCLE_SAMPLES as f64;
-        let mut out = Vec::new();
-        for (p, i) in self.options(c) {
+        let (count, _) = subsample(
+            self.option_count(c),
+            CIRCLE_SAMPLES,
+            self.joint_pairs.max(CIRCLE_SAMPLES as u64),
+        );
+        let mut raw = Vec::new();
+        for o in 0..count {
+            let (p, i) = self.option(c, o);
             for k in 0..CIRCLE_SAMPLES {
                 let d = offset + 360.0 * k as f64 / CIRCLE_SAMPLES as f64;
                 let (sn, cs) = crate::angle::sin_cos_deg(d);
                 let v = Point::new(p.x - lc * sn, p.y - lc * cs);
-                let r = v.distance(self.start);
-                if r > self.reach_max[e] + self.tol
-                    || r < self.reach_min[e] - self.tol
-                    || !self.inside(v)
-                {
+                if !self.reachable(e, v) || !self.kids_ok(c, i, d) {
                     continue;
                 }
-                if !self.kids_ok(c, i, d) || !self.edge_free(v, p) {
-                    continue;
-                }
-                out.push(Cand {
+                raw.push(Cand {
                     p: v,
                     kids: [i, NONE],
                     dirs: [d, 0.0],
                 });
             }
-            self.pairs += CIRCLE_SAMPLES as u64;
-            if self.pairs > MAX_PAIRS {
+            if !self.spend(CIRCLE_SAMPLES as u64) {
                 return false;
             }
         }
-        self.generated += out.len() as u64;
-        self.keep_beam(&mut out);
-        self.cands[e] = out;
+        self.generated += raw.len() as u64;
+        self.cands[e] = self.keep_free(e, raw, self.beam);
+        self.unchecked[e] = false;
         !self.cands[e].is_empty()
-    }
-
-    /// Keep `BEAM` candidates spread over the plane: the candidates' bounding box
-    /// is cut into about `BEAM` cells and the cells are visited round-robin, so
-    /// stretched and folded configurations both survive (a beam that kept only the
-    /// most comfortable reach lost the nearly straight chains).
-    fn keep_beam(&self, out: &mut Vec<Cand>) {
-        if out.len() <= BEAM {
-            return;
-        }
-        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-        for c in out.iter() {
-            x0 = x0.min(c.p.x);
-            y0 = y0.min(c.p.y);
-            x1 = x1.max(c.p.x);
-            y1 = y1.max(c.p.y);
-        }
-        let h = (((x1 - x0).max(1e-9) * (y1 - y0).max(1e-9)) / BEAM as f64)
-            .sqrt()
-            .max(1e-12);
-        let mut cells: std::collections::BTreeMap<(i64, i64), Vec<usize>> =
-            std::collections::BTreeMap::new();
-        for (i, c) in out.iter().enumerate() {
-            let key = (((c.p.x - x0) / h) as i64, ((c.p.y - y0) / h) as i64);
-            cells.entry(key).or_default().push(i);
-        }
-        let mut keep = Vec::with_capacity(BEAM);
-        let mut round = 0;
-        while keep.len() < BEAM {
-            let before = keep.len();
-            for members in cells.values() {
-                if let Some(&i) = members.get(round) {
-                    keep.push(out[i]);
-                    if keep.len() == BEAM {
-                        break;
-                    }
-                }
-            }
-            if keep.len() == before {
-                break;
-            }
-            round += 1;
-        }
-        *out = keep;
     }
 
     /// Check a root edge ending at `v` with children options; returns the root's
@@ -300,127 +552,162 @@ impl<'a> Builder<'a> {
         if !self.edge_free(self.start, v) {
             return None;
         }
-        for &(_, p, _) in kids {
-            if !self.edge_free(v, p) {
+        for &(ch, p, i) in kids {
+            if !self.edge_free(v, p) || !self.kids_free(ch, i) {
                 return None;
             }
         }
         Some(c)
     }
 
+    /// Whether child `c` of a root edge is built in rounds (two children).
+    fn is_top(&self, c: usize) -> bool {
+        self.tree.children(c).iter().flatten().count() == 2
+    }
+
+    /// Matches of a root edge `r` with one child `c`: the start circle meets each
+    /// of the child's options in at most two points, exactly.
+    fn match_one(&mut self, r: usize, c: usize) -> Vec<Match> {
+        let s = self.start;
+        let lr = self.tree.edges()[r].length;
+        let lc = self.tree.edges()[c].length;
+        for o in 0..self.option_count(c) {
+            let (p, i) = self.option(c, o);
+            let (pts, m) = circle_intersections(s, lr, p, lc, self.tol);
+            for &v in &pts[..m] {
+                if let Some(cand) = self.root_fits(r, v, &[(c, p, i)]) {
+                    return vec![(0.0, cand)];
+                }
+            }
+            if !self.spend(1) {
+                break;
+            }
+        }
+        Vec::new()
+    }
+
+    /// Matches of a root edge `r` with children `c1`, `c2`, best first: each
+    /// child's options are intersected with the start circle, the points sorted
+    /// by polar angle, and the nearest pairs of the two sides (at most
+    /// `ROOT_TRIES`, by the distance between the two points) tried with their
+    /// midpoint on the circle; up to `ALTERNATIVES` that fit.
+    fn match_two(&mut self, r: usize, c1: usize, c2: usize) -> Vec<Match> {
+        let s = self.start;
+        let lr = self.tree.edges()[r].length;
+        let (l1, l2) = (self.tree.edges()[c1].length, self.tree.edges()[c2].length);
+        let on_circle = |b: &Self, c: usize, l: f64| {
+            let mut out: Vec<(f64, Point, u32)> = Vec::new();
+            for o in 0..b.option_count(c) {
+                let (p, _) = b.option(c, o);
+                let (pts, m) = circle_intersections(s, lr, p, l, b.tol);
+                for &v in &pts[..m] {
+                    out.push((pseudo_angle(v.x - s.x, v.y - s.y), v, o as u32));
+                }
+            }
+            out
+        };
+        let a = on_circle(self, c1, l1);
+        let mut b = on_circle(self, c2, l2);
+        if a.is_empty() || b.is_empty() || !self.spend((a.len() + b.len()) as u64) {
+            return Vec::new();
+        }
+        b.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.2.cmp(&y.2)));
+        let mut near: Vec<(f64, u32, u32)> = Vec::with_capacity(2 * a.len());
+        for (ai, &(ta, va, _)) in a.iter().enumerate() {
+            let at = b.partition_point(|x| x.0 < ta);
+            // The neighbours on either side, around the circle.
+            for bi in [(at + b.len() - 1) % b.len(), at % b.len()] {
+                let vb = b[bi].1;
+                near.push((va.distance(vb), ai as u32, bi as u32));
+            }
+        }
+        let cmp = |x: &(f64, u32, u32), y: &(f64, u32, u32)| {
+            x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2))
+        };
+        if near.len() > ROOT_TRIES {
+            near.select_nth_unstable_by(ROOT_TRIES, cmp);
+            near.truncate(ROOT_TRIES);
+        }
+        near.sort_by(cmp);
+        near.dedup_by(|x, y| x.1 == y.1 && x.2 == y.2);
+        let mut found = Vec::new();
+        for &(gap, ai, bi) in &near {
+            let (_, va, oa) = a[ai as usize];
+            let (_, vb, ob) = b[bi as usize];
+            let (mx, my) = (0.5 * (va.x + vb.x) - s.x, 0.5 * (va.y + vb.y) - s.y);
+            let m = mx.hypot(my);
+            if m < 1e-12 * lr {
+                continue;
+            }
+            let v = Point::new(s.x + lr * mx / m, s.y + lr * my / m);
+            let (pa, ia) = self.option(c1, oa as usize);
+            let (pb, ib) = self.option(c2, ob as usize);
+            if let Some(cand) = self.root_fits(r, v, &[(c1, pa, ia), (c2, pb, ib)]) {
+                found.push((gap, cand));
+                if found.len() >= ALTERNATIVES {
+                    break;
+                }
+            }
+        }
+        found
+    }
+
     /// Construct the subtree of root edge `r`; returns end points of its edges.
     fn root(&mut self, r: usize) -> Option<Vec<(usize, Point)>> {
+        let kids: Vec<usize> = self.tree.children(r).into_iter().flatten().collect();
+        let tops: Vec<usize> = kids.iter().copied().filter(|&c| self.is_top(c)).collect();
         let range = self.tree.subtree(r);
         for e in range.clone().rev() {
-            if e != r && self.tree.leaf_index(e).is_none() && !self.joint(e) {
+            if e != r && self.tree.leaf_index(e).is_none() && !tops.contains(&e) && !self.joint(e) {
                 return None;
             }
         }
         let lr = self.tree.edges()[r].length;
-        let s = self.start;
-        let kids: Vec<usize> = self.tree.children(r).into_iter().flatten().collect();
-        let found: Option<Cand> = match kids.len() {
-            0 => {
-                let t = self.targets[self.tree.leaf_index(r).expect("a childless edge is a leaf")];
-                if (t.distance(s) - lr).abs() > self.tol {
-                    return None;
-                }
-                self.root_fits(r, t, &[])
+        if kids.is_empty() {
+            let t = self.targets[self.tree.leaf_index(r).expect("a childless edge is a leaf")];
+            if (t.distance(self.start) - lr).abs() > self.tol {
+                return None;
             }
-            1 => {
-                let c = kids[0];
-                let lc = self.tree.edges()[c].length;
-                let mut hit = None;
-                'outer: for (p, i) in self.options(c) {
-                    let (pts, m) = circle_intersections(s, lr, p, lc, self.tol);
-                    for &v in &pts[..m] {
-                        if let Some(cand) = self.root_fits(r, v, &[(c, p, i)]) {
-                            hit = Some(cand);
-                            break 'outer;
-                        }
-                    }
-                }
-                hit
+            let root = self.root_fits(r, t, &[])?;
+            return Some(self.walk(r, root));
+        }
+        // Rounds of growing subsamples at the children that pair options, until
+        // the sides meet closely enough or every pair has been used.
+        let good = 1e-2 * self.tol;
+        let mut round = TOP_FIRST;
+        let mut best_err = f64::INFINITY;
+        let mut best_ends = None;
+        let mut used = vec![(0, 0); tops.len()];
+        loop {
+            let mut complete = true;
+            for (k, &c) in tops.iter().enumerate() {
+                complete &= self.top_joint(c, round, &mut used[k])?;
             }
-            _ => {
-                let (c1, c2) = (kids[0], kids[1]);
-                let (l1, l2) = (self.tree.edges()[c1].length, self.tree.edges()[c2].length);
-                // Points of the start circle reachable from each child's options, by angle.
-                let on_circle = |opts: &[(Point, u32)], l: f64, tol: f64| {
-                    let mut out: Vec<(f64, Point, Point, u32)> = Vec::new();
-                    for &(p, i) in opts {
-                        let (pts, m) = circle_intersections(s, lr, p, l, tol);
-                        for &v in &pts[..m] {
-                            out.push(((v.x - s.x).atan2(v.y - s.y), v, p, i));
-                        }
-                    }
-                    out
-                };
-                let a = on_circle(&self.options(c1), l1, self.tol);
-                let mut b = on_circle(&self.options(c2), l2, self.tol);
-                b.sort_by(|x, y| x.0.total_cmp(&y.0));
-                let dtheta = (self.tol / lr).max(1e-12) * 4.0;
-                let mut hit = None;
-                if self.sampled[c1] || self.sampled[c2] {
-                    // Sampled subtrees meet the start circle only approximately: try the
-                    // nearest angle matches; the local refinement closes the gap.
-                    let mut near: Vec<(f64, usize, usize)> = Vec::new();
-                    for (ai, &(ta, ..)) in a.iter().enumerate() {
-                        for shift in [0.0, std::f64::consts::TAU, -std::f64::consts::TAU] {
-                            let at = b.partition_point(|x| x.0 < ta + shift);
-                            for bi in [at.wrapping_sub(1), at] {
-                                if let Some(&(tb, ..)) = b.get(bi) {
-                                    near.push(((ta + shift - tb).abs(), ai, bi));
-                                }
-                            }
-                        }
-                    }
-                    near.sort_by(|x, y| x.0.total_cmp(&y.0));
-                    for &(_, ai, bi) in near.iter().take(ROOT_TRIES) {
-                        let (ta, _, pa, ia) = a[ai];
-                        let (tb, _, pb, ib) = b[bi];
-                        let mut t = 0.5 * (ta + tb);
-                        if (ta - tb).abs() > std::f64::consts::PI {
-                            t += std::f64::consts::PI;
-                        }
-                        let v = Point::new(s.x + lr * t.sin(), s.y + lr * t.cos());
-                        self.pairs += 1;
-                        if let Some(cand) = self.root_fits(r, v, &[(c1, pa, ia), (c2, pb, ib)]) {
-                            if hit.is_none() {
-                                hit = Some(cand);
-                            } else {
-                                let ends = self.walk(r, cand);
-                                self.alternatives.push(ends);
-                                if self.alternatives.len() + 1 >= ALTERNATIVES {
-                                    break;
-                                }
-                            }
-                        }
-                    }
-                    self.approximate = hit.is_some();
-                    return hit.map(|root| self.walk(r, root));
-                }
-                'pairs: for &(ta, va, pa, ia) in &a {
-                    for shift in [0.0, std::f64::consts::TAU, -std::f64::consts::TAU] {
-                        let lo = b.partition_point(|x| x.0 < ta + shift - dtheta);
-                        for &(tb, _vb, pb, ib) in &b[lo..] {
-                            if tb > ta + shift + dtheta {
-                                break;
-                            }
-                            self.pairs += 1;
-                            if let Some(cand) = self.root_fits(r, va, &[(c1, pa, ia), (c2, pb, ib)])
-                            {
-                                hit = Some(cand);
-                                break 'pairs;
-                            }
-                        }
-                    }
-                }
-                hit
+            let found = if kids.len() == 1 {
+                self.match_one(r, kids[0])
+            } else {
+                self.match_two(r, kids[0], kids[1])
+            };
+            if self.cancelled {
+                return None;
             }
-        };
-        let root = found?;
-        Some(self.walk(r, root))
+            // This round's candidates are replaced by the next: keep the end points.
+            if let Some(&(err, cand)) = found.first() {
+                if err < best_err {
+                    best_err = err;
+                    best_ends = Some(self.walk(r, cand));
+                    self.alternatives = found[1..].iter().map(|m| self.walk(r, m.1)).collect();
+                }
+            }
+            if best_err <= good || complete || round >= TOP_LAST {
+                break;
+            }
+            round *= 2;
+        }
+        let ends = best_ends?;
+        let sampled = kids.iter().any(|&c| self.sampled[c]);
+        self.approximate = sampled || best_err > self.tol;
+        Some(ends)
     }
 
     /// Walk down the chosen candidates from root edge `r` to every edge's end point.
@@ -481,8 +768,10 @@ fn subtree_angles(
 }
 
 /// Construct exact subtrees where possible; `fallback` supplies the angles of
-/// the subtrees that could not be constructed.
-pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
+/// the subtrees that could not be constructed. `cancel` is asked now and then
+/// (every few thousand pairs and at every joint): when it says yes, the
+/// construction stops and returns the subtrees finished so far.
+pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &dyn Fn() -> bool) -> Outcome {
     let sc = ev.scenario();
     let tree = &sc.tree;
     let n = tree.len();
@@ -499,6 +788,16 @@ pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
         longest[i] = mx;
         reach_min[i] = (2.0 * mx - sum).max(0.0);
     }
+    let inner = (0..n).filter(|&i| tree.leaf_index(i).is_none()).count() as u64;
+    let limited = |i: usize| !tree.edges()[i].is_free();
+    let need_dirs: Vec<bool> = (0..n)
+        .map(|e| {
+            tree.children(e)
+                .into_iter()
+                .flatten()
+                .any(|c| limited(c) || tree.children(c).into_iter().flatten().any(limited))
+        })
+        .collect();
     let scale = sc
         .width
         .max(sc.height)
@@ -514,12 +813,19 @@ pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
         reach_min,
         tol: 1e-7 * scale,
         pairs: 0,
+        budget: MAX_PAIRS,
+        joint_pairs: (LOW_PAIRS / inner.max(1)).clamp(MIN_JOINT_PAIRS, JOINT_PAIRS),
         generated: 0,
         scratch: ev.index().scratch(),
         sampled: vec![false; n],
+        unchecked: vec![false; n],
+        need_dirs,
+        beam: BEAMS[BEAMS.len() - 1],
         approximate: false,
         limit_tol: EXACT_TOL,
         alternatives: Vec::new(),
+        cancel,
+        cancelled: false,
     };
     let mut angles = fallback.to_vec();
     let mut solved_roots = Vec::new();
@@ -528,21 +834,36 @@ pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
     let mut alt_subtrees: Vec<(usize, Vec<Vec<f64>>)> = Vec::new();
     for &r in tree.roots() {
         let r = r as usize;
-        b.approximate = false;
-        b.alternatives.clear();
+        if b.cancelled {
+            break;
+        }
         // Strict joint limits first; a subtree with sampled joints that fails is
         // tried again with the limits checked only to the sampling step (clamped
-        // onto the limits; the refinement closes the gap).
-        b.limit_tol = EXACT_TOL;
-        let mut built = b.root(r);
+        // onto the limits; the refinement closes the gap), and both again with
+        // wider beams.
         let sampled = tree
             .subtree(r)
             .any(|e| e != r && tree.children(e).iter().flatten().count() == 1);
-        if built.is_none() && sampled {
-            b.limit_tol = 360.0 / CIRCLE_SAMPLES as f64;
-            b.approximate = false;
-            b.alternatives.clear();
-            built = b.root(r);
+        let beams: &[usize] = if sampled {
+            &BEAMS
+        } else {
+            &BEAMS[BEAMS.len() - 1..]
+        };
+        let mut built = None;
+        'tries: for &beam in beams {
+            for limit_tol in [EXACT_TOL, 360.0 / CIRCLE_SAMPLES as f64] {
+                if limit_tol != EXACT_TOL && !sampled {
+                    break;
+                }
+                b.beam = beam;
+                b.limit_tol = limit_tol;
+                b.approximate = false;
+                b.alternatives.clear();
+                built = b.root(r);
+                if built.is_some() || b.cancelled {
+                    break 'tries;
+                }
+            }
         }
         let Some(ends) = built else { continue };
         let mut clamped = false;
@@ -585,5 +906,6 @@ pub fn construct(ev: &Evaluator, fallback: &[f64]) -> Outcome {
         approximate_roots,
         alternatives,
         candidates: b.generated,
+        cancelled: b.cancelled,
     }
 }

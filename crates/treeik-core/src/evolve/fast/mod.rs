@@ -69,7 +69,7 @@ pub fn step(engine: &mut Engine) {
     let mut fully_constructed = false;
     if !state.constructed {
         state.constructed = true;
-        let outcome = construct::construct(engine.evaluator(), &engine.best().angles);
+        let outcome = construct::construct(engine.evaluator(), &engine.best().angles, &|| false);
         state.candidates = outcome.candidates;
         state.constructed_subtrees = outcome.solved_roots.clone();
         if !outcome.solved_roots.is_empty() || !outcome.approximate_roots.is_empty() {
