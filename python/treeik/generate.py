@@ -23,8 +23,8 @@ from treeik._core import Scenario, TreeikError
 #: Modes of ``generate`` and the matching command-line flags.
 MODES = ("depth", "leaves", "chain")
 
-#: Most edges a generated limb may have (a full tree of depth 12 has 8,190).
-MAX_EDGES = 8190
+#: Most edges a generated limb may have (a full tree of depth 15 has 65,534; scenarios may hold 65,536).
+MAX_EDGES = 65_534
 #: Most obstacles a generated scenario may have.
 MAX_OBSTACLES = 100_000
 #: Rejected obstacle candidates in a row before the generator gives up.
@@ -241,7 +241,8 @@ def generate(
     limb = _limb(mode, size, limits, rng)
     paths = limb.paths
     segs = _forward(paths, limb.lengths, limb.angles)
-    leaves = [i for i, p in enumerate(paths) if p + "L" not in paths and p + "R" not in paths]
+    known = set(paths)
+    leaves = [i for i, p in enumerate(paths) if p + "L" not in known and p + "R" not in known]
     leaf_ends = segs[leaves, 2:4].copy()
     targets = leaf_ends.copy()
 
@@ -422,7 +423,8 @@ def _text(
     obstacles: list[tuple[float, float, float, float]],
     header: list[str],
 ) -> str:
-    leaf_paths = [p for p in limb.paths if p + "L" not in limb.paths and p + "R" not in limb.paths]
+    known = set(limb.paths)
+    leaf_paths = [p for p in limb.paths if p + "L" not in known and p + "R" not in known]
     lines = [f"# {h}" for h in header]
     lines += ["# board width", _fmt(width), "# board height", _fmt(height), "# start point"]
     lines.append(f"{_fmt(start[0])} {_fmt(start[1])}")
