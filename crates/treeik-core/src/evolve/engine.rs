@@ -147,6 +147,7 @@ impl Engine {
 
     fn prepare(scenario: Arc<Scenario>, config: Config, seed: u64) -> Result<Engine> {
         config.validate()?;
+        super::memory::check(&config, &scenario)?;
         let tree = &scenario.tree;
         let subtrees: Vec<usize> = match &config.crossover_paths {
             None => tree.roots().iter().map(|&r| r as usize).collect(),

@@ -9,6 +9,7 @@ pub mod crossover;
 pub mod engine;
 pub mod fast;
 pub mod individual;
+pub mod memory;
 pub mod mutation;
 pub mod selection;
 pub mod stats;

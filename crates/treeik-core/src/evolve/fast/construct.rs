@@ -34,8 +34,16 @@ pub const LOW_PAIRS: u64 = 16_000_000;
 pub const JOINT_PAIRS: u64 = 262_144;
 /// Fewest pairs one joint may examine, however large the tree.
 pub const MIN_JOINT_PAIRS: u64 = 1_024;
+/// Candidates a joint below a root's children should have before its budget
+/// stops growing (up to [`JOINT_PAIRS`]).
+pub const WANT: usize = 256;
 /// Most candidates kept for one joint below a root's children (spread over the plane).
 pub const KEEP: usize = 4_096;
+/// Candidates kept at once below the roots' children: a joint keeps at most
+/// this divided by the number of inner joints (within [`WANT`] and [`KEEP`]).
+pub const MAX_STORED: u64 = 8_000_000;
+/// Most candidates of one root's child joint.
+pub const MAX_TOP: usize = 1_000_000;
 /// Options per child paired in the first round at a root's child joint; each
 /// further round doubles it, up to [`TOP_LAST`].
 pub const TOP_FIRST: usize = 64;
@@ -113,6 +121,27 @@ fn scramble(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
+}
+
+/// Candidates one joint below the roots' children keeps, in a tree with `inner`
+/// inner joints.
+fn keep_per_joint(inner: u64) -> usize {
+    ((MAX_STORED / inner.max(1)) as usize).clamp(WANT, KEEP)
+}
+
+/// An upper bound of the bytes [`construct`] holds at once for `tree` (the
+/// candidates kept below the roots' children, a root's child joints and their
+/// start-circle matching, and the transient buffers of one joint).
+pub fn memory_bound(tree: &Tree) -> u64 {
+    let inner = (0..tree.len())
+        .filter(|&i| tree.leaf_index(i).is_none())
+        .count() as u64;
+    let cand = std::mem::size_of::<Cand>() as u64;
+    let stored = inner * keep_per_joint(inner) as u64 * cand;
+    let top = 2 * MAX_TOP as u64 * (cand + 2 * 48);
+    // One joint's raw candidates (two per pair) and their spread order.
+    let transient = 2 * JOINT_PAIRS * (cand + 16);
+    stored + top + transient
 }
 
 /// Subsample sizes for pairing `n1` with `n2` options within `budget` pairs.
@@ -193,6 +222,10 @@ struct Builder<'a> {
     budget: u64,
     /// Pairs one joint below the roots' children may examine.
     joint_pairs: u64,
+    /// Candidates one joint below the roots' children keeps.
+    keep: usize,
+    /// Candidates one call of `pair_candidates` may return in all.
+    out_limit: usize,
     generated: u64,
     scratch: IndexScratch,
     /// Whether an edge's joint candidates sample a continuum (approximate).
@@ -409,6 +442,9 @@ impl<'a> Builder<'a> {
                             kids: [i1, i2],
                             dirs,
                         });
+                        if out.len() >= self.out_limit {
+                            return self.spend(examined + 1);
+                        }
                     }
                 }
             }
@@ -421,7 +457,7 @@ impl<'a> Builder<'a> {
 
     /// Keep at most `keep` of the raw candidates of joint `e` whose child edges
     /// meet no obstacle, in an order whose every prefix is spread over the plane.
-    fn keep_free(&mut self, e: usize, raw: Vec<Cand>, keep: usize) -> Vec<Cand> {
+    fn keep_free(&mut self, e: usize, raw: &[Cand], keep: usize) -> Vec<Cand> {
         let order = spread_order(raw.iter().map(|c| c.p), keep);
         let kids: Vec<usize> = self.tree.children(e).into_iter().flatten().collect();
         let mut out = Vec::with_capacity(keep.min(raw.len()));
@@ -455,17 +491,33 @@ impl<'a> Builder<'a> {
         let (c1, c2) = (kids[0], kids[1]);
         let sampled = self.sampled[c1] || self.sampled[c2];
         self.sampled[e] = sampled;
-        let sizes = subsample(
-            self.option_count(c1),
-            self.option_count(c2),
-            self.joint_pairs,
-        );
+        let (n1, n2) = (self.option_count(c1), self.option_count(c2));
+        let keep = if sampled { self.beam } else { self.keep };
+        // Subsamples that happen to lie too far apart may pair into nothing: grow
+        // the budget until enough candidates come out.
+        let mut budget = self.joint_pairs;
+        let mut used = (0, 0);
         let mut raw = Vec::new();
-        if !self.pair_candidates(e, c1, c2, sizes, (0, 0), &mut raw) {
-            return false;
+        loop {
+            let sizes = subsample(n1, n2, budget);
+            let sizes = (sizes.0.max(used.0), sizes.1.max(used.1));
+            if !self.pair_candidates(e, c1, c2, sizes, used, &mut raw) {
+                return false;
+            }
+            used = sizes;
+            let more = used != (n1, n2) && budget < JOINT_PAIRS;
+            if raw.len() < WANT && more {
+                budget = budget.saturating_mul(4);
+                continue;
+            }
+            let kept = self.keep_free(e, &raw, keep);
+            if kept.is_empty() && more {
+                budget = budget.saturating_mul(4);
+                continue;
+            }
+            self.cands[e] = kept;
+            break;
         }
-        let keep = if sampled { self.beam } else { KEEP };
-        self.cands[e] = self.keep_free(e, raw, keep);
         self.unchecked[e] = false;
         !self.cands[e].is_empty()
     }
@@ -486,11 +538,14 @@ impl<'a> Builder<'a> {
             self.cands[e].clear();
         }
         let mut out = std::mem::take(&mut self.cands[e]);
+        self.out_limit = MAX_TOP;
         let ok = self.pair_candidates(e, c1, c2, sizes, *used, &mut out);
+        self.out_limit = usize::MAX;
+        let full = out.len() >= MAX_TOP;
         self.cands[e] = out;
         self.unchecked[e] = true;
         *used = sizes;
-        ok.then_some(sizes == (n1, n2))
+        ok.then_some(sizes == (n1, n2) || full)
     }
 
     /// A joint with a single child `c`: its positions form a circle around each
@@ -525,7 +580,7 @@ impl<'a> Builder<'a> {
             }
         }
         self.generated += raw.len() as u64;
-        self.cands[e] = self.keep_free(e, raw, self.beam);
+        self.cands[e] = self.keep_free(e, &raw, self.beam);
         self.unchecked[e] = false;
         !self.cands[e].is_empty()
     }
@@ -815,6 +870,8 @@ pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &dyn Fn() -> bool) ->
         pairs: 0,
         budget: MAX_PAIRS,
         joint_pairs: (LOW_PAIRS / inner.max(1)).clamp(MIN_JOINT_PAIRS, JOINT_PAIRS),
+        keep: keep_per_joint(inner),
+        out_limit: usize::MAX,
         generated: 0,
         scratch: ev.index().scratch(),
         sampled: vec![false; n],
@@ -864,6 +921,10 @@ pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &dyn Fn() -> bool) ->
                     break 'tries;
                 }
             }
+        }
+        // The candidates are not needed once the root is decided.
+        for e in tree.subtree(r) {
+            b.cands[e] = Vec::new();
         }
         let Some(ends) = built else { continue };
         let mut clamped = false;

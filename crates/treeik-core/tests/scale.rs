@@ -1,0 +1,195 @@
+//! The fast preset at scale: exact construction of full trees well past depth 6,
+//! construction and refinement that stop when asked, and runs too large for
+//! memory refused up front.
+
+use std::cell::Cell;
+use std::sync::Arc;
+use treeik_core::evolve::fast::construct::construct;
+use treeik_core::evolve::fast::refine::refine;
+use treeik_core::evolve::memory;
+use treeik_core::kinematics::forward_into;
+use treeik_core::{
+    Config, Engine, Error, Evaluator, Individual, Objective, Point, Preset, Rng, Scenario,
+};
+
+/// A full tree of `depth` with free joints and random lengths (0.5-2, as
+/// `treeik generate` draws them), its targets where a random pose puts the leaves.
+fn full_tree_text(depth: usize, seed: u64) -> String {
+    let mut paths = Vec::new();
+    fn visit(p: String, depth: usize, out: &mut Vec<String>) {
+        out.push(p.clone());
+        if p.len() < depth {
+            visit(format!("{p}L"), depth, out);
+            visit(format!("{p}R"), depth, out);
+        }
+    }
+    visit("L".into(), depth, &mut paths);
+    visit("R".into(), depth, &mut paths);
+    let mut rng = Rng::new(seed);
+    let lengths: Vec<f64> = paths
+        .iter()
+        .map(|_| (rng.uniform(0.5, 2.0) * 100.0).round() / 100.0)
+        .collect();
+    let angles: Vec<f64> = paths
+        .iter()
+        .map(|_| (rng.uniform(0.0, 360.0) * 100.0).round() / 100.0)
+        .collect();
+    // Place the pose with the core's own kinematics, start at the origin first.
+    let edges: Vec<treeik_core::Edge> = paths
+        .iter()
+        .zip(&lengths)
+        .map(|(p, &l)| treeik_core::Edge {
+            path: p.clone(),
+            length: l,
+            min: 0.0,
+            max: 360.0,
+        })
+        .collect();
+    let tree = treeik_core::Tree::from_edges(edges);
+    let reach: f64 = lengths.iter().copied().fold(0.0, f64::max) * depth as f64 + 1.0;
+    let start = Point::new(reach, reach);
+    let mut dirs = vec![0.0; tree.len()];
+    let mut ends = vec![Point::default(); tree.len()];
+    forward_into(&tree, start, &angles, &mut dirs, &mut ends);
+    let mut text = format!(
+        "{}\n{}\n{} {}\n",
+        2.0 * reach,
+        2.0 * reach,
+        start.x,
+        start.y
+    );
+    for &leaf in tree.leaves() {
+        let p = ends[leaf as usize];
+        text += &format!("{:?} {:?}\n", p.x, p.y);
+    }
+    for (p, l) in paths.iter().zip(&lengths) {
+        text += &format!("{p} {l} 0 360\n");
+    }
+    text
+}
+
+fn scenario(depth: usize, seed: u64) -> Arc<Scenario> {
+    Arc::new(
+        Scenario::parse(&full_tree_text(depth, seed), "full").expect("generated scenario parses"),
+    )
+}
+
+#[test]
+fn full_trees_of_depth_7_and_8_are_constructed_exactly() {
+    for (depth, seed) in [(7, 1), (7, 2), (8, 3)] {
+        let sc = scenario(depth, seed);
+        let ev = Evaluator::new(sc.clone(), Objective::Squared, true);
+        let zeros = vec![0.0; sc.tree.len()];
+        let out = construct(&ev, &zeros, &|| false);
+        assert_eq!(out.solved_roots, ["L", "R"], "depth {depth}, seed {seed}");
+        assert!(!out.cancelled);
+        let e = ev
+            .try_evaluate(&out.angles)
+            .expect("constructed angles are a pose");
+        assert!(
+            e.max_distance() <= 1e-6,
+            "depth {depth}: {}",
+            e.max_distance()
+        );
+        assert_eq!(e.violations, 0);
+    }
+}
+
+#[test]
+fn fast_engine_solves_a_depth_8_tree_in_its_first_generation() {
+    let sc = scenario(8, 4);
+    let mut engine = Engine::new(sc, Preset::Fast.config(), 1).unwrap();
+    engine.step();
+    assert!(engine.solved(1e-6), "{:?}", engine.best().max_distance);
+}
+
+#[test]
+fn construction_stops_at_the_first_cancel_and_keeps_what_it_finished() {
+    let sc = scenario(8, 5);
+    let ev = Evaluator::new(sc.clone(), Objective::Squared, true);
+    let zeros = vec![0.0; sc.tree.len()];
+    let calls = Cell::new(0u64);
+    let counting = || {
+        calls.set(calls.get() + 1);
+        false
+    };
+    let full = construct(&ev, &zeros, &counting);
+    let all_calls = calls.get();
+    assert!(
+        all_calls > 10,
+        "the construction asks often ({all_calls} times)"
+    );
+    // Cancelled at the 10th question: nothing after it, and the pose is the fallback's
+    // wherever no subtree was finished.
+    calls.set(0);
+    let cancel_at_10 = || {
+        calls.set(calls.get() + 1);
+        calls.get() >= 10
+    };
+    let cut = construct(&ev, &zeros, &cancel_at_10);
+    assert!(cut.cancelled);
+    assert_eq!(calls.get(), 10, "no question after the first yes");
+    assert!(cut.candidates < full.candidates);
+    assert!(cut.solved_roots.len() < 2);
+    for &r in sc.tree.roots() {
+        let path = &sc.tree.edges()[r as usize].path;
+        if !cut.solved_roots.contains(path) {
+            assert!(cut.angles[sc.tree.subtree(r as usize)]
+                .iter()
+                .all(|&a| a == 0.0));
+        }
+    }
+}
+
+#[test]
+fn refinement_stops_when_cancelled_and_returns_its_start() {
+    let sc = scenario(6, 6);
+    let ev = Evaluator::new(sc.clone(), Objective::Squared, true);
+    let mut buf = ev.buffer();
+    let mut rng = Rng::new(3);
+    let angles: Vec<f64> = sc
+        .tree
+        .edges()
+        .iter()
+        .map(|_| rng.uniform(0.0, 360.0))
+        .collect();
+    let start = Individual::evaluated(angles, &ev, &mut buf);
+    let (same, evaluations) = refine(&ev, &start, 25, &mut buf, &|| true);
+    assert_eq!(same, start);
+    assert_eq!(evaluations, 1);
+    // Cancelled after three iterations: fewer evaluations than a full polish, and no worse.
+    let calls = Cell::new(0);
+    let after_3 = || {
+        calls.set(calls.get() + 1);
+        calls.get() > 3
+    };
+    let (part, part_evals) = refine(&ev, &start, 25, &mut buf, &after_3);
+    let (whole, whole_evals) = refine(&ev, &start, 25, &mut buf, &|| false);
+    assert_eq!(calls.get(), 4);
+    assert!(part_evals < whole_evals);
+    assert!(part.score <= start.score && whole.score <= part.score);
+}
+
+#[test]
+fn a_run_too_large_for_memory_is_refused_up_front_naming_population_and_tree() {
+    let sc = scenario(12, 7);
+    let config = Config {
+        population: 100_000,
+        tournament: 4,
+        ..Preset::Fast.config()
+    };
+    assert!(memory::estimate(&config, &sc) > memory::MAX_MEMORY);
+    match Engine::new(sc.clone(), config, 1) {
+        Err(Error::Config { field, message }) => {
+            assert_eq!(field, "population");
+            for part in ["100000", "8190 edges", "4096 leaves", "GiB", "at most"] {
+                assert!(message.contains(part), "{part:?} missing from: {message}");
+            }
+        }
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+    // The presets' own populations fit, on the same tree.
+    for preset in [Preset::Fast, Preset::Seed] {
+        assert!(memory::estimate(&preset.config(), &sc) < memory::MAX_MEMORY);
+    }
+}

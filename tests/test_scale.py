@@ -1,0 +1,49 @@
+"""The fast preset at scale: generated depth-7 trees solved exactly in the first generation, and runs too large
+for memory refused up front with a located message (never an abort)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from treeik import ConfigError, Engine, Scenario
+from treeik.generate import generate
+
+
+@pytest.mark.parametrize(
+    ("seed", "obstacles", "limits"),
+    [(1, 0, None), (4, 70, None), (7, 70, None), (9, 140, None), (2, 70, 60.0)],
+)
+def test_generated_depth_7_trees_are_solved_exactly(
+    seed: int, obstacles: int, limits: float | None, tmp_path: Path, cli: Callable[..., subprocess.CompletedProcess[str]]
+) -> None:
+    text, _ = generate("depth", 7, obstacles=obstacles, seed=seed, limits=limits)
+    path = tmp_path / "d7.txt"
+    path.write_text(text)
+    r = cli("solve", path, "--seed", "1", "--json", "--max-generations", "5")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert len(doc["edges"]) == 254
+    assert doc["max_distance"] <= 1e-6 and doc["violations"] == 0
+    assert doc["generations"] == 1  # constructed, not evolved
+
+
+def test_a_run_too_large_for_memory_is_refused_up_front(
+    tmp_path: Path, cli: Callable[..., subprocess.CompletedProcess[str]]
+) -> None:
+    text, _ = generate("depth", 10, seed=3)
+    path = tmp_path / "d10.txt"
+    path.write_text(text)
+    r = cli("solve", path, "--population", "1000000", "--tournament", "4")
+    assert r.returncode == 2
+    err = r.stderr
+    assert "Traceback" not in err and "panicked" not in err
+    assert "population" in err and "1000000" in err and "2046 edges" in err and "at most" in err
+    sc = Scenario.parse(text, name="d10.txt")
+    with pytest.raises(ConfigError) as info:
+        Engine(sc, population=1_000_000, tournament=4)
+    assert info.value.field == "population"
+    Engine(sc)  # the preset's own population fits
