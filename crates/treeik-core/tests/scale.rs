@@ -2,8 +2,9 @@
 //! construction and refinement that stop when asked, and runs too large for
 //! memory refused up front.
 
-use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering::SeqCst};
 use std::sync::Arc;
+use treeik_core::evolve::fast;
 use treeik_core::evolve::fast::construct::construct;
 use treeik_core::evolve::fast::refine::refine;
 use treeik_core::evolve::memory;
@@ -108,27 +109,24 @@ fn construction_stops_at_the_first_cancel_and_keeps_what_it_finished() {
     let sc = scenario(8, 5);
     let ev = Evaluator::new(sc.clone(), Objective::Squared, true);
     let zeros = vec![0.0; sc.tree.len()];
-    let calls = Cell::new(0u64);
+    let calls = AtomicU64::new(0);
     let counting = || {
-        calls.set(calls.get() + 1);
+        calls.fetch_add(1, SeqCst);
         false
     };
     let full = construct(&ev, &zeros, &counting);
-    let all_calls = calls.get();
+    let all_calls = calls.load(SeqCst);
     assert!(
         all_calls > 10,
         "the construction asks often ({all_calls} times)"
     );
     // Cancelled at the 10th question: nothing after it, and the pose is the fallback's
     // wherever no subtree was finished.
-    calls.set(0);
-    let cancel_at_10 = || {
-        calls.set(calls.get() + 1);
-        calls.get() >= 10
-    };
+    calls.store(0, SeqCst);
+    let cancel_at_10 = || calls.fetch_add(1, SeqCst) + 1 >= 10;
     let cut = construct(&ev, &zeros, &cancel_at_10);
     assert!(cut.cancelled);
-    assert_eq!(calls.get(), 10, "no question after the first yes");
+    assert_eq!(calls.load(SeqCst), 10, "no question after the first yes");
     assert!(cut.candidates < full.candidates);
     assert!(cut.solved_roots.len() < 2);
     for &r in sc.tree.roots() {
@@ -139,6 +137,28 @@ fn construction_stops_at_the_first_cancel_and_keeps_what_it_finished() {
                 .all(|&a| a == 0.0));
         }
     }
+}
+
+#[test]
+fn a_cancelled_first_generation_returns_at_once_and_the_run_goes_on_unchanged() {
+    let sc = scenario(8, 8);
+    let mut cut = Engine::new(sc.clone(), Preset::Fast.config(), 2).unwrap();
+    let mut whole = Engine::new(sc, Preset::Fast.config(), 2).unwrap();
+    let calls = AtomicU64::new(0);
+    fast::step_with(&mut cut, &|| calls.fetch_add(1, SeqCst) + 1 >= 5);
+    assert_eq!(calls.load(SeqCst), 5, "the step returned at the first yes");
+    assert_eq!(
+        cut.evaluations(),
+        whole.evaluations(),
+        "nothing was evaluated"
+    );
+    assert!(!cut.solved(1e-6));
+    // The construction runs again in the next step, as if it had never been cut.
+    cut.step();
+    whole.step();
+    assert!(whole.solved(1e-6));
+    assert_eq!(cut.best().angles, whole.best().angles);
+    assert_eq!(cut.evaluations(), whole.evaluations());
 }
 
 #[test]
@@ -158,14 +178,11 @@ fn refinement_stops_when_cancelled_and_returns_its_start() {
     assert_eq!(same, start);
     assert_eq!(evaluations, 1);
     // Cancelled after three iterations: fewer evaluations than a full polish, and no worse.
-    let calls = Cell::new(0);
-    let after_3 = || {
-        calls.set(calls.get() + 1);
-        calls.get() > 3
-    };
+    let calls = AtomicU64::new(0);
+    let after_3 = || calls.fetch_add(1, SeqCst) + 1 > 3;
     let (part, part_evals) = refine(&ev, &start, 25, &mut buf, &after_3);
     let (whole, whole_evals) = refine(&ev, &start, 25, &mut buf, &|| false);
-    assert_eq!(calls.get(), 4);
+    assert_eq!(calls.load(SeqCst), 4);
     assert!(part_evals < whole_evals);
     assert!(part.score <= start.score && whole.score <= part.score);
 }

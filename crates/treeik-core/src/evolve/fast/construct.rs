@@ -244,7 +244,7 @@ struct Builder<'a> {
     limit_tol: f64,
     /// Further approximate matches of the last root (edge end points).
     alternatives: Vec<Vec<(usize, Point)>>,
-    cancel: &'a dyn Fn() -> bool,
+    cancel: &'a (dyn Fn() -> bool + Sync),
     cancelled: bool,
 }
 
@@ -826,7 +826,7 @@ fn subtree_angles(
 /// the subtrees that could not be constructed. `cancel` is asked now and then
 /// (every few thousand pairs and at every joint): when it says yes, the
 /// construction stops and returns the subtrees finished so far.
-pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &dyn Fn() -> bool) -> Outcome {
+pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &(dyn Fn() -> bool + Sync)) -> Outcome {
     let sc = ev.scenario();
     let tree = &sc.tree;
     let n = tree.len();
@@ -894,10 +894,9 @@ pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &dyn Fn() -> bool) ->
         if b.cancelled {
             break;
         }
-        // Strict joint limits first; a subtree with sampled joints that fails is
-        // tried again with the limits checked only to the sampling step (clamped
-        // onto the limits; the refinement closes the gap), and both again with
-        // wider beams.
+        // Strict joint limits first, with growing beams; a subtree with sampled
+        // joints that fails is tried again with the limits checked only to the
+        // sampling step (clamped onto the limits; the refinement closes the gap).
         let sampled = tree
             .subtree(r)
             .any(|e| e != r && tree.children(e).iter().flatten().count() == 1);
@@ -907,11 +906,11 @@ pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &dyn Fn() -> bool) ->
             &BEAMS[BEAMS.len() - 1..]
         };
         let mut built = None;
-        'tries: for &beam in beams {
-            for limit_tol in [EXACT_TOL, 360.0 / CIRCLE_SAMPLES as f64] {
-                if limit_tol != EXACT_TOL && !sampled {
-                    break;
-                }
+        'tries: for limit_tol in [EXACT_TOL, 360.0 / CIRCLE_SAMPLES as f64] {
+            if limit_tol != EXACT_TOL && !sampled {
+                break;
+            }
+            for &beam in beams {
                 b.beam = beam;
                 b.limit_tol = limit_tol;
                 b.approximate = false;

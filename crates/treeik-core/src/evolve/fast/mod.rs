@@ -63,13 +63,29 @@ impl FastState {
     }
 }
 
+/// What the construction and the refinements ask to know whether to stop.
+pub type Cancel<'a> = &'a (dyn Fn() -> bool + Sync);
+
 /// One generation of the `fast` strategy.
 pub fn step(engine: &mut Engine) {
+    step_with(engine, &|| false);
+}
+
+/// One generation of the `fast` strategy that stops early when `cancel` says
+/// so: the construction and every refinement ask it often (every few thousand
+/// candidate pairs, every LM iteration) and return what they have. A cancelled
+/// construction leaves the state as it was, so the next step constructs again
+/// (the construction is deterministic: the run goes on as if never cut).
+pub fn step_with(engine: &mut Engine, cancel: Cancel<'_>) {
     let mut state = engine.fast.take().expect("fast state present");
     let mut fully_constructed = false;
     if !state.constructed {
+        let outcome = construct::construct(engine.evaluator(), &engine.best().angles, cancel);
+        if outcome.cancelled {
+            engine.fast = Some(state);
+            return;
+        }
         state.constructed = true;
-        let outcome = construct::construct(engine.evaluator(), &engine.best().angles, &|| false);
         state.candidates = outcome.candidates;
         state.constructed_subtrees = outcome.solved_roots.clone();
         if !outcome.solved_roots.is_empty() || !outcome.approximate_roots.is_empty() {
@@ -81,7 +97,7 @@ pub fn step(engine: &mut Engine) {
                 &built,
                 CONSTRUCT_ITERATIONS,
                 &mut buf,
-                &|| false,
+                cancel,
             );
             engine.evaluations += evals;
             // An approximate construction that the refinement did not close: polish the
@@ -97,9 +113,7 @@ pub fn step(engine: &mut Engine) {
                             |buf, a| {
                                 let start = Individual::evaluated(a.clone(), ev, buf);
                                 let (r, e) =
-                                    refine::refine(ev, &start, CONSTRUCT_ITERATIONS, buf, &|| {
-                                        false
-                                    });
+                                    refine::refine(ev, &start, CONSTRUCT_ITERATIONS, buf, cancel);
                                 (r, e + 1)
                             },
                         )
@@ -135,7 +149,7 @@ pub fn step(engine: &mut Engine) {
     }
     // A constructed (and polished) or exact pose needs no further polishing this generation.
     if !fully_constructed && !engine.solved(EXACT) {
-        polish_population(engine);
+        polish_population(engine, cancel);
     }
     let best = engine.best_feasible().map_or(f64::MAX, |i| i.score);
     if best < state.best_score - 1e-12 * state.best_score.abs().max(1e-300) {
@@ -161,7 +175,7 @@ fn insert(engine: &mut Engine, ind: Individual) {
 }
 
 /// Polish the best distinct individuals and a few random ones.
-fn polish_population(engine: &mut Engine) {
+fn polish_population(engine: &mut Engine, cancel: Cancel<'_>) {
     let n = engine.population.len();
     let mut chosen: Vec<usize> = Vec::new();
     for i in 0..n {
@@ -190,7 +204,7 @@ fn polish_population(engine: &mut Engine) {
             .map_init(
                 || ev.buffer(),
                 |buf, &i| {
-                    let (r, e) = refine::refine(ev, &pop[i], REFINE_ITERATIONS, buf, &|| false);
+                    let (r, e) = refine::refine(ev, &pop[i], REFINE_ITERATIONS, buf, cancel);
                     (i, r, e)
                 },
             )

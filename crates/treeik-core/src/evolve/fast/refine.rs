@@ -254,7 +254,7 @@ pub fn refine(
     start: &Individual,
     iterations: usize,
     buf: &mut Evaluation,
-    cancel: &dyn Fn() -> bool,
+    cancel: &(dyn Fn() -> bool + Sync),
 ) -> (Individual, u64) {
     let sc = ev.scenario();
     let tree = &sc.tree;
