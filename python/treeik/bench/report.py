@@ -221,15 +221,16 @@ def _span(values: Sequence[int]) -> str:
     return str(lo) if lo == hi else f"{lo}–{hi}"
 
 
-def write_section(path: str | Path, section: str) -> None:
-    """Put ``section`` into the Markdown file ``path`` in place of its "Solver comparison" section
-    (from that heading to the next level-2 heading), or append it; the rest of the file is kept."""
+def write_section(path: str | Path, section: str, heading: str = HEADING) -> None:
+    """Put ``section`` into the Markdown file ``path`` in place of its ``heading`` section ("Solver
+    comparison" by default; from that heading to the next level-2 heading), or append it; the rest of
+    the file is kept."""
     from treeik._atomic import write_atomic
 
     p = Path(path)
     text = p.read_text(encoding="utf-8") if p.exists() else "# Performance\n\n"
     lines = text.splitlines(keepends=True)
-    start = next((i for i, line in enumerate(lines) if line.rstrip() == HEADING), None)
+    start = next((i for i, line in enumerate(lines) if line.rstrip() == heading), None)
     if start is None:
         body = text if text.endswith("\n") else text + "\n"
         if not body.endswith("\n\n"):

@@ -229,7 +229,10 @@ DEFAULT_MAX_SECONDS = 30.0
 
 def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | None = None) -> int:
     """Run ``treeik bench``: all runs, then the Markdown section, the plot and (optionally) raw JSON."""
-    from treeik.bench import report
+    from treeik.bench import report, scaling
+
+    if getattr(args, "scaling", False):
+        return scaling.cmd_scaling(args)
 
     if args.seeds is None:
         args.seeds = 2 if args.quick else 20
@@ -319,4 +322,7 @@ def add_parser(sub: Any) -> None:
         help="plot of success against time (default docs/bench.png)",
     )
     b.add_argument("--raw", metavar="FILE.json", help="also write every run as JSON")
+    from treeik.bench import scaling
+
+    scaling.add_arguments(b)
     b.set_defaults(func=cmd_bench)
