@@ -319,13 +319,14 @@ def _move_targets(
     paths, lengths = limb.paths, limb.lengths
     index = {p: i for i, p in enumerate(paths)}
     leaf_paths = [paths[i] for i in leaves]
+    leaf_at = {p: k for k, p in enumerate(leaf_paths)}
     notes: list[str] = []
     bound = 0.0
     used: set[int] = set()
     pairs = [
-        (k, leaf_paths.index(p[:-1] + "R"))
+        (k, leaf_at[p[:-1] + "R"])
         for k, p in enumerate(leaf_paths)
-        if p.endswith("L") and p[:-1] + "R" in leaf_paths
+        if p.endswith("L") and p[:-1] + "R" in leaf_at
     ]
     if pairs:
         a, b = pairs[int(rng.integers(len(pairs)))]

@@ -42,6 +42,8 @@ class Size:
     obstacles: int
     fast_seeds: int
     report_seeds: int
+    #: ``--unreachable`` factor: targets moved so that no exact pose exists (every generation is timed).
+    unreachable: float | None = None
 
     @property
     def edges(self) -> int:
@@ -49,17 +51,23 @@ class Size:
 
     @property
     def name(self) -> str:
-        return f"{'full tree, depth' if self.mode == 'depth' else 'chain of'} {self.size}"
+        shape = f"{'full tree, depth' if self.mode == 'depth' else 'chain of'} {self.size}"
+        return shape if self.unreachable is None else f"{shape}, no exact pose"
 
 
 def sizes(max_edges: int | None = None, quick: bool = False) -> list[Size]:
-    """The benchmark's shapes, smallest first: full trees among 10 obstacles per level, two chains."""
+    """The benchmark's shapes, smallest first: full trees among 10 obstacles per level, two chains,
+    and some of them with targets moved out of reach (so every generation evolves and polishes)."""
     out = []
     for depth in range(2, 16):
         seeds = 10 if depth <= 8 else 3 if depth <= 12 else 1
         out.append(Size("depth", depth, 10 * depth, 1 if quick else seeds, 1))
-    out.insert(4, Size("chain", 30, 30, 1 if quick else 10, 1))
-    out.insert(9, Size("chain", 1000, 100, 1 if quick else 3, 1))
+        if depth in (4, 7, 10, 12, 15):
+            out.append(Size("depth", depth, 10 * depth, 1, 1, unreachable=0.5))
+    out.append(Size("chain", 30, 30, 1 if quick else 10, 1))
+    out.append(Size("chain", 1000, 100, 1 if quick else 3, 1))
+    out.append(Size("chain", 1000, 100, 1, 1, unreachable=0.5))
+    out.sort(key=lambda s: (s.edges, s.mode != "depth", s.unreachable is not None))
     if quick:
         out = [s for s in out if s.edges <= 126]
     if max_edges is not None:
@@ -96,10 +104,12 @@ def report_preset() -> str:
     return "seed"
 
 
-def measure(path: str, preset: str, seed: int, max_generations: int, time_limit: float, later: int) -> dict[str, Any]:
+def measure(
+    path: str, preset: str, seed: int, max_generations: int, min_generations: int, time_limit: float, later: int
+) -> dict[str, Any]:
     """Run ``preset`` on the scenario in ``path`` (in this process): step until the pose is exact, or
-    ``max_generations`` or ``time_limit`` engine seconds are reached, then ``later`` more generations
-    (so later generations are timed too); returns the measurements as a dict."""
+    ``max_generations`` or (after ``min_generations``) ``time_limit`` engine seconds are reached, then
+    ``later`` more generations (so later generations are timed too); returns the measurements as a dict."""
     from treeik import Engine, Scenario
     from treeik.bundled import DEFAULT_SCENARIO, load_scenario
 
@@ -112,7 +122,7 @@ def measure(path: str, preset: str, seed: int, max_generations: int, time_limit:
     times: list[float] = []
     to_exact = None
     extra = 0
-    while len(times) < max_generations and engine.seconds < time_limit:
+    while len(times) < max_generations and (engine.seconds < time_limit or len(times) < min_generations):
         before = engine.seconds
         engine.step()
         times.append(engine.seconds - before)
@@ -144,8 +154,10 @@ def run_one(size: Size, path: str, preset: str, label: str, seed: int) -> Run:
         "path": path,
         "preset": preset,
         "seed": seed,
-        # The report's preset never reaches the exact pose within its time; a few generations time it.
-        "max_generations": 50 if fast else 20,
+        # The report's preset never reaches the exact pose within its time, and neither preset does
+        # without one: a few generations time them.
+        "max_generations": 4 if size.unreachable is not None else 50 if fast else 20,
+        "min_generations": 4,
         "time_limit": 60.0 if fast else 10.0,
         "later": 3,
     }
@@ -173,7 +185,7 @@ def run_all(shapes: Sequence[Size], progress: Callable[[str], None] | None = Non
     with tempfile.TemporaryDirectory(prefix="treeik-scaling-") as tmp:
         for size in shapes:
             for s in range(1, max(size.fast_seeds, size.report_seeds) + 1):
-                text, _ = generate(size.mode, size.size, obstacles=size.obstacles, seed=s)
+                text, _ = generate(size.mode, size.size, obstacles=size.obstacles, seed=s, unreachable=size.unreachable)
                 path = os.path.join(tmp, f"{size.mode}{size.size}-{s}.txt")
                 Path(path).write_text(text, encoding="utf-8")
                 if s <= size.fast_seeds:
@@ -251,7 +263,10 @@ def markdown(runs: Sequence[Run], *, command: str, environment: str, wall_second
         "there). **Generation 1** is `fast`'s construction (and the polish of what it built);",
         "**later generations** are timed on 3 more generations after the exact pose (or on every",
         "generation after the first if none), with the default number of threads. `fast` stops after",
-        "50 generations or 60 s of engine time, the report's preset after 20 generations or 10 s.",
+        "50 generations or 60 s of engine time, the report's preset after 20 generations or 10 s (at",
+        "least 4 generations each). Rows marked *no exact pose* use `--unreachable 0.5` (two sibling",
+        "targets pulled apart and one pushed out of reach), so every generation breeds, selects and, for",
+        "`fast`, polishes six individuals with Levenberg-Marquardt: 4 generations are timed.",
         "",
         f"Command (took {wall_seconds / 60:.1f} min):",
         "",
@@ -287,7 +302,8 @@ def plot(runs: Sequence[Run], path: str | Path) -> None:
 
     from treeik._atomic import write_atomic
 
-    rows = [r for r in summary(runs) if r["shape"].startswith("full tree")]
+    rows = [r for r in summary(runs) if r["shape"].startswith("full tree") and "no exact" not in r["shape"]]
+    lost = [r for r in summary(runs) if r["shape"].startswith("full tree") and "no exact" in r["shape"]]
     fig = Figure(figsize=(11, 4.4), dpi=110)
     ax_t, ax_m = fig.subplots(1, 2)
     series = [
@@ -300,6 +316,9 @@ def plot(runs: Sequence[Run], path: str | Path) -> None:
         pts = [(r["edges"], r[key]) for r in rows if r["preset"] == preset and r[key]]
         if pts:
             ax_t.plot(*zip(*pts, strict=True), style, label=label, markersize=4)
+    pts = [(r["edges"], r["later"]) for r in lost if r["preset"] == "fast" and r["later"]]
+    if pts:
+        ax_t.plot(*zip(*pts, strict=True), "v-.", label="fast: generation, no exact pose", markersize=4)
     for preset, style in (("fast", "o-"), ("report", "D-")):
         pts = [(r["edges"], r["peak_mb"]) for r in rows if r["preset"] == preset]
         if pts:
