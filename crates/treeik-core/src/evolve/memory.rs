@@ -52,7 +52,11 @@ fn parts(config: &Config, scenario: &Scenario) -> (u64, u64) {
     if config.preset == Preset::Fast {
         rest += super::fast::construct::memory_bound(&scenario.tree);
     }
-    (per_individual, rest)
+    // The allocator's slack on top of what is counted: a tenth, and 64 MiB.
+    (
+        per_individual + per_individual / 10,
+        rest + rest / 10 + (64 << 20),
+    )
 }
 
 /// Estimated peak bytes of a run of `config` on `scenario`.
