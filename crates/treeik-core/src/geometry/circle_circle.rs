@@ -14,7 +14,7 @@ pub fn circle_intersections(
     tol: f64,
 ) -> ([Point; 2], usize) {
     let (dx, dy) = (c2.x - c1.x, c2.y - c1.y);
-    let d = dx.hypot(dy);
+    let d = (dx * dx + dy * dy).sqrt();
     let none = ([Point::default(); 2], 0);
     if d < 1e-15 || d > r1 + r2 + tol || d < (r1 - r2).abs() - tol {
         return none;

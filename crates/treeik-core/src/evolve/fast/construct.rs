@@ -89,6 +89,36 @@ struct Cand {
     dirs: [f64; 2],
 }
 
+/// The points where a root's child's options meet the start circle.
+#[derive(Default)]
+struct Circle {
+    /// Point and the option it comes from.
+    points: Vec<(Point, u32)>,
+    /// (pseudo-angle bits, point index, point), sorted by angle (the point kept
+    /// here too, so that the walk over the order reads memory in sequence).
+    order: Vec<(u64, u32, Point)>,
+    /// Options covered so far.
+    options: usize,
+}
+
+/// Two sorted lists merged into one.
+fn merge(a: &[(u64, u32, Point)], b: &[(u64, u32, Point)]) -> Vec<(u64, u32, Point)> {
+    let mut out = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        if (a[i].0, a[i].1) <= (b[j].0, b[j].1) {
+            out.push(a[i]);
+            i += 1;
+        } else {
+            out.push(b[j]);
+            j += 1;
+        }
+    }
+    out.extend_from_slice(&a[i..]);
+    out.extend_from_slice(&b[j..]);
+    out
+}
+
 /// A verified start-circle match: the mismatch (board units) and the root's candidate.
 type Match = (f64, Cand);
 
@@ -287,6 +317,8 @@ struct Builder<'a> {
     alternatives: Vec<Vec<(usize, Point)>>,
     cancel: &'a (dyn Fn() -> bool + Sync),
     cancelled: bool,
+    /// Start-circle points of the current root's two children.
+    circle: [Circle; 2],
 }
 
 impl<'a> Builder<'a> {
@@ -690,31 +722,53 @@ impl<'a> Builder<'a> {
     fn match_two(&mut self, r: usize, c1: usize, c2: usize) -> Vec<Match> {
         let s = self.start;
         let lr = self.tree.edges()[r].length;
-        let (l1, l2) = (self.tree.edges()[c1].length, self.tree.edges()[c2].length);
-        let on_circle = |b: &Self, c: usize, l: f64| {
-            let mut out: Vec<(f64, Point, u32)> = Vec::new();
-            for o in 0..b.option_count(c) {
-                let (p, _) = b.option(c, o);
-                let (pts, m) = circle_intersections(s, lr, p, l, b.tol);
+        // Start-circle points of each child's options, in the order of their polar
+        // angle; a round only adds options, so only theirs are computed, sorted
+        // and merged in.
+        for (side, c) in [c1, c2].into_iter().enumerate() {
+            let l = self.tree.edges()[c].length;
+            let mut circle = std::mem::take(&mut self.circle[side]);
+            let count = self.option_count(c);
+            let first = circle.points.len() as u32;
+            for o in circle.options..count {
+                let (p, _) = self.option(c, o);
+                let (pts, m) = circle_intersections(s, lr, p, l, self.tol);
                 for &v in &pts[..m] {
-                    out.push((pseudo_angle(v.x - s.x, v.y - s.y), v, o as u32));
+                    circle.points.push((v, o as u32));
                 }
             }
-            out
-        };
-        let a = on_circle(self, c1, l1);
-        let mut b = on_circle(self, c2, l2);
-        if a.is_empty() || b.is_empty() || !self.spend((a.len() + b.len()) as u64) {
+            if !self.spend((count - circle.options) as u64) {
+                return Vec::new();
+            }
+            // Pseudo-angles are in [0, 4): their bits order like the numbers.
+            let mut fresh: Vec<(u64, u32, Point)> = (first..circle.points.len() as u32)
+                .map(|i| {
+                    let v = circle.points[i as usize].0;
+                    (pseudo_angle(v.x - s.x, v.y - s.y).to_bits(), i, v)
+                })
+                .collect();
+            fresh.sort_unstable_by_key(|x| (x.0, x.1));
+            circle.order = merge(&circle.order, &fresh);
+            circle.options = count;
+            self.circle[side] = circle;
+        }
+        let (a, b) = (&self.circle[0], &self.circle[1]);
+        if a.order.is_empty() || b.order.is_empty() {
             return Vec::new();
         }
-        b.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.2.cmp(&y.2)));
-        let mut near: Vec<(f64, u32, u32)> = Vec::with_capacity(2 * a.len());
-        for (ai, &(ta, va, _)) in a.iter().enumerate() {
-            let at = b.partition_point(|x| x.0 < ta);
-            // The neighbours on either side, around the circle.
-            for bi in [(at + b.len() - 1) % b.len(), at % b.len()] {
-                let vb = b[bi].1;
-                near.push((va.distance(vb), ai as u32, bi as u32));
+        // For every point of one side, the nearest of the other on either side around
+        // the circle (both sorted: one walk), by squared distance.
+        let nb = b.order.len();
+        let mut near: Vec<(f64, u32, u32)> = Vec::with_capacity(2 * a.order.len());
+        let mut at = 0;
+        for &(ka, ai, va) in &a.order {
+            while at < nb && b.order[at].0 < ka {
+                at += 1;
+            }
+            for k in [(at + nb - 1) % nb, at % nb] {
+                let (_, bi, vb) = b.order[k];
+                let d2 = (va.x - vb.x).powi(2) + (va.y - vb.y).powi(2);
+                near.push((d2, ai, bi));
             }
         }
         let cmp = |x: &(f64, u32, u32), y: &(f64, u32, u32)| {
@@ -726,10 +780,16 @@ impl<'a> Builder<'a> {
         }
         near.sort_by(cmp);
         near.dedup_by(|x, y| x.1 == y.1 && x.2 == y.2);
+        let pairs: Vec<(f64, Point, u32, Point, u32)> = near
+            .iter()
+            .map(|&(d2, ai, bi)| {
+                let (va, oa) = a.points[ai as usize];
+                let (vb, ob) = b.points[bi as usize];
+                (d2.sqrt(), va, oa, vb, ob)
+            })
+            .collect();
         let mut found = Vec::new();
-        for &(gap, ai, bi) in &near {
-            let (_, va, oa) = a[ai as usize];
-            let (_, vb, ob) = b[bi as usize];
+        for (gap, va, oa, vb, ob) in pairs {
             let (mx, my) = (0.5 * (va.x + vb.x) - s.x, 0.5 * (va.y + vb.y) - s.y);
             let m = mx.hypot(my);
             if m < 1e-12 * lr {
@@ -750,6 +810,7 @@ impl<'a> Builder<'a> {
 
     /// Construct the subtree of root edge `r`; returns end points of its edges.
     fn root(&mut self, r: usize) -> Option<Vec<(usize, Point)>> {
+        self.circle = Default::default();
         let kids: Vec<usize> = self.tree.children(r).into_iter().flatten().collect();
         let tops: Vec<usize> = kids.iter().copied().filter(|&c| self.is_top(c)).collect();
         let range = self.tree.subtree(r);
@@ -924,6 +985,7 @@ pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &(dyn Fn() -> bool + 
         alternatives: Vec::new(),
         cancel,
         cancelled: false,
+        circle: Default::default(),
     };
     let mut angles = fallback.to_vec();
     let mut solved_roots = Vec::new();
