@@ -468,7 +468,9 @@ impl<'a> Builder<'a> {
         let (far2, near2) = (far * far, near * near);
         let need_dirs = self.need_dirs[e];
         let cell = far.max(1e-9);
-        let key = |p: Point| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64);
+        // Cells clamped far inside i64, so that the neighbours' keys cannot overflow.
+        let cell_of = |v: f64| (v / cell).floor().clamp(-1e15, 1e15) as i64;
+        let key = |p: Point| (cell_of(p.x), cell_of(p.y));
         let mut grid: Vec<(i64, i64, u32)> = js
             .map(|j| {
                 let (k0, k1) = key(self.option(c2, j).0);
