@@ -47,3 +47,23 @@ def test_a_run_too_large_for_memory_is_refused_up_front(
         Engine(sc, population=1_000_000, tournament=4)
     assert info.value.field == "population"
     Engine(sc)  # the preset's own population fits
+
+
+def test_scaling_benchmark_writes_its_section(tmp_path: Path, cli: Callable[..., subprocess.CompletedProcess[str]]) -> None:
+    out = tmp_path / "perf.md"
+    out.write_text("# Performance\n\n## Other\n\nkept\n")
+    plot = tmp_path / "scaling.png"
+    r = cli("bench", "--scaling", "--quick", "--scaling-max-edges", "14", "--out", out, "--scaling-plot", plot, timeout=300)
+    assert r.returncode == 0, r.stderr
+    text = out.read_text()
+    assert "## Other\n\nkept" in text and "## Scaling" in text
+    assert "treeik bench --scaling --quick --scaling-max-edges 14" in text
+    rows = [line for line in text.splitlines() if line.startswith("| full tree")]
+    # depth 2 and 3, fast and the report's preset; fast exact on both
+    assert len(rows) == 4
+    assert [row.split(" | ")[5] for row in rows if " | fast | " in row] == ["1/1", "1/1"]
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return
+    assert plot.read_bytes().startswith(b"\x89PNG")

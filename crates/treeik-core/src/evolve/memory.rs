@@ -52,10 +52,11 @@ fn parts(config: &Config, scenario: &Scenario) -> (u64, u64) {
     if config.preset == Preset::Fast {
         rest += super::fast::construct::memory_bound(&scenario.tree);
     }
-    // The allocator's slack on top of what is counted: a tenth, and 64 MiB.
+    // The allocator's slack on top of what is counted, a tenth, and 128 MiB for
+    // the process itself (a Python interpreter with numpy takes about 55 MB).
     (
         per_individual + per_individual / 10,
-        rest + rest / 10 + (64 << 20),
+        rest + rest / 10 + (128 << 20),
     )
 }
 

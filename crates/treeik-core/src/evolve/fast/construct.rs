@@ -144,6 +144,49 @@ fn pseudo_angle(x: f64, y: f64) -> f64 {
     }
 }
 
+/// Directions (degrees) of a child edge of length `lc` ending at `p` to sample:
+/// `CIRCLE_SAMPLES` evenly around the circle, or, when the joint's sibling is a
+/// leaf whose target lies at a distance in `[near, far]` of the joint's usable
+/// positions (`ring`), evenly within the one or two arcs of the circle that
+/// lie in that ring (a uniform sampling can miss a narrow arc altogether).
+fn sample_directions(
+    p: Point,
+    lc: f64,
+    ring: Option<(Point, f64, f64)>,
+    offset: f64,
+    out: &mut Vec<f64>,
+) {
+    out.clear();
+    if let Some((t, near, far)) = ring {
+        // The joint v = p − lc·u(d); |v − t|² = |w|² + lc² − 2·lc·|w|·cos φ with
+        // w = p − t and φ the angle between u(d) and w.
+        let w = Point::new(p.x - t.x, p.y - t.y);
+        let wn = w.x.hypot(w.y);
+        if wn > 1e-12 {
+            let c_lo = (wn * wn + lc * lc - far * far) / (2.0 * lc * wn);
+            let c_hi = (wn * wn + lc * lc - near * near) / (2.0 * lc * wn);
+            if c_lo > 1.0 || c_hi < -1.0 {
+                return; // no position meets the sibling
+            }
+            if c_lo > -1.0 || c_hi < 1.0 {
+                let (a, b) = (
+                    c_hi.min(1.0).acos().to_degrees(),
+                    c_lo.max(-1.0).acos().to_degrees(),
+                );
+                let base = direction(Point::default(), w);
+                let half = CIRCLE_SAMPLES / 2;
+                for k in 0..half {
+                    let phi = a + (k as f64 + 0.5) * (b - a) / half as f64;
+                    out.push(base + phi);
+                    out.push(base - phi);
+                }
+                return;
+            }
+        }
+    }
+    out.extend((0..CIRCLE_SAMPLES).map(|k| offset + 360.0 * k as f64 / CIRCLE_SAMPLES as f64));
+}
+
 /// A splitmix64 step: a deterministic scramble of grid cells.
 #[inline]
 fn scramble(mut z: u64) -> u64 {
@@ -533,6 +576,22 @@ impl<'a> Builder<'a> {
     /// Keep at most `keep` of the raw candidates of joint `e` whose child edges
     /// meet no obstacle, in an order whose every prefix is spread over the plane.
     fn keep_free(&mut self, e: usize, raw: &[Cand], keep: usize) -> Vec<Cand> {
+        // A candidate its parent cannot pair with a leaf sibling is of no use.
+        let useful: Vec<Cand>;
+        let raw = match self.sibling_ring(e) {
+            Some((t, near, far)) => {
+                useful = raw
+                    .iter()
+                    .filter(|c| {
+                        let d2 = (c.p.x - t.x).powi(2) + (c.p.y - t.y).powi(2);
+                        d2 >= near * near && d2 <= far * far
+                    })
+                    .copied()
+                    .collect();
+                &useful[..]
+            }
+            None => raw,
+        };
         let order = spread_order(raw.iter().map(|c| c.p), keep);
         let kids: Vec<usize> = self.tree.children(e).into_iter().flatten().collect();
         let mut out = Vec::with_capacity(keep.min(raw.len()));
@@ -550,6 +609,23 @@ impl<'a> Builder<'a> {
             }
         }
         out
+    }
+
+    /// If `e`'s sibling is a leaf: its target and the distances from it between
+    /// which `e`'s candidates can meet it at their common joint (two circles).
+    fn sibling_ring(&self, e: usize) -> Option<(Point, f64, f64)> {
+        let p = self.tree.parent(e)?;
+        let mut siblings = self
+            .tree
+            .children(p)
+            .into_iter()
+            .flatten()
+            .filter(|&c| c != e);
+        let s = siblings.next()?;
+        let l = self.tree.leaf_index(s)?;
+        let (le, ls) = (self.tree.edges()[e].length, self.tree.edges()[s].length);
+        let near = ((le - ls).abs() - self.tol).max(0.0);
+        Some((self.targets[l], near, le + ls + self.tol))
     }
 
     /// Candidates of the joint at the end of inner, non-root edge `e` (below a
@@ -634,11 +710,13 @@ impl<'a> Builder<'a> {
             CIRCLE_SAMPLES,
             self.joint_pairs.max(CIRCLE_SAMPLES as u64),
         );
+        let ring = self.sibling_ring(e);
         let mut raw = Vec::new();
+        let mut dirs = Vec::with_capacity(CIRCLE_SAMPLES);
         for o in 0..count {
             let (p, i) = self.option(c, o);
-            for k in 0..CIRCLE_SAMPLES {
-                let d = offset + 360.0 * k as f64 / CIRCLE_SAMPLES as f64;
+            sample_directions(p, lc, ring, offset, &mut dirs);
+            for &d in &dirs {
                 let (sn, cs) = crate::angle::sin_cos_deg(d);
                 let v = Point::new(p.x - lc * sn, p.y - lc * cs);
                 if !self.reachable(e, v) || !self.kids_ok(c, i, d) {
