@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 use std::time::Instant;
-use treeik_core::evolve::fast::construct::construct;
+use treeik_core::evolve::strategy::fast::construct::construct;
 use treeik_core::{Evaluator, Objective, Scenario};
 
 fn main() {

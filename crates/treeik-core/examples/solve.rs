@@ -1,8 +1,8 @@
 //! Solve a scenario with a preset and print the progress: `cargo run --release
-//! --example solve -- FILE [fast|seed] [SEED] [GENERATIONS]`.
+//! --example solve -- FILE [fast|report] [SEED] [GENERATIONS]`.
 
 use std::sync::Arc;
-use treeik_core::{Engine, Preset, Scenario};
+use treeik_core::{Config, Engine, Scenario};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -10,8 +10,13 @@ fn main() {
         .get(1)
         .map(String::as_str)
         .unwrap_or("scenarios/report-example.txt");
-    let preset = Preset::from_name(args.get(2).map(String::as_str).unwrap_or("fast"))
-        .unwrap_or(Preset::Fast);
+    let config = match Config::of_preset(args.get(2).map(String::as_str).unwrap_or("fast")) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    };
     let seed: u64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(1);
     let gens: u64 = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(200);
     let sc = match Scenario::load(path) {
@@ -21,7 +26,7 @@ fn main() {
             std::process::exit(2);
         }
     };
-    let mut engine = Engine::new(sc, preset.config(), seed).expect("preset config is valid");
+    let mut engine = Engine::new(sc, config, seed).expect("preset config is valid");
     for _ in 0..gens {
         let st = engine.step();
         if engine.solved(1e-6) {

@@ -17,7 +17,9 @@ pub mod tree;
 
 pub use error::{Error, ParseError, ParseErrorKind, Result};
 pub use evaluate::{Evaluation, Evaluator, Objective};
-pub use evolve::{Checkpoint, Config, Engine, Individual, Preset, Statistics};
+pub use evolve::{
+    Cancel, Checkpoint, Config, Engine, Individual, Problem, State, Statistics, Strategy,
+};
 pub use geometry::{Point, Segment};
 pub use rng::Rng;
 pub use scenario::{Limits, Scenario};

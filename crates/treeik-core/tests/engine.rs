@@ -4,8 +4,8 @@ use std::sync::Arc;
 use treeik_core::evolve::crossover::{self, Parents};
 use treeik_core::evolve::mutation::{self, one_depth_base_depth};
 use treeik_core::evolve::selection;
-use treeik_core::evolve::OperatorContext;
-use treeik_core::{Config, Engine, Evaluator, Individual, Objective, Preset, Rng, Scenario};
+use treeik_core::evolve::{preset, OperatorContext};
+use treeik_core::{Config, Engine, Evaluator, Individual, Objective, Problem, Rng, Scenario};
 
 const REPORT: &str = include_str!("../../../python/treeik/scenarios/report-example.txt");
 const DEEP: &str = include_str!("../../../python/treeik/scenarios/deep-tree.txt");
@@ -32,23 +32,21 @@ fn random_population(ev: &Evaluator, n: usize, seed: u64) -> Vec<Individual> {
         .collect()
 }
 
+/// Run `f` with an operator context on `ev`; returns its result and the evaluations it made.
 fn with_ctx<R>(
     ev: &Evaluator,
-    config: &Config,
     generation: u64,
     f: impl FnOnce(&mut OperatorContext<'_>) -> R,
-) -> R {
+) -> (R, u64) {
+    let problem = Problem::new(ev.clone(), Some(1)).unwrap();
     let mut buf = ev.buffer();
-    let mut evaluations = 0;
     let mut ctx = OperatorContext {
-        evaluator: ev,
-        tree: &ev.scenario().tree,
-        config,
+        problem: &problem,
         generation,
         buf: &mut buf,
-        evaluations: &mut evaluations,
     };
-    f(&mut ctx)
+    let r = f(&mut ctx);
+    (r, problem.evaluations())
 }
 
 #[test]
@@ -56,17 +54,18 @@ fn uniform_changes_all_or_nothing_and_stays_in_limits() {
     let sc = scenario(LIMITS);
     let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
     let pop = random_population(&ev, 1, 1);
-    let op = mutation::by_name("uniform").unwrap();
     let mut rng = Rng::new(2);
     let mut cfg = Config {
         mutation_chance: 0.0,
         ..Config::default()
     };
+    let op = mutation::by_name("uniform", &cfg).unwrap();
     let mut child = pop[0].clone();
-    assert!(!with_ctx(&ev, &cfg, 0, |ctx| op.mutate(&mut child, &mut rng, ctx)));
+    assert!(!with_ctx(&ev, 0, |ctx| op.mutate(&mut child, &mut rng, ctx)).0);
     assert_eq!(child.angles, pop[0].angles);
     cfg.mutation_chance = 1.0;
-    assert!(with_ctx(&ev, &cfg, 0, |ctx| op.mutate(&mut child, &mut rng, ctx)));
+    let op = mutation::by_name("uniform", &cfg).unwrap();
+    assert!(with_ctx(&ev, 0, |ctx| op.mutate(&mut child, &mut rng, ctx)).0);
     for ((a, b), e) in child.angles.iter().zip(&pop[0].angles).zip(sc.tree.edges()) {
         assert_ne!(a, b);
         assert!(e.admits(*a), "{a} outside [{}, {}]", e.min, e.max);
@@ -78,21 +77,19 @@ fn one_depth_touches_only_its_level_and_spares_optimal_subtrees() {
     let sc = scenario(DEEP);
     let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
     let tree = &sc.tree;
-    let op = mutation::by_name("one-depth").unwrap();
     let cfg = Config {
         mutation_chance: 1.0,
         generations_per_level: 100,
         ..Config::default()
     };
+    let op = mutation::by_name("one-depth", &cfg).unwrap();
     let pop = random_population(&ev, 1, 3);
     for generation in [0u64, 150, 250, 10_000] {
         let base = one_depth_base_depth(generation, 100, tree.depth());
         for s in 0..20 {
             let mut child = pop[0].clone();
             let mut rng = Rng::new(s);
-            with_ctx(&ev, &cfg, generation, |ctx| {
-                op.mutate(&mut child, &mut rng, ctx)
-            });
+            with_ctx(&ev, generation, |ctx| op.mutate(&mut child, &mut rng, ctx));
             let changed: Vec<usize> = (0..tree.len())
                 .filter(|&i| child.angles[i] != pop[0].angles[i])
                 .collect();
@@ -125,7 +122,7 @@ fn one_depth_touches_only_its_level_and_spares_optimal_subtrees() {
     for s in 0..30 {
         let mut child = optimal.clone();
         let mut rng = Rng::new(100 + s);
-        with_ctx(&ev, &cfg, 0, |ctx| op.mutate(&mut child, &mut rng, ctx));
+        with_ctx(&ev, 0, |ctx| op.mutate(&mut child, &mut rng, ctx));
         assert_eq!(
             child.angles[tree.subtree(r)],
             optimal.angles[tree.subtree(r)]
@@ -138,18 +135,18 @@ fn random_subtree_turns_the_edges_leaving_one_node_mostly_by_little() {
     let sc = scenario(DEEP);
     let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
     let tree = &sc.tree;
-    let op = mutation::by_name("random-subtree").unwrap();
     let cfg = Config {
         mutation_chance: 1.0,
         mutation_angle: 36.0,
         ..Config::default()
     };
+    let op = mutation::by_name("random-subtree", &cfg).unwrap();
     let pop = random_population(&ev, 1, 4);
     let mut steps = Vec::new();
     for s in 0..400 {
         let mut child = pop[0].clone();
         let mut rng = Rng::new(s);
-        with_ctx(&ev, &cfg, 0, |ctx| op.mutate(&mut child, &mut rng, ctx));
+        with_ctx(&ev, 0, |ctx| op.mutate(&mut child, &mut rng, ctx));
         let changed: Vec<usize> = (0..tree.len())
             .filter(|&i| child.angles[i] != pop[0].angles[i])
             .collect();
@@ -181,7 +178,7 @@ fn direct_inheritance_copies_the_best_subtree_exactly() {
         tournament: 5,
         ..Config::default()
     };
-    let op = crossover::by_name("random-child").unwrap();
+    let op = crossover::by_name("random-child", &cfg).unwrap();
     let tree = &sc.tree;
     let r = tree.find("R").unwrap();
     for s in 0..20 {
@@ -193,7 +190,7 @@ fn direct_inheritance_copies_the_best_subtree_exactly() {
             .min_by(|&&a, &&b| pop[a].cmp_subtree(&pop[b], r))
             .unwrap();
         let mut child = pop[sample[0]].angles.clone();
-        with_ctx(&ev, &cfg, 0, |ctx| {
+        with_ctx(&ev, 0, |ctx| {
             op.subtree(
                 &mut child,
                 &Parents {
@@ -225,7 +222,7 @@ fn blends_lie_between_the_parents() {
         tournament: 2,
         ..Config::default()
     };
-    let op = crossover::by_name("random-child").unwrap();
+    let op = crossover::by_name("random-child", &cfg).unwrap();
     let tree = &sc.tree;
     let r = tree.roots()[0] as usize;
     let sample = vec![0usize, 1];
@@ -233,7 +230,7 @@ fn blends_lie_between_the_parents() {
     for s in 0..50 {
         let mut rng = Rng::new(s);
         let mut child = pop[1].angles.clone();
-        with_ctx(&ev, &cfg, 0, |ctx| {
+        with_ctx(&ev, 0, |ctx| {
             op.subtree(
                 &mut child,
                 &Parents {
@@ -269,7 +266,7 @@ fn best_child_keeps_the_better_blend() {
         tournament: 2,
         ..Config::default()
     };
-    let op = crossover::by_name("best-child").unwrap();
+    let op = crossover::by_name("best-child", &cfg).unwrap();
     let tree = &sc.tree;
     let r = tree.find("L").unwrap();
     for s in 0..30 {
@@ -282,7 +279,7 @@ fn best_child_keeps_the_better_blend() {
         let other = 1 - best;
         let mut rng = Rng::new(s);
         let mut child = pop[0].angles.clone();
-        let evals = with_ctx(&ev, &cfg, 0, |ctx| {
+        let evals = with_ctx(&ev, 0, |ctx| {
             op.subtree(
                 &mut child,
                 &Parents {
@@ -294,8 +291,8 @@ fn best_child_keeps_the_better_blend() {
                 &mut rng,
                 ctx,
             );
-            *ctx.evaluations
-        });
+        })
+        .1;
         assert_eq!(evals, 2, "both children are evaluated");
         // Rebuild both blends with the same draws and compare.
         let mut rng2 = Rng::new(s);
@@ -384,7 +381,7 @@ fn idea_ranked_selection_runs_and_keeps_size() {
 type RunTrace = (Vec<Vec<f64>>, Vec<(u64, f64, u32, Option<f64>, f64)>);
 
 fn run_history(
-    preset: Preset,
+    preset: &str,
     text: &str,
     seed: u64,
     threads: Option<usize>,
@@ -394,7 +391,7 @@ fn run_history(
         threads,
         population: 60,
         tournament: 5,
-        ..preset.config()
+        ..Config::of_preset(preset).unwrap()
     };
     let mut engine = Engine::new(scenario(text), cfg, seed).unwrap();
     engine.run(generations);
@@ -423,12 +420,12 @@ fn run_history(
 
 #[test]
 fn same_seed_same_run_whatever_the_threads() {
-    for preset in [Preset::Seed, Preset::Fast] {
+    for preset in preset::names() {
         let a = run_history(preset, DEEP, 42, Some(1), 8);
         let b = run_history(preset, DEEP, 42, Some(2), 8);
         let c = run_history(preset, DEEP, 42, Some(3), 8);
-        assert_eq!(a, b, "{preset:?}: 1 vs 2 threads");
-        assert_eq!(a, c, "{preset:?}: 1 vs 3 threads");
+        assert_eq!(a, b, "{preset}: 1 vs 2 threads");
+        assert_eq!(a, c, "{preset}: 1 vs 3 threads");
         let d = run_history(preset, DEEP, 43, Some(2), 8);
         assert_ne!(a.0, d.0, "another seed, another run");
     }
@@ -459,11 +456,11 @@ fn best_feasible_never_worsens_under_seed_selection() {
 
 #[test]
 fn checkpoint_resumes_bit_identically() {
-    for preset in [Preset::Seed, Preset::Fast] {
+    for preset in preset::names() {
         let cfg = Config {
             population: 40,
             tournament: 4,
-            ..preset.config()
+            ..Config::of_preset(preset).unwrap()
         };
         let mut whole = Engine::new(scenario(LIMITS), cfg.clone(), 9).unwrap();
         whole.run(12);
@@ -473,7 +470,7 @@ fn checkpoint_resumes_bit_identically() {
         let mut resumed =
             Engine::resume(treeik_core::Checkpoint::from_json(&json, "cp").unwrap()).unwrap();
         resumed.run(6);
-        assert_eq!(whole.population(), resumed.population(), "{preset:?}");
+        assert_eq!(whole.population(), resumed.population(), "{preset}");
         let strip = |e: &Engine| {
             e.history()
                 .iter()
@@ -589,7 +586,8 @@ fn invalid_parameters_name_their_field() {
 fn fast_preset_solves_the_bundled_solvable_scenarios() {
     for (name, text) in [("report", REPORT), ("deep", DEEP), ("limits", LIMITS)] {
         for seed in 0..3 {
-            let mut engine = Engine::new(scenario(text), Preset::Fast.config(), seed).unwrap();
+            let mut engine =
+                Engine::new(scenario(text), Config::of_preset("fast").unwrap(), seed).unwrap();
             let mut g = 0;
             while !engine.solved(1e-6) && g < 500 {
                 engine.step();

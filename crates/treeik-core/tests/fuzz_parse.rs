@@ -10,7 +10,7 @@
 use proptest::prelude::*;
 use std::sync::Arc;
 use treeik_core::scenario::parse_bytes;
-use treeik_core::{Config, Engine, Evaluator, Limits, Objective, ParseErrorKind, Preset, Scenario};
+use treeik_core::{Config, Engine, Evaluator, Limits, Objective, ParseErrorKind, Scenario};
 
 const BUNDLED: [(&str, &str); 6] = [
     (
@@ -250,19 +250,19 @@ fn exercise(sc: Scenario, seed: u64) {
         .expect("the min angles are a valid pose");
     assert_eq!(eval.leaf_distances.len(), sc.targets.len());
     if sc.dof() <= 128 && sc.obstacles.len() <= 128 {
-        for preset in [Preset::Seed, Preset::Fast] {
+        for preset in treeik_core::evolve::preset::names() {
             let config = Config {
                 population: 6,
                 tournament: 2,
                 threads: Some(1),
-                ..preset.config()
+                ..Config::of_preset(preset).unwrap()
             };
             let mut engine = Engine::new(sc.clone(), config, seed).expect("a valid configuration");
             engine.step();
             assert_eq!(engine.generation(), 1);
-            // The fast preset draws its population only when its construction falls short.
+            // The fast strategy draws its population only when its construction falls short.
             let len = engine.population().len();
-            if preset == Preset::Fast {
+            if engine.strategy_name() == "fast" {
                 assert!((1..=6).contains(&len), "{len}");
             } else {
                 assert_eq!(len, 6);

@@ -224,65 +224,82 @@ fn random_seed() -> u64 {
     h.finish() >> 1 // keep it within i64 for JSON readers that use doubles or signed ints
 }
 
+/// A request to stop a running step, shareable between threads: `cancel()`
+/// from any thread, and `Engine.step()` returns at its next slice boundary.
+#[pyclass(module = "treeik._core", frozen)]
+#[derive(Clone)]
+pub struct CancelToken {
+    pub inner: core::Cancel,
+}
+
+#[pymethods]
+impl CancelToken {
+    #[new]
+    fn new() -> CancelToken {
+        CancelToken {
+            inner: core::Cancel::new(),
+        }
+    }
+    /// Ask the running step (and every later one, until `reset()`) to stop.
+    fn cancel(&self) {
+        self.inner.cancel();
+    }
+    /// Whether the token has fired.
+    #[getter]
+    fn cancelled(&self) -> bool {
+        self.inner.is_cancelled()
+    }
+    /// Clear the token.
+    fn reset(&self) {
+        self.inner.reset();
+    }
+    fn __repr__(&self) -> String {
+        format!("CancelToken(cancelled={})", self.inner.is_cancelled())
+    }
+}
+
 #[pymethods]
 impl Engine {
+    /// A seeded run on `scenario`. Parameters not given take the preset's
+    /// values; `treeik._core.parameters()` lists them.
     #[new]
-    #[pyo3(signature = (scenario, *, preset = "fast", seed = None, population = None, infeasible_share = None,
-        mutation = None, mutation_chance = None, mutation_angle = None, generations_per_level = None,
-        crossover = None, crossover_paths = None, tournament = None, direct_inheritance = None,
-        objective = None, selection = None, walls = None, threads = None))]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (scenario, *, preset = "fast", seed = None, cancel = None, **params))]
     fn new(
         py: Python<'_>,
         scenario: Py<Scenario>,
         preset: &str,
         seed: Option<u64>,
-        population: Option<usize>,
-        infeasible_share: Option<f64>,
-        mutation: Option<String>,
-        mutation_chance: Option<f64>,
-        mutation_angle: Option<f64>,
-        generations_per_level: Option<u32>,
-        crossover: Option<String>,
-        crossover_paths: Option<Vec<String>>,
-        tournament: Option<usize>,
-        direct_inheritance: Option<f64>,
-        objective: Option<String>,
-        selection: Option<String>,
-        walls: Option<bool>,
-        threads: Option<usize>,
+        cancel: Option<PyRef<'_, CancelToken>>,
+        params: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Engine> {
-        let mut c = core::Preset::from_name(preset).py_err()?.config();
-        // Parameters given override the preset's values.
-        macro_rules! given {
-            ($($name:ident),*) => { $( if let Some(v) = $name { c.$name = v; } )* };
-        }
-        given!(
-            population,
-            infeasible_share,
-            mutation,
-            mutation_chance,
-            mutation_angle,
-            generations_per_level,
-            crossover,
-            tournament,
-            direct_inheritance,
-            selection,
-            walls
-        );
-        if crossover_paths.is_some() {
-            c.crossover_paths = crossover_paths;
-        }
-        if threads.is_some() {
-            c.threads = threads;
-        }
-        if let Some(v) = objective {
-            c.objective = core::Objective::from_name(&v).py_err()?;
-        }
+        let overrides = crate::params::overrides(params)?;
+        let c = crate::params::config_from(preset, &overrides)?;
         let seed = seed.unwrap_or_else(random_seed);
         let sc = scenario.get().inner.clone();
-        let inner = guard(|| py.detach(|| core::Engine::new(sc, c, seed)).py_err())?;
+        let mut inner = guard(|| py.detach(|| core::Engine::new(sc, c, seed)).py_err())?;
+        if let Some(t) = cancel {
+            inner.set_cancel(t.inner.clone());
+        }
         Ok(Engine { inner, scenario })
+    }
+
+    /// Look at `cancel` from now on (None: a fresh token that never fires).
+    #[pyo3(signature = (cancel))]
+    fn set_cancel(&mut self, cancel: Option<PyRef<'_, CancelToken>>) {
+        self.inner
+            .set_cancel(cancel.map_or_else(core::Cancel::new, |t| t.inner.clone()));
+    }
+
+    /// Whether the last step was cut short (or not taken) because the cancel token fired.
+    #[getter]
+    fn interrupted(&self) -> bool {
+        self.inner.interrupted()
+    }
+
+    /// The strategy's registry name.
+    #[getter]
+    fn strategy(&self) -> &'static str {
+        self.inner.strategy_name()
     }
 
     /// Advance `n` generations (the GIL is released); returns their statistics.
@@ -291,8 +308,14 @@ impl Engine {
         let mut out = Vec::with_capacity(n.min(1 << 16) as usize);
         for _ in 0..n {
             let inner = &mut self.inner;
+            let before = inner.generation();
             let st = guard(|| Ok(py.detach(|| inner.step())))?;
-            out.push(Statistics::from(&st));
+            if self.inner.generation() > before {
+                out.push(Statistics::from(&st));
+            }
+            if self.inner.interrupted() {
+                break;
+            }
             py.check_signals()?;
         }
         Ok(out)
@@ -320,8 +343,8 @@ impl Engine {
     }
     /// The preset name.
     #[getter]
-    fn preset(&self) -> &'static str {
-        self.inner.config().preset.name()
+    fn preset(&self) -> String {
+        self.inner.config().preset.clone()
     }
     /// The scenario.
     #[getter]
@@ -462,10 +485,11 @@ impl Engine {
 
 /// Name lists (the same strings as the CLI, GUI and config JSON use).
 pub fn register_names(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("PRESETS", core::Preset::NAMES.to_vec())?;
-    m.add("CROSSOVERS", core::evolve::crossover::NAMES.to_vec())?;
-    m.add("MUTATIONS", core::evolve::mutation::NAMES.to_vec())?;
-    m.add("SELECTIONS", core::evolve::selection::NAMES.to_vec())?;
+    m.add("PRESETS", core::evolve::preset::names())?;
+    m.add("STRATEGIES", core::evolve::strategy::names())?;
+    m.add("CROSSOVERS", core::evolve::crossover::names())?;
+    m.add("MUTATIONS", core::evolve::mutation::names())?;
+    m.add("SELECTIONS", core::evolve::selection::names())?;
     m.add("OBJECTIVES", core::Objective::NAMES.to_vec())?;
     m.add("STATISTICS_FIELDS", STAT_FIELDS.to_vec())?;
     Ok(())

@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 
 mod engine;
 mod errors;
+mod params;
 mod scenario;
 
 /// The extension module.
@@ -20,6 +21,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<engine::Statistics>()?;
     m.add_class::<engine::Population>()?;
     m.add_class::<engine::Individual>()?;
+    m.add_class::<engine::CancelToken>()?;
+    m.add_function(wrap_pyfunction!(params::parameters, m)?)?;
+    m.add_function(wrap_pyfunction!(params::presets, m)?)?;
+    m.add_function(wrap_pyfunction!(params::strategies, m)?)?;
+    m.add_function(wrap_pyfunction!(params::operators, m)?)?;
+    m.add_function(wrap_pyfunction!(params::check_config, m)?)?;
     engine::register_names(m)?;
     Ok(())
 }

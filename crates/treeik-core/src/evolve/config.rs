@@ -1,65 +1,10 @@
-//! Run parameters, their validation, and the presets.
+//! Run parameters. What each means, its bounds and its help line live in the
+//! parameter table ([`super::params`]); the values of each preset in the preset
+//! registry ([`super::preset`]).
 
 use crate::error::{Error, Result};
 use crate::evaluate::Objective;
 use serde::{Deserialize, Serialize};
-
-/// A named set of defaults (and, for `fast`, a different stepping strategy).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Preset {
-    /// The report's algorithm with the original program's defaults.
-    Seed,
-    /// Exact construction plus memetic refinement (the default).
-    Fast,
-}
-
-impl Preset {
-    /// Every preset's name.
-    pub const NAMES: [&'static str; 2] = ["fast", "seed"];
-
-    /// The preset's name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Preset::Seed => "seed",
-            Preset::Fast => "fast",
-        }
-    }
-
-    /// The preset called `name`, or an error listing the valid names.
-    pub fn from_name(name: &str) -> Result<Preset> {
-        match name {
-            "seed" => Ok(Preset::Seed),
-            "fast" => Ok(Preset::Fast),
-            _ => Err(config_error(
-                "preset",
-                format!(
-                    "unknown preset \"{name}\"; choose one of: {}",
-                    Preset::NAMES.join(", ")
-                ),
-            )),
-        }
-    }
-
-    /// The preset's parameters.
-    pub fn config(self) -> Config {
-        match self {
-            Preset::Seed => Config::default(),
-            Preset::Fast => Config {
-                preset: Preset::Fast,
-                population: 60,
-                infeasible_share: 0.2,
-                mutation: "random-subtree".into(),
-                mutation_chance: 0.9,
-                mutation_angle: 20.0,
-                tournament: 4,
-                direct_inheritance: 0.4,
-                objective: Objective::Squared,
-                ..Config::default()
-            },
-        }
-    }
-}
 
 pub(crate) fn config_error(field: &str, message: impl Into<String>) -> Error {
     Error::Config {
@@ -73,8 +18,8 @@ pub(crate) fn config_error(field: &str, message: impl Into<String>) -> Error {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
-    /// Preset the defaults came from, and the stepping strategy.
-    pub preset: Preset,
+    /// The preset the defaults came from; it also names the strategy.
+    pub preset: String,
     /// Population size N.
     pub population: usize,
     /// Share of the population kept for infeasible individuals (IDEA's alpha).
@@ -106,94 +51,36 @@ pub struct Config {
 }
 
 impl Default for Config {
-    /// The original program's defaults (the `seed` preset).
+    /// The original program's defaults (the `report` preset).
     fn default() -> Self {
-        Config {
-            preset: Preset::Seed,
-            population: 500,
-            infeasible_share: 0.1,
-            mutation: "one-depth".into(),
-            mutation_chance: 0.5,
-            mutation_angle: 36.0,
-            generations_per_level: 100,
-            crossover: "random-child".into(),
-            crossover_paths: None,
-            tournament: 20,
-            direct_inheritance: 0.4,
-            objective: Objective::Linear,
-            selection: "seed".into(),
-            walls: true,
-            threads: None,
-        }
+        super::preset::config("report").expect("the report preset is registered")
     }
 }
 
 /// Largest population accepted.
-pub const MAX_POPULATION: usize = 1_000_000;
+pub const MAX_POPULATION: usize = super::params::MAX_POPULATION;
 
 impl Config {
-    /// Check every value; the error names the field.
+    /// The parameters of the preset called `name` (or an alias of it).
+    pub fn of_preset(name: &str) -> Result<Config> {
+        super::preset::config(name)
+    }
+
+    /// Check every value against the parameter table; the error names the field.
     pub fn validate(&self) -> Result<()> {
-        let unit = |field: &str, v: f64| {
-            if v.is_finite() && (0.0..=1.0).contains(&v) {
-                Ok(())
-            } else {
-                Err(config_error(
-                    field,
-                    format!("must be between 0 and 1, got {v}"),
-                ))
-            }
-        };
-        if self.population < 2 || self.population > MAX_POPULATION {
-            return Err(config_error(
-                "population",
-                format!(
-                    "must be between 2 and {MAX_POPULATION}, got {}",
-                    self.population
-                ),
-            ));
+        self.validated().map(|_| ())
+    }
+
+    /// The config checked, with older names (aliases) replaced by the current ones.
+    pub fn validated(&self) -> Result<Config> {
+        super::params::validated(self)
+    }
+
+    /// The configuration as a JSON object.
+    pub fn to_json_map(&self) -> serde_json::Map<String, serde_json::Value> {
+        match serde_json::to_value(self).expect("config serialises") {
+            serde_json::Value::Object(m) => m,
+            _ => unreachable!("a config serialises as an object"),
         }
-        unit("infeasible_share", self.infeasible_share)?;
-        unit("mutation_chance", self.mutation_chance)?;
-        unit("direct_inheritance", self.direct_inheritance)?;
-        if !(self.mutation_angle.is_finite()
-            && self.mutation_angle > 0.0
-            && self.mutation_angle <= 360.0)
-        {
-            return Err(config_error(
-                "mutation_angle",
-                format!("must be in (0, 360] degrees, got {}", self.mutation_angle),
-            ));
-        }
-        if self.generations_per_level == 0 {
-            return Err(config_error("generations_per_level", "must be at least 1"));
-        }
-        if self.tournament < 2 {
-            return Err(config_error(
-                "tournament",
-                format!("must be at least 2, got {}", self.tournament),
-            ));
-        }
-        if self.tournament > self.population {
-            return Err(config_error(
-                "tournament",
-                format!(
-                    "tournament size {} is larger than the population {}",
-                    self.tournament, self.population
-                ),
-            ));
-        }
-        if let Some(t) = self.threads {
-            if t == 0 || t > 1024 {
-                return Err(config_error(
-                    "threads",
-                    format!("must be between 1 and 1024, got {t}"),
-                ));
-            }
-        }
-        super::crossover::by_name(&self.crossover)?;
-        super::mutation::by_name(&self.mutation)?;
-        super::selection::by_name(&self.selection)?;
-        Ok(())
     }
 }

@@ -1,335 +1,182 @@
-//! The engine: owns a population and advances it one generation per
-//! [`Engine::step`]. Every random choice comes from a stream derived from the
-//! run's seed, the generation and the child's index, so results are identical
-//! whatever the number of threads.
+//! The engine: owns the [`Problem`], the shared [`State`] and a [`Strategy`],
+//! and advances the run one generation per [`Engine::step`]. It never asks
+//! which preset or strategy it runs. Every random choice comes from a stream
+//! derived from the run's seed, so results are identical whatever the number
+//! of threads.
 
-use super::config::{config_error, Config, Preset};
-use super::crossover::{self, Crossover};
-use super::fast::FastState;
+use super::checkpoint::{fingerprint, Checkpoint, CHECKPOINT_FORMAT};
+use super::config::Config;
 use super::individual::Individual;
-use super::mutation::{self, Mutation};
-use super::selection::{self, Selection};
+use super::preset;
+use super::problem::{Cancel, Problem};
+use super::state::State;
 use super::stats::Statistics;
-use super::OperatorContext;
+use super::strategy::{self, Flow, Strategy};
 use crate::error::{Error, Result};
 use crate::evaluate::Evaluator;
-use crate::rng::Rng;
 use crate::scenario::Scenario;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
 
 /// A running evolution.
 pub struct Engine {
-    pub(crate) evaluator: Evaluator,
-    pub(crate) config: Config,
-    pub(crate) seed: u64,
-    pub(crate) generation: u64,
-    pub(crate) evaluations: u64,
-    pub(crate) seconds: f64,
-    pub(crate) population: Vec<Individual>,
-    pub(crate) history: Vec<Statistics>,
-    pub(crate) subtrees: Vec<usize>,
-    crossover: Box<dyn Crossover>,
-    mutation: Box<dyn Mutation>,
-    selection: Box<dyn Selection>,
-    pool: Option<rayon::ThreadPool>,
-    pub(crate) fast: Option<FastState>,
+    problem: Problem,
+    config: Config,
+    seed: u64,
+    state: State,
+    strategy: Box<dyn Strategy>,
+    cancel: Cancel,
+    interrupted: bool,
 }
 
 impl std::fmt::Debug for Engine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Engine")
-            .field("scenario", &self.evaluator.scenario().name)
+            .field("scenario", &self.scenario().name)
+            .field("strategy", &self.strategy.name())
             .field("seed", &self.seed)
-            .field("generation", &self.generation)
-            .field("evaluations", &self.evaluations)
+            .field("generation", &self.state.generation)
+            .field("evaluations", &self.state.evaluations)
             .finish()
     }
 }
 
-/// Everything needed to continue a run bit-identically (JSON-serialisable).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Checkpoint {
-    /// Format marker and version.
-    pub format: String,
-    /// A fingerprint of the scenario (its canonical text), so a checkpoint is not
-    /// resumed on another scenario.
-    pub scenario_fingerprint: String,
-    /// The scenario's name when saved (for messages).
-    pub scenario_name: String,
-    /// The scenario itself, as scenario-file text, so a checkpoint resumes on its own.
-    pub scenario_text: String,
-    /// Parameters.
-    pub config: Config,
-    /// Seed.
-    pub seed: u64,
-    /// Generation reached.
-    pub generation: u64,
-    /// Evaluations so far.
-    pub evaluations: u64,
-    /// Seconds stepped so far.
-    pub seconds: f64,
-    /// The population's angles, best first.
-    pub population: Vec<Vec<f64>>,
-    /// Statistics per generation.
-    pub history: Vec<Statistics>,
-    /// State of the `fast` strategy, if used.
-    pub fast: Option<FastState>,
-}
-
-/// Version tag of the checkpoint format.
-pub const CHECKPOINT_FORMAT: &str = "treeik-checkpoint-1";
-
-/// A stable fingerprint of a scenario and the walls setting (FNV-1a of its text).
-pub fn fingerprint(scenario: &Scenario, walls: bool) -> String {
-    let mut text = scenario.to_text();
-    // The first line names the source file; the fingerprint is about content.
-    if let Some(pos) = text.find('\n') {
-        text.drain(..=pos);
-    }
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes().chain([walls as u8]) {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
-
 impl Engine {
-    /// A new run on `scenario` with `config` and `seed`; draws and evaluates the
-    /// initial population (generation 0).
+    /// A new run on `scenario` with `config` and `seed`, with the strategy of
+    /// `config.preset`; draws and evaluates the initial population (generation 0).
     pub fn new(scenario: Arc<Scenario>, config: Config, seed: u64) -> Result<Engine> {
-        let mut engine = Self::prepare(scenario, config, seed)?;
-        let n = engine.config.population;
-        // The fast preset draws only a few individuals before its construction
-        // (which needs none); the rest are drawn if the construction falls short.
-        let first = if engine.config.preset == Preset::Fast {
-            n.min(super::fast::INITIAL)
-        } else {
-            n
-        };
-        let mut population = engine.draw_initial(0..first);
-        population.sort_by(|a, b| a.cmp_score(b));
-        engine.evaluations = population.len() as u64;
-        engine.population = population;
-        if engine.config.preset == Preset::Fast {
-            engine.fast = Some(FastState::new(&engine));
-        }
+        let strategy = preset::strategy(&config.preset)?;
+        Self::with_strategy(scenario, config, strategy, seed)
+    }
+
+    /// A new run with an explicit strategy.
+    pub fn with_strategy(
+        scenario: Arc<Scenario>,
+        config: Config,
+        strategy: Box<dyn Strategy>,
+        seed: u64,
+    ) -> Result<Engine> {
+        let mut engine = Self::prepare(scenario, config, strategy, seed)?;
+        engine.strategy.init(&engine.problem, &mut engine.state);
+        engine.state.evaluations = engine.problem.evaluations();
         let st = engine.statistics();
-        engine.history.push(st);
+        engine.state.history.push(st);
         Ok(engine)
     }
 
-    /// Individuals `range` of the initial population, drawn uniformly within the
-    /// joint limits (individual `i` from the stream `(seed, 0, i)`) and evaluated.
-    pub(crate) fn draw_initial(&self, range: std::ops::Range<usize>) -> Vec<Individual> {
-        let seed = self.seed;
-        let edges = self.evaluator.scenario().tree.edges();
-        let ev = &self.evaluator;
-        let make = |buf: &mut crate::evaluate::Evaluation, i: usize| {
-            let mut rng = Rng::derive(seed, 0, i as u64);
-            let angles: Vec<f64> = edges
-                .iter()
-                .map(|e| mutation::uniform_draw(e, &mut rng))
-                .collect();
-            Individual::evaluated(angles, ev, buf)
-        };
-        self.install(|| {
-            range
-                .into_par_iter()
-                .map_init(|| ev.buffer(), make)
-                .collect()
-        })
-    }
-
-    fn prepare(scenario: Arc<Scenario>, config: Config, seed: u64) -> Result<Engine> {
-        config.validate()?;
-        let tree = &scenario.tree;
-        let subtrees: Vec<usize> = match &config.crossover_paths {
-            None => tree.roots().iter().map(|&r| r as usize).collect(),
-            Some(paths) => {
-                if paths.is_empty() {
-                    return Err(config_error(
-                        "crossover_paths",
-                        "must list at least one subtree path",
-                    ));
-                }
-                let mut out = Vec::new();
-                for p in paths {
-                    let i = tree.find(p).ok_or_else(|| {
-                        config_error(
-                            "crossover_paths",
-                            format!("\"{p}\" is not an edge of the scenario"),
-                        )
-                    })?;
-                    if out.contains(&i) {
-                        return Err(config_error(
-                            "crossover_paths",
-                            format!("\"{p}\" is listed twice"),
-                        ));
-                    }
-                    out.push(i);
-                }
-                out
-            }
-        };
-        let pool = match config.threads {
-            Some(t) => Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .map_err(|e| {
-                        config_error("threads", format!("cannot start {t} threads: {e}"))
-                    })?,
-            ),
-            None => None,
-        };
+    fn prepare(
+        scenario: Arc<Scenario>,
+        config: Config,
+        mut strategy: Box<dyn Strategy>,
+        seed: u64,
+    ) -> Result<Engine> {
+        let config = config.validated()?;
+        let evaluator = Evaluator::new(scenario, config.objective, config.walls);
+        let problem = Problem::new(evaluator, config.threads)?;
+        strategy.start(&problem, &config, seed)?;
         Ok(Engine {
-            evaluator: Evaluator::new(scenario, config.objective, config.walls),
-            crossover: crossover::by_name(&config.crossover)?,
-            mutation: mutation::by_name(&config.mutation)?,
-            selection: selection::by_name(&config.selection)?,
+            problem,
             config,
             seed,
-            generation: 0,
-            evaluations: 0,
-            seconds: 0.0,
-            population: Vec::new(),
-            history: Vec::new(),
-            subtrees,
-            pool,
-            fast: None,
+            state: State::default(),
+            strategy,
+            cancel: Cancel::new(),
+            interrupted: false,
         })
     }
 
-    /// Advance one generation; returns its statistics.
+    /// Advance one generation; returns its statistics. If the cancel token has
+    /// fired before the step, nothing is done (the current statistics are
+    /// returned); if it fires during the step, the step ends at its next slice
+    /// boundary with what it made. [`Engine::interrupted`] tells either case.
     pub fn step(&mut self) -> Statistics {
-        let t0 = Instant::now();
-        if self.fast.is_some() {
-            super::fast::step(self);
-        } else {
-            self.evolve_generation();
+        if self.cancel.is_cancelled() {
+            self.interrupted = true;
+            return self.statistics();
         }
-        self.generation += 1;
-        self.seconds += t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        let flow = self
+            .strategy
+            .next(&self.problem, &mut self.state, &self.cancel);
+        self.interrupted = flow == Flow::Interrupted;
+        self.state.generation += 1;
+        self.state.seconds += t0.elapsed().as_secs_f64();
+        self.state.evaluations = self.problem.evaluations();
         let st = self.statistics();
-        self.history.push(st.clone());
+        self.state.history.push(st.clone());
         st
     }
 
-    /// Advance `n` generations; returns their statistics.
+    /// Advance up to `n` generations (fewer if cancelled); returns their statistics.
     pub fn run(&mut self, n: u64) -> Vec<Statistics> {
-        (0..n).map(|_| self.step()).collect()
+        let mut out = Vec::new();
+        for _ in 0..n {
+            let before = self.state.generation;
+            let st = self.step();
+            if self.state.generation > before {
+                out.push(st);
+            }
+            if self.interrupted {
+                break;
+            }
+        }
+        out
     }
 
-    /// One generation of the report's algorithm: N children by crossover and
-    /// mutation, evaluated, merged with the parents, N survivors selected.
-    pub(crate) fn evolve_generation(&mut self) {
-        let n = self.config.population;
-        let children = self.make_children(n);
-        let mut merged = std::mem::take(&mut self.population);
-        for (child, evals) in children {
-            self.evaluations += evals;
-            merged.push(child);
-        }
-        self.population = selection::select(
-            self.selection.as_ref(),
-            merged,
-            n,
-            self.config.infeasible_share,
-        );
+    /// Whether the last step was cut short (or not taken) because the cancel token fired.
+    pub fn interrupted(&self) -> bool {
+        self.interrupted
     }
 
-    /// `count` children of the current population (crossover, mutation,
-    /// evaluation), each with the number of evaluations it cost.
-    pub(crate) fn make_children(&self, count: usize) -> Vec<(Individual, u64)> {
-        let next = self.generation + 1;
-        let seed = self.seed;
-        let make = |buf: &mut (crate::evaluate::Evaluation, Vec<usize>), i: usize| {
-            let mut rng = Rng::derive(seed, next, i as u64);
-            let mut evaluations = 0;
-            let (ebuf, sample) = buf;
-            let mut ctx = OperatorContext {
-                evaluator: &self.evaluator,
-                tree: &self.evaluator.scenario().tree,
-                config: &self.config,
-                generation: self.generation,
-                buf: ebuf,
-                evaluations: &mut evaluations,
-            };
-            let angles = crossover::make_child(
-                self.crossover.as_ref(),
-                &self.population,
-                &self.subtrees,
-                &mut rng,
-                sample,
-                &mut ctx,
-            );
-            let mut child = Individual {
-                angles,
-                score: f64::NAN,
-                violations: 0,
-                max_distance: f64::NAN,
-                subtree_score: Vec::new(),
-                subtree_violations: Vec::new(),
-            };
-            let mut evaluated = false;
-            if self.mutation.needs_evaluation() {
-                child.reevaluate(ctx.evaluator, ctx.buf);
-                *ctx.evaluations += 1;
-                evaluated = true;
-            }
-            let changed = self.mutation.mutate(&mut child, &mut rng, &mut ctx);
-            if changed || !evaluated {
-                child.reevaluate(ctx.evaluator, ctx.buf);
-                *ctx.evaluations += 1;
-            }
-            (child, evaluations)
-        };
-        let init = || (self.evaluator.buffer(), Vec::new());
-        match &self.pool {
-            Some(pool) => {
-                pool.install(|| (0..count).into_par_iter().map_init(init, make).collect())
-            }
-            None => (0..count).into_par_iter().map_init(init, make).collect(),
-        }
+    /// The cancel token the engine looks at (a clone shares the flag).
+    pub fn cancel_token(&self) -> Cancel {
+        self.cancel.clone()
     }
 
-    /// Run `f` on the engine's thread pool (or rayon's global one).
-    pub(crate) fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
-        match &self.pool {
-            Some(pool) => pool.install(f),
-            None => f(),
-        }
+    /// Look at `cancel` from now on.
+    pub fn set_cancel(&mut self, cancel: Cancel) {
+        self.cancel = cancel;
+    }
+
+    /// Units of work between two looks at the cancel token (results do not depend on it).
+    pub fn set_slice(&mut self, slice: usize) {
+        self.problem.set_slice(slice);
     }
 
     /// Statistics of the current population.
     pub fn statistics(&self) -> Statistics {
-        Statistics::of(
-            &self.population,
-            &self.evaluator.scenario().tree,
-            self.generation,
-            self.evaluations,
-            self.seconds,
-        )
+        self.state.statistics(self.problem.tree())
+    }
+
+    /// The shared state (population, counters, history).
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// The problem (evaluator, threads, evaluation count).
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    /// The strategy's registry name.
+    pub fn strategy_name(&self) -> &'static str {
+        self.strategy.name()
     }
 
     /// The population, best first (lower score, then fewer violations).
     pub fn population(&self) -> &[Individual] {
-        &self.population
+        &self.state.population
     }
 
     /// The individual with the lowest score (feasible or not).
     pub fn best(&self) -> &Individual {
-        &self.population[0]
+        self.state.best()
     }
 
     /// The feasible individual with the lowest score, if any.
     pub fn best_feasible(&self) -> Option<&Individual> {
-        self.population.iter().find(|i| i.feasible())
+        self.state.best_feasible()
     }
 
     /// The individual a solution reports: the best feasible, else the best.
@@ -339,28 +186,27 @@ impl Engine {
 
     /// Whether the best feasible individual has every leaf within `target_distance`.
     pub fn solved(&self, target_distance: f64) -> bool {
-        self.best_feasible()
-            .is_some_and(|i| i.max_distance <= target_distance)
+        self.state.solved(target_distance)
     }
 
     /// Statistics of every generation so far (generation 0 first).
     pub fn history(&self) -> &[Statistics] {
-        &self.history
+        &self.state.history
     }
 
     /// Generations stepped.
     pub fn generation(&self) -> u64 {
-        self.generation
+        self.state.generation
     }
 
     /// Evaluations so far.
     pub fn evaluations(&self) -> u64 {
-        self.evaluations
+        self.state.evaluations
     }
 
     /// Seconds spent stepping.
     pub fn seconds(&self) -> f64 {
-        self.seconds
+        self.state.seconds
     }
 
     /// The run's seed.
@@ -375,17 +221,12 @@ impl Engine {
 
     /// The evaluator (scenario, objective, walls).
     pub fn evaluator(&self) -> &Evaluator {
-        &self.evaluator
+        self.problem.evaluator()
     }
 
     /// The scenario.
     pub fn scenario(&self) -> &Arc<Scenario> {
-        self.evaluator.scenario()
-    }
-
-    /// The subtrees crossover works on (edge indices).
-    pub fn crossover_subtrees(&self) -> &[usize] {
-        &self.subtrees
+        self.problem.scenario()
     }
 
     /// A checkpoint of the run.
@@ -397,12 +238,18 @@ impl Engine {
             scenario_text: self.scenario().to_text(),
             config: self.config.clone(),
             seed: self.seed,
-            generation: self.generation,
-            evaluations: self.evaluations,
-            seconds: self.seconds,
-            population: self.population.iter().map(|i| i.angles.clone()).collect(),
-            history: self.history.clone(),
-            fast: self.fast.clone(),
+            generation: self.state.generation,
+            evaluations: self.state.evaluations,
+            seconds: self.state.seconds,
+            population: self
+                .state
+                .population
+                .iter()
+                .map(|i| i.angles.clone())
+                .collect(),
+            history: self.state.history.clone(),
+            strategy: self.strategy.name().into(),
+            state: self.strategy.save(),
         }
     }
 
@@ -441,13 +288,10 @@ impl Engine {
                 cp.scenario_name, scenario.name
             )));
         }
-        let mut engine = Self::prepare(scenario, cp.config, cp.seed)?;
+        let strategy = strategy::by_name(&cp.strategy).map_err(|e| bad(e.to_string()))?;
+        let mut engine = Self::prepare(scenario, cp.config, strategy, cp.seed)?;
         let n = engine.config.population;
-        // The fast preset may hold fewer individuals until its construction ran.
-        let short_ok = engine.config.preset == Preset::Fast
-            && !cp.population.is_empty()
-            && cp.population.len() < n;
-        if cp.population.len() != n && !short_ok {
+        if !engine.strategy.accepts_population(cp.population.len(), n) {
             return Err(bad(format!(
                 "holds {} individuals, the population size is {n}",
                 cp.population.len()
@@ -482,42 +326,30 @@ impl Engine {
                 cp.population.len()
             )));
         }
+        let ev = engine.problem.evaluator();
         for (k, angles) in cp.population.iter().enumerate() {
-            engine
-                .evaluator
-                .check_pose(angles)
+            ev.check_pose(angles)
                 .map_err(|e| bad(format!("individual {k}: {e}")))?;
         }
-        let ev = &engine.evaluator;
-        let population: Vec<Individual> = cp
-            .population
-            .into_par_iter()
-            .map_init(|| ev.buffer(), |buf, a| Individual::evaluated(a, ev, buf))
-            .collect();
-        engine.population = population;
-        engine.generation = cp.generation;
-        engine.evaluations = cp.evaluations;
-        engine.seconds = cp.seconds;
-        engine.history = cp.history;
-        engine.fast = cp.fast;
-        if (engine.config.preset == Preset::Fast) != engine.fast.is_some() {
-            return Err(bad("fast-preset state does not match the preset".into()));
-        }
+        // Re-evaluating the stored poses is not part of the run: not counted.
+        let population: Vec<Individual> = engine.problem.install(|| {
+            cp.population
+                .into_par_iter()
+                .map_init(|| ev.buffer(), |buf, a| Individual::evaluated(a, ev, buf))
+                .collect()
+        });
+        engine.strategy.restore(cp.state).map_err(|e| match e {
+            Error::Document { message, .. } => bad(message),
+            other => other,
+        })?;
+        engine.state = State {
+            population,
+            generation: cp.generation,
+            evaluations: cp.evaluations,
+            seconds: cp.seconds,
+            history: cp.history,
+        };
+        engine.problem.set_evaluations(cp.evaluations);
         Ok(engine)
-    }
-}
-
-impl Checkpoint {
-    /// The checkpoint as JSON text (floats round-trip exactly).
-    pub fn to_json(&self) -> String {
-        serde_json::to_string(self).expect("a checkpoint always serialises")
-    }
-
-    /// Read a checkpoint from JSON text; `source` names it in errors.
-    pub fn from_json(text: &str, source: &str) -> Result<Checkpoint> {
-        serde_json::from_str(text).map_err(|e| Error::Document {
-            source: source.into(),
-            message: format!("not a valid checkpoint: {e}"),
-        })
     }
 }

@@ -3,34 +3,59 @@
 //! infeasible fill the rest, and if either group runs short the other fills in,
 //! so the population always keeps its size N (the original could shrink).
 
-use super::config::config_error;
+use super::config::Config;
 use super::individual::Individual;
+use super::registry::{self, Entry};
 use crate::error::Result;
-
-/// Every selection's name.
-pub const NAMES: [&str; 2] = ["seed", "idea-ranked"];
 
 /// A survivor selection.
 pub trait Selection: Send + Sync {
     /// The registry name.
     fn name(&self) -> &'static str;
+    /// Share of the places reserved for infeasible individuals.
+    fn infeasible_share(&self) -> f64;
     /// Order the infeasible individuals best first.
     fn rank_infeasible(&self, infeasible: &mut Vec<Individual>);
 }
 
-/// The selection called `name`, or an error listing the valid names.
-pub fn by_name(name: &str) -> Result<Box<dyn Selection>> {
-    match name {
-        "seed" => Ok(Box::new(SeedSelection)),
-        "idea-ranked" => Ok(Box::new(IdeaRanked)),
-        _ => Err(config_error(
-            "selection",
-            format!(
-                "unknown selection \"{name}\"; choose one of: {}",
-                NAMES.join(", ")
-            ),
-        )),
-    }
+/// Keep `n` of `merged` with `sel`'s own infeasible share (see [`select`]).
+pub fn survivors(sel: &dyn Selection, merged: Vec<Individual>, n: usize) -> Vec<Individual> {
+    select(sel, merged, n, sel.infeasible_share())
+}
+
+/// How a selection is built from the run's parameters.
+pub type Build = fn(&Config) -> Box<dyn Selection>;
+
+/// Every selection, in the order the CLI and GUI list them.
+pub const REGISTRY: &[Entry<Build>] = &[
+    Entry {
+        name: "idea",
+        aliases: &["seed"],
+        help: "the report's IDEA selection: infeasible survivors ranked by score, then violations",
+        build: |c| Box::new(Idea::new(c)),
+    },
+    Entry {
+        name: "idea-ranked",
+        aliases: &[],
+        help: "Ray et al.'s IDEA: infeasible survivors ranked by non-dominated sorting on (score, violations), then crowding",
+        build: |c| Box::new(IdeaRanked::new(c)),
+    },
+];
+
+/// Every selection's name, as the CLI, config JSON and GUI spell it.
+pub fn names() -> Vec<&'static str> {
+    registry::names(REGISTRY)
+}
+
+/// The registered name of the selection called `name` (or an alias of it).
+pub fn canonical(name: &str) -> Result<&'static str> {
+    Ok(registry::find(REGISTRY, "selection", "selection", name)?.name)
+}
+
+/// The selection called `name` (or an alias), built with `config`'s
+/// `infeasible_share`, or an error listing the valid names.
+pub fn by_name(name: &str, config: &Config) -> Result<Box<dyn Selection>> {
+    Ok((registry::find(REGISTRY, "selection", "selection", name)?.build)(config))
 }
 
 /// Keep `n` of `merged` with at most `floor(infeasible_share * n)` infeasible
@@ -57,11 +82,27 @@ pub fn select(
 }
 
 /// The report's selection: infeasible ranked by score, then violations.
-pub struct SeedSelection;
+#[derive(Debug, Clone)]
+pub struct Idea {
+    /// Share of the places reserved for infeasible individuals.
+    pub infeasible_share: f64,
+}
 
-impl Selection for SeedSelection {
+impl Idea {
+    /// Built from the run's `infeasible_share`.
+    pub fn new(config: &Config) -> Idea {
+        Idea {
+            infeasible_share: config.infeasible_share,
+        }
+    }
+}
+
+impl Selection for Idea {
     fn name(&self) -> &'static str {
-        "seed"
+        "idea"
+    }
+    fn infeasible_share(&self) -> f64 {
+        self.infeasible_share
     }
     fn rank_infeasible(&self, infeasible: &mut Vec<Individual>) {
         infeasible.sort_by(|a, b| a.cmp_score(b));
@@ -70,11 +111,27 @@ impl Selection for SeedSelection {
 
 /// Ray et al.'s IDEA: infeasible ranked by non-dominated sorting on
 /// (score, violations), then by crowding distance within a front.
-pub struct IdeaRanked;
+#[derive(Debug, Clone)]
+pub struct IdeaRanked {
+    /// Share of the places reserved for infeasible individuals.
+    pub infeasible_share: f64,
+}
+
+impl IdeaRanked {
+    /// Built from the run's `infeasible_share`.
+    pub fn new(config: &Config) -> IdeaRanked {
+        IdeaRanked {
+            infeasible_share: config.infeasible_share,
+        }
+    }
+}
 
 impl Selection for IdeaRanked {
     fn name(&self) -> &'static str {
         "idea-ranked"
+    }
+    fn infeasible_share(&self) -> f64 {
+        self.infeasible_share
     }
 
     fn rank_infeasible(&self, infeasible: &mut Vec<Individual>) {
@@ -197,7 +254,14 @@ mod tests {
             .map(|i| ind(i as f64, 0))
             .chain((0..10).map(|i| ind(i as f64 - 0.5, 1 + i)))
             .collect();
-        let out = select(&SeedSelection, merged, 10, 0.3);
+        let out = select(
+            &Idea {
+                infeasible_share: 0.3,
+            },
+            merged,
+            10,
+            0.3,
+        );
         assert_eq!(out.len(), 10);
         assert_eq!(out.iter().filter(|i| !i.feasible()).count(), 3);
         assert_eq!(
@@ -212,9 +276,31 @@ mod tests {
     #[test]
     fn fills_from_the_other_group() {
         let only_infeasible: Vec<_> = (0..8).map(|i| ind(i as f64, 2)).collect();
-        assert_eq!(select(&SeedSelection, only_infeasible, 5, 0.1).len(), 5);
+        assert_eq!(
+            select(
+                &Idea {
+                    infeasible_share: 0.1
+                },
+                only_infeasible,
+                5,
+                0.1
+            )
+            .len(),
+            5
+        );
         let only_feasible: Vec<_> = (0..8).map(|i| ind(i as f64, 0)).collect();
-        assert_eq!(select(&IdeaRanked, only_feasible, 5, 0.5).len(), 5);
+        assert_eq!(
+            select(
+                &IdeaRanked {
+                    infeasible_share: 0.5
+                },
+                only_feasible,
+                5,
+                0.5
+            )
+            .len(),
+            5
+        );
     }
 
     #[test]

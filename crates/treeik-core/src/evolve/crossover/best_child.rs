@@ -8,6 +8,7 @@ use crate::rng::Rng;
 use std::ops::Range;
 
 /// The report's "najlepszy potomek" (best child).
+#[derive(Debug, Clone, Default)]
 pub struct BestChild;
 
 impl Crossover for BestChild {
@@ -24,15 +25,14 @@ impl Crossover for BestChild {
         ctx: &mut OperatorContext<'_>,
     ) {
         let (a1, a2, beta) = parents.blend_pair(rng);
-        let edges = ctx.tree.edges();
+        let edges = ctx.problem.tree().edges();
         let mut c2 = child.clone();
         blend(child, a1, a2, beta, true, edges, range.clone());
         blend(&mut c2, a1, a2, beta, false, edges, range);
-        ctx.evaluator.evaluate(child, ctx.buf);
+        ctx.problem.evaluate(child, ctx.buf);
         let (s1, v1) = (ctx.buf.score, ctx.buf.violations);
-        ctx.evaluator.evaluate(&c2, ctx.buf);
+        ctx.problem.evaluate(&c2, ctx.buf);
         let (s2, v2) = (ctx.buf.score, ctx.buf.violations);
-        *ctx.evaluations += 2;
         // Fewer violations first, then the lower score (ties keep c1).
         if (v2, s2.to_bits_ordered()) < (v1, s1.to_bits_ordered()) {
             *child = c2;

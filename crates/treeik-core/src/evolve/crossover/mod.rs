@@ -9,17 +9,15 @@ mod random_child;
 pub use best_child::BestChild;
 pub use random_child::RandomChild;
 
-use super::config::config_error;
+use super::config::Config;
 use super::individual::Individual;
+use super::registry::{self, Entry};
 use super::OperatorContext;
 use crate::angle::shortest_difference;
 use crate::error::Result;
 use crate::rng::Rng;
 use crate::tree::Edge;
 use std::ops::Range;
-
-/// Every crossover's name, as the CLI, config JSON and GUI spell it.
-pub const NAMES: [&str; 2] = ["random-child", "best-child"];
 
 /// A crossover operator.
 pub trait Crossover: Send + Sync {
@@ -48,31 +46,56 @@ pub struct Parents<'a> {
     pub best: usize,
 }
 
-/// The crossover called `name`, or an error listing the valid names.
-pub fn by_name(name: &str) -> Result<Box<dyn Crossover>> {
-    match name {
-        "random-child" => Ok(Box::new(RandomChild)),
-        "best-child" => Ok(Box::new(BestChild)),
-        _ => Err(config_error(
-            "crossover",
-            format!(
-                "unknown crossover \"{name}\"; choose one of: {}",
-                NAMES.join(", ")
-            ),
-        )),
-    }
+/// How a crossover is built from the run's parameters.
+pub type Build = fn(&Config) -> Box<dyn Crossover>;
+
+/// Every crossover, in the order the CLI and GUI list them.
+pub const REGISTRY: &[Entry<Build>] = &[
+    Entry {
+        name: "random-child",
+        aliases: &[],
+        help: "per crossed subtree: with probability direct_inheritance a copy of the sample's best on it, else one of the two blends",
+        build: |c| Box::new(RandomChild::new(c)),
+    },
+    Entry {
+        name: "best-child",
+        aliases: &[],
+        help: "per crossed subtree: both blends are made and evaluated, the better kept",
+        build: |_| Box::new(BestChild),
+    },
+];
+
+/// Every crossover's name, as the CLI, config JSON and GUI spell it.
+pub fn names() -> Vec<&'static str> {
+    registry::names(REGISTRY)
 }
 
-/// Make one child: the shared scheme of both operators.
+/// The registered name of the crossover called `name` (or an alias of it).
+pub fn canonical(name: &str) -> Result<&'static str> {
+    Ok(registry::find(REGISTRY, "crossover", "crossover", name)?.name)
+}
+
+/// The crossover called `name`, built with `config`'s parameters, or an error
+/// listing the valid names.
+pub fn by_name(name: &str, config: &Config) -> Result<Box<dyn Crossover>> {
+    Ok((registry::find(REGISTRY, "crossover", "crossover", name)?.build)(config))
+}
+
+/// Make one child: the shared scheme of both operators. A sample of
+/// `tournament` parents is drawn from `population`; the child starts as a copy
+/// of a random member and every subtree rooted at an edge of `subtrees` is
+/// rebuilt by `op`.
+#[allow(clippy::too_many_arguments)]
 pub fn make_child(
     op: &dyn Crossover,
     population: &[Individual],
     subtrees: &[usize],
+    tournament: usize,
     rng: &mut Rng,
     sample_buf: &mut Vec<usize>,
     ctx: &mut OperatorContext<'_>,
 ) -> Vec<f64> {
-    rng.sample_into(population.len(), ctx.config.tournament, sample_buf);
+    rng.sample_into(population.len(), tournament, sample_buf);
     let sample: &[usize] = sample_buf;
     let mut child = population[sample[rng.below(sample.len())]].angles.clone();
     for &r in subtrees {
@@ -80,7 +103,7 @@ pub fn make_child(
             .iter()
             .min_by(|&&a, &&b| population[a].cmp_subtree(&population[b], r).then(a.cmp(&b)))
             .expect("sample is not empty");
-        let range = ctx.tree.subtree(r);
+        let range = ctx.problem.tree().subtree(r);
         op.subtree(
             &mut child,
             &Parents {

@@ -7,7 +7,21 @@ use crate::rng::Rng;
 use std::ops::Range;
 
 /// The report's "losowy potomek" (random child).
-pub struct RandomChild;
+#[derive(Debug, Clone)]
+pub struct RandomChild {
+    /// Probability that a crossed subtree is copied whole from the sample's best
+    /// member on that subtree instead of blended.
+    pub direct_inheritance: f64,
+}
+
+impl RandomChild {
+    /// Built from the run's `direct_inheritance`.
+    pub fn new(config: &crate::evolve::Config) -> RandomChild {
+        RandomChild {
+            direct_inheritance: config.direct_inheritance,
+        }
+    }
+}
 
 impl Crossover for RandomChild {
     fn name(&self) -> &'static str {
@@ -22,13 +36,21 @@ impl Crossover for RandomChild {
         rng: &mut Rng,
         ctx: &mut OperatorContext<'_>,
     ) {
-        if rng.chance(ctx.config.direct_inheritance) {
+        if rng.chance(self.direct_inheritance) {
             let best = &parents.population[parents.best].angles;
             child[range.clone()].copy_from_slice(&best[range]);
             return;
         }
         let (a1, a2, beta) = parents.blend_pair(rng);
         let first = rng.chance(0.5);
-        blend(child, a1, a2, beta, first, ctx.tree.edges(), range);
+        blend(
+            child,
+            a1,
+            a2,
+            beta,
+            first,
+            ctx.problem.tree().edges(),
+            range,
+        );
     }
 }

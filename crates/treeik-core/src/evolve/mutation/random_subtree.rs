@@ -10,7 +10,23 @@ use crate::evolve::OperatorContext;
 use crate::rng::Rng;
 
 /// Small-step perturbation of one node's outgoing edges.
-pub struct RandomSubtree;
+#[derive(Debug, Clone)]
+pub struct RandomSubtree {
+    /// Probability that a child is mutated at all.
+    pub chance: f64,
+    /// Largest step, degrees.
+    pub angle: f64,
+}
+
+impl RandomSubtree {
+    /// Built from the run's `mutation_chance` and `mutation_angle`.
+    pub fn new(config: &crate::evolve::Config) -> RandomSubtree {
+        RandomSubtree {
+            chance: config.mutation_chance,
+            angle: config.mutation_angle,
+        }
+    }
+}
 
 /// Decades covered by the log-uniform step.
 pub const DECADES: f64 = 4.0;
@@ -31,10 +47,10 @@ impl Mutation for RandomSubtree {
     }
 
     fn mutate(&self, child: &mut Individual, rng: &mut Rng, ctx: &mut OperatorContext<'_>) -> bool {
-        if !rng.chance(ctx.config.mutation_chance) {
+        if !rng.chance(self.chance) {
             return false;
         }
-        let tree = ctx.tree;
+        let tree = ctx.problem.tree();
         // Nodes: 0 = the start point, then 1 + i for every inner edge i.
         let inner = || (0..tree.len()).filter(|&i| tree.leaf_index(i).is_none());
         let pick = rng.below(inner().count() + 1);
@@ -44,7 +60,7 @@ impl Mutation for RandomSubtree {
             let i = inner().nth(pick - 1).expect("in range");
             tree.children(i).into_iter().flatten().collect()
         };
-        let alpha = ctx.config.mutation_angle;
+        let alpha = self.angle;
         for j in outgoing {
             let e = &tree.edges()[j];
             child.angles[j] = e.clamp_angle(child.angles[j] + log_uniform_step(alpha, rng));

@@ -1,0 +1,117 @@
+//! Checkpoints: everything needed to continue a run bit-identically, as JSON.
+//! The shared state (population, counters, history) is stored as it is; each
+//! strategy's own state under `"strategy": name, "state": ...`. Older formats
+//! are migrated on load, or refused with a message naming their version.
+
+use super::config::Config;
+use super::stats::Statistics;
+use crate::error::{Error, Result};
+use crate::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// Version tag of the checkpoint format written.
+pub const CHECKPOINT_FORMAT: &str = "treeik-checkpoint-2";
+
+/// Older formats read (and migrated) on load.
+pub const MIGRATED_FORMATS: [&str; 1] = ["treeik-checkpoint-1"];
+
+/// Everything needed to continue a run bit-identically (JSON-serialisable).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Checkpoint {
+    /// Format marker and version.
+    pub format: String,
+    /// A fingerprint of the scenario (its canonical text), so a checkpoint is not
+    /// resumed on another scenario.
+    pub scenario_fingerprint: String,
+    /// The scenario's name when saved (for messages).
+    pub scenario_name: String,
+    /// The scenario itself, as scenario-file text, so a checkpoint resumes on its own.
+    pub scenario_text: String,
+    /// Parameters.
+    pub config: Config,
+    /// Seed.
+    pub seed: u64,
+    /// Generation reached.
+    pub generation: u64,
+    /// Evaluations so far.
+    pub evaluations: u64,
+    /// Seconds stepped so far.
+    pub seconds: f64,
+    /// The population's angles, best first.
+    pub population: Vec<Vec<f64>>,
+    /// Statistics per generation.
+    pub history: Vec<Statistics>,
+    /// The strategy's registry name.
+    pub strategy: String,
+    /// The strategy's own state (what [`super::Strategy::save`] returned).
+    pub state: Value,
+}
+
+/// A stable fingerprint of a scenario and the walls setting (FNV-1a of its text).
+pub fn fingerprint(scenario: &Scenario, walls: bool) -> String {
+    let mut text = scenario.to_text();
+    // The first line names the source file; the fingerprint is about content.
+    if let Some(pos) = text.find('\n') {
+        text.drain(..=pos);
+    }
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes().chain([walls as u8]) {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+impl Checkpoint {
+    /// The checkpoint as JSON text (floats round-trip exactly).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("a checkpoint always serialises")
+    }
+
+    /// Read a checkpoint from JSON text; `source` names it in errors. A
+    /// `treeik-checkpoint-1` document (with its `fast` field) is migrated.
+    pub fn from_json(text: &str, source: &str) -> Result<Checkpoint> {
+        let bad = |m: String| Error::Document {
+            source: source.into(),
+            message: m,
+        };
+        let mut doc: Value =
+            serde_json::from_str(text).map_err(|e| bad(format!("not a valid checkpoint: {e}")))?;
+        let format = doc
+            .get("format")
+            .and_then(Value::as_str)
+            .ok_or_else(|| bad("not a valid checkpoint: no \"format\" field".into()))?
+            .to_string();
+        if format == MIGRATED_FORMATS[0] {
+            migrate_1(&mut doc).map_err(bad)?;
+        } else if format != CHECKPOINT_FORMAT {
+            return Err(bad(format!(
+                "checkpoint format \"{format}\" is not supported (this treeik reads \
+                 {CHECKPOINT_FORMAT} and migrates {})",
+                MIGRATED_FORMATS.join(", ")
+            )));
+        }
+        serde_json::from_value(doc).map_err(|e| bad(format!("not a valid checkpoint: {e}")))
+    }
+}
+
+/// `treeik-checkpoint-1` to the current format: the `fast` field (the fast
+/// preset's state, or null) becomes the strategy's state; the preset and
+/// selection names are replaced when the config is checked (`seed` is an alias).
+fn migrate_1(doc: &mut Value) -> std::result::Result<(), String> {
+    let obj = doc
+        .as_object_mut()
+        .ok_or("not a valid checkpoint: not a JSON object")?;
+    let fast = obj.remove("fast").unwrap_or(Value::Null);
+    let (strategy, state) = if fast.is_null() {
+        ("report", Value::Object(Default::default()))
+    } else {
+        ("fast", fast)
+    };
+    obj.insert("format".into(), Value::from(CHECKPOINT_FORMAT));
+    obj.insert("strategy".into(), Value::from(strategy));
+    obj.insert("state".into(), state);
+    Ok(())
+}

@@ -1,0 +1,334 @@
+//! The parameter table: every run parameter's name, type, bounds and help line,
+//! in one place. Config validation is driven by it, the binding exports it to
+//! Python (where the CLI flags, the workbench's form and the sweep spec are
+//! generated from it) and docs/algorithm.md's table is generated from it. The
+//! defaults come from the presets ([`super::preset`]).
+
+use super::config::{config_error, Config};
+use super::preset;
+use super::{crossover, mutation, selection};
+use crate::error::Result;
+use crate::evaluate::Objective;
+use serde_json::{Map, Value};
+
+/// The type of a parameter's value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// A whole number.
+    Int,
+    /// A number (whole numbers accepted).
+    Float,
+    /// `true` or `false`.
+    Bool,
+    /// One of the names of a registry (aliases accepted and replaced by the name).
+    Choice,
+    /// A list of subtree paths.
+    Paths,
+}
+
+impl Kind {
+    /// The type's name in the exported table.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Int => "int",
+            Kind::Float => "float",
+            Kind::Bool => "bool",
+            Kind::Choice => "choice",
+            Kind::Paths => "paths",
+        }
+    }
+}
+
+/// One run parameter.
+#[derive(Debug, Clone, Copy)]
+pub struct Parameter {
+    /// Key of the configuration JSON; the CLI flag is `--name-with-dashes`.
+    pub name: &'static str,
+    /// Type of the value.
+    pub kind: Kind,
+    /// Whether `null` (none) is a valid value.
+    pub optional: bool,
+    /// Smallest value (numbers).
+    pub minimum: Option<f64>,
+    /// Largest value (numbers).
+    pub maximum: Option<f64>,
+    /// Whether the minimum itself is excluded.
+    pub exclusive_minimum: bool,
+    /// One line on what it does.
+    pub help: &'static str,
+}
+
+/// Largest population accepted.
+pub const MAX_POPULATION: usize = 1_000_000;
+/// Most worker threads accepted.
+pub const MAX_THREADS: usize = 1024;
+
+const fn param(name: &'static str, kind: Kind, help: &'static str) -> Parameter {
+    Parameter {
+        name,
+        kind,
+        optional: false,
+        minimum: None,
+        maximum: None,
+        exclusive_minimum: false,
+        help,
+    }
+}
+
+const fn number(
+    name: &'static str,
+    kind: Kind,
+    minimum: f64,
+    maximum: f64,
+    help: &'static str,
+) -> Parameter {
+    Parameter {
+        minimum: Some(minimum),
+        maximum: Some(maximum),
+        ..param(name, kind, help)
+    }
+}
+
+/// Every parameter, in the documented order (the order of the config JSON).
+pub const PARAMETERS: &[Parameter] = &[
+    number("population", Kind::Int, 2.0, MAX_POPULATION as f64,
+        "population size N: individuals kept each generation, and children bred per generation"),
+    number("infeasible_share", Kind::Float, 0.0, 1.0,
+        "share of the N places reserved for infeasible individuals (IDEA's alpha); either group fills in if the other runs short"),
+    param("mutation", Kind::Choice,
+        "mutation operator applied to every child after crossover"),
+    number("mutation_chance", Kind::Float, 0.0, 1.0,
+        "mutation probability p_mut: per angle (uniform), per subtree at the chosen depth (one-depth), per child (random-subtree)"),
+    Parameter {
+        exclusive_minimum: true,
+        ..number("mutation_angle", Kind::Float, 0.0, 360.0,
+            "largest turn alpha, degrees: one-depth turns by U[-alpha, alpha], random-subtree by a log-uniform step up to alpha; uniform ignores it")
+    },
+    number("generations_per_level", Kind::Int, 1.0, u32::MAX as f64,
+        "one-depth: generations before the mutated depth moves one tree level deeper (other mutations ignore it)"),
+    param("crossover", Kind::Choice,
+        "crossover operator: how each crossed subtree of a child is rebuilt from a sample of tournament parents"),
+    Parameter {
+        optional: true,
+        ..param("crossover_paths", Kind::Paths,
+            "subtrees crossover rebuilds, named by their root edge's path (none: the first branching level, the root edges L and R)")
+    },
+    number("tournament", Kind::Int, 2.0, MAX_POPULATION as f64,
+        "sample size T drawn for each child (at most the population); its best member on a subtree is the first parent"),
+    number("direct_inheritance", Kind::Float, 0.0, 1.0,
+        "random-child: probability that a crossed subtree is copied whole from the sample's best on it instead of blended (best-child ignores it)"),
+    param("objective", Kind::Choice,
+        "score of a pose: linear (sum of leaf-to-target distances) or squared (sum of their squares)"),
+    param("selection", Kind::Choice,
+        "survivor selection: how the infeasible survivors are ranked ('seed' is an older name of idea)"),
+    param("walls", Kind::Bool, "whether the board's four borders count as obstacles"),
+    Parameter {
+        optional: true,
+        ..number("threads", Kind::Int, 1.0, MAX_THREADS as f64,
+            "worker threads (none: all cores); results do not depend on it")
+    },
+];
+
+/// The parameter called `name`.
+pub fn find(name: &str) -> Option<&'static Parameter> {
+    PARAMETERS.iter().find(|p| p.name == name)
+}
+
+/// Every parameter's name, in order.
+pub fn names() -> Vec<&'static str> {
+    PARAMETERS.iter().map(|p| p.name).collect()
+}
+
+impl Parameter {
+    /// The names a choice parameter accepts (its registry's names, in order).
+    pub fn choices(&self) -> Option<Vec<&'static str>> {
+        match self.name {
+            "mutation" => Some(mutation::names()),
+            "crossover" => Some(crossover::names()),
+            "selection" => Some(selection::names()),
+            "objective" => Some(Objective::NAMES.to_vec()),
+            _ => None,
+        }
+    }
+
+    /// The name a choice parameter stores for `name` (aliases replaced).
+    fn canonical_choice(&self, name: &str) -> Result<&'static str> {
+        match self.name {
+            "mutation" => mutation::canonical(name),
+            "crossover" => crossover::canonical(name),
+            "selection" => selection::canonical(name),
+            _ => Objective::from_name(name).map(Objective::name),
+        }
+    }
+
+    /// The range as text: `[0, 1]`, `(0, 360]`, `2..1000000`.
+    pub fn range_text(&self) -> Option<String> {
+        let (lo, hi) = (self.minimum?, self.maximum?);
+        Some(match self.kind {
+            Kind::Int => format!("{lo}..{hi}"),
+            _ => format!(
+                "{}{lo}, {hi}]",
+                if self.exclusive_minimum { "(" } else { "[" }
+            ),
+        })
+    }
+
+    /// The default of every preset, in registry order.
+    pub fn defaults(&self) -> Vec<(&'static str, Value)> {
+        preset::REGISTRY
+            .iter()
+            .map(|e| {
+                let cfg = serde_json::to_value((e.build.config)()).expect("config serialises");
+                (e.name, cfg[self.name].clone())
+            })
+            .collect()
+    }
+
+    /// Check `value` against the parameter's type and bounds; returns the value
+    /// to store (a whole number as a float for a float parameter, an alias
+    /// replaced by its name). The error names the parameter.
+    pub fn check(&self, value: &Value) -> Result<Value> {
+        let err = |m: String| config_error(self.name, m);
+        if value.is_null() {
+            return if self.optional {
+                Ok(Value::Null)
+            } else {
+                Err(err("must be given (it has no 'none' value)".into()))
+            };
+        }
+        match self.kind {
+            Kind::Int => {
+                let v = value
+                    .as_u64()
+                    .filter(|_| !value.is_boolean())
+                    .ok_or_else(|| err(format!("must be a whole number, got {value}")))?;
+                if self.minimum.is_some_and(|m| (v as f64) < m)
+                    || self.maximum.is_some_and(|m| (v as f64) > m)
+                {
+                    return Err(err(format!(
+                        "must be between {} and {}, got {v}",
+                        self.minimum.unwrap_or(0.0),
+                        self.maximum.unwrap_or(f64::INFINITY)
+                    )));
+                }
+                Ok(Value::from(v))
+            }
+            Kind::Float => {
+                let v = value
+                    .as_f64()
+                    .ok_or_else(|| err(format!("must be a number, got {value}")))?;
+                let low = self.minimum.is_some_and(|m| {
+                    if self.exclusive_minimum {
+                        v <= m
+                    } else {
+                        v < m
+                    }
+                });
+                if !v.is_finite() || low || self.maximum.is_some_and(|m| v > m) {
+                    return Err(err(format!(
+                        "must be in {}, got {v}",
+                        self.range_text().unwrap_or_else(|| "range".into())
+                    )));
+                }
+                Ok(Value::from(v))
+            }
+            Kind::Bool => match value {
+                Value::Bool(_) => Ok(value.clone()),
+                _ => Err(err(format!("must be true or false, got {value}"))),
+            },
+            Kind::Choice => {
+                let name = value.as_str().ok_or_else(|| {
+                    err(format!(
+                        "must be a name ({}), got {value}",
+                        self.choices().unwrap_or_default().join(", ")
+                    ))
+                })?;
+                Ok(Value::from(self.canonical_choice(name)?))
+            }
+            Kind::Paths => {
+                let list = value.as_array().filter(|a| a.iter().all(Value::is_string));
+                let list = list.ok_or_else(|| {
+                    err(format!(
+                        "must be a list of subtree paths such as [\"L\", \"R\"], got {value}"
+                    ))
+                })?;
+                if list.is_empty() {
+                    return Err(err("must list at least one subtree path".into()));
+                }
+                Ok(value.clone())
+            }
+        }
+    }
+}
+
+/// Check every field of `map` (a serialised [`Config`]) against the table and
+/// put back the stored values; then the rules between fields.
+fn normalise(map: &mut Map<String, Value>) -> Result<Config> {
+    let preset = map
+        .get("preset")
+        .and_then(Value::as_str)
+        .ok_or_else(|| config_error("preset", "must be a preset name"))?;
+    let preset = preset::find(preset)?.name;
+    map.insert("preset".into(), Value::from(preset));
+    for p in PARAMETERS {
+        let v = map.get(p.name).cloned().unwrap_or(Value::Null);
+        map.insert(p.name.into(), p.check(&v)?);
+    }
+    let config: Config = serde_json::from_value(Value::Object(map.clone()))
+        .map_err(|e| config_error("parameters", e.to_string()))?;
+    if config.tournament > config.population {
+        return Err(config_error(
+            "tournament",
+            format!(
+                "tournament size {} is larger than the population {}",
+                config.tournament, config.population
+            ),
+        ));
+    }
+    Ok(config)
+}
+
+/// `config` checked against the table, with aliases replaced by their names.
+pub fn validated(config: &Config) -> Result<Config> {
+    let mut map = match serde_json::to_value(config).expect("config serialises") {
+        Value::Object(m) => m,
+        _ => unreachable!("a config serialises as an object"),
+    };
+    normalise(&mut map)
+}
+
+/// The preset's parameters with `overrides` applied and checked. A `null`
+/// override keeps the preset's value; an unknown name is refused with the
+/// valid list; a `preset` key must name the same preset.
+pub fn config_from(preset_name: &str, overrides: &Map<String, Value>) -> Result<Config> {
+    let entry = preset::find(preset_name)?;
+    let mut map = match serde_json::to_value((entry.build.config)()).expect("config serialises") {
+        Value::Object(m) => m,
+        _ => unreachable!("a config serialises as an object"),
+    };
+    for (k, v) in overrides {
+        if k == "preset" {
+            let other = v.as_str().map(preset::find).transpose()?;
+            if other.is_some_and(|o| o.name != entry.name) {
+                return Err(config_error(
+                    "preset",
+                    format!("\"{v}\" differs from the preset \"{}\"", entry.name),
+                ));
+            }
+            continue;
+        }
+        let p = find(k).ok_or_else(|| {
+            config_error(
+                k,
+                format!(
+                    "unknown parameter; valid ones: preset, {}",
+                    names().join(", ")
+                ),
+            )
+        })?;
+        if !v.is_null() {
+            map.insert(k.clone(), p.check(v)?);
+        }
+    }
+    normalise(&mut map)
+}

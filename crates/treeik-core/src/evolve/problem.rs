@@ -1,0 +1,164 @@
+//! The problem a strategy works on: the evaluator and the thread pool, with an
+//! evaluation counter that every evaluation goes through (no strategy counts by
+//! hand), and the cancel token long work checks between slices.
+
+use super::config::config_error;
+use super::individual::Individual;
+use crate::error::Result;
+use crate::evaluate::{Evaluation, Evaluator};
+use crate::scenario::Scenario;
+use crate::tree::Tree;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+
+/// Children (or other units of work) made between two looks at the cancel token.
+/// Results do not depend on it: every child has its own random stream.
+pub const DEFAULT_SLICE: usize = 256;
+
+/// A request to stop, shared between threads: `cancel()` from anywhere, and the
+/// running step returns at its next slice boundary, keeping what it has made.
+#[derive(Debug, Clone, Default)]
+pub struct Cancel(Arc<AtomicBool>);
+
+impl Cancel {
+    /// A token that has not fired.
+    pub fn new() -> Cancel {
+        Cancel::default()
+    }
+
+    /// Ask the running step (and every later one, until [`Cancel::reset`]) to stop.
+    pub fn cancel(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+
+    /// Whether the token has fired.
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(Ordering::SeqCst)
+    }
+
+    /// Clear the token so the run can continue.
+    pub fn reset(&self) {
+        self.0.store(false, Ordering::SeqCst);
+    }
+}
+
+/// The evaluator, the worker threads and the evaluation count of one run.
+pub struct Problem {
+    evaluator: Evaluator,
+    pool: Option<rayon::ThreadPool>,
+    evaluations: AtomicU64,
+    slice: usize,
+}
+
+impl std::fmt::Debug for Problem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Problem")
+            .field("scenario", &self.evaluator.scenario().name)
+            .field("evaluations", &self.evaluations())
+            .finish()
+    }
+}
+
+impl Problem {
+    /// A problem on `evaluator` run on `threads` worker threads (None: rayon's
+    /// global pool, all cores).
+    pub fn new(evaluator: Evaluator, threads: Option<usize>) -> Result<Problem> {
+        let pool = match threads {
+            Some(t) => Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .map_err(|e| {
+                        config_error("threads", format!("cannot start {t} threads: {e}"))
+                    })?,
+            ),
+            None => None,
+        };
+        Ok(Problem {
+            evaluator,
+            pool,
+            evaluations: AtomicU64::new(0),
+            slice: DEFAULT_SLICE,
+        })
+    }
+
+    /// The evaluator, for reading the scenario, objective and obstacles. Evaluate
+    /// through [`Problem::evaluate`] (or report evaluations made elsewhere with
+    /// [`Problem::record`]) so that they are counted.
+    pub fn evaluator(&self) -> &Evaluator {
+        &self.evaluator
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Arc<Scenario> {
+        self.evaluator.scenario()
+    }
+
+    /// The limb's topology.
+    pub fn tree(&self) -> &Tree {
+        &self.evaluator.scenario().tree
+    }
+
+    /// A scratch buffer for evaluations.
+    pub fn buffer(&self) -> Evaluation {
+        self.evaluator.buffer()
+    }
+
+    /// Evaluate `angles` into `buf` (counted).
+    #[inline]
+    pub fn evaluate(&self, angles: &[f64], buf: &mut Evaluation) {
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        self.evaluator.evaluate(angles, buf);
+    }
+
+    /// A new evaluated individual (counted).
+    pub fn individual(&self, angles: Vec<f64>, buf: &mut Evaluation) -> Individual {
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        Individual::evaluated(angles, &self.evaluator, buf)
+    }
+
+    /// Re-evaluate `ind` after its angles changed (counted).
+    pub fn reevaluate(&self, ind: &mut Individual, buf: &mut Evaluation) {
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        ind.reevaluate(&self.evaluator, buf);
+    }
+
+    /// Count `n` evaluations a solver made through [`Problem::evaluator`] itself
+    /// (a local solver that reports how many it made).
+    pub fn record(&self, n: u64) {
+        self.evaluations.fetch_add(n, Ordering::Relaxed);
+    }
+
+    /// Evaluations so far.
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations.load(Ordering::Relaxed)
+    }
+
+    /// Continue counting from `n` (a resumed run).
+    pub(crate) fn set_evaluations(&self, n: u64) {
+        self.evaluations.store(n, Ordering::Relaxed);
+    }
+
+    /// Units of work between two looks at the cancel token.
+    pub fn slice(&self) -> usize {
+        self.slice
+    }
+
+    /// Set the slice size (at least 1); results do not depend on it.
+    pub fn set_slice(&mut self, slice: usize) {
+        self.slice = slice.max(1);
+    }
+
+    /// Worker threads in use.
+    pub fn threads(&self) -> usize {
+        self.install(rayon::current_num_threads)
+    }
+
+    /// Run `f` on the problem's thread pool (or rayon's global one).
+    pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.pool {
+            Some(pool) => pool.install(f),
+            None => f(),
+        }
+    }
+}

@@ -1,0 +1,80 @@
+//! Strategies: how a run makes its initial population and its next generation.
+//! Each lives in its own folder and registers here by name; the engine drives
+//! any [`Strategy`] through the same calls and never asks which one it runs.
+
+pub mod fast;
+pub mod report;
+
+use super::config::Config;
+use super::problem::{Cancel, Problem};
+use super::registry::{self, Entry};
+use super::state::State;
+use crate::error::Result;
+
+/// How a step ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// The generation was made in full.
+    Done,
+    /// The cancel token fired; the generation holds what was made until then.
+    Interrupted,
+}
+
+/// A way of evolving a population, one generation per [`Strategy::next`].
+pub trait Strategy: Send + Sync {
+    /// The registry name (stored in checkpoints).
+    fn name(&self) -> &'static str;
+
+    /// Take the run's parameters and seed: build the operators, check what
+    /// depends on the scenario (e.g. `crossover_paths`).
+    fn start(&mut self, problem: &Problem, config: &Config, seed: u64) -> Result<()>;
+
+    /// Draw and evaluate the initial population (generation 0) into `state`.
+    fn init(&mut self, problem: &Problem, state: &mut State);
+
+    /// Make the next generation from `state` (the engine then advances the
+    /// generation counter and records the statistics). Long work is cut into
+    /// slices and `cancel` is looked at between them.
+    fn next(&mut self, problem: &Problem, state: &mut State, cancel: &Cancel) -> Flow;
+
+    /// The strategy's own state, for a checkpoint.
+    fn save(&self) -> serde_json::Value;
+
+    /// Take back the state [`Strategy::save`] returned (after [`Strategy::start`]).
+    fn restore(&mut self, state: serde_json::Value) -> Result<()>;
+
+    /// Whether a checkpointed population of `len` individuals fits a population
+    /// size of `size` (a strategy may hold fewer at first).
+    fn accepts_population(&self, len: usize, size: usize) -> bool {
+        len == size
+    }
+}
+
+/// How a strategy is built (configured afterwards by [`Strategy::start`]).
+pub type Build = fn() -> Box<dyn Strategy>;
+
+/// Every strategy.
+pub const REGISTRY: &[Entry<Build>] = &[
+    Entry {
+        name: "report",
+        aliases: &[],
+        help: "the 2012 report's IDEA-style evolution: crossover, mutation, survivor selection",
+        build: || Box::new(report::Report::default()),
+    },
+    Entry {
+        name: "fast",
+        aliases: &[],
+        help: "exact construction from circle intersections, then a memetic evolution polished by Levenberg-Marquardt",
+        build: || Box::new(fast::Fast::default()),
+    },
+];
+
+/// Every strategy's name.
+pub fn names() -> Vec<&'static str> {
+    registry::names(REGISTRY)
+}
+
+/// A fresh strategy called `name`, or an error listing the valid names.
+pub fn by_name(name: &str) -> Result<Box<dyn Strategy>> {
+    Ok((registry::find(REGISTRY, "strategy", "strategy", name)?.build)())
+}

@@ -1,0 +1,78 @@
+//! Checkpoints: the current format stores the strategy's own state under its
+//! name; checkpoints written by the previous release (`treeik-checkpoint-1`)
+//! are migrated and continue exactly as that release continued them.
+
+use treeik_core::evolve::CHECKPOINT_FORMAT;
+use treeik_core::{Checkpoint, Engine};
+
+/// `treeik run scenarios/report-example.txt --preset seed --generations 5 --seed 7`, by the previous release.
+const OLD_SEED: &str = include_str!("fixtures/checkpoint-1-seed.json");
+/// `treeik run scenarios/unreachable.txt --preset fast --generations 5 --seed 7`, by the previous release.
+const OLD_FAST: &str = include_str!("fixtures/checkpoint-1-fast.json");
+
+/// Generation, evaluations, best and mean score after `treeik run --resume OLD --generations 10`
+/// with the previous release.
+const OLD_SEED_RESUMED: (u64, u64, f64, f64) = (15, 14031, 0.03827078395177953, 0.2169919568733904);
+const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 2653, 11.219039327976876, 43.63028322141229);
+
+#[test]
+fn old_checkpoints_are_migrated_and_continue_as_the_old_release_did() {
+    for (text, strategy, preset, expected) in [
+        (OLD_SEED, "report", "report", OLD_SEED_RESUMED),
+        (OLD_FAST, "fast", "fast", OLD_FAST_RESUMED),
+    ] {
+        let cp = Checkpoint::from_json(text, "old.ckpt").unwrap();
+        assert_eq!(cp.format, CHECKPOINT_FORMAT);
+        assert_eq!(cp.strategy, strategy);
+        let mut engine = Engine::resume(cp).unwrap();
+        assert_eq!(engine.config().preset, preset, "old names are replaced");
+        assert_eq!(engine.config().selection, "idea");
+        assert_eq!(engine.generation(), 5);
+        engine.run(10);
+        let last = engine.history().last().unwrap();
+        assert_eq!(
+            (
+                engine.generation(),
+                engine.evaluations(),
+                last.best_score,
+                last.mean_score
+            ),
+            expected,
+            "{strategy}"
+        );
+        // Written back in the current format, with the new names.
+        let json = engine.checkpoint().to_json();
+        assert!(json.contains(&format!("\"strategy\":\"{strategy}\"")));
+        assert!(json.contains(CHECKPOINT_FORMAT));
+        assert!(!json.contains("\"seed\":\"") && !json.contains("\"selection\":\"seed\""));
+    }
+}
+
+#[test]
+fn an_unknown_format_is_refused_naming_its_version() {
+    let text = OLD_SEED.replace("treeik-checkpoint-1", "treeik-checkpoint-0");
+    let err = Checkpoint::from_json(&text, "x.ckpt")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("x.ckpt"), "{err}");
+    assert!(err.contains("\"treeik-checkpoint-0\""), "{err}");
+    assert!(err.contains(CHECKPOINT_FORMAT), "{err}");
+    let err = Checkpoint::from_json("{\"population\": []}", "y.ckpt")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("format"), "{err}");
+}
+
+#[test]
+fn a_strategy_state_that_does_not_fit_is_refused() {
+    let cp = Checkpoint::from_json(OLD_FAST, "old.ckpt").unwrap();
+    let mut wrong = cp.clone();
+    wrong.state = serde_json::json!({"constructed": "yes"});
+    let err = Engine::resume(wrong).unwrap_err().to_string();
+    assert!(err.contains("fast"), "{err}");
+    let mut unknown = cp;
+    unknown.strategy = "nope".into();
+    let err = Engine::resume(unknown).unwrap_err().to_string();
+    assert!(err.contains("unknown strategy \"nope\""), "{err}");
+    assert!(err.contains("report, fast"), "{err}");
+}
