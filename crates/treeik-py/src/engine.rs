@@ -290,7 +290,7 @@ impl Engine {
             .set_cancel(cancel.map_or_else(core::Cancel::new, |t| t.inner.clone()));
     }
 
-    /// Whether the last step was cut short (or not taken) because the cancel token fired.
+    /// Whether the last step was cut short because the cancel token fired.
     #[getter]
     fn interrupted(&self) -> bool {
         self.inner.interrupted()
@@ -308,11 +308,8 @@ impl Engine {
         let mut out = Vec::with_capacity(n.min(1 << 16) as usize);
         for _ in 0..n {
             let inner = &mut self.inner;
-            let before = inner.generation();
             let st = guard(|| Ok(py.detach(|| inner.step())))?;
-            if self.inner.generation() > before {
-                out.push(Statistics::from(&st));
-            }
+            out.push(Statistics::from(&st));
             if self.inner.interrupted() {
                 break;
             }

@@ -87,14 +87,10 @@ impl Engine {
     }
 
     /// Advance one generation; returns its statistics. If the cancel token has
-    /// fired before the step, nothing is done (the current statistics are
-    /// returned); if it fires during the step, the step ends at its next slice
-    /// boundary with what it made. [`Engine::interrupted`] tells either case.
+    /// fired (before or during the step), the step ends at its next slice
+    /// boundary (after its first slice at the latest) with the best of what it
+    /// made, and [`Engine::interrupted`] says so.
     pub fn step(&mut self) -> Statistics {
-        if self.cancel.is_cancelled() {
-            self.interrupted = true;
-            return self.statistics();
-        }
         let t0 = Instant::now();
         let flow = self
             .strategy
@@ -108,15 +104,11 @@ impl Engine {
         st
     }
 
-    /// Advance up to `n` generations (fewer if cancelled); returns their statistics.
+    /// Advance up to `n` generations (fewer if a step was interrupted); returns their statistics.
     pub fn run(&mut self, n: u64) -> Vec<Statistics> {
         let mut out = Vec::new();
         for _ in 0..n {
-            let before = self.state.generation;
-            let st = self.step();
-            if self.state.generation > before {
-                out.push(st);
-            }
+            out.push(self.step());
             if self.interrupted {
                 break;
             }
@@ -124,7 +116,7 @@ impl Engine {
         out
     }
 
-    /// Whether the last step was cut short (or not taken) because the cancel token fired.
+    /// Whether the last step was cut short because the cancel token fired.
     pub fn interrupted(&self) -> bool {
         self.interrupted
     }

@@ -1,0 +1,287 @@
+//! Strategies, presets, operators and parameters, tested from their registries
+//! (every entry, not a pinned list): cancellation, slices and threads, the
+//! parameter table's bounds.
+
+use std::sync::Arc;
+use treeik_core::evolve::{crossover, mutation, params, preset, selection, strategy};
+use treeik_core::{Config, Engine, Error, Scenario};
+
+const REPORT: &str = include_str!("../../../python/treeik/scenarios/report-example.txt");
+const DEEP: &str = include_str!("../../../python/treeik/scenarios/deep-tree.txt");
+const UNREACHABLE: &str = include_str!("../../../python/treeik/scenarios/unreachable.txt");
+
+fn scenario(text: &str) -> Arc<Scenario> {
+    Arc::new(Scenario::parse(text, "test").unwrap())
+}
+
+fn small(preset: &str) -> Config {
+    Config {
+        population: 40,
+        tournament: 4,
+        ..Config::of_preset(preset).unwrap()
+    }
+}
+
+fn trace(e: &Engine) -> Vec<(u64, u64, u64, u64)> {
+    e.history()
+        .iter()
+        .map(|s| {
+            (
+                s.generation,
+                s.evaluations,
+                s.best_score.to_bits(),
+                s.mean_score.to_bits(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn every_preset_names_a_registered_strategy_and_a_valid_config() {
+    for entry in preset::REGISTRY {
+        let (config, strategy) = preset::build(entry.name).unwrap();
+        assert_eq!(config.preset, entry.name);
+        assert_eq!(strategy.name(), entry.build.strategy);
+        config.validate().unwrap();
+        for alias in entry.aliases {
+            assert_eq!(preset::find(alias).unwrap().name, entry.name);
+            let engine = Engine::new(
+                scenario(REPORT),
+                Config {
+                    preset: alias.to_string(),
+                    ..small(entry.name)
+                },
+                1,
+            )
+            .unwrap();
+            assert_eq!(engine.config().preset, entry.name, "aliases are replaced");
+        }
+    }
+    assert!(strategy::by_name("nope").is_err());
+    let err = preset::find("nope").err().unwrap().to_string();
+    assert!(err.contains(&preset::names().join(", ")), "{err}");
+}
+
+#[test]
+fn every_strategy_steps_and_resumes_bit_identically() {
+    for entry in strategy::REGISTRY {
+        let preset = preset::REGISTRY
+            .iter()
+            .find(|p| p.build.strategy == entry.name)
+            .map_or("report", |p| p.name);
+        for text in [DEEP, UNREACHABLE] {
+            let make = || {
+                Engine::with_strategy(scenario(text), small(preset), (entry.build)(), 5).unwrap()
+            };
+            let mut whole = make();
+            whole.run(8);
+            let mut first = make();
+            first.run(3);
+            let cp = first.checkpoint();
+            assert_eq!(cp.strategy, entry.name);
+            let mut resumed =
+                Engine::resume(treeik_core::Checkpoint::from_json(&cp.to_json(), "cp").unwrap())
+                    .unwrap();
+            resumed.run(5);
+            assert_eq!(trace(&whole), trace(&resumed), "{}", entry.name);
+            assert_eq!(whole.population(), resumed.population());
+        }
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_the_slice_size_or_threads() {
+    for name in preset::names() {
+        let run = |slice: usize, threads: usize| {
+            let cfg = Config {
+                threads: Some(threads),
+                ..small(name)
+            };
+            let mut e = Engine::new(scenario(DEEP), cfg, 3).unwrap();
+            e.set_slice(slice);
+            e.run(6);
+            (trace(&e), e.population().to_vec())
+        };
+        let a = run(256, 1);
+        assert_eq!(a, run(1, 2), "{name}");
+        assert_eq!(a, run(7, 3), "{name}");
+    }
+}
+
+#[test]
+fn a_cancelled_step_keeps_the_best_and_says_it_was_interrupted() {
+    for name in preset::names() {
+        let mut e = Engine::new(scenario(DEEP), small(name), 4).unwrap();
+        e.run(2);
+        let token = e.cancel_token();
+        let best = e.best().score;
+        let (g, evaluations) = (e.generation(), e.evaluations());
+        // The token fires (from another thread) before the step: the step makes one slice
+        // (one child here) and stops, keeping the best.
+        e.set_slice(1);
+        let t = token.clone();
+        std::thread::spawn(move || t.cancel()).join().unwrap();
+        let st = e.step();
+        assert!(e.interrupted(), "{name}");
+        assert_eq!(e.generation(), g + 1);
+        assert!(
+            e.evaluations() - evaluations < 40,
+            "{name}: one slice, not a generation"
+        );
+        assert!(st.best_score <= best, "{name}: the best survives");
+        assert_eq!(e.population().len(), 40);
+        assert_eq!(e.run(5).len(), 1, "run stops at an interrupted step");
+        token.reset();
+        e.step();
+        assert!(!e.interrupted());
+    }
+}
+
+#[test]
+fn every_operator_is_built_from_its_registry_and_used_by_a_run() {
+    for c in crossover::REGISTRY {
+        for m in mutation::REGISTRY {
+            for s in selection::REGISTRY {
+                for name in std::iter::once(s.name).chain(s.aliases.iter().copied()) {
+                    let cfg = Config {
+                        crossover: c.name.into(),
+                        mutation: m.name.into(),
+                        selection: name.into(),
+                        ..small("report")
+                    };
+                    let mut e = Engine::new(scenario(REPORT), cfg, 2).unwrap();
+                    e.run(2);
+                    assert_eq!(e.config().selection, s.name);
+                    assert_eq!(e.population().len(), 40);
+                    assert!(e.evaluations() >= 40 * 3);
+                }
+            }
+        }
+    }
+    for (kind, err) in [
+        ("crossover", crossover::canonical("nope").err()),
+        ("mutation", mutation::canonical("nope").err()),
+        ("selection", selection::canonical("nope").err()),
+    ] {
+        match err {
+            Some(Error::Config { field, message }) => {
+                assert_eq!(field, kind);
+                assert!(message.contains("choose one of"), "{message}");
+            }
+            other => panic!("{kind}: {other:?}"),
+        }
+    }
+}
+
+/// A value just inside and just outside each bound of a numeric parameter.
+fn probes(p: &params::Parameter) -> Vec<(serde_json::Value, bool)> {
+    let mut out = Vec::new();
+    let int = p.kind == params::Kind::Int;
+    let step = |x: f64, up: bool| -> serde_json::Value {
+        if int {
+            serde_json::json!((if up { x + 1.0 } else { x - 1.0 }) as i64)
+        } else {
+            serde_json::json!(if up { x + 1e-9 } else { x - 1e-9 })
+        }
+    };
+    if let Some(lo) = p.minimum {
+        out.push((step(lo, true), true));
+        if p.exclusive_minimum {
+            out.push((serde_json::json!(lo), false));
+        } else {
+            out.push((
+                serde_json::json!(if int {
+                    serde_json::json!(lo as i64)
+                } else {
+                    serde_json::json!(lo)
+                }),
+                true,
+            ));
+            if !(int && lo == 0.0) {
+                out.push((step(lo, false), false));
+            }
+        }
+    }
+    if let Some(hi) = p.maximum {
+        out.push((step(hi, false), true));
+        out.push((step(hi, true), false));
+    }
+    out
+}
+
+#[test]
+fn every_parameter_is_checked_by_the_table_at_its_bounds() {
+    for p in params::PARAMETERS {
+        for (name, v) in p.defaults() {
+            assert_eq!(
+                p.check(&v).unwrap(),
+                v,
+                "{}: {name}'s default passes",
+                p.name
+            );
+        }
+        for (value, ok) in probes(p) {
+            let mut overrides = serde_json::Map::new();
+            // The tournament may not exceed the population: probe it with the largest population.
+            if p.name == "tournament" {
+                overrides.insert(
+                    "population".into(),
+                    serde_json::json!(params::MAX_POPULATION),
+                );
+            }
+            if p.name == "population" {
+                overrides.insert("tournament".into(), serde_json::json!(2));
+            }
+            overrides.insert(p.name.into(), value.clone());
+            let r = params::config_from("report", &overrides);
+            assert_eq!(r.is_ok(), ok, "{} = {value}: {r:?}", p.name);
+            if let Err(Error::Config { field, .. }) = r {
+                assert_eq!(field, p.name);
+            }
+        }
+        if let Some(choices) = p.choices() {
+            for c in choices {
+                let mut o = serde_json::Map::new();
+                o.insert(p.name.into(), serde_json::json!(c));
+                params::config_from("fast", &o).unwrap();
+            }
+            let mut o = serde_json::Map::new();
+            o.insert(p.name.into(), serde_json::json!("nope"));
+            let err = params::config_from("fast", &o).unwrap_err().to_string();
+            assert!(
+                err.starts_with(p.name) && err.contains("choose one of"),
+                "{err}"
+            );
+        }
+        let mut wrong = serde_json::Map::new();
+        wrong.insert(p.name.into(), serde_json::json!({"a": 1}));
+        match params::config_from("fast", &wrong) {
+            Err(Error::Config { field, .. }) => assert_eq!(field, p.name),
+            other => panic!("{}: {other:?}", p.name),
+        }
+    }
+    let mut unknown = serde_json::Map::new();
+    unknown.insert("populaton".into(), serde_json::json!(3));
+    let err = params::config_from("fast", &unknown)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("populaton") && err.contains(&params::names().join(", ")),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_table_lists_every_config_field_once_in_order() {
+    let fields: Vec<String> = Config::default()
+        .to_json_map()
+        .keys()
+        .filter(|k| *k != "preset")
+        .cloned()
+        .collect();
+    let mut names: Vec<String> = params::names().iter().map(|s| s.to_string()).collect();
+    let mut sorted = fields.clone();
+    sorted.sort();
+    names.sort();
+    assert_eq!(sorted, names);
+}
