@@ -10,6 +10,7 @@ import numpy.typing as npt
 __version__: str
 __all__ = [
     "CROSSOVERS",
+    "CancelToken",
     "ConfigError",
     "DocumentError",
     "Edge",
@@ -23,12 +24,20 @@ __all__ = [
     "PoseError",
     "SELECTIONS",
     "STATISTICS_FIELDS",
+    "STRATEGIES",
     "Scenario",
     "ScenarioError",
     "Statistics",
     "TreeikError",
     "__version__",
     "_panic_for_tests",
+    "check_config",
+    "forward_kinematics",
+    "operators",
+    "parameters",
+    "presets",
+    "segment_distances",
+    "strategies",
 ]
 
 PRESETS: list[str]
@@ -37,6 +46,17 @@ MUTATIONS: list[str]
 SELECTIONS: list[str]
 OBJECTIVES: list[str]
 STATISTICS_FIELDS: list[str]
+STRATEGIES: list[str]
+
+def parameters() -> list[dict[str, Any]]: ...
+def presets() -> list[dict[str, Any]]: ...
+def strategies() -> list[dict[str, Any]]: ...
+def operators(kind: str) -> list[dict[str, Any]]: ...
+def check_config(preset: str, params: dict[str, Any] | None = None) -> dict[str, Any]: ...
+def forward_kinematics(
+    paths: list[str], lengths: npt.ArrayLike, angles: npt.ArrayLike, start: tuple[float, float] = (0.0, 0.0)
+) -> npt.NDArray[np.float64]: ...
+def segment_distances(segment: npt.ArrayLike, segments: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
 
 class TreeikError(ValueError): ...
 
@@ -124,7 +144,26 @@ class Scenario:
     def reach(self) -> list[float]: ...
     @property
     def unreachable_leaves(self) -> list[str]: ...
-    def to_text(self) -> str: ...
+    def to_text(self, header: list[str] | None = None) -> str: ...
+    @staticmethod
+    def from_parts(
+        width: float,
+        height: float,
+        start: tuple[float, float],
+        targets: list[tuple[float, float]],
+        edges: list[tuple[str, float, float, float]],
+        obstacles: list[tuple[float, float, float, float]] = ...,
+        name: str = "<parts>",
+    ) -> Scenario: ...
+    def statistics(
+        self,
+        angles: npt.ArrayLike,
+        generation: int = 0,
+        evaluations: int = 0,
+        seconds: float = 0.0,
+        objective: str = "linear",
+        walls: bool = True,
+    ) -> Statistics: ...
     def evaluate(self, angles: Any, objective: str = "linear", walls: bool = True) -> Evaluation: ...
     def evaluate_many(
         self, angles: npt.ArrayLike, objective: str = "linear", walls: bool = True
@@ -185,6 +224,14 @@ class Population:
     def __len__(self) -> int: ...
 
 @final
+class CancelToken:
+    def __new__(cls) -> CancelToken: ...
+    def cancel(self) -> None: ...
+    @property
+    def cancelled(self) -> bool: ...
+    def reset(self) -> None: ...
+
+@final
 class Engine:
     def __new__(
         cls,
@@ -192,21 +239,14 @@ class Engine:
         *,
         preset: str = "fast",
         seed: int | None = None,
-        population: int | None = None,
-        infeasible_share: float | None = None,
-        mutation: str | None = None,
-        mutation_chance: float | None = None,
-        mutation_angle: float | None = None,
-        generations_per_level: int | None = None,
-        crossover: str | None = None,
-        crossover_paths: list[str] | None = None,
-        tournament: int | None = None,
-        direct_inheritance: float | None = None,
-        objective: str | None = None,
-        selection: str | None = None,
-        walls: bool | None = None,
-        threads: int | None = None,
+        cancel: CancelToken | None = None,
+        **params: Any,
     ) -> Engine: ...
+    def set_cancel(self, cancel: CancelToken | None) -> None: ...
+    @property
+    def interrupted(self) -> bool: ...
+    @property
+    def strategy(self) -> str: ...
     def step(self, n: int = 1) -> list[Statistics]: ...
     @property
     def generation(self) -> int: ...

@@ -12,84 +12,87 @@ import numpy as np
 
 from treeik import _core
 from treeik._atomic import write_atomic
-from treeik._core import DocumentError, Individual, Population, Scenario, Statistics
+from treeik._core import CancelToken, DocumentError, Individual, Population, Scenario, Statistics
 from treeik.solution import solution_document
 
 #: Most bytes read from a checkpoint file.
 MAX_CHECKPOINT_BYTES = 512 * 1024 * 1024
 
-#: Parameters an Engine accepts besides ``preset`` and ``seed``.
-PARAMETERS = (
-    "population",
-    "infeasible_share",
-    "mutation",
-    "mutation_chance",
-    "mutation_angle",
-    "generations_per_level",
-    "crossover",
-    "crossover_paths",
-    "tournament",
-    "direct_inheritance",
-    "objective",
-    "selection",
-    "walls",
-    "threads",
-)
+#: The parameter table (``treeik._core.parameters()``): name, type, bounds, per-preset defaults, help.
+PARAMETER_TABLE: tuple[dict[str, Any], ...] = tuple(_core.parameters())
+
+#: Parameters an Engine accepts besides ``preset``, ``seed`` and ``cancel``, in the table's order.
+PARAMETERS: tuple[str, ...] = tuple(p["name"] for p in PARAMETER_TABLE)
 
 
-_INTS = {"population": 2**32, "generations_per_level": 2**32, "tournament": 2**32, "threads": 2**32}
-_FLOATS = ("infeasible_share", "mutation_chance", "mutation_angle", "direct_inheritance")
-_NAMES = ("mutation", "crossover", "objective", "selection")
+def _bounds(p: dict[str, Any]) -> str:
+    if p["type"] == "choice":
+        return "one of " + ", ".join(p["choices"])
+    if p["minimum"] is None:
+        return {"bool": "true or false", "paths": "list of subtree paths"}.get(p["type"], p["type"])
+    if p["type"] == "int":
+        return f"{p['minimum']}..{p['maximum']}"
+    return f"{'(' if p['exclusive_minimum'] else '['}{p['minimum']:g}, {p['maximum']:g}]"
 
 
-def _config_error(field: str, message: str) -> _core.ConfigError:
-    err = _core.ConfigError(f"{field}: {message}")
-    err.field = field  # type: ignore[attr-defined]
-    return err
+def parameters_doc() -> str:
+    """The accepted parameters as text, one per line (generated from the parameter table)."""
+    presets = [p["name"] for p in _core.presets()]
+    lines = []
+    for p in PARAMETER_TABLE:
+        defaults = ", ".join(f"{k} {json.dumps(p['defaults'][k])}" for k in presets)
+        optional = ", or None" if p["optional"] else ""
+        lines.append(f"    {p['name']} ({_bounds(p)}{optional}; default: {defaults})\n        {p['help']}")
+    return "\n".join(lines)
 
 
-def _check_type(name: str, value: Any) -> None:
-    """Refuse a value of the wrong type, naming the parameter (booleans are not numbers)."""
-    if name in _INTS:
-        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < _INTS[name]:
-            raise _config_error(name, f"must be a non-negative integer, got {value!r}")
-    elif name in _FLOATS:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise _config_error(name, f"must be a number, got {value!r}")
-    elif name in _NAMES:
-        if not isinstance(value, str):
-            raise _config_error(name, f"must be a name, got {value!r}")
-    elif name == "walls":
-        if not isinstance(value, bool):
-            raise _config_error(name, f"must be true or false, got {value!r}")
-    elif name == "crossover_paths":
-        if isinstance(value, str) or not isinstance(value, (list, tuple)) or not all(isinstance(p, str) for p in value):
-            raise _config_error(name, f"must be a list of subtree paths such as ['L', 'R'], got {value!r}")
+def _preset_doc() -> str:
+    return "\n".join(
+        f"    {p['name']}"
+        + (f" (also: {', '.join(p['aliases'])})" if p["aliases"] else "")
+        + f": {p['help']}"
+        for p in _core.presets()
+    )
+
+
+def _check_seed(seed: Any) -> None:
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64):
+        err = _core.ConfigError(f"seed: must be an integer in [0, 2**64), got {seed!r}")
+        err.field = "seed"  # type: ignore[attr-defined]
+        raise err
 
 
 class Engine:
     """A seeded evolutionary run on one scenario; ``step()`` advances it.
 
-    Parameters not given take the preset's values (``fast`` by default;
-    ``seed`` is the 2012 report's algorithm with the original defaults).
-    Invalid values raise ``ConfigError`` naming the parameter.
+    ``Engine(scenario, *, preset="fast", seed=None, cancel=None, **parameters)``.
+    Parameters not given (or None) take the preset's values; invalid or unknown
+    ones raise ``ConfigError`` naming the parameter (``.field``). ``cancel`` is a
+    ``CancelToken``: when it fires, the running step returns at its next slice
+    boundary and ``interrupted`` is true.
+
+    Presets:
+{presets}
+
+    Parameters (from the core's parameter table, ``treeik._core.parameters()``):
+{parameters}
     """
 
-    def __init__(self, scenario: Scenario, *, preset: str = "fast", seed: int | None = None, **params: Any):
-        unknown = sorted(set(params) - set(PARAMETERS))
-        if unknown:
-            raise _config_error(unknown[0], f"unknown parameter; valid ones: preset, seed, {', '.join(PARAMETERS)}")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64):
-            raise _config_error("seed", f"must be an integer in [0, 2**64), got {seed!r}")
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        preset: str = "fast",
+        seed: int | None = None,
+        cancel: CancelToken | None = None,
+        **params: Any,
+    ):
+        _check_seed(seed)
         if not isinstance(preset, str):
-            raise _config_error("preset", f"must be a preset name, got {preset!r}")
-        for name, value in params.items():
-            if value is not None:
-                _check_type(name, value)
-        try:
-            self._core = _core.Engine(scenario, preset=preset, seed=seed, **params)
-        except (TypeError, OverflowError) as e:  # _check_type should have caught these
-            raise _config_error("parameters", f"invalid value: {e}") from None
+            err = _core.ConfigError(f"preset: must be a preset name, got {preset!r}")
+            err.field = "preset"  # type: ignore[attr-defined]
+            raise err
+        self._core = _core.Engine(scenario, preset=preset, seed=seed, cancel=cancel, **params)
 
     @classmethod
     def _wrap(cls, core: _core.Engine) -> Engine:
@@ -98,10 +101,24 @@ class Engine:
         return self
 
     def step(self, n: int = 1) -> list[Statistics]:
-        """Advance ``n`` generations (the GIL is released); returns their statistics."""
+        """Advance up to ``n`` generations (the GIL is released; fewer if a step was interrupted); returns their statistics."""
         if isinstance(n, bool) or not isinstance(n, int) or n < 0:
             raise _core.ConfigError(f"n: must be a non-negative integer, got {n!r}")
         return self._core.step(n)
+
+    def set_cancel(self, cancel: CancelToken | None) -> None:
+        """Look at ``cancel`` from now on (None: never cancelled)."""
+        self._core.set_cancel(cancel)
+
+    @property
+    def interrupted(self) -> bool:
+        """Whether the last step was cut short because the cancel token fired."""
+        return self._core.interrupted
+
+    @property
+    def strategy(self) -> str:
+        """The strategy's registry name (``report``, ``fast``)."""
+        return self._core.strategy
 
     @property
     def generation(self) -> int:
@@ -218,3 +235,6 @@ class Engine:
 
     def __repr__(self) -> str:
         return repr(self._core)
+
+
+Engine.__doc__ = (Engine.__doc__ or "").format(presets=_preset_doc(), parameters=parameters_doc())

@@ -65,3 +65,68 @@ pub fn leaf_jacobian(tree: &Tree, start: Point, ends: &[Point], jac: &mut [f64])
         }
     }
 }
+
+/// Edge segments (in the order given) of a limb given as edge paths and
+/// lengths, posed by `angles` from `start`: forward kinematics without a
+/// scenario (the generator builds one from the result). The paths must form a
+/// binary tree (only `L`/`R`, no duplicates, every parent present).
+pub fn forward_segments(
+    paths: &[String],
+    lengths: &[f64],
+    angles: &[f64],
+    start: Point,
+) -> crate::Result<Vec<crate::geometry::Segment>> {
+    let bad = |m: String| crate::Error::Config {
+        field: "paths".into(),
+        message: m,
+    };
+    if lengths.len() != paths.len() || angles.len() != paths.len() {
+        return Err(bad(format!(
+            "{} paths, {} lengths and {} angles: one of each per edge",
+            paths.len(),
+            lengths.len(),
+            angles.len()
+        )));
+    }
+    let known: std::collections::HashSet<&str> = paths.iter().map(String::as_str).collect();
+    if known.len() != paths.len() {
+        return Err(bad("a path is listed twice".into()));
+    }
+    for p in paths {
+        if p.is_empty() || !p.bytes().all(|b| b == b'L' || b == b'R') {
+            return Err(bad(format!("\"{p}\" is not a path of L and R")));
+        }
+        if p.len() > 1 && !known.contains(&p[..p.len() - 1]) {
+            return Err(bad(format!("\"{p}\" has no parent edge")));
+        }
+    }
+    let edges = paths
+        .iter()
+        .zip(lengths)
+        .map(|(p, &length)| crate::tree::Edge {
+            path: p.clone(),
+            length,
+            min: 0.0,
+            max: 360.0,
+        })
+        .collect();
+    let tree = Tree::from_edges(edges);
+    let order: Vec<usize> = paths
+        .iter()
+        .map(|p| tree.find(p).expect("every path is an edge"))
+        .collect();
+    let mut sorted = vec![0.0; angles.len()];
+    for (k, &i) in order.iter().enumerate() {
+        sorted[i] = angles[k];
+    }
+    let mut dirs = vec![0.0; paths.len()];
+    let mut ends = vec![Point::default(); paths.len()];
+    forward_into(&tree, start, &sorted, &mut dirs, &mut ends);
+    Ok(order
+        .iter()
+        .map(|&i| crate::geometry::Segment {
+            a: edge_origin(&tree, start, &ends, i),
+            b: ends[i],
+        })
+        .collect())
+}

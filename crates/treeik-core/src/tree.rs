@@ -134,6 +134,21 @@ impl Tree {
         }
     }
 
+    /// Edges kept as given, with no topology: only for writing them out so that
+    /// the parser checks them ([`crate::Scenario::from_parts`]).
+    pub(crate) fn from_edges_unordered_unchecked(edges: Vec<Edge>) -> Tree {
+        Tree {
+            edges,
+            parent: Vec::new(),
+            children: Vec::new(),
+            end: Vec::new(),
+            leaves: Vec::new(),
+            leaf_index: Vec::new(),
+            roots: Vec::new(),
+            depth: 0,
+        }
+    }
+
     /// Number of edges (= degrees of freedom).
     pub fn len(&self) -> usize {
         self.edges.len()

@@ -27,6 +27,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(params::strategies, m)?)?;
     m.add_function(wrap_pyfunction!(params::operators, m)?)?;
     m.add_function(wrap_pyfunction!(params::check_config, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::forward_kinematics, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::segment_distances, m)?)?;
     engine::register_names(m)?;
     Ok(())
 }

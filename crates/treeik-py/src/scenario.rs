@@ -361,9 +361,93 @@ impl Scenario {
             .collect()
     }
 
-    /// The scenario as scenario-file text (parses back to an equal scenario).
-    fn to_text(&self) -> String {
-        self.inner.to_text()
+    /// The scenario as scenario-file text (parses back to an equal scenario);
+    /// `header` lines (comments) replace the line naming where it came from.
+    #[pyo3(signature = (header = None))]
+    fn to_text(&self, header: Option<Vec<String>>) -> String {
+        match header {
+            None => self.inner.to_text(),
+            Some(h) => self.inner.to_text_with_header(&h),
+        }
+    }
+
+    /// A scenario from its parts, checked as a scenario file is: `edges` as
+    /// `(path, length, min, max)`, `obstacles` as `(x1, y1, x2, y2)`. Raises
+    /// `ScenarioError` naming `name` and the line of the written text.
+    #[staticmethod]
+    #[pyo3(signature = (width, height, start, targets, edges, obstacles = Vec::new(), name = "<parts>"))]
+    fn from_parts(
+        width: f64,
+        height: f64,
+        start: (f64, f64),
+        targets: Vec<(f64, f64)>,
+        edges: Vec<(String, f64, f64, f64)>,
+        obstacles: Vec<(f64, f64, f64, f64)>,
+        name: &str,
+    ) -> PyResult<Scenario> {
+        let p = |(x, y): (f64, f64)| core::Point::new(x, y);
+        let sc = guard(|| {
+            core::Scenario::from_parts(
+                name,
+                width,
+                height,
+                p(start),
+                targets.into_iter().map(p).collect(),
+                edges
+                    .into_iter()
+                    .map(|(path, length, min, max)| core::Edge {
+                        path,
+                        length,
+                        min,
+                        max,
+                    })
+                    .collect(),
+                obstacles
+                    .into_iter()
+                    .map(|(x1, y1, x2, y2)| core::Segment {
+                        a: core::Point::new(x1, y1),
+                        b: core::Point::new(x2, y2),
+                    })
+                    .collect(),
+            )
+            .py_err()
+        })?;
+        Ok(Scenario {
+            inner: Arc::new(sc),
+        })
+    }
+
+    /// Statistics of a population given as a `(k, edges)` array of poses,
+    /// computed by the engine's own code (the population sorted best first).
+    #[pyo3(signature = (angles, generation = 0, evaluations = 0, seconds = 0.0, objective = "linear", walls = true))]
+    #[allow(clippy::too_many_arguments)]
+    fn statistics<'py>(
+        &self,
+        py: Python<'py>,
+        angles: &Bound<'py, PyAny>,
+        generation: u64,
+        evaluations: u64,
+        seconds: f64,
+        objective: &str,
+        walls: bool,
+    ) -> PyResult<crate::engine::Statistics> {
+        let obj = core::Objective::from_name(objective).py_err()?;
+        let angles = pose_array(py, angles)?;
+        let shape = angles.shape().to_vec();
+        if shape[1] != self.inner.dof() {
+            return Err(crate::errors::to_py(core::Error::AngleCount {
+                expected: self.inner.dof(),
+                found: shape[1],
+            }));
+        }
+        let arr = angles.as_array();
+        let poses: Vec<Vec<f64>> = arr.rows().into_iter().map(|r| r.to_vec()).collect();
+        let ev = core::Evaluator::new(self.inner.clone(), obj, walls);
+        let st = guard(|| {
+            py.detach(|| core::Statistics::of_poses(&ev, poses, generation, evaluations, seconds))
+                .py_err()
+        })?;
+        Ok(crate::engine::Statistics::from(&st))
     }
 
     /// Evaluate one pose: a mapping path -> angle or a sequence of angles in
@@ -441,4 +525,66 @@ impl Scenario {
             && self.inner.tree == other.inner.tree
             && self.inner.obstacles == other.inner.obstacles
     }
+}
+
+/// Edge segments `(edges, 4)` of a limb given as edge paths and lengths, posed
+/// by `angles` (degrees, in the order of `paths`) from `start`.
+#[pyfunction]
+#[pyo3(signature = (paths, lengths, angles, start = (0.0, 0.0)))]
+pub fn forward_kinematics<'py>(
+    py: Python<'py>,
+    paths: Vec<String>,
+    lengths: Vec<f64>,
+    angles: Vec<f64>,
+    start: (f64, f64),
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let segs = guard(|| {
+        core::kinematics::forward_segments(
+            &paths,
+            &lengths,
+            &angles,
+            core::Point::new(start.0, start.1),
+        )
+        .py_err()
+    })?;
+    let flat: Vec<f64> = segs
+        .iter()
+        .flat_map(|s| [s.a.x, s.a.y, s.b.x, s.b.y])
+        .collect();
+    Ok(PyArray1::from_vec(py, flat)
+        .reshape([segs.len(), 4])
+        .expect("shape fits"))
+}
+
+/// Distance from `segment` `(x1, y1, x2, y2)` to each row of `segments` `(n, 4)`;
+/// 0 where they meet.
+#[pyfunction]
+pub fn segment_distances<'py>(
+    py: Python<'py>,
+    segment: [f64; 4],
+    segments: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let rows = pose_array(py, segments)?;
+    if rows.shape()[1] != 4 {
+        return Err(crate::errors::PoseError::new_err(
+            "segments must be an (n, 4) array",
+        ));
+    }
+    let s = core::Segment {
+        a: core::Point::new(segment[0], segment[1]),
+        b: core::Point::new(segment[2], segment[3]),
+    };
+    let out: Vec<f64> = rows
+        .as_array()
+        .rows()
+        .into_iter()
+        .map(|r| {
+            let t = core::Segment {
+                a: core::Point::new(r[0], r[1]),
+                b: core::Point::new(r[2], r[3]),
+            };
+            core::geometry::segment_distance(&s, &t)
+        })
+        .collect();
+    Ok(PyArray1::from_vec(py, out))
 }

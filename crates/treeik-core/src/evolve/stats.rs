@@ -102,3 +102,37 @@ impl Statistics {
         }
     }
 }
+
+impl Statistics {
+    /// Statistics of a population given as poses (for strategies written
+    /// elsewhere): each pose is checked and evaluated, the population sorted
+    /// best first, and the statistics computed as the engine computes them.
+    pub fn of_poses(
+        evaluator: &crate::evaluate::Evaluator,
+        poses: Vec<Vec<f64>>,
+        generation: u64,
+        evaluations: u64,
+        seconds: f64,
+    ) -> crate::Result<Statistics> {
+        if poses.is_empty() {
+            return Err(crate::Error::AngleCount {
+                expected: evaluator.scenario().dof(),
+                found: 0,
+            });
+        }
+        let mut buf = evaluator.buffer();
+        let mut population = Vec::with_capacity(poses.len());
+        for angles in poses {
+            evaluator.check_pose(&angles)?;
+            population.push(Individual::evaluated(angles, evaluator, &mut buf));
+        }
+        population.sort_by(|a, b| a.cmp_score(b));
+        Ok(Statistics::of(
+            &population,
+            &evaluator.scenario().tree,
+            generation,
+            evaluations,
+            seconds,
+        ))
+    }
+}

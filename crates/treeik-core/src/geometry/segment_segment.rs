@@ -127,3 +127,15 @@ pub fn segment_segment(s: &Segment, t: &Segment, epsilon: f64) -> Intersection {
         Intersection::Overlap(at(lo), at(hi))
     }
 }
+
+/// Distance between the closed segments `s` and `t`: 0 where they meet,
+/// else the smallest distance from an end of one to the other.
+pub fn segment_distance(s: &Segment, t: &Segment) -> f64 {
+    if segments_meet(s, t, 0.0) {
+        return 0.0;
+    }
+    point_segment_distance(s.a, t)
+        .min(point_segment_distance(s.b, t))
+        .min(point_segment_distance(t.a, s))
+        .min(point_segment_distance(t.b, s))
+}

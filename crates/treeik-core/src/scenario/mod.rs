@@ -64,6 +64,31 @@ impl Scenario {
         Ok(parse_bytes(text.as_bytes(), name, &Limits::DEFAULT)?)
     }
 
+    /// A scenario from its parts, checked as a scenario file is (the errors
+    /// name `name` and the line of the written text). `edges` may come in any order.
+    pub fn from_parts(
+        name: &str,
+        width: f64,
+        height: f64,
+        start: Point,
+        targets: Vec<Point>,
+        edges: Vec<crate::tree::Edge>,
+        obstacles: Vec<Segment>,
+    ) -> crate::Result<Scenario> {
+        // Built unchecked, written and read back: one set of checks for files and parts.
+        let raw = Scenario {
+            name: name.into(),
+            width,
+            height,
+            start,
+            targets,
+            tree: Tree::from_edges_unordered_unchecked(edges),
+            obstacles,
+        };
+        let text = raw.to_text_with_header(&[]);
+        Ok(parse_bytes(text.as_bytes(), name, &Limits::DEFAULT)?)
+    }
+
     /// Read and parse a scenario file.
     pub fn load(path: impl AsRef<std::path::Path>) -> crate::Result<Scenario> {
         parse_file(path.as_ref(), &Limits::DEFAULT)

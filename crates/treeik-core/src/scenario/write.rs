@@ -16,12 +16,16 @@ fn num(v: f64) -> String {
 impl Scenario {
     /// The scenario as scenario-file text; parsing it gives back an equal scenario.
     pub fn to_text(&self) -> String {
+        self.to_text_with_header(&[format!("treeik scenario (written from {})", self.name)])
+    }
+
+    /// As [`Scenario::to_text`], with `header` (one comment line each) instead
+    /// of the line naming where the scenario came from.
+    pub fn to_text_with_header(&self, header: &[String]) -> String {
         let mut out = String::new();
-        let _ = writeln!(
-            out,
-            "# treeik scenario (written from {})",
-            self.name.replace('\n', " ")
-        );
+        for h in header {
+            let _ = writeln!(out, "# {}", h.replace(['\n', '\r'], " "));
+        }
         let _ = writeln!(
             out,
             "# board width\n{}\n# board height\n{}",
