@@ -76,3 +76,13 @@ fn a_strategy_state_that_does_not_fit_is_refused() {
     assert!(err.contains("unknown strategy \"nope\""), "{err}");
     assert!(err.contains("report, fast"), "{err}");
 }
+
+#[test]
+fn an_old_checkpoint_for_an_edited_scenario_is_refused() {
+    let edited = OLD_SEED.replace("\\nRR 1 0 360\\n", "\\nRR 1.5 0 360\\n");
+    assert_ne!(edited, OLD_SEED);
+    let err = Checkpoint::from_json(&edited, "old.ckpt")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("fingerprint"), "{err}");
+}

@@ -49,19 +49,34 @@ pub struct Checkpoint {
     pub state: Value,
 }
 
-/// A stable fingerprint of a scenario and the walls setting (FNV-1a of its text).
+/// A stable fingerprint of a scenario and the walls setting: FNV-1a of the
+/// lines of its text that are not comments (so wording of the comments does not matter).
 pub fn fingerprint(scenario: &Scenario, walls: bool) -> String {
-    let mut text = scenario.to_text();
-    // The first line names the source file; the fingerprint is about content.
-    if let Some(pos) = text.find('\n') {
-        text.drain(..=pos);
-    }
+    content_fingerprint(&scenario.to_text(), walls)
+}
+
+fn fnv(bytes: impl Iterator<Item = u8>) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes().chain([walls as u8]) {
+    for b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x100_0000_01b3);
     }
     format!("{h:016x}")
+}
+
+/// [`fingerprint`] of scenario text written by [`Scenario::to_text`].
+fn content_fingerprint(text: &str, walls: bool) -> String {
+    let content = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .flat_map(|l| l.bytes().chain([b'\n']));
+    fnv(content.chain([walls as u8]))
+}
+
+/// The fingerprint `treeik-checkpoint-1` used: FNV-1a of the whole text after its first line.
+fn legacy_fingerprint(text: &str, walls: bool) -> String {
+    let body = text.find('\n').map_or("", |p| &text[p + 1..]);
+    fnv(body.bytes().chain([walls as u8]))
 }
 
 impl Checkpoint {
@@ -98,12 +113,31 @@ impl Checkpoint {
 }
 
 /// `treeik-checkpoint-1` to the current format: the `fast` field (the fast
-/// preset's state, or null) becomes the strategy's state; the preset and
-/// selection names are replaced when the config is checked (`seed` is an alias).
+/// preset's state, or null) becomes the strategy's state; the scenario
+/// fingerprint is checked the old way and recomputed; the preset and selection
+/// names are replaced when the config is checked (`seed` is an alias).
 fn migrate_1(doc: &mut Value) -> std::result::Result<(), String> {
     let obj = doc
         .as_object_mut()
         .ok_or("not a valid checkpoint: not a JSON object")?;
+    let text = obj
+        .get("scenario_text")
+        .and_then(Value::as_str)
+        .unwrap_or("");
+    let walls = obj
+        .get("config")
+        .and_then(|c| c.get("walls"))
+        .and_then(Value::as_bool)
+        .unwrap_or(true);
+    let old = obj.get("scenario_fingerprint").and_then(Value::as_str);
+    if old != Some(legacy_fingerprint(text, walls).as_str()) {
+        return Err(format!(
+            "its scenario fingerprint does not match its scenario ({})",
+            MIGRATED_FORMATS[0]
+        ));
+    }
+    let new = content_fingerprint(text, walls);
+    obj.insert("scenario_fingerprint".into(), Value::from(new));
     let fast = obj.remove("fast").unwrap_or(Value::Null);
     let (strategy, state) = if fast.is_null() {
         ("report", Value::Object(Default::default()))

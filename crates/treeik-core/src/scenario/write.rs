@@ -38,11 +38,27 @@ impl Scenario {
             num(self.start.x),
             num(self.start.y)
         );
-        let _ = writeln!(out, "# targets, matched to the leaves left to right");
+        let paths: std::collections::HashSet<&str> =
+            self.tree.edges().iter().map(|e| e.path.as_str()).collect();
+        let mut leaves: Vec<&str> = paths
+            .iter()
+            .copied()
+            .filter(|p| {
+                !paths.contains(format!("{p}L").as_str())
+                    && !paths.contains(format!("{p}R").as_str())
+            })
+            .collect();
+        // Sorted, paths of L and R are in depth-first order: the leaves left to right.
+        leaves.sort_unstable();
+        let _ = writeln!(
+            out,
+            "# targets, one per leaf, left to right: {}",
+            leaves.join(" ")
+        );
         for t in &self.targets {
             let _ = writeln!(out, "{} {}", num(t.x), num(t.y));
         }
-        let _ = writeln!(out, "# edges: PATH length min max");
+        let _ = writeln!(out, "# edges: path length min max");
         for e in self.tree.edges() {
             let _ = writeln!(
                 out,
