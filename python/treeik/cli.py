@@ -108,7 +108,9 @@ def add_engine_options(p: argparse.ArgumentParser) -> None:
     from treeik import CROSSOVERS, MUTATIONS, OBJECTIVES, PRESETS, SELECTIONS
 
     g = p.add_argument_group("run parameters (defaults come from the preset)")
-    g.add_argument("--preset", choices=PRESETS, default="fast", help="fast (default) or seed (the 2012 report)")
+    g.add_argument(
+        "--preset", choices=[*PRESETS, "seed"], default="fast", help="fast (default) or report (the 2012 report; alias: seed)"
+    )
     g.add_argument("--seed", type=_seed, help="64-bit seed (random if omitted; always reported)")
     g.add_argument("--population", type=_nonneg_int, help="population size (seed preset: 500)")
     g.add_argument("--infeasible-share", type=_unit, help="share of places kept for infeasible individuals (0.1)")
@@ -121,7 +123,7 @@ def add_engine_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--tournament", type=_nonneg_int, help="tournament (sample) size (20)")
     g.add_argument("--direct-inheritance", type=_unit, help="direct inheritance probability (0.4)")
     g.add_argument("--objective", choices=OBJECTIVES, help="linear or squared distances")
-    g.add_argument("--selection", choices=SELECTIONS, help="survivor selection (seed)")
+    g.add_argument("--selection", choices=[*SELECTIONS, "seed"], help="survivor selection (idea; alias: seed)")
     g.add_argument("--no-walls", action="store_true", help="do not count the board's borders as obstacles")
     g.add_argument("--threads", type=_nonneg_int, help="worker threads (results do not depend on it)")
 
@@ -316,8 +318,13 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("file", nargs="?", metavar="FILE", help="scenario file (default: the bundled report example)")
     so.add_argument("--max-generations", type=_nonneg_int, default=2000, metavar="G", help="stop after G generations (2000)")
     so.add_argument("--time-limit", type=_positive_float, default=None, metavar="S", help="seconds")
-    so.add_argument("--target-distance", type=_positive_float, default=1e-6, metavar="D",
-                    help="solved when every leaf is within D of its target (1e-6)")
+    so.add_argument(
+        "--target-distance",
+        type=_positive_float,
+        default=1e-6,
+        metavar="D",
+        help="solved when every leaf is within D of its target (1e-6)",
+    )
     so.add_argument("--json", action="store_true", help="print the solution JSON instead of a summary")
     so.add_argument("-o", "--output", metavar="OUT.json", help="write the solution JSON here")
     so.add_argument("--stats", metavar="OUT.csv|OUT.jsonl", help="per-generation statistics file")

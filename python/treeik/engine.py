@@ -48,9 +48,7 @@ def parameters_doc() -> str:
 
 def _preset_doc() -> str:
     return "\n".join(
-        f"    {p['name']}"
-        + (f" (also: {', '.join(p['aliases'])})" if p["aliases"] else "")
-        + f": {p['help']}"
+        f"    {p['name']}" + (f" (also: {', '.join(p['aliases'])})" if p["aliases"] else "") + f": {p['help']}"
         for p in _core.presets()
     )
 
@@ -65,17 +63,17 @@ def _check_seed(seed: Any) -> None:
 class Engine:
     """A seeded evolutionary run on one scenario; ``step()`` advances it.
 
-    ``Engine(scenario, *, preset="fast", seed=None, cancel=None, **parameters)``.
-    Parameters not given (or None) take the preset's values; invalid or unknown
-    ones raise ``ConfigError`` naming the parameter (``.field``). ``cancel`` is a
-    ``CancelToken``: when it fires, the running step returns at its next slice
-    boundary and ``interrupted`` is true.
+        ``Engine(scenario, *, preset="fast", seed=None, cancel=None, **parameters)``.
+        Parameters not given (or None) take the preset's values; invalid or unknown
+        ones raise ``ConfigError`` naming the parameter (``.field``). ``cancel`` is a
+        ``CancelToken``: when it fires, the running step returns at its next slice
+        boundary and ``interrupted`` is true.
 
-    Presets:
-{presets}
+        Presets:
+    {presets}
 
-    Parameters (from the core's parameter table, ``treeik._core.parameters()``):
-{parameters}
+        Parameters (from the core's parameter table, ``treeik._core.parameters()``):
+    {parameters}
     """
 
     def __init__(

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from treeik._core import Scenario, TreeikError
+from treeik._core import Scenario, TreeikError, forward_kinematics, segment_distances
 
 #: Modes of ``generate`` and the matching command-line flags.
 MODES = ("depth", "leaves", "chain")
@@ -95,60 +95,6 @@ def _depth_first(paths: set[str]) -> list[str]:
     return order
 
 
-def _forward(paths: list[str], lengths: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Edge segments (E, 4) from the start point at the origin; documented convention:
-    direction = parent direction + joint angle, along (sin d, cos d), degrees."""
-    index = {p: i for i, p in enumerate(paths)}
-    segs = np.zeros((len(paths), 4))
-    direction = np.zeros(len(paths))
-    for i, p in enumerate(paths):  # depth-first: a parent comes before its children
-        parent = index.get(p[:-1])
-        x, y, d0 = (
-            (0.0, 0.0, 0.0) if parent is None else (segs[parent, 2], segs[parent, 3], direction[parent])
-        )
-        d = d0 + angles[i]
-        direction[i] = d
-        r = math.radians(d)
-        segs[i] = (x, y, x + lengths[i] * math.sin(r), y + lengths[i] * math.cos(r))
-    return segs
-
-
-def _segment_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance between segment ``a`` (4,) and each segment of ``b`` (N, 4); 0 where they meet."""
-
-    def point_seg(px: Any, py: Any, s: np.ndarray) -> np.ndarray:
-        x1, y1, x2, y2 = s[..., 0], s[..., 1], s[..., 2], s[..., 3]
-        dx, dy = x2 - x1, y2 - y1
-        den = dx * dx + dy * dy
-        t = np.where(den > 0, ((px - x1) * dx + (py - y1) * dy) / np.where(den > 0, den, 1.0), 0.0)
-        t = np.clip(t, 0.0, 1.0)
-        return np.hypot(px - (x1 + t * dx), py - (y1 + t * dy))
-
-    ax1, ay1, ax2, ay2 = a
-    bx1, by1, bx2, by2 = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    asg = np.broadcast_to(a, b.shape)
-    d = np.minimum.reduce(
-        [point_seg(ax1, ay1, b), point_seg(ax2, ay2, b), point_seg(bx1, by1, asg), point_seg(bx2, by2, asg)]
-    )
-
-    def orient(px: Any, py: Any, qx: Any, qy: Any, rx: Any, ry: Any) -> Any:
-        return (qx - px) * (ry - py) - (qy - py) * (rx - px)
-
-    o1 = orient(ax1, ay1, ax2, ay2, bx1, by1)
-    o2 = orient(ax1, ay1, ax2, ay2, bx2, by2)
-    o3 = orient(bx1, by1, bx2, by2, ax1, ay1)
-    o4 = orient(bx1, by1, bx2, by2, ax2, ay2)
-    crossing = (o1 * o2 < 0) & (o3 * o4 < 0)
-    return np.where(crossing, 0.0, d)
-
-
-def _fmt(x: float) -> str:
-    """Shortest text that reads back as exactly ``x`` (so targets stay exact)."""
-    x = float(x) + 0.0  # no "-0"
-    short = f"{x:.15g}"
-    return short if float(short) == x else repr(x)
-
-
 def command_line(
     mode: str,
     size: int,
@@ -167,16 +113,12 @@ def command_line(
     return " ".join(parts)
 
 
-def _check(
-    mode: str, size: int, obstacles: int, seed: int, limits: float | None, unreachable: float | None
-) -> None:
+def _check(mode: str, size: int, obstacles: int, seed: int, limits: float | None, unreachable: float | None) -> None:
     if mode not in MODES:
         raise GeneratorError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
     if isinstance(size, bool) or not isinstance(size, int) or size < 1:
         raise GeneratorError(f"--{mode} must be a whole number >= 1, not {size!r}")
-    edges = {"depth": 2 ** (size + 1) - 2 if size < 20 else MAX_EDGES + 1, "leaves": 2 * size, "chain": size}[
-        mode
-    ]
+    edges = {"depth": 2 ** (size + 1) - 2 if size < 20 else MAX_EDGES + 1, "leaves": 2 * size, "chain": size}[mode]
     if edges > MAX_EDGES:
         raise GeneratorError(f"--{mode} {size} makes more than {MAX_EDGES} edges")
     if isinstance(obstacles, bool) or not isinstance(obstacles, int) or not 0 <= obstacles <= MAX_OBSTACLES:
@@ -240,7 +182,7 @@ def generate(
     rng = np.random.Generator(np.random.PCG64(seed))
     limb = _limb(mode, size, limits, rng)
     paths = limb.paths
-    segs = _forward(paths, limb.lengths, limb.angles)
+    segs = forward_kinematics(paths, list(limb.lengths), list(limb.angles))
     leaves = [i for i, p in enumerate(paths) if p + "L" not in paths and p + "R" not in paths]
     leaf_ends = segs[leaves, 2:4].copy()
     targets = leaf_ends.copy()
@@ -257,34 +199,24 @@ def generate(
     start = np.round(margin - lo, 3)
     width = math.ceil((start[0] + hi[0] + margin) * 10) / 10
     height = math.ceil((start[1] + hi[1] + margin) * 10) / 10
-    segs_abs = segs + np.tile(start, 2)
+    # The pose from the start point, by the core's kinematics (the reference pose scores 0 exactly).
+    segs_abs = forward_kinematics(paths, list(limb.lengths), list(limb.angles), (float(start[0]), float(start[1])))
 
     if clearance is None:
         clearance = max(0.05, 0.25 * float(limb.lengths.min()))
     obs = _obstacles(obstacles, segs_abs, width, height, clearance, float(limb.lengths.mean()), rng)
 
-    # Exact targets: take the leaf ends from the core's own kinematics, so the reference pose scores 0.
-    text = _text(limb, width, height, start, [tuple(start)] * len(leaves), obs, [])
-    probe = Scenario.parse(text, name=scenario_name)
-    core_segs = probe.evaluate(list(limb.angles)).segments
-    core_ends = core_segs[leaves, 2:4]
-    final_targets = core_ends + (targets - leaf_ends)
+    # Exact targets: the leaf ends of the posed limb (moved as above when unreachable).
+    final_targets = segs_abs[leaves, 2:4] + (targets - leaf_ends)
 
     header = [
         f"treeik scenario generated by: {command_line(mode, size, obstacles, seed, limits, unreachable)}",
         f"{len(paths)} edges, {len(leaves)} leaves, {obstacles} obstacles; "
-        + (
-            "free joints"
-            if limits is None
-            else f"joints limited to +-{limits:g} degrees (root edges about a random direction)"
-        ),
+        + ("free joints" if limits is None else f"joints limited to +-{limits:g} degrees (root edges about a random direction)"),
         f"Obstacles keep at least {clearance:.3g} from every edge of the generator's reference pose.",
     ]
     if unreachable is None:
-        header.append(
-            "Exactly solvable: the reference pose (score 0, no violations) is in the .solution.json "
-            "beside it."
-        )
+        header.append("Exactly solvable: the reference pose (score 0, no violations) is in the .solution.json beside it.")
     else:
         header += [
             "NO EXACT POSE EXISTS: targets were moved after the reference pose was built:",
@@ -292,15 +224,21 @@ def generate(
             f"So every pose has a linear score of at least {math.floor(bound * 1e6) / 1e6:g}.",
             "The pose from before the move (feasible, score > 0) is in the .reference.json beside it.",
         ]
-    text = _text(limb, width, height, start, [tuple(t) for t in final_targets], obs, header)
-    sc = Scenario.parse(text, name=scenario_name)
+    sc = Scenario.from_parts(
+        width,
+        height,
+        (float(start[0]), float(start[1])),
+        [(float(x), float(y)) for x, y in final_targets],
+        [(p, float(n), float(lo), float(hi)) for p, n, lo, hi in zip(paths, limb.lengths, limb.mins, limb.maxs, strict=True)],
+        obs,
+        name=scenario_name,
+    )
+    text = sc.to_text(header)
     from treeik.solution import solution_document
 
     doc = solution_document(sc, [float(a) for a in limb.angles], seed=seed, preset="reference")
     if unreachable is None and (doc["violations"] != 0 or doc["max_distance"] > 1e-9):
-        raise GeneratorError(
-            f"internal error: the reference pose is not exact ({doc['max_distance']}, {doc['violations']})"
-        )
+        raise GeneratorError(f"internal error: the reference pose is not exact ({doc['max_distance']}, {doc['violations']})")
     return text, doc
 
 
@@ -322,9 +260,7 @@ def _move_targets(
     bound = 0.0
     used: set[int] = set()
     pairs = [
-        (k, leaf_paths.index(p[:-1] + "R"))
-        for k, p in enumerate(leaf_paths)
-        if p.endswith("L") and p[:-1] + "R" in leaf_paths
+        (k, leaf_paths.index(p[:-1] + "R")) for k, p in enumerate(leaf_paths) if p.endswith("L") and p[:-1] + "R" in leaf_paths
     ]
     if pairs:
         a, b = pairs[int(rng.integers(len(pairs)))]
@@ -399,43 +335,13 @@ def _obstacles(
         ang = rng.uniform(0, math.pi)
         h = 0.5 * length * np.array([math.cos(ang), math.sin(ang)])
         seg = np.round(np.concatenate([c - h, c + h]), 3)
-        if (
-            seg[[0, 2]].min() < 0
-            or seg[[0, 2]].max() > width
-            or seg[[1, 3]].min() < 0
-            or seg[[1, 3]].max() > height
-        ):
+        if seg[[0, 2]].min() < 0 or seg[[0, 2]].max() > width or seg[[1, 3]].min() < 0 or seg[[1, 3]].max() > height:
             continue
-        if float(_segment_distances(seg, pose).min()) < clearance:
+        if float(segment_distances(list(seg), pose).min()) < clearance:
             continue
         out.append((float(seg[0]), float(seg[1]), float(seg[2]), float(seg[3])))
         rejected = 0
     return out
-
-
-def _text(
-    limb: _Limb,
-    width: float,
-    height: float,
-    start: np.ndarray,
-    targets: list[tuple[float, float]],
-    obstacles: list[tuple[float, float, float, float]],
-    header: list[str],
-) -> str:
-    leaf_paths = [p for p in limb.paths if p + "L" not in limb.paths and p + "R" not in limb.paths]
-    lines = [f"# {h}" for h in header]
-    lines += ["# board width", _fmt(width), "# board height", _fmt(height), "# start point"]
-    lines.append(f"{_fmt(start[0])} {_fmt(start[1])}")
-    lines.append(f"# targets, one per leaf, left to right: {' '.join(leaf_paths)}")
-    lines += [f"{_fmt(x)} {_fmt(y)}" for x, y in targets]
-    lines.append("# edges: path length min max")
-    lines += [
-        f"{p} {_fmt(length)} {_fmt(lo)} {_fmt(hi)}"
-        for p, length, lo, hi in zip(limb.paths, limb.lengths, limb.mins, limb.maxs, strict=True)
-    ]
-    lines.append("# obstacles: x1 y1 x2 y2")
-    lines += [" ".join(_fmt(v) for v in o) for o in obstacles]
-    return "\n".join(lines) + "\n"
 
 
 def companion_path(output: str | Path, unreachable: bool) -> Path:
@@ -462,9 +368,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     )
     files = [(Path(args.output), text)]
     if doc is not None:
-        files.append(
-            (companion_path(args.output, args.unreachable is not None), json.dumps(doc, indent=2) + "\n")
-        )
+        files.append((companion_path(args.output, args.unreachable is not None), json.dumps(doc, indent=2) + "\n"))
     for path, data in files:
         try:
             write_atomic(path, data)
@@ -484,13 +388,9 @@ def add_parser(sub: Any) -> None:
     )
     shape = g.add_mutually_exclusive_group(required=True)
     shape.add_argument("--depth", type=int, metavar="D", help="a full binary tree of depth D")
-    shape.add_argument(
-        "--leaves", type=int, metavar="K", help="a random unbalanced binary tree with K leaves"
-    )
+    shape.add_argument("--leaves", type=int, metavar="K", help="a random unbalanced binary tree with K leaves")
     shape.add_argument("--chain", type=int, metavar="N", help="a chain of N edges (L, LL, LLL, ...)")
-    g.add_argument(
-        "--obstacles", type=int, default=0, metavar="M", help="number of obstacle segments (default 0)"
-    )
+    g.add_argument("--obstacles", type=int, default=0, metavar="M", help="number of obstacle segments (default 0)")
     g.add_argument(
         "--limits",
         type=float,
