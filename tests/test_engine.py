@@ -17,9 +17,9 @@ import treeik
 from treeik import ConfigError, DocumentError, Engine, Scenario, Statistics, load_scenario
 from treeik.generate import generate
 
-#: The ``seed`` preset (the original program's defaults), as docs/algorithm.md tabulates it.
-SEED_PRESET: dict[str, Any] = {
-    "preset": "seed",
+#: The ``report`` preset (the original program's defaults), as docs/algorithm.md tabulates it.
+REPORT_PRESET: dict[str, Any] = {
+    "preset": "report",
     "population": 500,
     "infeasible_share": 0.1,
     "mutation": "one-depth",
@@ -31,14 +31,14 @@ SEED_PRESET: dict[str, Any] = {
     "tournament": 20,
     "direct_inheritance": 0.4,
     "objective": "linear",
-    "selection": "seed",
+    "selection": "idea",
     "walls": True,
     "threads": None,
 }
 
 #: The ``fast`` preset, as docs/algorithm.md tabulates it.
 FAST_PRESET: dict[str, Any] = {
-    **SEED_PRESET,
+    **REPORT_PRESET,
     "preset": "fast",
     "population": 60,
     "infeasible_share": 0.2,
@@ -75,8 +75,8 @@ def report() -> Scenario:
 
 
 def _small(sc: Scenario, **kw: Any) -> Engine:
-    """A small, fast seed-preset run."""
-    params: dict[str, Any] = {"preset": "seed", "seed": 11, "population": 40, "tournament": 6}
+    """A small, fast report-preset run."""
+    params: dict[str, Any] = {"preset": "report", "seed": 11, "population": 40, "tournament": 6}
     params.update(kw)
     return Engine(sc, **params)
 
@@ -99,14 +99,14 @@ def _same_run(a: Engine, b: Engine) -> None:
 # --- presets and parameters ---------------------------------------------------------------
 
 
-@pytest.mark.parametrize("preset, table", [("seed", SEED_PRESET), ("fast", FAST_PRESET)])
+@pytest.mark.parametrize("preset, table", [("report", REPORT_PRESET), ("fast", FAST_PRESET)])
 def test_preset_defaults(report: Scenario, preset: str, table: dict[str, Any]) -> None:
     e = Engine(report, preset=preset, seed=3)
     cfg = e.config
     assert cfg == {**table, "seed": 3}
     assert e.preset == preset
     assert e.seed == 3
-    if preset == "seed":
+    if preset == "report":
         assert len(e.population) == table["population"]
     else:
         # fast draws a few individuals before its construction, the rest only if it falls short.
@@ -126,21 +126,21 @@ def test_default_preset_is_fast_and_seed_is_drawn(report: Scenario) -> None:
 
 
 @pytest.mark.parametrize("name", sorted(OVERRIDES))
-@pytest.mark.parametrize("preset", ["seed", "fast"])
+@pytest.mark.parametrize("preset", treeik.PRESETS)
 def test_every_override_is_reflected(report: Scenario, preset: str, name: str) -> None:
     value = OVERRIDES[name]
     e = Engine(report, preset=preset, seed=1, **{name: value})
-    table = SEED_PRESET if preset == "seed" else FAST_PRESET
+    table = REPORT_PRESET if preset == "report" else FAST_PRESET
     assert e.config == {**table, name: value, "seed": 1}
 
 
 def test_all_overrides_together(report: Scenario) -> None:
-    e = Engine(report, preset="seed", seed=2, **OVERRIDES)
-    assert e.config == {**SEED_PRESET, **OVERRIDES, "seed": 2}
+    e = Engine(report, preset="report", seed=2, **OVERRIDES)
+    assert e.config == {**REPORT_PRESET, **OVERRIDES, "seed": 2}
     assert len(e.population) == OVERRIDES["population"]
 
 
-@pytest.mark.parametrize("preset", ["seed", "fast"])
+@pytest.mark.parametrize("preset", treeik.PRESETS)
 def test_config_rebuilds_the_run_bit_identically(report: Scenario, preset: str) -> None:
     e = Engine(report, preset=preset, seed=99, population=30, tournament=4, mutation_angle=10.0)
     e.step(6)
@@ -150,23 +150,24 @@ def test_config_rebuilds_the_run_bit_identically(report: Scenario, preset: str) 
 
 
 def test_name_lists() -> None:
-    assert treeik.PRESETS == ["fast", "seed"]
+    assert treeik.PRESETS == ["fast", "report"]
     assert treeik.CROSSOVERS == ["random-child", "best-child"]
     assert treeik.MUTATIONS == ["uniform", "one-depth", "random-subtree"]
-    assert treeik.SELECTIONS == ["seed", "idea-ranked"]
+    assert treeik.SELECTIONS == ["idea", "idea-ranked"]
     assert treeik.OBJECTIVES == ["linear", "squared"]
     assert list(Statistics.FIELDS) == list(treeik.STATISTICS_FIELDS)
 
 
-@pytest.mark.parametrize("mutation", ["uniform", "one-depth", "random-subtree"])
-@pytest.mark.parametrize("crossover", ["random-child", "best-child"])
-@pytest.mark.parametrize("selection", ["seed", "idea-ranked"])
+@pytest.mark.parametrize("mutation", treeik.MUTATIONS)
+@pytest.mark.parametrize("crossover", treeik.CROSSOVERS)
+@pytest.mark.parametrize("selection", [*treeik.SELECTIONS, "seed"])
 def test_every_operator_combination_steps(report: Scenario, mutation: str, crossover: str, selection: str) -> None:
     e = _small(report, mutation=mutation, crossover=crossover, selection=selection, population=20, tournament=4)
     stats = e.step(3)
     assert [s.generation for s in stats] == [1, 2, 3]
     assert len(e.population) == 20
-    # The seed selection keeps the best feasible individual.
+    assert e.config["selection"] == ("idea" if selection == "seed" else selection)
+    # Both selections keep the best feasible individual.
     bf = [s.best_feasible_score for s in e.history if s.best_feasible_score is not None]
     assert bf == sorted(bf, reverse=True)
 
@@ -174,13 +175,13 @@ def test_every_operator_combination_steps(report: Scenario, mutation: str, cross
 # --- stepping, history, population -----------------------------------------------------------
 
 
-@pytest.mark.parametrize("preset", ["seed", "fast"])
+@pytest.mark.parametrize("preset", treeik.PRESETS)
 def test_step_counts_generations(report: Scenario, preset: str) -> None:
     e = Engine(report, preset=preset, seed=5, population=30, tournament=4)
     assert e.generation == 0
     assert len(e.history) == 1 and e.history[0].generation == 0
     # fast draws only a few individuals before its construction (docs/algorithm.md).
-    initial = 30 if preset == "seed" else len(e.population)
+    initial = 30 if preset == "report" else len(e.population)
     assert e.history[0].evaluations == initial == e.evaluations
     assert e.step(0) == []
     stats = e.step(3)
@@ -239,7 +240,7 @@ def test_statistics_match_the_population(report: Scenario) -> None:
 
 def test_initial_population_is_uniform_within_the_limits() -> None:
     sc = load_scenario("joint-limits")
-    e = Engine(sc, preset="seed", seed=4, population=400, tournament=4)
+    e = Engine(sc, preset="report", seed=4, population=400, tournament=4)
     a = e.population.angles
     for j, edge in enumerate(sc.edges):
         if edge.free:
@@ -251,7 +252,7 @@ def test_initial_population_is_uniform_within_the_limits() -> None:
                 assert np.ptp(a[:, j]) > 0.8 * (edge.max - edge.min)
 
 
-@pytest.mark.parametrize("preset", ["seed", "fast"])
+@pytest.mark.parametrize("preset", treeik.PRESETS)
 @pytest.mark.parametrize("objective, walls", [("linear", True), ("squared", True), ("linear", False)])
 def test_population_best_and_evaluate_agree(report: Scenario, preset: str, objective: str, walls: bool) -> None:
     e = Engine(report, preset=preset, seed=8, population=40, tournament=5, objective=objective, walls=walls)
@@ -307,7 +308,7 @@ def test_segments_match_evaluate(report: Scenario) -> None:
     assert e.segments(1000).shape == (40, report.dof, 4)
 
 
-@pytest.mark.parametrize("preset", ["seed", "fast"])
+@pytest.mark.parametrize("preset", treeik.PRESETS)
 def test_solution_document(report: Scenario, preset: str) -> None:
     e = Engine(report, preset=preset, seed=21, population=40, tournament=5)
     e.step(3)
@@ -348,7 +349,7 @@ def test_solution_document(report: Scenario, preset: str) -> None:
 # --- determinism -------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("preset", ["seed", "fast"])
+@pytest.mark.parametrize("preset", treeik.PRESETS)
 def test_same_seed_same_run_whatever_the_threads(preset: str) -> None:
     sc = load_scenario("narrow-passage")
     runs = []
@@ -399,7 +400,7 @@ BAD_PARAMETERS: list[tuple[str, dict[str, Any]]] = [
 
 @pytest.mark.parametrize("field, kw", BAD_PARAMETERS, ids=[f"{f}-{v}" for f, v in BAD_PARAMETERS])
 def test_bad_parameter_names_its_field(report: Scenario, field: str, kw: dict[str, Any]) -> None:
-    params: dict[str, Any] = {"preset": "seed", "population": 40, "tournament": 5, "seed": 1}
+    params: dict[str, Any] = {"preset": "report", "population": 40, "tournament": 5, "seed": 1}
     params.update(kw)
     with pytest.raises(ConfigError) as info:
         Engine(report, **params)
@@ -420,7 +421,7 @@ def test_bad_parameter_names_its_field(report: Scenario, field: str, kw: dict[st
     ],
 )
 def test_bad_seed_and_unknown_keyword(report: Scenario, kw: dict[str, Any], field: str) -> None:
-    params: dict[str, Any] = {"preset": "seed", "population": 40, "tournament": 5, **kw}
+    params: dict[str, Any] = {"preset": "report", "population": 40, "tournament": 5, **kw}
     with pytest.raises(ConfigError, match=f"^{field}:"):
         Engine(report, **params)
 
@@ -438,16 +439,16 @@ def test_bad_seed_and_unknown_keyword(report: Scenario, kw: dict[str, Any], fiel
     ],
 )
 def test_wrong_types_are_config_errors(report: Scenario, kw: dict[str, Any]) -> None:
-    params: dict[str, Any] = {"preset": "seed", "population": 40, "tournament": 5, **kw}
+    params: dict[str, Any] = {"preset": "report", "population": 40, "tournament": 5, **kw}
     with pytest.raises(ConfigError):
         Engine(report, **params)
 
 
 def test_tournament_larger_than_population_message(report: Scenario) -> None:
     with pytest.raises(ConfigError, match="larger than the population"):
-        Engine(report, preset="seed", population=10, tournament=11)
+        Engine(report, preset="report", population=10, tournament=11)
     # Equal is fine.
-    assert len(Engine(report, preset="seed", population=10, tournament=10, seed=0).population) == 10
+    assert len(Engine(report, preset="report", population=10, tournament=10, seed=0).population) == 10
 
 
 def test_config_errors_are_value_errors(report: Scenario) -> None:
@@ -463,7 +464,7 @@ def test_step_releases_the_gil() -> None:
     # force, so the counting thread can run while the main thread is inside step()
     # only if step() releases the GIL.
     sc = load_scenario("deep-tree")
-    e = Engine(sc, preset="seed", seed=3, population=3000, tournament=10, threads=1)
+    e = Engine(sc, preset="report", seed=3, population=3000, tournament=10, threads=1)
     count = [0]
     running = threading.Event()
     done = threading.Event()
@@ -493,7 +494,7 @@ def test_step_releases_the_gil() -> None:
 # --- checkpoints ------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("preset", ["seed", "fast"])
+@pytest.mark.parametrize("preset", treeik.PRESETS)
 def test_save_load_continues_bit_identically(tmp_path: Path, preset: str) -> None:
     sc = load_scenario("narrow-passage")
     e = Engine(sc, preset=preset, seed=77, population=40, tournament=5)
@@ -576,7 +577,7 @@ def test_fast_solves_generated_trees(depth: int, obstacles: int, limits: float |
 @pytest.mark.parametrize("name", ["report-example", "narrow-passage", "joint-limits", "chain-and-unbalanced"])
 def test_seed_preset_never_claims_solved_falsely(name: str) -> None:
     sc = load_scenario(name)
-    e = Engine(sc, preset="seed", seed=5, population=100, tournament=10)
+    e = Engine(sc, preset="report", seed=5, population=100, tournament=10)
     for _ in range(30):
         e.step()
         bf = e.best_feasible
@@ -585,7 +586,7 @@ def test_seed_preset_never_claims_solved_falsely(name: str) -> None:
         assert e.solved(1e9) == (bf is not None)
 
 
-@pytest.mark.parametrize("preset", ["seed", "fast"])
+@pytest.mark.parametrize("preset", treeik.PRESETS)
 def test_unreachable_is_never_solved(preset: str) -> None:
     sc = load_scenario("unreachable")
     e = Engine(sc, preset=preset, seed=1, population=60, tournament=5)
@@ -612,18 +613,180 @@ def test_fast_restart_keeps_the_best_feasible() -> None:
             assert s is not None and s <= best, (e.generation, best, s)
         best = s
 
-@pytest.mark.parametrize("kw, field", [
-    ({"population": -5}, "population"), ({"threads": -1}, "threads"),
-    ({"tournament": 2**70}, "tournament"), ({"generations_per_level": 2**33}, "generations_per_level"),
-    ({"walls": "yes"}, "walls"), ({"crossover_paths": "L"}, "crossover_paths"),
-    ({"seed": -1}, "seed"), ({"bogus": 1}, "bogus")])
+
+@pytest.mark.parametrize(
+    "kw, field",
+    [
+        ({"population": -5}, "population"),
+        ({"threads": -1}, "threads"),
+        ({"tournament": 2**70}, "tournament"),
+        ({"generations_per_level": 2**33}, "generations_per_level"),
+        ({"walls": "yes"}, "walls"),
+        ({"crossover_paths": "L"}, "crossover_paths"),
+        ({"seed": -1}, "seed"),
+        ({"bogus": 1}, "bogus"),
+    ],
+)
 def test_wrong_type_names_the_field(kw: dict, field: str) -> None:
     with pytest.raises(ConfigError) as info:
-        Engine(load_scenario("report-example"), preset="seed", **kw)
+        Engine(load_scenario("report-example"), preset="report", **kw)
     assert str(info.value).startswith(f"{field}:")
     assert getattr(info.value, "field", None) == field
+
 
 @pytest.mark.parametrize("kw", [{"generations_per_level": True}, {"mutation_chance": True}, {"direct_inheritance": True}])
 def test_booleans_are_not_numbers(kw: dict) -> None:
     with pytest.raises(ConfigError):
-        Engine(load_scenario("report-example"), **{"preset": "seed", "population": 40, "tournament": 5, **kw})
+        Engine(load_scenario("report-example"), **{"preset": "report", "population": 40, "tournament": 5, **kw})
+
+
+# --- the parameter table, presets, check_config ------------------------------------------------
+
+TABLE = treeik._core.parameters()
+
+
+def test_parameter_table_shape_and_defaults() -> None:
+    presets = [p["name"] for p in treeik._core.presets()]
+    assert presets == treeik.PRESETS
+    assert [p["name"] for p in TABLE] == list(treeik.engine.PARAMETERS)
+    for p in TABLE:
+        assert set(p) == {"name", "type", "optional", "minimum", "maximum", "exclusive_minimum", "choices", "defaults", "help"}
+        assert p["type"] in {"int", "float", "bool", "choice", "paths"}
+        assert set(p["defaults"]) == set(presets)
+        assert p["help"] and "\n" not in p["help"]
+        assert (p["choices"] is not None) == (p["type"] == "choice")
+    for name in presets:
+        cfg = treeik._core.check_config(name, {})
+        assert cfg == {"preset": name, **{p["name"]: p["defaults"][name] for p in TABLE}}
+        assert Engine(load_scenario("report-example"), preset=name, seed=1).config == {**cfg, "seed": 1}
+
+
+def test_help_lines_say_what_the_code_does() -> None:
+    by_name = {p["name"]: p for p in TABLE}
+    # The default crossover subtrees are the first branching level.
+    assert by_name["crossover_paths"]["defaults"] == {"fast": None, "report": None}
+    assert "L and R" in by_name["crossover_paths"]["help"]
+    # random-child copies a crossed subtree from the sample's best on it with this probability.
+    assert "copied whole from the sample's best" in by_name["direct_inheritance"]["help"]
+
+
+def test_preset_and_selection_aliases_are_accepted_and_replaced(report: Scenario) -> None:
+    presets = {p["name"]: p for p in treeik._core.presets()}
+    assert presets["report"]["aliases"] == ["seed"]
+    assert {p["strategy"] for p in presets.values()} == set(treeik._core.STRATEGIES)
+    e = Engine(report, preset="seed", seed=1, population=20, tournament=3, selection="seed")
+    assert (e.preset, e.config["selection"], e.strategy) == ("report", "idea", "report")
+    assert treeik._core.check_config("seed", {"selection": "seed"})["selection"] == "idea"
+
+
+def _probes(p: dict[str, Any]) -> list[tuple[Any, bool]]:
+    """Values just inside and just outside each bound of a numeric parameter."""
+    if p["minimum"] is None:
+        return []
+    lo, hi = p["minimum"], p["maximum"]
+    if p["type"] == "int":
+        out = [(lo, True), (lo + 1, True), (hi, True), (hi - 1, True), (hi + 1, False)]
+        return out + ([(lo - 1, False)] if lo > 0 else [])
+    eps = 1e-9
+    out = [(lo + eps, True), (hi, True), (hi - eps, True), (hi + eps, False), (lo - eps, False)]
+    out.append((lo, not p["exclusive_minimum"]))
+    return out
+
+
+def _outcome(f: Any) -> str | None:
+    try:
+        f()
+    except ConfigError as e:
+        return e.field  # type: ignore[attr-defined]
+    return None
+
+
+@pytest.mark.parametrize("p", TABLE, ids=[p["name"] for p in TABLE])
+def test_bounds_agree_between_check_config_and_engine(report: Scenario, p: dict[str, Any]) -> None:
+    base: dict[str, Any] = {"population": 20, "tournament": 2}
+    if p["name"] == "tournament":
+        base["population"] = p["maximum"]
+    cases = _probes(p) + [("not a value", False) if p["type"] != "choice" else ("nope", False), ({"a": 1}, False)]
+    if p["type"] == "choice":
+        cases += [(c, True) for c in p["choices"]]
+    if p["optional"]:
+        cases.append((None, True))
+    for value, ok in cases:
+        params = {**base, p["name"]: value}
+        if p["name"] == "population" and ok:
+            params["tournament"] = 2
+        by_check = _outcome(lambda params=params: treeik._core.check_config("report", params))
+        expected = None if ok else p["name"]
+        assert by_check == expected, (p["name"], value)
+        if ok and p["name"] in {"population", "tournament"} and value > 1000:
+            continue  # a valid huge population is accepted by both; building it is not the point
+        by_engine = _outcome(lambda params=params: Engine(report, preset="report", seed=1, **params))
+        assert by_engine == by_check, (p["name"], value)
+
+
+def test_unknown_names_are_refused_with_the_valid_list(report: Scenario) -> None:
+    for f in (lambda: treeik._core.check_config("fast", {"populaton": 3}), lambda: Engine(report, populaton=3)):
+        with pytest.raises(ConfigError, match="valid ones: preset, population, infeasible_share") as err:
+            f()
+        assert err.value.field == "populaton"  # type: ignore[attr-defined]
+    with pytest.raises(ConfigError, match="choose one of: fast, report") as err:
+        treeik._core.check_config("nope", {})
+    assert err.value.field == "preset"  # type: ignore[attr-defined]
+
+
+def test_help_lists_every_parameter_from_the_table() -> None:
+    doc = Engine.__doc__ or ""
+    for p in TABLE:
+        assert p["name"] in doc and p["help"] in doc
+    for p in treeik._core.presets():
+        assert p["name"] in doc
+
+
+# --- cancellation and Python-side statistics ----------------------------------------------------
+
+
+def test_cancel_from_another_thread_stops_the_running_step() -> None:
+    sc = load_scenario("deep-tree")
+    token = treeik._core.CancelToken()
+    e = Engine(sc, preset="report", seed=3, population=2000, tournament=10, cancel=token)
+    result: list[list[Statistics]] = []
+    worker = threading.Thread(target=lambda: result.append(e.step(10_000)))
+    worker.start()
+    time.sleep(0.2)  # the step releases the GIL, so this thread runs while it steps
+    token.cancel()
+    worker.join(timeout=120)
+    assert not worker.is_alive()
+    assert token.cancelled and e.interrupted
+    assert len(result[0]) < 10_000
+    assert len(e.population) == 2000
+    best = e.history[-2].best_score
+    assert e.best.score <= best, "the best individuals are kept"
+    token.reset()
+    e.step()
+    assert not e.interrupted
+
+
+def test_set_cancel_and_a_token_fired_before_the_step(report: Scenario) -> None:
+    e = _small(report, population=1000, tournament=4)
+    token = treeik._core.CancelToken()
+    e.set_cancel(token)
+    token.cancel()
+    before = e.evaluations
+    stats = e.step(5)
+    assert len(stats) == 1 and e.interrupted and e.generation == 1
+    assert e.evaluations - before < 1000, "one slice of children, not a whole generation"
+    e.set_cancel(None)
+    assert len(e.step(2)) == 2 and not e.interrupted
+
+
+@pytest.mark.parametrize("preset", treeik.PRESETS)
+def test_scenario_statistics_match_the_engines(report: Scenario, preset: str) -> None:
+    e = Engine(report, preset=preset, seed=4, population=30, tournament=4)
+    e.step(3)
+    cfg = e.config
+    angles = e.population.angles
+    shuffled = angles[np.random.default_rng(0).permutation(len(angles))]
+    st = report.statistics(shuffled, e.generation, e.evaluations, e.seconds, objective=cfg["objective"], walls=cfg["walls"])
+    assert st == e.statistics()
+    with pytest.raises(treeik.PoseError):
+        report.statistics(np.zeros((2, 3)))
