@@ -790,3 +790,10 @@ def test_scenario_statistics_match_the_engines(report: Scenario, preset: str) ->
     assert st == e.statistics()
     with pytest.raises(treeik.PoseError):
         report.statistics(np.zeros((2, 3)))
+
+
+def test_docs_parameter_table_is_generated_from_the_core() -> None:
+    from treeik import paramdoc
+
+    text = (Path(__file__).parent.parent / "docs" / "algorithm.md").read_text(encoding="utf-8")
+    assert paramdoc.BEGIN + "\n" + paramdoc.table() + "\n" + paramdoc.END in text
