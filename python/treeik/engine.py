@@ -61,20 +61,7 @@ def _check_seed(seed: Any) -> None:
 
 
 class Engine:
-    """A seeded evolutionary run on one scenario; ``step()`` advances it.
-
-        ``Engine(scenario, *, preset="fast", seed=None, cancel=None, **parameters)``.
-        Parameters not given (or None) take the preset's values; invalid or unknown
-        ones raise ``ConfigError`` naming the parameter (``.field``). ``cancel`` is a
-        ``CancelToken``: when it fires, the running step returns at its next slice
-        boundary and ``interrupted`` is true.
-
-        Presets:
-    {presets}
-
-        Parameters (from the core's parameter table, ``treeik._core.parameters()``):
-    {parameters}
-    """
+    """A seeded evolutionary run on one scenario; ``step()`` advances it (the full text is set below)."""
 
     def __init__(
         self,
@@ -235,4 +222,17 @@ class Engine:
         return repr(self._core)
 
 
-Engine.__doc__ = (Engine.__doc__ or "").format(presets=_preset_doc(), parameters=parameters_doc())
+Engine.__doc__ = f"""A seeded evolutionary run on one scenario; ``step()`` advances it.
+
+``Engine(scenario, *, preset="fast", seed=None, cancel=None, **parameters)``.
+Parameters not given (or None) take the preset's values; invalid or unknown
+ones raise ``ConfigError`` naming the parameter (``.field``). ``cancel`` is a
+``CancelToken``: when it fires, the running step returns at its next slice
+boundary and ``interrupted`` is true.
+
+Presets:
+{_preset_doc()}
+
+Parameters (generated from the core's parameter table, ``treeik._core.parameters()``):
+{parameters_doc()}
+"""
