@@ -53,7 +53,7 @@ def test_run_writes_csv_statistics_and_a_summary(cli: Cli, tmp_path: Path) -> No
     _no_traceback(r)
     lines = r.stdout.strip().splitlines()
     assert len(lines) == 1
-    assert "preset seed" in lines[0] and "seed 4" in lines[0] and "generation 20" in lines[0]
+    assert "preset report" in lines[0] and "seed 4" in lines[0] and "generation 20" in lines[0]
     header, rows = _read_csv(out)
     assert header == ["seed", *treeik.STATISTICS_FIELDS]
     assert len(rows) == 21
@@ -162,7 +162,7 @@ def test_solve_unsolved_exits_1(cli: Cli, tmp_path: Path) -> None:
     _no_traceback(r)
     assert "not solved" in r.stdout.splitlines()[0]
     doc = json.loads(out.read_text())
-    assert doc["preset"] == "seed" and doc["generations"] == 5
+    assert doc["preset"] == "report" and doc["generations"] == 5
     _check_document(doc, Scenario.load(REPORT))
 
 

@@ -216,7 +216,7 @@ def test_own_origin_forms_are_accepted(client: TestClient) -> None:
 # ---------------------------------------------------------------- the protocol
 def test_load_streams_the_scenario_and_generation_zero(sock: Socket) -> None:
     # The seed preset draws its whole population at generation 0 (fast draws a few).
-    loaded, frame = sock.load(visible=7, seed=12345, params={"preset": "seed"})
+    loaded, frame = sock.load(visible=7, seed=12345, params={"preset": "report"})
     sc = treeik.load_scenario("report-example")
     assert loaded["scenario"]["obstacles"] == [list(o) for o in sc.obstacles]
     assert loaded["scenario"]["start"] == list(sc.start) and loaded["seed"] == "12345"
@@ -385,7 +385,7 @@ def test_configure_restarts_on_the_same_scenario(sock: Socket) -> None:
     sock.load("narrow-passage")
     sock.send("step")
     sock.until("frame")
-    sock.send("configure", params={"population": 60, "preset": "seed", "tournament": 20}, visible=5)
+    sock.send("configure", params={"population": 60, "preset": "report", "tournament": 20}, visible=5)
     loaded = sock.until("loaded")
     frame = sock.until("frame")
     assert loaded["scenario"]["label"] == "narrow-passage" and loaded["config"]["population"] == 60

@@ -95,7 +95,7 @@ seeds = {start = 1, stop = 4}
 max_generations = 5
 [[group]]
 name = "operators"
-presets = ["seed"]
+presets = ["report"]
 crossovers = ["random-child", "best-child"]
 mutations = ["uniform", "one-depth", "random-subtree"]
 [[group]]
@@ -103,7 +103,7 @@ name = "fast"
 presets = ["fast"]
 [[group]]
 name = "repeat"
-presets = ["seed"]
+presets = ["report"]
 crossovers = ["best-child"]
 mutations = ["uniform"]
 """
@@ -123,7 +123,7 @@ BAD_SPECS = [  # (what, text added to a good spec, key named in the message, tex
     ("unknown scenario", 'scenarios = ["no-such-scenario"]', "scenarios", "no-such"),
     (
         "unknown key in a group",
-        '[[group]]\npresets = ["seed"]\n[[group]]\nmutation = ["uniform"]',
+        '[[group]]\npresets = ["report"]\n[[group]]\nmutation = ["uniform"]',
         "group[1].mutation",
         "mutation =",
     ),

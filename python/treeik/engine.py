@@ -77,6 +77,10 @@ class Engine:
             err = _core.ConfigError(f"preset: must be a preset name, got {preset!r}")
             err.field = "preset"  # type: ignore[attr-defined]
             raise err
+        if not isinstance(scenario, Scenario):
+            err = _core.ConfigError(f"scenario: must be a Scenario, got {type(scenario).__name__}")
+            err.field = "scenario"  # type: ignore[attr-defined]
+            raise err
         self._core = _core.Engine(scenario, preset=preset, seed=seed, cancel=cancel, **params)
 
     @classmethod

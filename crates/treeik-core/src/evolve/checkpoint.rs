@@ -103,8 +103,7 @@ impl Checkpoint {
             migrate_1(&mut doc).map_err(bad)?;
         } else if format != CHECKPOINT_FORMAT {
             return Err(bad(format!(
-                "checkpoint format \"{format}\" is not supported (this treeik reads \
-                 {CHECKPOINT_FORMAT} and migrates {})",
+                "unknown format \"{format}\" (this treeik reads {CHECKPOINT_FORMAT} and migrates {})",
                 MIGRATED_FORMATS.join(", ")
             )));
         }
