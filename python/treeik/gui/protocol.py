@@ -110,9 +110,9 @@ def params() -> list[Param]:
         Param(
             "preset",
             "choice",
-            "seed",
+            "report",
             "Preset",
-            "seed: the 2012 report's algorithm (original defaults); fast: exact construction + refinement",
+            "report: the 2012 report's algorithm (original defaults); fast: exact construction + refinement",
             choices=tuple(treeik.PRESETS),
         ),
         Param("population", "int", 500, "Population size", "individuals per generation", 2, MAX_POPULATION),
@@ -204,7 +204,7 @@ def params() -> list[Param]:
             "sum of leaf distances (linear) or of their squares",
             choices=tuple(treeik.OBJECTIVES),
         ),
-        Param("selection", "choice", "seed", "Selection", "selection scheme", choices=tuple(treeik.SELECTIONS)),
+        Param("selection", "choice", "idea", "Selection", "selection scheme", choices=tuple(treeik.SELECTIONS)),
         Param("walls", "bool", True, "Walls", "the board's borders count as obstacles"),
     ]
 
