@@ -1,0 +1,150 @@
+//! Checkpoints: everything needed to continue a run bit-identically, as JSON.
+//! The shared state (population, counters, history) is stored as it is; each
+//! strategy's own state under `"strategy": name, "state": ...`. Older formats
+//! are migrated on load, or refused with a message naming their version.
+
+use super::config::Config;
+use super::stats::Statistics;
+use crate::error::{Error, Result};
+use crate::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// Version tag of the checkpoint format written.
+pub const CHECKPOINT_FORMAT: &str = "treeik-checkpoint-2";
+
+/// Older formats read (and migrated) on load.
+pub const MIGRATED_FORMATS: [&str; 1] = ["treeik-checkpoint-1"];
+
+/// Everything needed to continue a run bit-identically (JSON-serialisable).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Checkpoint {
+    /// Format marker and version.
+    pub format: String,
+    /// A fingerprint of the scenario (its canonical text), so a checkpoint is not
+    /// resumed on another scenario.
+    pub scenario_fingerprint: String,
+    /// The scenario's name when saved (for messages).
+    pub scenario_name: String,
+    /// The scenario itself, as scenario-file text, so a checkpoint resumes on its own.
+    pub scenario_text: String,
+    /// Parameters.
+    pub config: Config,
+    /// Seed.
+    pub seed: u64,
+    /// Generation reached.
+    pub generation: u64,
+    /// Evaluations so far.
+    pub evaluations: u64,
+    /// Seconds stepped so far.
+    pub seconds: f64,
+    /// The population's angles, best first.
+    pub population: Vec<Vec<f64>>,
+    /// Statistics per generation.
+    pub history: Vec<Statistics>,
+    /// The strategy's registry name.
+    pub strategy: String,
+    /// The strategy's own state (what [`super::Strategy::save`] returned).
+    pub state: Value,
+}
+
+/// A stable fingerprint of a scenario and the walls setting: FNV-1a of the
+/// lines of its text that are not comments (so wording of the comments does not matter).
+pub fn fingerprint(scenario: &Scenario, walls: bool) -> String {
+    content_fingerprint(&scenario.to_text(), walls)
+}
+
+fn fnv(bytes: impl Iterator<Item = u8>) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// [`fingerprint`] of scenario text written by [`Scenario::to_text`].
+fn content_fingerprint(text: &str, walls: bool) -> String {
+    let content = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .flat_map(|l| l.bytes().chain([b'\n']));
+    fnv(content.chain([walls as u8]))
+}
+
+/// The fingerprint `treeik-checkpoint-1` used: FNV-1a of the whole text after its first line.
+fn legacy_fingerprint(text: &str, walls: bool) -> String {
+    let body = text.find('\n').map_or("", |p| &text[p + 1..]);
+    fnv(body.bytes().chain([walls as u8]))
+}
+
+impl Checkpoint {
+    /// The checkpoint as JSON text (floats round-trip exactly).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("a checkpoint always serialises")
+    }
+
+    /// Read a checkpoint from JSON text; `source` names it in errors. A
+    /// `treeik-checkpoint-1` document (with its `fast` field) is migrated.
+    pub fn from_json(text: &str, source: &str) -> Result<Checkpoint> {
+        let bad = |m: String| Error::Document {
+            source: source.into(),
+            message: m,
+        };
+        let mut doc: Value =
+            serde_json::from_str(text).map_err(|e| bad(format!("not a valid checkpoint: {e}")))?;
+        let format = doc
+            .get("format")
+            .and_then(Value::as_str)
+            .ok_or_else(|| bad("not a valid checkpoint: no \"format\" field".into()))?
+            .to_string();
+        if format == MIGRATED_FORMATS[0] {
+            migrate_1(&mut doc).map_err(bad)?;
+        } else if format != CHECKPOINT_FORMAT {
+            return Err(bad(format!(
+                "unknown format \"{format}\" (this treeik reads {CHECKPOINT_FORMAT} and migrates {})",
+                MIGRATED_FORMATS.join(", ")
+            )));
+        }
+        serde_json::from_value(doc).map_err(|e| bad(format!("not a valid checkpoint: {e}")))
+    }
+}
+
+/// `treeik-checkpoint-1` to the current format: the `fast` field (the fast
+/// preset's state, or null) becomes the strategy's state; the scenario
+/// fingerprint is checked the old way and recomputed; the preset and selection
+/// names are replaced when the config is checked (`seed` is an alias).
+fn migrate_1(doc: &mut Value) -> std::result::Result<(), String> {
+    let obj = doc
+        .as_object_mut()
+        .ok_or("not a valid checkpoint: not a JSON object")?;
+    let text = obj
+        .get("scenario_text")
+        .and_then(Value::as_str)
+        .unwrap_or("");
+    let walls = obj
+        .get("config")
+        .and_then(|c| c.get("walls"))
+        .and_then(Value::as_bool)
+        .unwrap_or(true);
+    let old = obj.get("scenario_fingerprint").and_then(Value::as_str);
+    if old != Some(legacy_fingerprint(text, walls).as_str()) {
+        return Err(format!(
+            "its scenario fingerprint does not match its scenario ({})",
+            MIGRATED_FORMATS[0]
+        ));
+    }
+    let new = content_fingerprint(text, walls);
+    obj.insert("scenario_fingerprint".into(), Value::from(new));
+    let fast = obj.remove("fast").unwrap_or(Value::Null);
+    let (strategy, state) = if fast.is_null() {
+        ("report", Value::Object(Default::default()))
+    } else {
+        ("fast", fast)
+    };
+    obj.insert("format".into(), Value::from(CHECKPOINT_FORMAT));
+    obj.insert("strategy".into(), Value::from(strategy));
+    obj.insert("state".into(), state);
+    Ok(())
+}
