@@ -7,9 +7,12 @@ Exit status: 0 success, 1 a run ended without meeting its goal, 2 bad input
 from __future__ import annotations
 
 import argparse
+import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
+from treeik import driver, schema
 from treeik._core import Scenario, TreeikError
 
 EXIT_OK = 0
@@ -78,14 +81,6 @@ def cmd_render(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _unit(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    return v
-
-
 def _nonneg_int(text: str) -> int:
     try:
         v = int(text)
@@ -103,82 +98,108 @@ def _seed(text: str) -> int:
     return v
 
 
-def add_engine_options(p: argparse.ArgumentParser) -> None:
-    """The parameters every run takes (the same names as the Python API, with dashes)."""
-    from treeik import CROSSOVERS, MUTATIONS, OBJECTIVES, PRESETS, SELECTIONS
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    return v
 
-    g = p.add_argument_group("run parameters (defaults come from the preset)")
-    g.add_argument("--preset", choices=PRESETS, default="fast", help="fast (default) or seed (the 2012 report)")
+
+def _param_type(p: schema.Parameter, preset: str) -> Callable[[str], Any]:
+    """The argparse type of a table parameter: parse the text, then the table's own check (one message form)."""
+
+    def parse(text: str) -> Any:
+        v: Any
+        try:
+            if p.type == "int":
+                v = int(text)
+            elif p.type == "float":
+                v = float(text)
+            elif p.type == "paths":
+                v = [x.strip().upper() for x in text.split(",") if x.strip()] or None
+            else:
+                v = text
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if p.type == 'int' else 'a number'}") from None
+        if p.type == "choice" and v not in p.choices:
+            try:  # an old name (alias) the core still accepts
+                schema.core().check_config(schema.preset_name(preset), {p.name: v})
+            except TreeikError:
+                raise argparse.ArgumentTypeError(f"invalid choice: {v!r} (choose from {', '.join(p.choices)})") from None
+        try:
+            schema.check_types({p.name: v})
+        except TreeikError as e:
+            raise argparse.ArgumentTypeError(str(e).split(": ", 1)[-1]) from None
+        return v
+
+    parse.__name__ = p.type  # argparse names the type in its messages
+    return parse
+
+
+def _show_default(v: Any) -> str:
+    if v is None:
+        return "none"
+    if isinstance(v, bool):
+        return "on" if v else "off"
+    if isinstance(v, list):
+        return ",".join(v)
+    return str(v)
+
+
+def add_engine_options(p: argparse.ArgumentParser, preset: str = schema.DEFAULT_PRESET) -> None:
+    """The parameters every run takes, generated from the core's parameter table (the same names as
+    the Python API, with dashes); the help shows ``preset``'s defaults."""
+    try:
+        shown = schema.preset_name(preset)
+    except TreeikError:
+        shown = schema.DEFAULT_PRESET  # an unknown --preset is refused when the options are parsed
+    presets = ", ".join(f"{x['name']} ({x['help']})" for x in schema.presets())
+    g = p.add_argument_group(f"run parameters (defaults shown: the {shown} preset's)")
+    g.add_argument(
+        "--preset",
+        choices=schema.preset_choices(),
+        default=schema.DEFAULT_PRESET,
+        help=f"{presets}; default {schema.DEFAULT_PRESET}",
+    )
     g.add_argument("--seed", type=_seed, help="64-bit seed (random if omitted; always reported)")
-    g.add_argument("--population", type=_nonneg_int, help="population size (seed preset: 500)")
-    g.add_argument("--infeasible-share", type=_unit, help="share of places kept for infeasible individuals (0.1)")
-    g.add_argument("--mutation", choices=MUTATIONS, help="mutation operator (one-depth)")
-    g.add_argument("--mutation-chance", type=_unit, help="mutation chance (0.5)")
-    g.add_argument("--mutation-angle", type=_unit, help="mutation angle alpha, degrees (36)")
-    g.add_argument("--generations-per-level", type=_nonneg_int, help="one-depth: generations per tree level (100)")
-    g.add_argument("--crossover", choices=CROSSOVERS, help="crossover operator (random-child)")
-    g.add_argument("--crossover-paths", help="comma-separated subtree paths to cross (default: L,R)")
-    g.add_argument("--tournament", type=_nonneg_int, help="tournament (sample) size (20)")
-    g.add_argument("--direct-inheritance", type=_unit, help="direct inheritance probability (0.4)")
-    g.add_argument("--objective", choices=OBJECTIVES, help="linear or squared distances")
-    g.add_argument("--selection", choices=SELECTIONS, help="survivor selection (seed)")
-    g.add_argument("--no-walls", action="store_true", help="do not count the board's borders as obstacles")
-    g.add_argument("--threads", type=_nonneg_int, help="worker threads (results do not depend on it)")
+    for par in schema.parameters():
+        default = _show_default(par.default(shown))
+        bounds = f"; range {par.bounds_text()}" if par.bounds_text() else ""
+        if par.type == "bool":
+            g.add_argument(par.flag, action=argparse.BooleanOptionalAction, default=None, help=f"{par.help} (default {default})")
+            continue
+        metavar = {"int": "N", "float": "X", "paths": "P,P,..."}.get(par.type)
+        if par.type == "choice":
+            metavar = "{" + ",".join(par.choices) + "}"
+        g.add_argument(par.flag, type=_param_type(par, preset), metavar=metavar, help=f"{par.help} (default {default}{bounds})")
 
 
 def engine_params(args: argparse.Namespace) -> dict[str, object]:
     """Engine keyword arguments from parsed options (only those given)."""
-    from treeik.engine import PARAMETERS
-
-    params: dict[str, object] = {}
-    for name in PARAMETERS:
-        if name == "walls":
-            if getattr(args, "no_walls", False):
-                params["walls"] = False
-            continue
-        v = getattr(args, name, None)
-        if v is None:
-            continue
-        if name == "crossover_paths":
-            v = [x.strip() for x in str(v).split(",") if x.strip()]
-        params[name] = v
-    return params
+    return {p.name: getattr(args, p.name) for p in schema.parameters() if getattr(args, p.name, None) is not None}
 
 
-class _Progress:
-    """A one-line progress indicator on stderr, only when it is a terminal."""
-
-    def __init__(self, total: int | None, label: str):
-        self.on = sys.stderr.isatty()
-        self.total = total
-        self.label = label
-
-    def update(self, engine: object, stats: object) -> None:
-        if not self.on:
-            return
-        g = stats.generation  # type: ignore[attr-defined]
-        best = stats.best_feasible_score  # type: ignore[attr-defined]
-        part = f"{g}/{self.total}" if self.total else f"{g}"
-        b = "-" if best is None else f"{best:.6g}"
-        sys.stderr.write(f"\r{self.label}: generation {part}  best feasible {b}   ")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.on:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
+def _preset_in(argv: Sequence[str]) -> str:
+    """The ``--preset`` named on a command line (before parsing it: the help shows its defaults)."""
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--preset", default=schema.DEFAULT_PRESET)
+    known, _ = pre.parse_known_args(list(argv))
+    return str(known.preset)
 
 
-def _summary_line(engine: object, target_distance: float | None = None) -> str:
+def _summary_line(engine: Any, target_distance: float | None = None) -> str:
     e = engine
-    st = e.statistics()  # type: ignore[attr-defined]
+    st = e.statistics()
     bf = "none" if st.best_feasible_score is None else f"{st.best_feasible_score:.6g}"
     tail = ""
     if target_distance is not None:
-        tail = ", solved" if e.solved(target_distance) else ", not solved"  # type: ignore[attr-defined]
+        tail = ", solved" if e.solved(target_distance) else ", not solved"
     return (
-        f"{e.scenario.name}: preset {e.preset}, seed {e.seed}: generation {e.generation}, "  # type: ignore[attr-defined]
-        f"{e.evaluations} evaluations, {e.seconds:.3f} s; best feasible score {bf}, "  # type: ignore[attr-defined]
+        f"{e.scenario.name}: preset {e.preset}, seed {e.seed}: generation {e.generation}, "
+        f"{e.evaluations} evaluations, {e.seconds:.3f} s; best feasible score {bf}, "
         f"max leaf distance {st.best_max_distance:.3g}, best score {st.best_score:.6g} "
         f"({st.best_violations} violations){tail}"
     )
@@ -186,81 +207,75 @@ def _summary_line(engine: object, target_distance: float | None = None) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from treeik.engine import Engine
-    from treeik.statsio import stats_format, write_stats
 
-    if args.stats:
-        stats_format(args.stats)
     if args.resume:
         given = sorted(engine_params(args)) + (["seed"] if args.seed is not None else [])
-        if given or args.preset != "fast":
+        if given or args.preset != schema.DEFAULT_PRESET:
             names = ", ".join("--" + g.replace("_", "-") for g in (given or ["preset"]))
             raise_input(f"run: {names}: a resumed run keeps the parameters of its checkpoint")
-        if args.file:
-            sc = Scenario.load(args.file)
-            engine = Engine.load(args.resume, sc)
-        else:
-            engine = Engine.load(args.resume)
-    else:
-        if not args.file:
-            raise_input("run: give a scenario FILE (or --resume CHECKPOINT)")
-        sc = Scenario.load(args.file)
-        engine = Engine(sc, preset=args.preset, seed=args.seed, **engine_params(args))
+    elif not args.file:
+        raise_input("run: give a scenario FILE (or --resume CHECKPOINT)")
     if args.generations is None:
         raise_input("run: --generations G is required")
-    every = args.checkpoint_every
-    progress = _Progress(engine.generation + args.generations, "run")
-    try:
-        for _ in range(args.generations):
-            (st,) = engine.step(1)
-            progress.update(engine, st)
-            if args.checkpoint and every and engine.generation % every == 0:
-                engine.save(args.checkpoint)
-                if args.stats:
-                    write_stats(args.stats, engine.history, {"seed": engine.seed})
-    finally:
-        progress.close()
-        if args.checkpoint:
-            engine.save(args.checkpoint)
-        if args.stats:
-            write_stats(args.stats, engine.history, {"seed": engine.seed})
+    observers: list[Any] = []
+    if args.checkpoint:
+        observers.append(driver.Checkpoints(args.checkpoint, args.checkpoint_every))
+    if args.stats:
+        observers.append(driver.StatisticsFile(args.stats, args.checkpoint_every if args.checkpoint else None))
+    if args.resume:
+        engine = Engine.load(args.resume, Scenario.load(args.file)) if args.file else Engine.load(args.resume)
+    else:
+        engine = Engine(Scenario.load(args.file), preset=args.preset, seed=args.seed, **engine_params(args))
+    total = engine.generation + args.generations
+    driver.run(engine, driver.Stop(max_generations=total), [driver.Progress("run", total), *observers])
     print(_summary_line(engine))
     return EXIT_OK
 
 
+def _solve_engine(args: argparse.Namespace, sc: Scenario) -> Any:
+    """The engine ``treeik solve`` runs: the preset's (treeik.Engine), or a Python strategy's."""
+    from treeik.engine import Engine
+
+    if not args.strategy:
+        return Engine(sc, preset=args.preset, seed=args.seed, **engine_params(args))
+    from treeik.strategy import PythonEngine, load_strategy
+
+    kept = {"objective", "walls"}
+    other = [n for n in engine_params(args) if n not in kept] + (["preset"] if args.preset != schema.DEFAULT_PRESET else [])
+    if other:
+        raise_input(f"solve: {', '.join('--' + n.replace('_', '-') for n in other)}: does not apply to a Python strategy")
+    name, cls = load_strategy(args.strategy)
+    try:
+        strategy = cls()
+    except TypeError as e:
+        raise_input(f"strategy: {args.strategy}: cannot be built without arguments: {e}")
+    chosen = {k: v for k, v in engine_params(args).items() if k in kept}
+    return PythonEngine(sc, strategy, seed=args.seed, name=name, **chosen)  # type: ignore[arg-type]
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     import json
-    import time
 
     from treeik._atomic import write_atomic
     from treeik.bundled import DEFAULT_SCENARIO, bundled_path
-    from treeik.engine import Engine
-    from treeik.statsio import stats_format, write_stats
 
+    observers: list[Any] = [driver.Progress("solve", args.max_generations)]
     if args.stats:
-        stats_format(args.stats)
+        observers.append(driver.StatisticsFile(args.stats))
     path = args.file or str(bundled_path(DEFAULT_SCENARIO))
     sc = Scenario.load(path)
-    engine = Engine(sc, preset=args.preset, seed=args.seed, **engine_params(args))
-    limit = args.max_generations
-    deadline = None if args.time_limit is None else time.monotonic() + args.time_limit
-    progress = _Progress(limit, "solve")
-    try:
-        while not engine.solved(args.target_distance):
-            if limit is not None and engine.generation >= limit:
-                break
-            if deadline is not None and time.monotonic() >= deadline:
-                break
-            (st,) = engine.step(1)
-            progress.update(engine, st)
-    finally:
-        progress.close()
+    engine = _solve_engine(args, sc)
+    stop = driver.Stop(
+        max_generations=args.max_generations,
+        max_evaluations=args.max_evaluations,
+        time_limit=args.time_limit,
+        target_distance=args.target_distance,
+    )
+    outcome = driver.run(engine, stop, observers)
     doc = engine.solution(scenario_name=args.file or f"{DEFAULT_SCENARIO} (bundled)")
-    solved = engine.solved(args.target_distance)
     text = json.dumps(doc, indent=2) + "\n"
     if args.output:
         write_atomic(args.output, text)
-    if args.stats:
-        write_stats(args.stats, engine.history, {"seed": engine.seed})
     if args.json:
         sys.stdout.write(text)
     else:
@@ -269,7 +284,24 @@ def cmd_solve(args: argparse.Namespace) -> int:
             print(f"  {e['path']:<8} angle {e['angle']:12.6f}   end ({e['end'][0]:.6f}, {e['end'][1]:.6f})")
         if args.output:
             print(f"wrote {args.output}", file=sys.stderr)
-    return EXIT_OK if solved else EXIT_UNSOLVED
+    return EXIT_OK if outcome.solved else EXIT_UNSOLVED
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    """``treeik config``: the parameter table, or the full checked configuration of a preset with overrides."""
+    import json
+
+    params = engine_params(args)
+    if args.json or params:
+        cfg = schema.check(args.preset, params)
+        print(json.dumps(cfg, indent=2))
+        return EXIT_OK
+    preset = schema.preset_name(args.preset)
+    for p in schema.parameters():
+        bounds = f" {p.bounds_text()}" if p.bounds_text() else ""
+        choices = f" {{{','.join(p.choices)}}}" if p.choices else ""
+        print(f"{p.flag:<24} {_show_default(p.default(preset)):<16} {p.type}{bounds}{choices}: {p.help}")
+    return EXIT_OK
 
 
 def raise_input(message: str) -> None:
@@ -279,14 +311,8 @@ def raise_input(message: str) -> None:
     raise ConfigError(message)
 
 
-def _positive_float(text: str) -> float:
-    v = _unit(text)
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-    return v
-
-
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser:
+    """The ``treeik`` parser; the run parameters' help shows ``preset``'s defaults."""
     p = _Parser(prog="treeik", description="Inverse kinematics for planar binary-tree limbs.")
     p.add_argument("--version", action="version", version=f"treeik {_version()}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -309,20 +335,36 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--checkpoint", metavar="FILE", help="write a checkpoint here (at the end and every G)")
     run.add_argument("--checkpoint-every", type=_nonneg_int, metavar="G", help="checkpoint every G generations")
     run.add_argument("--resume", metavar="CHECKPOINT", help="continue a checkpointed run")
-    add_engine_options(run)
+    add_engine_options(run, preset)
     run.set_defaults(func=cmd_run)
 
     so = sub.add_parser("solve", help="run until every leaf touches its target (default: the report example)")
     so.add_argument("file", nargs="?", metavar="FILE", help="scenario file (default: the bundled report example)")
     so.add_argument("--max-generations", type=_nonneg_int, default=2000, metavar="G", help="stop after G generations (2000)")
-    so.add_argument("--time-limit", type=_positive_float, default=None, metavar="S", help="seconds")
-    so.add_argument("--target-distance", type=_positive_float, default=1e-6, metavar="D",
-                    help="solved when every leaf is within D of its target (1e-6)")
+    so.add_argument("--max-evaluations", type=_nonneg_int, default=None, metavar="E", help="stop after E evaluations")
+    so.add_argument("--time-limit", type=_positive_float, default=None, metavar="S", help="stop after S seconds")
+    so.add_argument(
+        "--target-distance",
+        type=_positive_float,
+        default=1e-6,
+        metavar="D",
+        help="solved when every leaf is within D of its target (1e-6)",
+    )
     so.add_argument("--json", action="store_true", help="print the solution JSON instead of a summary")
     so.add_argument("-o", "--output", metavar="OUT.json", help="write the solution JSON here")
     so.add_argument("--stats", metavar="OUT.csv|OUT.jsonl", help="per-generation statistics file")
-    add_engine_options(so)
+    so.add_argument(
+        "--strategy",
+        metavar="MODULE:CLASS",
+        help="run a strategy written in Python (MODULE:CLASS or FILE.py:CLASS, see docs/extending.md) instead of a preset",
+    )
+    add_engine_options(so, preset)
     so.set_defaults(func=cmd_solve)
+
+    c = sub.add_parser("config", help="show the run parameters, or the full configuration a preset and options give")
+    c.add_argument("--json", action="store_true", help="print the full checked configuration as JSON")
+    add_engine_options(c, preset)
+    c.set_defaults(func=cmd_config)
 
     from treeik import bench, generate
     from treeik.gui import add_parser as add_gui_parser
@@ -346,7 +388,8 @@ def _version() -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``treeik`` command."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(_preset_in(argv))
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))

@@ -1,0 +1,237 @@
+"""The one loop that runs an engine: ``run(engine, stop, observers, cancel)`` steps it one
+generation at a time until a stopping rule (or a cancel request) says so, and tells the
+observers (progress bar, statistics file, checkpoints, the workbench's frames) what happened.
+
+Every front end runs through it: ``treeik run`` and ``solve``, the benchmark, the sweep's
+workers and the workbench. The engine steps, this loop decides when to stop (docs/algorithm.md).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol, TextIO
+
+from treeik._core import ConfigError
+
+#: Why a run ended, in the order the rules are checked before each generation.
+REASONS = ("cancelled", "target-distance", "max-generations", "max-evaluations", "time-limit")
+
+
+@dataclass(frozen=True)
+class Stop:
+    """When a run ends: whichever limit is reached first, checked before every generation.
+
+    ``target_distance``: every leaf of the best feasible pose within this distance of its
+    target; ``time_limit``: seconds of wall time since the run started. A ``None`` limit is off.
+    """
+
+    max_generations: int | None = None
+    max_evaluations: int | None = None
+    time_limit: float | None = None
+    target_distance: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("max_generations", "max_evaluations"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 0):
+                raise ConfigError(f"{name}: must be a whole number >= 0, got {v!r}")
+        for name in ("time_limit", "target_distance"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0):
+                raise ConfigError(f"{name}: must be a finite number >= 0, got {v!r}")
+
+    @property
+    def bounded(self) -> bool:
+        """Whether some limit ends the run even if it never reaches its target."""
+        return any(v is not None for v in (self.max_generations, self.max_evaluations, self.time_limit))
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a run ended: the ``reason`` (one of ``REASONS``), where the engine stands and what this call did."""
+
+    reason: str
+    generation: int
+    evaluations: int
+    seconds: float  # wall time of this call (from ``started`` when given)
+    steps: int  # generations stepped by this call
+    solved: bool  # the target distance (when one was given) is met
+
+    def to_dict(self) -> dict[str, Any]:
+        """The outcome as a JSON-ready dict."""
+        return {
+            "reason": self.reason,
+            "generation": self.generation,
+            "evaluations": self.evaluations,
+            "seconds": self.seconds,
+            "steps": self.steps,
+            "solved": self.solved,
+        }
+
+
+class Observer(Protocol):
+    """What a run tells its watchers; subclass :class:`Watcher` to implement only some."""
+
+    def on_start(self, engine: Any) -> None: ...
+    def on_step(self, engine: Any, stats: Any) -> None: ...
+    def on_end(self, engine: Any, outcome: Outcome) -> None: ...
+
+
+class Watcher:
+    """An observer that does nothing; override the methods you need."""
+
+    def on_start(self, engine: Any) -> None:
+        """Called once before the first generation."""
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        """Called after each generation with its statistics."""
+
+    def on_end(self, engine: Any, outcome: Outcome) -> None:
+        """Called once when the run ends (also when it is interrupted by Ctrl+C)."""
+
+
+def _reason(engine: Any, stop: Stop, cancel: Any, t0: float) -> str | None:
+    if cancel is not None and cancel.cancelled:
+        return "cancelled"
+    if stop.target_distance is not None and engine.solved(stop.target_distance):
+        return "target-distance"
+    if stop.max_generations is not None and engine.generation >= stop.max_generations:
+        return "max-generations"
+    if stop.max_evaluations is not None and engine.evaluations >= stop.max_evaluations:
+        return "max-evaluations"
+    if stop.time_limit is not None and time.perf_counter() - t0 >= stop.time_limit:
+        return "time-limit"
+    return None
+
+
+def run(
+    engine: Any,
+    stop: Stop,
+    observers: Sequence[Observer] = (),
+    cancel: Any = None,
+    *,
+    started: float | None = None,
+) -> Outcome:
+    """Step ``engine`` one generation at a time until ``stop`` or ``cancel`` (a ``CancelToken``) says so.
+
+    The rules are checked before every generation in the order of ``REASONS``, so a run
+    that is already solved steps no generation. ``started`` (a ``time.perf_counter()``
+    value) is when the time limit starts counting: by default, now. On Ctrl+C the
+    observers still get ``on_end`` (reason ``cancelled``) before the interrupt goes on.
+    """
+    if not stop.bounded and cancel is None:
+        raise ConfigError(
+            "stop: give max_generations, max_evaluations or time_limit (or a cancel token), else the run may never end"
+        )
+    t0 = time.perf_counter() if started is None else started
+    set_cancel = getattr(engine, "set_cancel", None)
+    if cancel is not None and set_cancel is not None:
+        set_cancel(cancel)  # the core's engine then also stops inside a long step
+    for o in observers:
+        o.on_start(engine)
+    steps = 0
+    reason: str | None = None
+    try:
+        while reason is None:
+            reason = _reason(engine, stop, cancel, t0)
+            if reason is not None:
+                break
+            for stats in engine.step(1):
+                for o in observers:
+                    o.on_step(engine, stats)
+            steps += 1
+            if getattr(engine, "interrupted", False):
+                reason = "cancelled"
+    except KeyboardInterrupt:
+        _end(engine, observers, "cancelled", stop, t0, steps)
+        raise
+    return _end(engine, observers, reason, stop, t0, steps)
+
+
+def _end(engine: Any, observers: Sequence[Observer], reason: str, stop: Stop, t0: float, steps: int) -> Outcome:
+    solved = stop.target_distance is not None and bool(engine.solved(stop.target_distance))
+    outcome = Outcome(reason, int(engine.generation), int(engine.evaluations), time.perf_counter() - t0, steps, solved)
+    for o in observers:
+        o.on_end(engine, outcome)
+    return outcome
+
+
+# ---------------------------------------------------------------- observers the front ends share
+class Progress(Watcher):
+    """A one-line progress indicator on a terminal (nothing when the stream is not one)."""
+
+    def __init__(self, label: str, total: int | None = None, stream: TextIO | None = None) -> None:
+        self.label = label
+        self.total = total
+        self.stream = stream or sys.stderr
+        self.on = self.stream.isatty()
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        if not self.on:
+            return
+        part = f"{stats.generation}/{self.total}" if self.total else f"{stats.generation}"
+        best = stats.best_feasible_score
+        shown = "-" if best is None else f"{best:.6g}"
+        self.stream.write(f"\r{self.label}: generation {part}  best feasible {shown}   ")
+        self.stream.flush()
+
+    def on_end(self, engine: Any, outcome: Outcome) -> None:
+        if self.on:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+class StatisticsFile(Watcher):
+    """Writes the engine's whole history to a CSV or JSONL file (``treeik.statsio``) at the end
+    and, with ``every``, each time the generation is a multiple of it."""
+
+    def __init__(self, path: str | os.PathLike[str], every: int | None = None, extra: dict[str, Any] | None = None) -> None:
+        from treeik.statsio import stats_format
+
+        stats_format(path)  # refuse a bad extension before the run starts
+        self.path = path
+        self.every = every
+        self.extra = extra
+
+    def write(self, engine: Any) -> None:
+        """Write the file now."""
+        from treeik.statsio import write_stats
+
+        write_stats(self.path, engine.history, {"seed": engine.seed, **(self.extra or {})})
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        if self.every and engine.generation % self.every == 0:
+            self.write(engine)
+
+    def on_end(self, engine: Any, outcome: Outcome) -> None:
+        self.write(engine)
+
+
+class Checkpoints(Watcher):
+    """Saves the engine (``engine.save``) at the end and, with ``every``, each multiple of it."""
+
+    def __init__(self, path: str | os.PathLike[str], every: int | None = None) -> None:
+        self.path = path
+        self.every = every
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        if self.every and engine.generation % self.every == 0:
+            engine.save(self.path)
+
+    def on_end(self, engine: Any, outcome: Outcome) -> None:
+        engine.save(self.path)
+
+
+class OnStep(Watcher):
+    """Calls ``fn(engine, stats)`` after every generation."""
+
+    def __init__(self, fn: Callable[[Any, Any], None]) -> None:
+        self.fn = fn
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        self.fn(engine, stats)

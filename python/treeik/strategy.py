@@ -1,0 +1,294 @@
+"""Strategies written in Python: a :class:`Strategy` proposes poses, a :class:`Problem`
+evaluates them in batches through the core (``Scenario.evaluate_many``) and counts every
+evaluation, and :class:`PythonEngine` gives the pair the Engine's surface so that the one
+driver (``treeik.driver.run``), the CLI (``treeik solve --strategy module:Class``) and
+anything else that runs an Engine run it too. See docs/extending.md and
+examples/python_strategy.py.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import os
+import secrets
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from treeik._core import ConfigError, Scenario
+from treeik.schema import check_seed, config_error, core
+from treeik.solution import solution_document
+
+
+@dataclass(frozen=True)
+class Population:
+    """Poses and their evaluation: ``angles`` (k, edges) in degrees, ``scores`` (k,), ``violations`` (k,)."""
+
+    angles: np.ndarray
+    scores: np.ndarray
+    violations: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.scores)
+
+    def ranked(self) -> Population:
+        """The same individuals best first: feasible before infeasible, then by score (ties keep their order)."""
+        order = np.lexsort((self.scores, self.violations > 0))
+        return Population(self.angles[order], self.scores[order], self.violations[order])
+
+    def best(self, k: int) -> Population:
+        """The ``k`` best individuals (see ``ranked``)."""
+        r = self.ranked()
+        return Population(r.angles[:k], r.scores[:k], r.violations[:k])
+
+    def __add__(self, other: Population) -> Population:
+        return Population(
+            np.concatenate([self.angles, other.angles]),
+            np.concatenate([self.scores, other.scores]),
+            np.concatenate([self.violations, other.violations]),
+        )
+
+
+class Problem:
+    """The scenario as a strategy sees it: joint limits, and batch evaluation that counts every pose."""
+
+    def __init__(self, scenario: Scenario, objective: str = "squared", walls: bool = True) -> None:
+        self.scenario = scenario
+        self.objective = objective
+        self.walls = walls
+        edges = scenario.edges
+        #: Lower and upper joint limits, degrees, one per edge (a free joint spans [0, 360]).
+        self.lower = np.array([e.min for e in edges], dtype=np.float64)
+        self.upper = np.array([e.max for e in edges], dtype=np.float64)
+        self.free = np.array([e.free for e in edges], dtype=bool)
+        self.evaluations = 0
+
+    @property
+    def dof(self) -> int:
+        """Edges (one angle each)."""
+        return self.scenario.dof
+
+    def evaluate(self, angles: Any) -> Population:
+        """Score the poses ``angles`` (k, edges) in one call into the core (threads, no Python loop)."""
+        a = np.ascontiguousarray(angles, dtype=np.float64).reshape(-1, self.dof)
+        scores, violations = self.scenario.evaluate_many(a, objective=self.objective, walls=self.walls)
+        self.evaluations += len(a)
+        return Population(a, np.asarray(scores), np.asarray(violations))
+
+    def clip(self, angles: np.ndarray) -> np.ndarray:
+        """Angles brought inside the joint limits: free joints wrap to [0, 360), limited ones are clamped."""
+        a = np.asarray(angles, dtype=np.float64)
+        return np.where(self.free, np.mod(a, 360.0), np.clip(a, self.lower, self.upper))
+
+    def random(self, rng: np.random.Generator, k: int) -> np.ndarray:
+        """``k`` poses drawn uniformly within the joint limits."""
+        return rng.uniform(self.lower, self.upper, size=(k, self.dof))
+
+
+@runtime_checkable
+class Strategy(Protocol):
+    """What a Python strategy implements: a first population, then one generation at a time.
+
+    Both methods evaluate what they propose with ``problem.evaluate`` and return the
+    population to keep; randomness comes only from ``rng`` (seeded by the run's seed).
+    """
+
+    def start(self, problem: Problem, rng: np.random.Generator) -> Population: ...
+    def next(self, problem: Problem, population: Population, rng: np.random.Generator) -> Population: ...
+
+
+@dataclass(frozen=True)
+class Individual:
+    """One pose of a Python strategy's population (the same fields as ``treeik.Individual``)."""
+
+    angles: np.ndarray
+    score: float
+    violations: int
+    max_distance: float
+
+    @property
+    def feasible(self) -> bool:
+        """No violations."""
+        return self.violations == 0
+
+
+class PythonEngine:
+    """A Python strategy on a scenario, with the Engine's surface (``step``, ``generation``,
+    ``evaluations``, ``best_feasible``, ``solved``, ``history``, ``solution``...), so the driver runs it.
+
+    ``strategy`` is an object with ``start`` and ``next`` (see :class:`Strategy`); ``name`` is how
+    solutions and summaries call it (default: its class name).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        strategy: Any,
+        *,
+        seed: int | None = None,
+        objective: str = "squared",
+        walls: bool = True,
+        name: str | None = None,
+    ) -> None:
+        if not isinstance(strategy, Strategy):
+            raise ConfigError(
+                f"strategy: {type(strategy).__name__} has no start(problem, rng) and next(problem, population, rng)"
+            )
+        core().check_config("fast", {"objective": objective, "walls": walls})  # the core's names and types
+        seed = check_seed(seed)
+        self.seed = secrets.randbits(64) if seed is None else seed
+        self.strategy = strategy
+        self.name = name or type(strategy).__name__
+        self.problem = Problem(scenario, objective, walls)
+        self.rng = np.random.default_rng(self.seed)
+        self.generation = 0
+        self.seconds = 0.0
+        self._population = self._checked(strategy.start(self.problem, self.rng))
+        self.history = [self.statistics()]
+
+    def _checked(self, pop: Any) -> Population:
+        if not isinstance(pop, Population) or len(pop) == 0:
+            raise ConfigError(
+                f"strategy {self.name}: must return a non-empty treeik.strategy.Population, got {type(pop).__name__}"
+            )
+        if pop.angles.shape != (len(pop), self.problem.dof):
+            raise ConfigError(
+                f"strategy {self.name}: population angles have shape {pop.angles.shape}, need (k, {self.problem.dof})"
+            )
+        return pop.ranked()
+
+    def step(self, n: int = 1) -> list[Any]:
+        """Advance ``n`` generations; returns their statistics."""
+        out = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            self._population = self._checked(self.strategy.next(self.problem, self._population, self.rng))
+            self.seconds += time.perf_counter() - t0
+            self.generation += 1
+            out.append(self.statistics())
+            self.history.append(out[-1])
+        return out
+
+    @property
+    def evaluations(self) -> int:
+        """Poses evaluated so far (counted by the Problem, never by the strategy)."""
+        return self.problem.evaluations
+
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario being solved."""
+        return self.problem.scenario
+
+    @property
+    def preset(self) -> str:
+        """What runs: ``python:`` and the strategy's name (where the Engine names its preset)."""
+        return f"python:{self.name}"
+
+    @property
+    def config(self) -> dict[str, Any]:
+        """The run's settings."""
+        return {"strategy": self.name, "objective": self.problem.objective, "walls": self.problem.walls, "seed": self.seed}
+
+    @property
+    def population(self) -> Population:
+        """The current population, best first."""
+        return self._population
+
+    def statistics(self) -> Any:
+        """Statistics of the current population (computed by the core, like the Engine's)."""
+        p = self._population
+        return core().Scenario.statistics(
+            self.scenario,
+            p.angles,
+            self.generation,
+            self.evaluations,
+            self.seconds,
+            objective=self.problem.objective,
+            walls=self.problem.walls,
+        )
+
+    def _individual(self, i: int) -> Individual:
+        p = self._population
+        ev = self.scenario.evaluate(p.angles[i].tolist(), objective=self.problem.objective, walls=self.problem.walls)
+        return Individual(p.angles[i].copy(), float(p.scores[i]), int(p.violations[i]), float(ev.max_distance))
+
+    @property
+    def best(self) -> Individual:
+        """The best individual (feasible ones rank first)."""
+        return self._individual(0)
+
+    @property
+    def best_feasible(self) -> Individual | None:
+        """The best feasible individual, or None."""
+        return self._individual(0) if self._population.violations[0] == 0 else None
+
+    def solved(self, target_distance: float = 1e-6) -> bool:
+        """Whether the best feasible pose has every leaf within ``target_distance`` of its target."""
+        best = self.best_feasible
+        return best is not None and best.max_distance <= target_distance
+
+    def segments(self, k: int) -> np.ndarray:
+        """Edge segments ``(k, edges, 4)`` of the ``k`` best individuals, for drawing."""
+        p = self._population
+        return np.array(
+            [self.scenario.evaluate(a.tolist(), walls=self.problem.walls).segments for a in p.angles[: max(0, k)]]
+        ).reshape(-1, self.problem.dof, 4)
+
+    def solution(self, scenario_name: str | None = None) -> dict[str, Any]:
+        """The solution JSON (a dict) of the best individual."""
+        return solution_document(
+            self.scenario,
+            self.best.angles.tolist(),
+            objective=self.problem.objective,
+            walls=self.problem.walls,
+            seed=self.seed,
+            preset=self.preset,
+            generations=self.generation,
+            evaluations=self.evaluations,
+            seconds=self.seconds,
+            scenario_name=scenario_name,
+        )
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Python strategies keep their own state; there is no checkpoint format for them."""
+        raise ConfigError(f"checkpoint: a Python strategy ({self.name}) cannot be checkpointed")
+
+    def __repr__(self) -> str:
+        return f"PythonEngine({self.name}, scenario={self.scenario.name!r}, generation={self.generation}, seed={self.seed})"
+
+
+def load_strategy(spec: str) -> tuple[str, Any]:
+    """The strategy class named by ``module:Class`` or ``path/to/file.py:Class``, with a display name;
+    ConfigError (field ``strategy``) when it cannot be found."""
+    where, sep, attr = spec.rpartition(":")
+    if not sep or not where or not attr.isidentifier():
+        raise config_error("strategy", f"{spec!r}: write MODULE:CLASS or FILE.py:CLASS")
+    try:
+        if where.endswith(".py") or os.sep in where or "/" in where:
+            path = Path(where)
+            if not path.is_file():
+                raise config_error("strategy", f"{where}: no such file")
+            name = f"treeik_strategy_{path.stem}"
+            loader = importlib.util.spec_from_file_location(name, path)
+            if loader is None or loader.loader is None:
+                raise config_error("strategy", f"{where}: not a Python module")
+            module = importlib.util.module_from_spec(loader)
+            sys.modules[name] = module
+            loader.loader.exec_module(module)
+        else:
+            module = importlib.import_module(where)
+    except ConfigError:
+        raise
+    except ImportError as e:
+        raise config_error("strategy", f"{where}: cannot import: {e}") from None
+    except Exception as e:  # a strategy file that fails while it loads: say where, without a traceback
+        raise config_error("strategy", f"{where}: failed while loading: {type(e).__name__}: {e}") from None
+    cls = getattr(module, attr, None)
+    if cls is None:
+        raise config_error("strategy", f"{where} has no {attr}")
+    return f"{Path(where).stem if where.endswith('.py') else where}:{attr}", cls
