@@ -205,7 +205,7 @@ def test_local_sweep_stores_every_run_once(local_run: Path) -> None:
     for r in rows:
         assert (local_run / HISTORIES / f"{r['run_id']}.csv").exists()
         assert r["generations"] <= 12
-        assert r["solved"] == (r["stop_reason"] == "solved")
+        assert r["solved"] == (r["stop_reason"] == "target-distance")
         assert r["combination"]["population"] == 40
         assert r["config"]["population"] == 40
         assert r["final"]["generation"] == r["generations"]

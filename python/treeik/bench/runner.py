@@ -65,14 +65,14 @@ def engine_solver(preset: str, factory: Callable[..., Any] | None = None) -> Sol
             raise BenchError("treeik.Engine is not available in this build; run only --solvers cma-es,de")
 
     def run(scenario: Scenario, seed: int, budget: int, max_seconds: float) -> Outcome:
+        from treeik.driver import Stop
+        from treeik.driver import run as drive
+
         t0 = time.perf_counter()
         engine = factory(scenario, preset=preset, seed=seed)
-        while True:
-            solved = engine.solved(TARGET_DISTANCE)
-            elapsed = time.perf_counter() - t0
-            if solved or engine.evaluations >= budget or elapsed > max_seconds:
-                break
-            engine.step(1)
+        stop = Stop(max_evaluations=budget, time_limit=max_seconds, target_distance=TARGET_DISTANCE)
+        outcome = drive(engine, stop, started=t0)
+        solved, elapsed = outcome.solved, time.perf_counter() - t0
         evaluations = int(engine.evaluations)
         best = engine.best_feasible
         score = max_distance = None

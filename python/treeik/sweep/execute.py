@@ -1,5 +1,5 @@
 """One run of a sweep, as executed inside a worker process (local or Dask): build the
-engine from the task, step it until the stopping rule says so, and return the row and
+engine from the task, run it with the driver (``treeik.driver``) to its stopping rule, and return the row and
 the per-generation history. Depends only on the task, so any worker gives the same result."""
 
 from __future__ import annotations
@@ -25,10 +25,11 @@ def _default_engine() -> EngineFactory:
 def execute(task: dict[str, Any], engine: EngineFactory | None = None) -> dict[str, Any]:
     """Run one task (see ``Run.task``) and return ``{"row": ..., "history": [...]}``.
 
-    The engine is stepped one generation at a time so that a solved run stops at the same
+    The driver steps the engine one generation at a time, so a solved run stops at the same
     generation however fast the machine is; only ``time_limit`` depends on the clock.
     """
     from treeik._core import Scenario
+    from treeik.driver import Stop, run
 
     factory = engine or _default_engine()
     scenario = Scenario.parse(task["scenario_text"], name=task["scenario"])
@@ -37,19 +38,8 @@ def execute(task: dict[str, Any], engine: EngineFactory | None = None) -> dict[s
     t0 = time.perf_counter()
     eng = factory(scenario, preset=task["preset"], seed=task["seed"], **params)
     stop = task["stop"]
-    max_gens, limit, target = stop["max_generations"], stop["time_limit"], stop["target_distance"]
-    reason = "max_generations"
-    while True:
-        if eng.solved(target):
-            reason = "solved"
-            break
-        if max_gens is not None and eng.generation >= max_gens:
-            reason = "max_generations"
-            break
-        if limit is not None and time.perf_counter() - t0 >= limit:
-            reason = "time_limit"
-            break
-        eng.step(1)
+    rule = Stop(max_generations=stop["max_generations"], time_limit=stop["time_limit"], target_distance=stop["target_distance"])
+    outcome = run(eng, rule, started=t0)
     seconds = time.perf_counter() - t0
     history = [s.to_dict() for s in eng.history]
     best = eng.best
@@ -65,8 +55,8 @@ def execute(task: dict[str, Any], engine: EngineFactory | None = None) -> dict[s
         "combination": {"preset": task["preset"], **dict(sorted(task["params"].items()))},
         "config": _jsonable(eng.config),
         "stop": dict(stop),
-        "stop_reason": reason,
-        "solved": reason == "solved",
+        "stop_reason": outcome.reason,
+        "solved": outcome.solved,
         "generations": int(eng.generation),
         "evaluations": int(eng.evaluations),
         "seconds": round(seconds, 6),

@@ -5,8 +5,6 @@ dropped when the folder is opened again."""
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
 from collections.abc import Iterator, Sequence
@@ -15,29 +13,12 @@ from typing import Any
 
 from treeik._atomic import write_atomic
 from treeik._core import TreeikError
+from treeik.statsio import read_stats_csv, stats_text
 
 RUNS = "runs.jsonl"
 HISTORIES = "histories"
 SPEC_COPY = "spec.toml"
 LOG = "sweep.log"
-
-#: Column order of a history CSV (the keys of ``Statistics.to_dict()``).
-HISTORY_COLUMNS = (
-    "generation",
-    "evaluations",
-    "seconds",
-    "best_score",
-    "best_violations",
-    "best_feasible_score",
-    "mean_score",
-    "mean_violations",
-    "var_score",
-    "var_violations",
-    "originality",
-    "diversity",
-    "best_max_distance",
-)
-
 
 class StoreError(TreeikError):
     """A results folder that cannot be read or written."""
@@ -146,23 +127,14 @@ class RunStore:
         self.close()
 
 
-def history_csv(history: Sequence[dict[str, Any]]) -> str:
-    """Per-generation statistics as CSV text (an empty cell for a missing value)."""
-    buf = io.StringIO()
-    extra = sorted({k for h in history for k in h} - set(HISTORY_COLUMNS))
-    cols = [*HISTORY_COLUMNS, *extra]
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(cols)
-    for h in history:
-        w.writerow(["" if h.get(c) is None else repr(h[c]) if isinstance(h[c], float) else h[c] for c in cols])
-    return buf.getvalue()
+def history_csv(history: Sequence[Any]) -> str:
+    """Per-generation statistics as CSV text: the one statistics writer (``treeik.statsio``)."""
+    return stats_text(history, "csv")
 
 
 def read_history(folder: str | os.PathLike[str], run_id: str) -> list[dict[str, float | None]]:
     """The per-generation statistics of one run, as floats (``None`` for an empty cell)."""
-    path = Path(folder) / HISTORIES / f"{run_id}.csv"
-    with open(path, newline="", encoding="utf-8") as f:
-        return [{k: (float(v) if v != "" else None) for k, v in r.items()} for r in csv.DictReader(f)]
+    return read_stats_csv(Path(folder) / HISTORIES / f"{run_id}.csv")
 
 
 def iter_histories(
