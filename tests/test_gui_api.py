@@ -16,7 +16,7 @@ import pytest
 import treeik
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
-from treeik import cli
+from treeik import cli, schema
 from treeik.bundled import bundled_path
 from treeik.gui import protocol as P
 from treeik.gui.server import create_app
@@ -137,19 +137,28 @@ def test_scenarios_include_the_command_line_file(tmp_path: Path) -> None:
             assert loaded["scenario"]["dof"] == treeik.load_scenario("narrow-passage").dof
 
 
-def test_defaults_are_the_original_programs(client: TestClient) -> None:
+def test_defaults_come_from_the_parameter_table(client: TestClient) -> None:
     doc = client.get("/api/defaults").json()
-    d = {p["name"]: p["default"] for p in doc["params"]}
-    assert d["population"] == 500 and d["infeasible_share"] == 0.1 and d["mutation_chance"] == 0.5
-    assert d["mutation_angle"] == 36.0 and d["crossover"] == "random-child" and d["tournament"] == 20
-    assert d["direct_inheritance"] == 0.4 and d["objective"] == "linear"
-    assert doc["view"]["visible"] == 50
-    assert sorted(doc["presets"]) == sorted(treeik.PRESETS)
+    rows = {p["name"]: p for p in doc["params"]}
+    offered = [p.name for p in schema.parameters() if p.name not in P.HIDDEN]
+    assert list(rows) == ["preset", *offered]  # the table's order, nothing added but the preset
+    assert doc["default_preset"] == schema.DEFAULT_PRESET
+    for p in schema.parameters():
+        if p.name in P.HIDDEN:
+            continue
+        row = rows[p.name]
+        assert row["type"] == p.type and row["help"] == p.help and row["defaults"] == dict(p.defaults)
+        assert row["default"] == p.default(schema.DEFAULT_PRESET)
+        assert row["minimum"] == p.minimum and row["exclusive_minimum"] == p.exclusive_minimum
+        assert row["maximum"] == (min(p.maximum, P.CAPS[p.name]) if p.name in P.CAPS else p.maximum)
+    assert sorted(doc["presets"]) == sorted(x["name"] for x in schema.presets())
     assert doc["names"]["mutations"] == list(treeik.MUTATIONS)
     assert doc["names"]["crossovers"] == list(treeik.CROSSOVERS)
     assert doc["names"]["objectives"] == list(treeik.OBJECTIVES)
-    for preset in doc["presets"].values():  # every preset's values pass the protocol's own checks
-        P.check_params(preset)
+    assert doc["view"]["visible"] == 50
+    for name, values in doc["presets"].items():  # every preset's values pass the protocol's own checks
+        assert values == {k: v for k, v in schema.preset_defaults(name).items() if k in offered}
+        P.check_params({"preset": name, **values})
 
 
 def test_parse_accepts_a_good_file(client: TestClient) -> None:

@@ -6,11 +6,11 @@ the workbench and the sweep spec all use before the core's own ``check_config``.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from types import ModuleType
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, ValidationError, create_model
 
@@ -182,22 +182,78 @@ def _annotation(p: Parameter) -> Any:
     return kind | None if p.optional else kind
 
 
+def build_model(name: str, params: Sequence[Parameter], **extra: Any) -> type[BaseModel]:
+    """A pydantic model (``extra="forbid"``) with one optional field per parameter, typed and bounded
+    from the table, plus ``extra`` fields (``name=(annotation, default)``)."""
+    fields: dict[str, Any] = {p.name: (_annotation(p) | None, None) for p in params}
+    return create_model(name, __config__=ConfigDict(extra="forbid"), **extra, **fields)
+
+
 @lru_cache(maxsize=1)
 def params_model() -> type[BaseModel]:
-    """A pydantic model of the table (every field optional: an absent one keeps the preset's value)."""
-    fields: dict[str, Any] = {p.name: (_annotation(p) | None, None) for p in parameters()}
-    return create_model("Parameters", __config__=ConfigDict(extra="forbid"), **fields)
+    """The table as a pydantic model (every field optional: an absent one keeps the preset's value)."""
+    return build_model("Parameters", parameters())
 
 
-def located(e: ValidationError, prefix: str = "") -> tuple[str, str]:
-    """The first error of a pydantic ValidationError as (field path, message)."""
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    """The pydantic models an annotation may hold (through Optional, Union and Annotated)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for arg in get_args(annotation) for m in _models_in(arg)]
+
+
+def _tag_of(model: type[BaseModel]) -> set[Any]:
+    """The Literal values of ``model``'s fields (a tagged union's member is recognised by its tag)."""
+    return {a for f in model.model_fields.values() if get_origin(f.annotation) is Literal for a in get_args(f.annotation)}
+
+
+def _valid_names(model: type[BaseModel], loc: Sequence[Any]) -> list[str]:
+    """Field names of the (sub)model at ``loc`` (a pydantic error location, tags of tagged unions included)."""
+    models = [model]
+    for part in loc:
+        inner = [sub for m in models if part in m.model_fields for sub in _models_in(m.model_fields[part].annotation)]
+        models = inner or [m for m in models if part in _tag_of(m)]
+    return sorted({n for m in models for n in m.model_fields})
+
+
+def located(e: ValidationError, prefix: str = "", model: type[BaseModel] | None = None) -> tuple[str, str]:
+    """The first error of a pydantic ValidationError as (field path, message). The path leaves out the
+    tags of tagged unions; an unknown key is answered with the valid names (of ``model``'s field there)."""
     err = e.errors(include_url=False)[0]
+    tags = _tags(model) if model is not None else set()
     loc = prefix
     for part in err["loc"]:
+        if part in tags:
+            continue
         loc += f"[{part}]" if isinstance(part, int) else (f".{part}" if loc else str(part))
+    msg = err["msg"].removeprefix("Value error, ")
     if err["type"] == "extra_forbidden":
-        return loc, f"unknown parameter; valid ones: {', '.join(parameter_names())}"
-    return loc, f"{err['msg'][0].lower()}{err['msg'][1:]}, got {_show(err.get('input'))}"
+        valid = parameter_names() if model is None else _valid_names(model, err["loc"][:-1])
+        return loc, f"unknown name; valid ones: {', '.join(valid)}"
+    if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
+        return f"{loc}.{err['ctx']['discriminator'].strip(chr(39))}", msg
+    if err["type"] == "value_error":
+        return loc, msg
+    if err["type"] == "missing":
+        return loc, "missing"
+    return loc, f"{msg[0].lower()}{msg[1:]}, got {_show(err.get('input'))}"
+
+
+def _tags(model: type[BaseModel]) -> set[Any]:
+    """Tag values of the tagged unions inside ``model`` (they appear in error locations)."""
+    out: set[Any] = set()
+    todo, seen = [model], set()
+    while todo:
+        m = todo.pop()
+        if m in seen:
+            continue
+        seen.add(m)
+        for f in m.model_fields.values():
+            inner = _models_in(f.annotation)
+            if len(inner) > 1:
+                out |= {t for sub in inner for t in _tag_of(sub)}
+            todo += inner
+    return out
 
 
 def check_types(params: Mapping[str, Any]) -> dict[str, Any]:

@@ -1,20 +1,24 @@
-"""The workbench's WebSocket protocol: limits, parameter specifications and the
-validation of every message a browser sends (docs/gui.md describes it).
+"""The workbench's WebSocket protocol: limits, the parameter form (from the core's
+parameter table) and the pydantic models of every message a browser sends
+(docs/gui.md describes it).
 
-Validation is pure: a function takes the decoded JSON and returns clean Python
-values or raises :class:`ProtocolError` naming the field, which the server turns
-into an ``{"type": "error"}`` answer without closing the socket.
+Validation is pure: :func:`decode` takes the text and returns a validated message
+or raises :class:`ProtocolError` naming the field, which the session turns into an
+``{"type": "error"}`` answer without closing the socket.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
-import math
 import re
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Annotated, Any, Literal
 
-import treeik
+from pydantic import BaseModel, ConfigDict, Field, PlainValidator, ValidationError
+
+from treeik import schema
 
 # ---------------------------------------------------------------- limits
 #: Longest text message accepted on the WebSocket (an upload travels in one message).
@@ -42,7 +46,7 @@ MAX_REPLAY_GENERATIONS = 1000
 #: ... and at most this many stored numbers (float32 segment coordinates) per run.
 MAX_REPLAY_FLOATS = 4_000_000
 #: Largest seed (seeds are unsigned 64-bit integers).
-MAX_SEED = 2**64 - 1
+MAX_SEED = schema.MAX_SEED
 #: Export kinds.
 EXPORTS = ("statistics-csv", "statistics-json", "board-svg", "solution", "config")
 #: Message types a client may send.
@@ -69,230 +73,320 @@ class ProtocolError(ValueError):
         self.field = field
 
 
-# ---------------------------------------------------------------- parameters
-@dataclass(frozen=True)
-class Param:
-    """One engine parameter as the form shows it and the protocol accepts it."""
-
-    name: str
-    kind: str  # "int" | "float" | "choice" | "bool" | "paths"
-    default: Any
-    label: str
-    help: str
-    minimum: float | None = None
-    maximum: float | None = None
-    choices: tuple[str, ...] = field(default_factory=tuple)
-    percent: bool = False  # shown as a percentage, carried as a fraction
-
-    def to_dict(self) -> dict[str, Any]:
-        """The specification as JSON for ``GET /api/defaults``."""
-        d: dict[str, Any] = {
-            "name": self.name,
-            "kind": self.kind,
-            "default": self.default,
-            "label": self.label,
-            "help": self.help,
-        }
-        if self.minimum is not None:
-            d["min"] = self.minimum
-        if self.maximum is not None:
-            d["max"] = self.maximum
-        if self.choices:
-            d["choices"] = list(self.choices)
-        if self.percent:
-            d["percent"] = True
-        return d
+# ---------------------------------------------------------------- parameters (from the core's table)
+#: Table parameters the workbench does not offer: the server chooses the threads.
+HIDDEN = ("threads",)
+#: The workbench's own caps, tighter than the core's (one tab must not hold the whole machine).
+CAPS: dict[str, int] = {"population": MAX_POPULATION, "tournament": MAX_POPULATION}
 
 
-def params() -> list[Param]:
-    """The engine parameters in form order, with the original program's defaults."""
-    return [
-        Param(
-            "preset",
-            "choice",
-            "seed",
-            "Preset",
-            "seed: the 2012 report's algorithm (original defaults); fast: exact construction + refinement",
-            choices=tuple(treeik.PRESETS),
-        ),
-        Param("population", "int", 500, "Population size", "individuals per generation", 2, MAX_POPULATION),
-        Param(
-            "infeasible_share",
-            "float",
-            0.1,
-            "Infeasible share",
-            "share of the population kept for infeasible individuals",
-            0.0,
-            1.0,
-            percent=True,
-        ),
-        Param(
-            "mutation",
-            "choice",
-            "one-depth",
-            "Mutation",
-            "mutation operator",
-            choices=tuple(treeik.MUTATIONS),
-        ),
-        Param(
-            "mutation_chance",
-            "float",
-            0.5,
-            "Mutation chance",
-            "probability that a child is mutated",
-            0.0,
-            1.0,
-            percent=True,
-        ),
-        Param(
-            "mutation_angle",
-            "float",
-            36.0,
-            "Mutation angle",
-            "largest joint angle change, degrees",
-            0.0,
-            360.0,
-        ),
-        Param(
-            "generations_per_level",
-            "int",
-            100,
-            "Generations per level",
-            "generations spent on each depth of the tree (one-depth mutation)",
-            1,
-            1_000_000,
-        ),
-        Param(
-            "crossover",
-            "choice",
-            "random-child",
-            "Crossover",
-            "crossover operator",
-            choices=tuple(treeik.CROSSOVERS),
-        ),
-        Param(
-            "crossover_paths",
-            "paths",
-            None,
-            "Crossover paths",
-            "edges where crossover may cut, comma separated (empty: every edge)",
-        ),
-        Param(
-            "tournament",
-            "int",
-            20,
-            "Tournament size",
-            "individuals per selection tournament",
-            1,
-            MAX_POPULATION,
-        ),
-        Param(
-            "direct_inheritance",
-            "float",
-            0.4,
-            "Direct inheritance",
-            "share of the next generation copied from the best individuals",
-            0.0,
-            1.0,
-            percent=True,
-        ),
-        Param(
-            "objective",
-            "choice",
-            "linear",
-            "Evaluation",
-            "sum of leaf distances (linear) or of their squares",
-            choices=tuple(treeik.OBJECTIVES),
-        ),
-        Param("selection", "choice", "seed", "Selection", "selection scheme", choices=tuple(treeik.SELECTIONS)),
-        Param("walls", "bool", True, "Walls", "the board's borders count as obstacles"),
-    ]
+def parameters() -> list[schema.Parameter]:
+    """The table's parameters the workbench offers, with its caps applied."""
+    out = []
+    for p in schema.parameters():
+        if p.name in HIDDEN:
+            continue
+        cap = CAPS.get(p.name)
+        if cap is not None and (p.maximum is None or p.maximum > cap):
+            p = dataclasses.replace(p, maximum=cap)
+        out.append(p)
+    return out
+
+
+def _label(name: str) -> str:
+    return name.replace("_", " ").capitalize()
+
+
+def _percent(p: schema.Parameter) -> bool:
+    return p.type == "float" and p.minimum == 0 and p.maximum == 1
+
+
+def form() -> list[dict[str, Any]]:
+    """The form's fields for ``GET /api/defaults``: the preset, then the table's rows (type, bounds,
+    choices, a default per preset, help) with a label and whether to show a share as a percentage."""
+    names = [p["name"] for p in schema.presets()]
+    preset = {
+        "name": "preset",
+        "type": "choice",
+        "optional": False,
+        "minimum": None,
+        "maximum": None,
+        "exclusive_minimum": False,
+        "choices": names,
+        "defaults": {n: n for n in names},
+        "default": schema.DEFAULT_PRESET,
+        "help": "; ".join(f"{p['name']}: {p['help']}" for p in schema.presets()),
+        "label": "Preset",
+        "percent": False,
+    }
+    rows = [preset]
+    for p in parameters():
+        row = p.to_dict()
+        row.update(default=p.default(schema.DEFAULT_PRESET), label=_label(p.name), percent=_percent(p))
+        rows.append(row)
+    return rows
+
+
+def preset_values() -> dict[str, dict[str, Any]]:
+    """Each preset's value of every offered parameter (what the form shows when the preset is chosen)."""
+    offered = [p.name for p in parameters()]
+    return {
+        n: {k: v for k, v in schema.preset_defaults(n).items() if k in offered} for n in (p["name"] for p in schema.presets())
+    }
+
+
+def _preset(v: Any) -> str:
+    if not isinstance(v, str) or v not in schema.preset_choices():
+        raise ValueError(f"unknown preset {_show(v)}; choose one of: {', '.join(schema.preset_choices())}")
+    return v
+
+
+Preset = Annotated[str, PlainValidator(_preset)]
+
+
+@lru_cache(maxsize=1)
+def params_model() -> type[BaseModel]:
+    """The ``params`` object of ``load`` and ``configure``: the preset and the offered table parameters."""
+    return schema.build_model("WorkbenchParams", parameters(), preset=(Preset | None, None))
+
+
+def check_params(raw: Any) -> dict[str, Any]:
+    """Validate a ``params`` object: the table's names, types and bounds (with the workbench's caps),
+    then the core's own check (names, cross-field rules). Returns the given values, cleaned."""
+    try:
+        model = params_model().model_validate(raw)
+    except ValidationError as e:
+        raise ProtocolError(*_message(e, "params", params_model())) from None
+    given = {k: getattr(model, k) for k in model.model_fields_set}
+    preset = given.get("preset") or schema.DEFAULT_PRESET
+    try:
+        schema.core().check_config(schema.preset_name(preset), {k: v for k, v in given.items() if k != "preset"})
+    except schema.ConfigError as e:
+        field = getattr(e, "field", None) or "params"
+        raise ProtocolError(f"params.{e}", f"params.{field}" if field != "params" else field) from None
+    return given
 
 
 #: Workbench settings that are not engine parameters.
 VIEW_DEFAULTS: dict[str, Any] = {"visible": 50, "generations": 100, "generations_per_frame": 1}
 
-_PATH_RE = re.compile(r"^[LR]{1,64}$")
 
-
-# ---------------------------------------------------------------- value checks
-def _is_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-def int_in(v: Any, name: str, lo: int, hi: int) -> int:
-    """``v`` as an integer in ``[lo, hi]``, else ProtocolError naming ``name``."""
-    if isinstance(v, float) and math.isfinite(v) and v.is_integer():
-        v = int(v)
-    if not _is_int(v):
-        raise ProtocolError(f"{name} must be an integer, got {_show(v)}", name)
-    if not lo <= v <= hi:
-        raise ProtocolError(f"{name} must be between {lo} and {hi}, got {v}", name)
-    return int(v)
-
-
-def float_in(v: Any, name: str, lo: float, hi: float) -> float:
-    """``v`` as a finite number in ``[lo, hi]``, else ProtocolError naming ``name``."""
-    if not (_is_int(v) or isinstance(v, float)) or not math.isfinite(v):
-        raise ProtocolError(f"{name} must be a finite number, got {_show(v)}", name)
-    if not lo <= v <= hi:
-        raise ProtocolError(f"{name} must be between {lo:g} and {hi:g}, got {v:g}", name)
-    return float(v)
-
-
+# ---------------------------------------------------------------- messages
 def _show(v: Any) -> str:
     s = json.dumps(v) if isinstance(v, (str, int, float, bool, type(None))) else type(v).__name__
     return s if len(s) <= 40 else s[:37] + "..."
 
 
-def check_params(raw: Any) -> dict[str, Any]:
-    """Validate a ``params`` object: known names, types and bounds. Returns engine keyword arguments."""
-    if not isinstance(raw, dict):
-        raise ProtocolError("params must be an object of parameter values", "params")
-    specs = {p.name: p for p in params()}
-    out: dict[str, Any] = {}
-    for key, v in raw.items():
-        p = specs.get(key)
-        if p is None:
-            raise ProtocolError(f"unknown parameter {key!r}; known: {', '.join(specs)}", f"params.{key}")
-        name = f"params.{key}"
-        if p.kind == "int":
-            out[key] = int_in(v, name, int(p.minimum or 0), int(p.maximum or 0))
-        elif p.kind == "float":
-            out[key] = float_in(v, name, float(p.minimum or 0.0), float(p.maximum or 0.0))
-        elif p.kind == "choice":
-            if v not in p.choices:
-                raise ProtocolError(f"{name} must be one of {', '.join(p.choices)}, got {_show(v)}", name)
-            out[key] = v
-        elif p.kind == "bool":
-            if not isinstance(v, bool):
-                raise ProtocolError(f"{name} must be true or false, got {_show(v)}", name)
-            out[key] = v
-        elif p.kind == "paths":
-            if v is None or v == []:
-                out[key] = None
-                continue
-            if not isinstance(v, list) or len(v) > MAX_EDGES:
-                raise ProtocolError(f"{name} must be null or a list of at most {MAX_EDGES} edge paths", name)
-            for i, s in enumerate(v):
-                if not isinstance(s, str) or not _PATH_RE.match(s):
-                    raise ProtocolError(f"{name}[{i}] must be an edge path of L and R, got {_show(s)}", name)
-            out[key] = list(v)
-    return out
-
-
-def check_seed(v: Any) -> int | None:
-    """A seed: ``null`` (random), or an integer in ``[0, 2**64 - 1]`` given as a JSON number or as a
-    decimal string (JavaScript numbers cannot carry every 64-bit integer exactly)."""
+def _seed(v: Any) -> int | None:
+    """A seed: null (random), or an integer in [0, 2**64 - 1] given as a JSON number or as a decimal
+    string (JavaScript numbers cannot carry every 64-bit integer exactly)."""
     if v is None:
         return None
     if isinstance(v, str):
         if not re.fullmatch(r"[0-9]{1,20}", v):
-            raise ProtocolError(f"seed must be a whole number from 0 to {MAX_SEED}, got {_show(v)}", "seed")
+            raise ValueError(f"must be a whole number from 0 to {MAX_SEED}, got {_show(v)}")
         v = int(v)
-    elif isinstance(v, float):
-        raise ProtocolError("seed must be an integer (or a decimal string), not a fraction", "seed")
-    return int_in(v, "seed", 0, MAX_SEED)
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ValueError(f"must be an integer (or a decimal string), got {_show(v)}")
+    if not 0 <= v <= MAX_SEED:
+        raise ValueError(f"must be between 0 and {MAX_SEED}, got {_show(v)}")
+    return v
+
+
+def _ident(v: Any) -> int | str | None:
+    if v is None or (isinstance(v, (int, str)) and not isinstance(v, bool) and len(str(v)) <= 64):
+        return v
+    raise ValueError("must be a short string or integer")
+
+
+def _text(v: Any) -> str:
+    if not isinstance(v, str):
+        raise ValueError("must be the uploaded file's content")
+    if len(v.encode("utf-8", "surrogatepass")) > MAX_UPLOAD_BYTES:
+        raise ValueError(f"the uploaded file is over the {MAX_UPLOAD_BYTES} byte limit")
+    return v
+
+
+def _params(v: Any) -> dict[str, Any]:
+    return check_params(v)
+
+
+Seed = Annotated[Any, PlainValidator(_seed)]
+Count = Annotated[int, Field(strict=True, ge=0)]
+
+
+class _Message(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+class Bundled(_Message):
+    """A bundled scenario, by name."""
+
+    source: Literal["bundled"]
+    name: Annotated[str, Field(max_length=MAX_NAME_CHARS)]
+
+
+class Cli(_Message):
+    """The scenario file given on the command line."""
+
+    source: Literal["cli"]
+
+
+class Upload(_Message):
+    """An uploaded file's text; ``name`` is only a label."""
+
+    source: Literal["upload"]
+    name: Any = None
+    text: Annotated[Any, PlainValidator(_text)]
+
+
+class Load(_Message):
+    """Load a scenario and start a run on it (``params``, ``seed`` and ``visible`` as in ``configure``)."""
+
+    type: Literal["load"]
+    scenario: Annotated[Bundled | Cli | Upload, Field(discriminator="source")]
+    params: Annotated[Any, PlainValidator(_params)] = None
+    seed: Seed = None
+    visible: Annotated[int, Field(strict=True, ge=1, le=MAX_VISIBLE)] | None = None
+
+
+class Configure(_Message):
+    """Start a new run on the loaded scenario with these parameters (absent ones: unchanged)."""
+
+    type: Literal["configure"]
+    params: Annotated[Any, PlainValidator(_params)] = None
+    seed: Seed = None
+    visible: Annotated[int, Field(strict=True, ge=1, le=MAX_VISIBLE)] | None = None
+
+
+class Evolve(_Message):
+    """Evolve this many generations, streaming frames."""
+
+    type: Literal["evolve"]
+    generations: Annotated[int, Field(strict=True, ge=1, le=MAX_GENERATIONS)]
+
+
+class Step(_Message):
+    """Evolve one generation."""
+
+    type: Literal["step"]
+
+
+class Pause(_Message):
+    """Pause a streaming evolution."""
+
+    type: Literal["pause"]
+
+
+class Resume(_Message):
+    """Resume a paused evolution."""
+
+    type: Literal["resume"]
+
+
+class Stop(_Message):
+    """Stop a streaming evolution (at the next generation)."""
+
+    type: Literal["stop"]
+
+
+class Speed(_Message):
+    """Generations per frame."""
+
+    type: Literal["speed"]
+    generations_per_frame: Annotated[int, Field(strict=True, ge=1, le=MAX_GENERATIONS_PER_FRAME)]
+
+
+class Replay(_Message):
+    """Send the kept individuals of an earlier generation."""
+
+    type: Literal["replay"]
+    generation: Count
+
+
+class Export(_Message):
+    """Send a file: statistics, the board, the solution or the configuration."""
+
+    type: Literal["export"]
+    what: Literal[EXPORTS]  # type: ignore[valid-type]
+    generation: Count | None = None
+
+
+class Ping(_Message):
+    """Answered by a pong carrying the same id."""
+
+    type: Literal["ping"]
+    id: Annotated[Any, PlainValidator(_ident)] = None
+
+
+MESSAGES: dict[str, type[_Message]] = {
+    "load": Load,
+    "configure": Configure,
+    "evolve": Evolve,
+    "step": Step,
+    "pause": Pause,
+    "resume": Resume,
+    "stop": Stop,
+    "speed": Speed,
+    "replay": Replay,
+    "export": Export,
+    "ping": Ping,
+}
+assert tuple(MESSAGES) == CLIENT_TYPES
+
+
+def _message(e: ValidationError, prefix: str = "", model: type[BaseModel] | None = None) -> tuple[str, str]:
+    """(message, field) of a pydantic error, the field path first in the message."""
+    field, text = schema.located(e, prefix, model)
+    return (f"{field}: {text}" if field else text), (re.sub(r"(\[\d+\])+$", "", field) or None)  # type: ignore[return-value]
+
+
+def decode(text: str) -> _Message:
+    """Decode and validate one client message: a JSON object whose ``type`` names a known message."""
+    if len(text) > MAX_MESSAGE_CHARS:
+        raise ProtocolError(f"message is over the {MAX_MESSAGE_CHARS} character limit")
+    try:
+        msg = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ProtocolError(f"malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    except RecursionError:
+        raise ProtocolError("malformed JSON: nested too deeply") from None
+    except ValueError as e:  # an integer of more digits than Python converts
+        raise ProtocolError(f"malformed JSON: {str(e)[:100]}") from None
+    if not isinstance(msg, dict):
+        raise ProtocolError('a message must be a JSON object with a "type" field')
+    kind = msg.get("type")
+    if not isinstance(kind, str):
+        raise ProtocolError('a message needs a "type" field (a string)', "type")
+    model = MESSAGES.get(kind)
+    if model is None:
+        raise ProtocolError(f"unknown message type {_show(kind)}; known: {', '.join(CLIENT_TYPES)}", "type")
+    try:
+        return model.model_validate(msg)
+    except ProtocolError:
+        raise
+    except ValidationError as e:
+        inner = _inner_protocol_error(e)
+        if inner is not None:
+            raise inner from None
+        message, field = _message(e, "", model)
+        raise ProtocolError(message, field) from None
+
+
+def _inner_protocol_error(e: ValidationError) -> ProtocolError | None:
+    """A ProtocolError raised by a nested check (``params``) comes back wrapped; unwrap it."""
+    for err in e.errors(include_url=False):
+        cause = (err.get("ctx") or {}).get("error")
+        if isinstance(cause, ProtocolError):
+            return cause
+    return None
+
+
+def int_in(v: int, name: str, lo: int, hi: int) -> int:
+    """``v`` (an already validated integer) within ``[lo, hi]``, else ProtocolError naming ``name``."""
+    if not lo <= v <= hi:
+        raise ProtocolError(f"{name} must be between {lo} and {hi}, got {v}", name)
+    return v
 
 
 @dataclass
@@ -304,31 +398,19 @@ class ScenarioRef:
     text: str | None = None
 
 
-def check_scenario_ref(raw: Any, bundled: list[str], cli_name: str | None) -> ScenarioRef:
-    """Validate the ``scenario`` field of a ``load`` message."""
-    if not isinstance(raw, dict):
-        raise ProtocolError('scenario must be an object such as {"source": "bundled", "name": "report-example"}', "scenario")
-    source = raw.get("source")
-    if source == "bundled":
-        name = raw.get("name")
-        if name not in bundled:
+def scenario_ref(raw: Bundled | Cli | Upload, bundled: list[str], cli_name: str | None) -> ScenarioRef:
+    """The scenario a validated ``scenario`` field names (a bundled name must exist; ``cli`` needs a file)."""
+    if isinstance(raw, Bundled):
+        if raw.name not in bundled:
             raise ProtocolError(
-                f"no bundled scenario named {_show(name)}; choose one of: {', '.join(bundled)}",
-                "scenario.name",
+                f"no bundled scenario named {_show(raw.name)}; choose one of: {', '.join(bundled)}", "scenario.name"
             )
-        return ScenarioRef("bundled", str(name))
-    if source == "cli":
+        return ScenarioRef("bundled", raw.name)
+    if isinstance(raw, Cli):
         if cli_name is None:
             raise ProtocolError("the server was started without a scenario file", "scenario.source")
         return ScenarioRef("cli", cli_name)
-    if source == "upload":
-        text = raw.get("text")
-        if not isinstance(text, str):
-            raise ProtocolError("scenario.text must be the uploaded file's content", "scenario.text")
-        if len(text.encode("utf-8", "surrogatepass")) > MAX_UPLOAD_BYTES:
-            raise ProtocolError(f"the uploaded file is over the {MAX_UPLOAD_BYTES} byte limit", "scenario.text")
-        return ScenarioRef("upload", upload_label(raw.get("name")), text)
-    raise ProtocolError(f"scenario.source must be bundled, cli or upload, got {_show(source)}", "scenario.source")
+    return ScenarioRef("upload", upload_label(raw.name), raw.text)
 
 
 def upload_label(raw: Any) -> str:
@@ -338,30 +420,3 @@ def upload_label(raw: Any) -> str:
     base = re.split(r"[\\/]", raw)[-1]
     base = "".join(ch for ch in base if ch.isprintable())[:MAX_NAME_CHARS].strip()
     return base or "upload.txt"
-
-
-def decode(text: str) -> dict[str, Any]:
-    """Decode one client message: JSON object with a known ``type``."""
-    if len(text) > MAX_MESSAGE_CHARS:
-        raise ProtocolError(f"message is over the {MAX_MESSAGE_CHARS} character limit")
-    try:
-        msg = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ProtocolError(f"malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
-    except RecursionError:
-        raise ProtocolError("malformed JSON: nested too deeply") from None
-    if not isinstance(msg, dict):
-        raise ProtocolError('a message must be a JSON object with a "type" field')
-    kind = msg.get("type")
-    if not isinstance(kind, str):
-        raise ProtocolError('a message needs a "type" field (a string)', "type")
-    if kind not in CLIENT_TYPES:
-        raise ProtocolError(f"unknown message type {_show(kind)}; known: {', '.join(CLIENT_TYPES)}", "type")
-    return msg
-
-
-def require(msg: dict[str, Any], key: str) -> Any:
-    """The field ``key`` of ``msg``, or ProtocolError when it is missing."""
-    if key not in msg:
-        raise ProtocolError(f"{msg['type']} needs the field {key!r}", key)
-    return msg[key]

@@ -512,14 +512,8 @@ async function main() {
     }
     updateControls();
   });
+  // The page opens on the default preset (fast); choosing another shows its values.
   form.set(Object.fromEntries(defaults.params.map((p) => [p.name, p.default])));
-  // The page opens on the fast preset (treeik's default); choosing "seed" shows the
-  // original program's defaults.
-  if (defaults.presets && defaults.presets.fast) {
-    const fast = { ...defaults.presets.fast };
-    delete fast.preset;
-    form.set({ preset: "fast", ...fast });
-  }
   $("visible").value = String(defaults.view.visible);
   $("visible").max = String(defaults.limits.max_visible);
   $("generations").value = String(defaults.view.generations);

@@ -1,0 +1,425 @@
+"""One browser tab's run: the state machine behind its WebSocket (idle, running, paused),
+the handlers of its messages, and the frames it streams. Engine work goes to the
+worker threads (``treeik.gui.worker``) and always through the one driver; a cancel
+token stops a run's work when the tab asks to stop or goes away."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import time
+from collections.abc import Awaitable, Callable
+from typing import TYPE_CHECKING, Any
+
+from starlette.websockets import WebSocket, WebSocketDisconnect, WebSocketState
+
+import treeik
+from treeik import schema
+from treeik._core import Scenario, ScenarioError, TreeikError
+from treeik.gui import exports, worker
+from treeik.gui import protocol as P
+from treeik.gui.protocol import ProtocolError
+
+if TYPE_CHECKING:
+    from treeik.gui.app import Workbench
+
+log = logging.getLogger("treeik.gui")
+#: Shortest time between two frames of a streaming run (at most ~30 frames a second).
+FRAME_INTERVAL = 1.0 / 30.0
+
+
+def limits() -> dict[str, Any]:
+    """The protocol's bounds, as the page and docs/gui.md show them."""
+    return {
+        "max_message_chars": P.MAX_MESSAGE_CHARS,
+        "max_upload_bytes": P.MAX_UPLOAD_BYTES,
+        "max_population": P.MAX_POPULATION,
+        "max_genes": P.MAX_GENES,
+        "max_edges": P.MAX_EDGES,
+        "max_visible": P.MAX_VISIBLE,
+        "max_frame_segments": P.MAX_FRAME_SEGMENTS,
+        "max_generations": P.MAX_GENERATIONS,
+        "max_generations_per_frame": P.MAX_GENERATIONS_PER_FRAME,
+        "max_replay_generations": P.MAX_REPLAY_GENERATIONS,
+        "max_replay_floats": P.MAX_REPLAY_FLOATS,
+    }
+
+
+def scenario_summary(sc: Scenario, ref: P.ScenarioRef) -> dict[str, Any]:
+    """What the page needs to draw a scenario."""
+    return {
+        "label": ref.name,
+        "source": ref.source,
+        "width": sc.width,
+        "height": sc.height,
+        "start": list(sc.start),
+        "targets": [list(t) for t in sc.targets],
+        "obstacles": [list(o) for o in sc.obstacles],
+        "paths": list(sc.paths),
+        "leaves": list(sc.leaves),
+        "dof": sc.dof,
+        "depth": sc.depth,
+    }
+
+
+def engine_config(engine: Any) -> dict[str, Any]:
+    """The engine's parameters that the protocol's ``params`` accepts (the preset included)."""
+    names = {p["name"] for p in P.form()}
+    return {k: v for k, v in engine.config.items() if k in names}
+
+
+class Run:
+    """One browser tab's run: its scenario, engine, replay memory and streaming state."""
+
+    def __init__(self, ws: WebSocket, bench: Workbench) -> None:
+        self.ws = ws
+        self.bench = bench
+        self.loop = asyncio.get_running_loop()
+        self.engine_lock = asyncio.Lock()  # one engine call at a time
+        self.send_lock = asyncio.Lock()
+        self.cancel = schema.core().CancelToken()
+        self.scenario: Scenario | None = None
+        self.ref: P.ScenarioRef | None = None
+        self.engine: Any = None
+        self.params: dict[str, Any] = {}
+        self.visible: int = P.VIEW_DEFAULTS["visible"]
+        self.generations_per_frame: int = P.VIEW_DEFAULTS["generations_per_frame"]
+        self.replay = worker.Replay()
+        self.state = "idle"  # idle | running | paused
+        self.remaining = 0
+        self.task: asyncio.Task[None] | None = None
+        # the engine's fixed and latest figures, read under the engine lock and cached here, so that
+        # no message handler touches the engine while a worker thread steps it
+        self.config: dict[str, Any] = {}
+        self.seed = 0
+        self.generation = 0
+        self.end_reason: str | None = None
+        self.resume_event = asyncio.Event()
+        self.last_activity = time.monotonic()
+        self.handlers: dict[str, Callable[[Any], Awaitable[None]]] = {
+            "load": self.on_load,
+            "configure": self.on_configure,
+            "evolve": self.on_evolve,
+            "step": self.on_step,
+            "pause": self.on_pause,
+            "resume": self.on_resume,
+            "stop": self.on_stop,
+            "speed": self.on_speed,
+            "replay": self.on_replay,
+            "export": self.on_export,
+            "ping": self.on_ping,
+        }
+
+    # ------------------------------------------------------------ transport
+    async def send(self, msg: dict[str, Any]) -> None:
+        """Send one JSON message (never NaN: ``allow_nan=False``)."""
+        text = json.dumps(msg, allow_nan=False, separators=(",", ":"))
+        async with self.send_lock:
+            if self.ws.client_state == WebSocketState.CONNECTED:
+                await self.ws.send_text(text)
+
+    async def error(self, message: str, request: str | None = None, field: str | None = None, **extra: Any) -> None:
+        """Answer a bad message; the socket stays open."""
+        msg: dict[str, Any] = {"type": "error", "message": message}
+        if request is not None:
+            msg["request"] = request
+        if field is not None:
+            msg["field"] = field
+        msg.update(extra)
+        await self.send(msg)
+
+    async def serve(self) -> None:
+        """Receive and answer messages until the socket closes or the run is idle too long."""
+        await self.send({"type": "hello", "version": treeik.__version__, "limits": limits()})
+        while True:
+            timeout = self.bench.idle_timeout - (time.monotonic() - self.last_activity)
+            try:
+                message = await asyncio.wait_for(self.ws.receive(), timeout=max(timeout, 0.01))
+            except asyncio.TimeoutError:
+                if time.monotonic() - self.last_activity >= self.bench.idle_timeout:
+                    await self.send({"type": "closed", "reason": "idle"})
+                    await self.ws.close(code=1001, reason="idle timeout")
+                    return
+                continue
+            if message["type"] == "websocket.disconnect":
+                return
+            self.last_activity = time.monotonic()
+            text = message.get("text")
+            if text is None:
+                await self.error("messages must be JSON text, not binary")
+                continue
+            await self.handle(text)
+
+    async def handle(self, text: str) -> None:
+        """Decode, validate and dispatch one message; every failure becomes an error answer."""
+        kind: str | None = None
+        try:
+            msg = P.decode(text)
+            kind = msg.type  # type: ignore[attr-defined]
+            await self.handlers[kind](msg)
+        except ProtocolError as e:
+            await self.error(str(e), kind, e.field)
+        except ScenarioError as e:
+            await self.error(str(e), kind, "scenario", line=e.line)
+        except TreeikError as e:
+            field = getattr(e, "field", None)
+            await self.error(str(e), kind, f"params.{field}" if field in schema.parameter_names() else field)
+        except (WebSocketDisconnect, asyncio.CancelledError):
+            raise
+        except Exception as e:  # a bug must not kill the socket: report it and carry on
+            log.exception("treeik gui: %s message failed", kind)
+            await self.error(f"internal error while handling {kind}: {type(e).__name__}: {e}", kind)
+
+    async def close(self) -> None:
+        """Free the run: stop its work (at the next generation, or the next slice inside one) and drop the engine."""
+        self.remaining = 0
+        self.cancel.cancel()
+        self.resume_event.set()
+        if self.task is not None:
+            self.task.cancel()
+            try:
+                await self.task
+            except (asyncio.CancelledError, Exception):
+                pass
+        self.engine = None
+        self.replay.clear()
+
+    # ------------------------------------------------------------ engine work (worker thread)
+    async def in_worker(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Run ``fn`` in the pool while holding the engine lock."""
+        async with self.engine_lock:
+            return await self.loop.run_in_executor(self.bench.executor, fn, *args)
+
+    async def advance(self, engine: Any, n: int) -> tuple[list[Any], worker.Snapshot]:
+        """``n`` generations through the driver, in a worker thread."""
+        return await self.in_worker(worker.advance, engine, n, self.visible, self.replay, self.cancel)
+
+    # ------------------------------------------------------------ messages out
+    def state_msg(self, reason: str | None = None) -> dict[str, Any]:
+        """The run's streaming state."""
+        msg: dict[str, Any] = {
+            "type": "state",
+            "state": self.state,
+            "remaining": self.remaining,
+            "generations_per_frame": self.generations_per_frame,
+        }
+        if self.engine is not None:
+            msg["generation"] = self.generation
+        if reason is not None:
+            msg["reason"] = reason
+        return msg
+
+    async def send_frame(self, stats: list[Any], snap: worker.Snapshot) -> None:
+        """Stream the statistics since the last frame and the top individuals."""
+        self.generation = snap.generation
+        await self.send(
+            {
+                "type": "frame",
+                "generation": snap.generation,
+                "evaluations": snap.evaluations,
+                "stats": [worker.stats_dict(s) for s in stats],
+                "individuals": snap.individuals(),
+                "kept": self.replay.kept(),
+                "state": self.state,
+                "remaining": self.remaining,
+            }
+        )
+
+    # ------------------------------------------------------------ handlers
+    def _check_sizes(self, sc: Scenario, params: dict[str, Any], visible: int) -> None:
+        if sc.dof > P.MAX_EDGES:
+            raise ProtocolError(f"the scenario has {sc.dof} edges; the workbench runs at most {P.MAX_EDGES}", "scenario")
+        preset = params.get("preset") or schema.DEFAULT_PRESET
+        population = int(params.get("population") or schema.parameter("population").default(preset))
+        if population * sc.dof > P.MAX_GENES:
+            raise ProtocolError(
+                f"population {population} x {sc.dof} edges is over the {P.MAX_GENES} gene limit; choose a smaller population",
+                "params.population",
+            )
+        if visible * sc.dof > P.MAX_FRAME_SEGMENTS:
+            raise ProtocolError(
+                f"visible individuals {visible} x {sc.dof} edges is over the "
+                f"{P.MAX_FRAME_SEGMENTS} segment limit; show fewer individuals",
+                "visible",
+            )
+
+    def _read_config(self, msg: P.Load | P.Configure) -> tuple[dict[str, Any], int | None, int]:
+        params = msg.params if "params" in msg.model_fields_set else dict(self.params)
+        visible = msg.visible if msg.visible is not None else self.visible
+        return params, msg.seed, visible
+
+    async def _start(
+        self, scenario: Scenario, ref: P.ScenarioRef, params: dict[str, Any], seed: int | None, visible: int
+    ) -> None:
+        self._check_sizes(scenario, params, visible)
+        await self.halt()
+        engine = await self.in_worker(worker.build, scenario, params, seed)
+        per_gen = max(1, min(visible, int(engine.config["population"])) * scenario.dof * 4)
+        keep = max(1, min(P.MAX_REPLAY_GENERATIONS, P.MAX_REPLAY_FLOATS // per_gen))
+        self.scenario, self.ref, self.engine, self.params, self.visible = scenario, ref, engine, params, visible
+        self.replay = worker.Replay(keep)
+        snap = await self.in_worker(worker.snapshot, engine, visible)
+        self.replay.add(snap)
+        history = await self.in_worker(lambda: list(engine.history))
+        self.config, self.seed = engine_config(engine), int(engine.seed)  # fixed for the run: read once
+        self.state, self.remaining = "idle", 0
+        await self.send(
+            {
+                "type": "loaded",
+                "scenario": scenario_summary(scenario, ref),
+                "config": self.config,
+                "seed": str(self.seed),
+                "visible": visible,
+                "replay_generations": keep,
+            }
+        )
+        await self.send_frame(history, snap)
+
+    async def on_load(self, msg: P.Load) -> None:
+        ref = P.scenario_ref(msg.scenario, self.bench.bundled(), self.bench.cli_name)
+        params, seed, visible = self._read_config(msg)
+        scenario = await self.loop.run_in_executor(self.bench.executor, self.bench.load, ref)
+        await self._start(scenario, ref, params, seed, visible)
+
+    async def on_configure(self, msg: P.Configure) -> None:
+        if self.scenario is None or self.ref is None:
+            raise ProtocolError("load a scenario first")
+        params, seed, visible = self._read_config(msg)
+        await self._start(self.scenario, self.ref, params, seed, visible)
+
+    def _need_engine(self) -> Any:
+        if self.engine is None:
+            raise ProtocolError("load a scenario first")
+        return self.engine
+
+    async def on_evolve(self, msg: P.Evolve) -> None:
+        self._need_engine()
+        if self.state != "idle":
+            raise ProtocolError(f"the run is already evolving ({self.remaining} generations left); stop it first")
+        self.state, self.remaining = "running", msg.generations
+        self.cancel.reset()
+        self.resume_event.set()
+        await self.send(self.state_msg())
+        self.task = asyncio.create_task(self._evolve())
+
+    async def _evolve(self) -> None:
+        engine = self.engine
+        try:
+            while self.remaining > 0:
+                if self.state == "paused":
+                    await self.resume_event.wait()
+                    continue
+                started = time.monotonic()
+                n = min(self.generations_per_frame, self.remaining)
+                stats, snap = await self.advance(engine, n)
+                self.remaining = max(0, self.remaining - len(stats)) if self.remaining else 0
+                self.last_activity = time.monotonic()
+                await self.send_frame(stats, snap)
+                pause = FRAME_INTERVAL - (time.monotonic() - started)
+                if pause > 0 and self.remaining > 0:
+                    await asyncio.sleep(pause)
+            self.state = "idle"
+            await self.send(self.state_msg(self.end_reason or "finished"))
+        except TreeikError as e:
+            self.state, self.remaining = "idle", 0
+            await self.error(str(e), "evolve")
+            await self.send(self.state_msg("failed"))
+        except WebSocketDisconnect:
+            self.state, self.remaining = "idle", 0
+        except Exception as e:  # a bug must not end the run silently
+            log.exception("treeik gui: evolution failed")
+            self.state, self.remaining = "idle", 0
+            await self.error(f"internal error while evolving: {type(e).__name__}: {e}", "evolve")
+            await self.send(self.state_msg("failed"))
+
+    async def halt(self) -> bool:
+        """Stop a streaming evolution (the driver ends at the next generation); True when one was stopped."""
+        if self.task is None or self.task.done():
+            self.task = None
+            return False
+        self.remaining = 0
+        self.end_reason = "stopped"
+        self.cancel.cancel()
+        self.resume_event.set()
+        await self.task
+        self.task = None
+        self.end_reason = None
+        self.state = "idle"
+        self.cancel.reset()
+        return True
+
+    async def on_step(self, msg: P.Step) -> None:
+        engine = self._need_engine()
+        if self.state == "running":
+            raise ProtocolError("the run is evolving; pause it to step one generation")
+        self.cancel.reset()
+        stats, snap = await self.advance(engine, 1)
+        await self.send_frame(stats, snap)
+
+    async def on_pause(self, msg: P.Pause) -> None:
+        self._need_engine()
+        if self.state == "running":
+            self.state = "paused"
+            self.resume_event.clear()
+        await self.send(self.state_msg("paused" if self.state == "paused" else "not evolving"))
+
+    async def on_resume(self, msg: P.Resume) -> None:
+        self._need_engine()
+        if self.state == "paused":
+            self.state = "running"
+            self.resume_event.set()
+        await self.send(self.state_msg("resumed" if self.state == "running" else "not paused"))
+
+    async def on_stop(self, msg: P.Stop) -> None:
+        self._need_engine()
+        if not await self.halt():  # a stopped evolution reports its own end ("stopped")
+            await self.send(self.state_msg("not evolving"))
+
+    async def on_speed(self, msg: P.Speed) -> None:
+        self.generations_per_frame = msg.generations_per_frame
+        await self.send(self.state_msg("speed"))
+
+    async def on_replay(self, msg: P.Replay) -> None:
+        self._need_engine()
+        g = P.int_in(msg.generation, "generation", 0, self.generation)
+        snap = self._find(g)
+        await self.send({"type": "replay", "generation": g, "individuals": snap.individuals(), "kept": self.replay.kept()})
+
+    def _find(self, g: int) -> worker.Snapshot:
+        snap = self.replay.find(g)
+        if snap is None:
+            first, last = self.replay.kept()
+            raise ProtocolError(f"generation {g} is no longer kept for replay; kept: {first} to {last}", "generation")
+        return snap
+
+    async def on_export(self, msg: P.Export) -> None:
+        engine = self._need_engine()
+        assert self.ref is not None and self.scenario is not None
+        what = msg.what
+        if what == "statistics-csv":
+            history = await self.in_worker(lambda: list(engine.history))
+            filename, mime, text = exports.statistics_csv(self.ref, history)
+        elif what == "statistics-json":
+            history = await self.in_worker(lambda: list(engine.history))
+            filename, mime, text = exports.statistics_json(self.ref, self.config, history)
+        elif what == "board-svg":
+            if msg.generation is not None:
+                snap = self._find(P.int_in(msg.generation, "generation", 0, self.generation))
+            else:
+                snap = self.replay.last()
+            filename, mime, text = exports.board_svg(self.ref, self.scenario, snap, bool(self.config.get("walls", True)))
+        elif what == "solution":
+            doc = await self.in_worker(engine.solution, self.ref.name)
+            filename, mime, text = exports.solution(self.ref, doc)
+        else:
+            filename, mime, text = exports.config(self.ref, self.config_document())
+        await self.send({"type": "export", "what": what, "filename": filename, "mime": mime, "text": text})
+
+    def config_document(self) -> dict[str, Any]:
+        """The run's whole configuration, loadable again by the page (docs/gui.md)."""
+        assert self.ref is not None
+        return exports.config_document(self.ref, self.config, self.seed, self.visible, self.generations_per_frame)
+
+    async def on_ping(self, msg: P.Ping) -> None:
+        await self.send({"type": "pong", "id": msg.id})
