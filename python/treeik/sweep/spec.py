@@ -13,8 +13,11 @@ import sys
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from treeik import schema
 from treeik._core import Scenario, TreeikError
 
 if sys.version_info >= (3, 11):
@@ -35,71 +38,72 @@ class SpecError(TreeikError):
         self.key = key
 
 
-# Names the engine accepts (the same strings as treeik.PRESETS etc.); taken from the
-# engine module when it is there so that a new operator needs no change here.
-def _names(attr: str, fallback: Sequence[str]) -> list[str]:
-    import treeik
-
-    return list(getattr(treeik, attr, fallback))
-
-
 def presets() -> list[str]:
-    """Valid preset names."""
-    return _names("PRESETS", ["fast", "seed"])
+    """Valid preset names (and aliases)."""
+    return schema.preset_choices()
 
 
 def crossovers() -> list[str]:
     """Valid crossover operator names."""
-    return _names("CROSSOVERS", ["random-child", "best-child"])
+    return list(schema.parameter("crossover").choices)
 
 
 def mutations() -> list[str]:
     """Valid mutation operator names."""
-    return _names("MUTATIONS", ["uniform", "one-depth", "random-subtree"])
+    return list(schema.parameter("mutation").choices)
 
 
-def _selections() -> list[str]:
-    return _names("SELECTIONS", ["seed", "idea-ranked"])
-
-
-def _objectives() -> list[str]:
-    return _names("OBJECTIVES", ["linear", "squared"])
-
-
-#: Engine keyword parameters a grid may vary, with the kind of value each takes.
-PARAMETERS: dict[str, str] = {
-    "population": "int",
-    "infeasible_share": "float",
-    "mutation": "mutation",
-    "mutation_chance": "float",
-    "mutation_angle": "float",
-    "generations_per_level": "int",
-    "crossover": "crossover",
-    "crossover_paths": "paths",
-    "tournament": "int",
-    "direct_inheritance": "float",
-    "objective": "objective",
-    "selection": "selection",
-    "walls": "bool",
-    "threads": "int",
-}
-
-_TOP_KEYS = {
-    "name",
-    "description",
-    "scenarios",
-    "presets",
-    "crossovers",
-    "mutations",
-    "seeds",
-    "params",
-    "stop",
-    "group",
-}
-_GROUP_KEYS = {"name", "scenarios", "presets", "crossovers", "mutations", "seeds", "params"}
-_STOP_KEYS = {"max_generations", "time_limit", "target_distance"}
-_GENERATE_KEYS = {"generate"}
+#: Most runs one spec may expand to (scenarios x presets x parameter combinations x seeds, per group),
+#: counted before anything is expanded (docs/reliability.md).
+MAX_RUNS = 100_000
+#: Deepest nesting of arrays and inline tables in a spec file.
+MAX_NESTING = 16
 DEFAULT_TARGET_DISTANCE = 1e-6
+_GENERATE_KEYS = {"generate"}
+_GROUP_KEYS = {"name", "scenarios", "presets", "crossovers", "mutations", "seeds", "params"}
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The shape of a spec, declared (pydantic, extra="forbid"); values that depend on the engine are
+# checked against the core's parameter table below.
+class _Table(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+class StopModel(_Table):
+    """The ``[stop]`` table."""
+
+    max_generations: Annotated[int, Field(ge=0)] | None = None
+    time_limit: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+    target_distance: Annotated[float, Field(ge=0, allow_inf_nan=False)] = DEFAULT_TARGET_DISTANCE
+
+
+class SeedRange(_Table):
+    """``seeds = {start = 1, stop = 11, step = 1}`` (stop exclusive)."""
+
+    start: Annotated[int, Field(ge=0, le=schema.MAX_SEED)] = 0
+    stop: Annotated[int, Field(ge=0, le=schema.MAX_SEED + 1)]
+    step: Annotated[int, Field(ge=1)] = 1
+
+
+class GroupModel(_Table):
+    """A ``[[group]]`` table (and the top level, which is the default group)."""
+
+    name: str | None = None
+    scenarios: Any = None
+    presets: Any = None
+    crossovers: Any = None
+    mutations: Any = None
+    seeds: Any = None
+    params: dict[str, Any] | None = None
+
+
+class SpecModel(GroupModel):
+    """The whole file."""
+
+    description: str = ""
+    stop: StopModel | None = None
+    group: list[GroupModel] = []
 
 
 @dataclass(frozen=True)
@@ -249,6 +253,24 @@ class _Checker:
             if k not in allowed:
                 raise self.fail([*path, k], f"unknown key {k!r}; valid keys here: {', '.join(allowed)}")
 
+    def from_pydantic(self, e: ValidationError, prefix: Sequence[str | int] = ()) -> SpecError:
+        """The first error of a pydantic validation, at the key (and line) it names."""
+        err = e.errors(include_url=False)[0]
+        loc = [*prefix, *err["loc"]]
+        if err["type"] == "extra_forbidden":
+            parent = loc[:-1]
+            valid = _fields_at(parent)
+            return self.fail(loc, f"unknown key {loc[-1]!r}; valid keys here: {', '.join(valid)}")
+        what = err["msg"].removeprefix("Value error, ")
+        return self.fail(loc, f"{what[0].lower()}{what[1:]}, not {_short(err.get('input'))}")
+
+
+def _fields_at(path: Sequence[str | int]) -> list[str]:
+    """Keys allowed in the table at ``path`` of a spec."""
+    last = [p for p in path if isinstance(p, str)][-1:] or [""]
+    model: type[BaseModel] = {"stop": StopModel, "seeds": SeedRange, "group": GroupModel}.get(last[0], SpecModel)
+    return sorted(model.model_fields)
+
 
 def _dotted(path: Sequence[str | int]) -> str:
     out = ""
@@ -280,6 +302,7 @@ def parse_spec(text: str, *, path: str | Path = "<string>") -> Spec:
     """Parse and check the TOML ``text`` of a sweep spec (scenario files resolve against ``path``)."""
     p = Path(path)
     file = str(path)
+    _check_nesting(text, file)
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -288,56 +311,52 @@ def parse_spec(text: str, *, path: str | Path = "<string>") -> Spec:
         line = int(m.group(1)) if m else None
         what = re.sub(r" *\(at .*\)$", "", msg)
         raise SpecError(f"not valid TOML: {what}", file=file, line=line) from None
+    except RecursionError:  # _check_nesting should have caught it
+        raise SpecError(f"nested more than {MAX_NESTING} levels deep", file=file) from None
     ck = _Checker(file, text)
-    ck.keys(doc, _TOP_KEYS, [])
-    name = doc.get("name", p.stem)
-    description = doc.get("description", "")
-    for key, val in (("name", name), ("description", description)):
-        if not isinstance(val, str):
-            raise ck.fail([key], "must be a string")
-
-    stop = _stop(ck, doc.get("stop"))
-    base = {k: doc[k] for k in _GROUP_KEYS - {"name"} if k in doc}
-    groups_raw = doc.get("group", [])
-    if not isinstance(groups_raw, list) or not all(isinstance(g, dict) for g in groups_raw):
-        raise ck.fail(["group"], "must be an array of tables: write [[group]] headers")
-    cache: dict[str, ScenarioEntry] = {}
-    runs: list[Run] = []
-    seen: set[str] = set()
-    groups = [(None, {})] if not groups_raw else list(enumerate(groups_raw))
+    try:
+        model = SpecModel.model_validate(doc)
+    except ValidationError as e:
+        raise ck.from_pydantic(e) from None
+    name = model.name if model.name is not None else p.stem
+    stop = _stop(ck, model.stop)
+    base = model.model_dump(include=_GROUP_KEYS - {"name"}, exclude_unset=True)
+    groups = [(None, GroupModel())] if not model.group else list(enumerate(model.group))
+    plans = []
     for gi, g in groups:
         gpath: list[str | int] = [] if gi is None else ["group", gi]
-        ck.keys(g, _GROUP_KEYS, gpath)
-        gname = g.get("name", "" if gi is None else f"group {gi + 1}")
-        if not isinstance(gname, str):
-            raise ck.fail([*gpath, "name"], "must be a string")
+        own = g.model_dump(exclude_unset=True)
+        gname = g.name if g.name is not None else ("" if gi is None else f"group {gi + 1}")
 
-        def pick(key: str, g: dict[str, Any] = g, gpath: list[str | int] = gpath) -> tuple[Any, list[str | int]]:
-            if key in g:
-                return g[key], [*gpath, key]
+        def pick(key: str, own: dict[str, Any] = own, gpath: list[str | int] = gpath) -> tuple[Any, list[str | int]]:
+            if key in own:
+                return own[key], [*gpath, key]
             return base.get(key), [key]
 
         scen_raw, scen_path = pick("scenarios")
         if scen_raw is None:
             raise ck.fail(
-                gpath + ["scenarios"] if gi is not None else ["scenarios"],
-                "missing: list the scenarios to run (bundled names, files or {generate = {...}})",
+                [*gpath, "scenarios"], "missing: list the scenarios to run (bundled names, files or {generate = {...}})"
             )
-        scenarios = _scenarios(ck, scen_raw, scen_path, p.parent, cache)
         preset_raw, preset_path = pick("presets")
-        preset_list = _names_list(ck, ["fast"] if preset_raw is None else preset_raw, preset_path, presets())
+        preset_list = _names_list(ck, [schema.DEFAULT_PRESET] if preset_raw is None else preset_raw, preset_path, presets())
         params = _params(ck, *pick("params"))
-        for key, names, pname in (
-            ("crossovers", crossovers(), "crossover"),
-            ("mutations", mutations(), "mutation"),
-        ):
+        for key, names, pname in (("crossovers", crossovers(), "crossover"), ("mutations", mutations(), "mutation")):
             raw, rpath = pick(key)
             if raw is None:
                 continue
             if pname in params:
                 raise ck.fail(rpath, f"given twice: as {key!r} and as params.{pname}; keep one")
             params[pname] = _names_list(ck, raw, rpath, names)
-        seeds = _seeds(ck, *pick("seeds"))
+        seeds_raw, seeds_path = pick("seeds")
+        seeds = _seeds(ck, seeds_raw, seeds_path)
+        plans.append((gname, gpath, scen_raw, scen_path, preset_list, params, seeds))
+    _check_count(ck, plans)
+    cache: dict[str, ScenarioEntry] = {}
+    runs: list[Run] = []
+    seen: set[str] = set()
+    for gname, _gpath, scen_raw, scen_path, preset_list, params, seeds in plans:
+        scenarios = _scenarios(ck, scen_raw, scen_path, p.parent, cache)
         keys = sorted(params)
         for scenario, preset, values, seed in itertools.product(
             scenarios, preset_list, itertools.product(*(params[k] for k in keys)), seeds
@@ -346,27 +365,68 @@ def parse_spec(text: str, *, path: str | Path = "<string>") -> Spec:
             if run.run_id not in seen:  # groups may overlap: each combination runs once
                 seen.add(run.run_id)
                 runs.append(run)
-    return Spec(path=p, text=text, name=name, description=description, runs=runs, stop=stop)
+    return Spec(path=p, text=text, name=name, description=model.description, runs=runs, stop=stop)
 
 
-def _stop(ck: _Checker, raw: Any) -> StopRule:
+def _check_count(ck: _Checker, plans: list[Any]) -> None:
+    """Refuse a spec that expands to more than ``MAX_RUNS`` runs, counting before expanding anything."""
+    total = 0
+    for _gname, gpath, scen_raw, _sp, preset_list, params, seeds in plans:
+        grid = 1
+        for values in params.values():
+            grid *= len(values)
+        total += len(_as_list(scen_raw)) * len(preset_list) * len(seeds) * grid
+        if total > MAX_RUNS:
+            where = [*gpath, "params" if grid > len(seeds) else "seeds"]
+            raise ck.fail(
+                where,
+                f"expands to {total if total < 10**15 else 'more than 10**15'} runs (scenarios x presets x parameter "
+                f"values x seeds), over the limit of {MAX_RUNS} per spec; split it into several specs",
+            )
+
+
+def _check_nesting(text: str, file: str) -> None:
+    """Refuse arrays or inline tables nested more than ``MAX_NESTING`` deep, at their line, before the
+    TOML parser (which recurses) sees them. Strings and comments are skipped."""
+    depth = 0
+    line = 1
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if c == "\n":
+            line += 1
+        elif c == "#":
+            j = text.find("\n", i)
+            i = n if j == -1 else j
+            continue
+        elif c in "\"'":
+            quote = text[i : i + 3] if text[i : i + 3] in ('"""', "'''") else c
+            j = i + len(quote)
+            while j < n and text[j : j + len(quote)] != quote:
+                if c == '"' and text[j] == "\\":
+                    j += 1
+                if j < n and text[j] == "\n":
+                    if len(quote) == 1:
+                        break
+                    line += 1
+                j += 1
+            i = j + len(quote)
+            continue
+        elif c in "[{":
+            depth += 1
+            if depth > MAX_NESTING:
+                raise SpecError(f"arrays or tables nested more than {MAX_NESTING} levels deep", file=file, line=line)
+        elif c in "]}":
+            depth = max(0, depth - 1)
+        i += 1
+
+
+def _stop(ck: _Checker, raw: StopModel | None) -> StopRule:
     if raw is None:
         raise ck.fail(["stop"], "missing: give a [stop] table with max_generations and/or time_limit")
-    if not isinstance(raw, dict):
-        raise ck.fail(["stop"], "must be a table: [stop] max_generations = ..., time_limit = ...")
-    ck.keys(raw, _STOP_KEYS, ["stop"])
-    gens = raw.get("max_generations")
-    if gens is not None and (isinstance(gens, bool) or not isinstance(gens, int) or gens < 0):
-        raise ck.fail(["stop", "max_generations"], f"must be a whole number >= 0, not {gens!r}")
-    limit = raw.get("time_limit")
-    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0):
-        raise ck.fail(["stop", "time_limit"], f"must be a number of seconds > 0, not {limit!r}")
-    target = raw.get("target_distance", DEFAULT_TARGET_DISTANCE)
-    if isinstance(target, bool) or not isinstance(target, (int, float)) or not target >= 0:
-        raise ck.fail(["stop", "target_distance"], f"must be a distance >= 0, not {target!r}")
-    if gens is None and limit is None:
+    if raw.max_generations is None and raw.time_limit is None:
         raise ck.fail(["stop"], "needs max_generations or time_limit (or both), else a run that never solves never ends")
-    return StopRule(gens, None if limit is None else float(limit), float(target))
+    return StopRule(raw.max_generations, raw.time_limit, raw.target_distance)
 
 
 def _names_list(ck: _Checker, raw: Any, path: list[str | int], valid: list[str]) -> list[str]:
@@ -379,79 +439,63 @@ def _names_list(ck: _Checker, raw: Any, path: list[str | int], valid: list[str])
     return list(dict.fromkeys(values))
 
 
-def _seeds(ck: _Checker, raw: Any, path: list[str | int]) -> list[int]:
+def _seeds(ck: _Checker, raw: Any, path: list[str | int]) -> Sequence[int]:
+    """The seeds: a list, one seed, or a range (kept as a range: counted, not expanded)."""
     if raw is None:
         raise ck.fail(path, "missing: give seeds = [1, 2, 3] or seeds = {start = 1, stop = 11}")
     if isinstance(raw, dict):
-        ck.keys(raw, {"start", "stop", "step"}, path)
-        if "stop" not in raw:
-            raise ck.fail([*path, "stop"], "missing: a range of seeds needs stop (exclusive)")
-        for k in ("start", "stop", "step"):
-            v = raw.get(k, 0 if k == "start" else 1)
-            if isinstance(v, bool) or not isinstance(v, int) or v < (1 if k == "step" else 0):
-                raise ck.fail([*path, k], f"must be a whole number >= {1 if k == 'step' else 0}, not {v!r}")
-        seeds = list(range(raw.get("start", 0), raw["stop"], raw.get("step", 1)))
+        try:
+            r = SeedRange.model_validate(raw)
+        except ValidationError as e:
+            raise ck.from_pydantic(e, path) from None
+        seeds: Sequence[int] = range(r.start, r.stop, r.step)
     else:
         seeds = _as_list(raw)
         for s in seeds:
-            if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 2**64:
-                raise ck.fail(path, f"a seed must be a whole number in 0..2**64-1, not {s!r}")
+            if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= schema.MAX_SEED:
+                raise ck.fail(path, f"a seed must be a whole number in 0..2**64-1, not {_short(s)}")
+        seeds = list(dict.fromkeys(seeds))
     if not seeds:
         raise ck.fail(path, "gives no seeds")
-    return list(dict.fromkeys(seeds))
+    return seeds
+
+
+def _short(v: Any) -> str:
+    s = repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."
 
 
 def _params(ck: _Checker, raw: Any, path: list[str | int]) -> dict[str, list[Any]]:
     if raw is None:
         return {}
-    if not isinstance(raw, dict):
-        raise ck.fail(path, "must be a table of parameter = [values]")
     out: dict[str, list[Any]] = {}
+    table = {p.name: p for p in schema.parameters()}
     for key, value in raw.items():
         kpath = [*path, key]
-        if key in ("preset", "seed"):
+        if key in schema.RUN_KEYS:
             raise ck.fail(kpath, f"is not a parameter here: use the top-level {key}s list")
-        kind = PARAMETERS.get(key)
-        if kind is None:
-            raise ck.fail(kpath, f"unknown engine parameter {key!r}; valid: {', '.join(sorted(PARAMETERS))}")
-        if kind == "paths" and isinstance(value, list) and all(isinstance(v, str) for v in value):
+        p = table.get(key)
+        if p is None:
+            raise ck.fail(kpath, f"unknown engine parameter {key!r}; valid: {', '.join(schema.parameter_names())}")
+        if p.type == "paths" and isinstance(value, list) and all(isinstance(v, str) for v in value):
             value = [value]  # a flat list of paths is one value, not a grid of single paths
         values = _as_list(value)
         if not values:
             raise ck.fail(kpath, "is empty: give at least one value")
-        out[key] = [_param_value(ck, kpath, kind, v) for v in values]
+        out[key] = [_param_value(ck, kpath, p, v) for v in values]
         out[key] = list({json.dumps(v): v for v in out[key]}.values())
     return out
 
 
-def _param_value(ck: _Checker, path: list[str | int], kind: str, v: Any) -> Any:
-    bad = None
-    if kind == "int":
-        if isinstance(v, bool) or not isinstance(v, int):
-            bad = "a whole number"
-    elif kind == "float":
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            bad = "a number"
-        else:
-            v = float(v)
-    elif kind == "bool":
-        if not isinstance(v, bool):
-            bad = "true or false"
-    elif kind == "paths":
-        if not isinstance(v, list) or not all(isinstance(s, str) and s and set(s) <= {"L", "R"} for s in v):
-            bad = 'a list of edge paths made of L and R, e.g. ["L", "R"]'
-    else:
-        valid = {
-            "crossover": crossovers,
-            "mutation": mutations,
-            "selection": _selections,
-            "objective": _objectives,
-        }[kind]()
-        if v not in valid:
-            raise ck.fail(path, f"unknown name {v!r}; choose from: {', '.join(valid)}")
-    if bad:
-        raise ck.fail(path, f"must be {bad}, not {v!r}")
-    return v
+def _param_value(ck: _Checker, path: list[str | int], p: schema.Parameter, v: Any) -> Any:
+    """One value of a parameter, checked against the core's table (and, for a name, by the core)."""
+    try:
+        v = schema.check_types({p.name: v})[p.name]
+        if p.type == "choice":
+            schema.core().check_config(schema.DEFAULT_PRESET, {p.name: v})
+    except TreeikError as e:
+        raise ck.fail(path, str(e).split(": ", 1)[-1]) from None
+    return float(v) if p.type == "float" else v
 
 
 def _scenarios(ck: _Checker, raw: Any, path: list[str | int], base: Path, cache: dict[str, ScenarioEntry]) -> list[ScenarioEntry]:
