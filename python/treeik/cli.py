@@ -22,6 +22,13 @@ EXIT_INPUT = 2
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # argparse's own errors also exit 2, without a traceback
+        if message.startswith("unrecognized arguments"):
+            import difflib
+
+            flags = [p.flag for p in schema.parameters()]
+            near = [m for w in message.split()[2:] for m in difflib.get_close_matches(w, flags, n=1)]
+            if near:
+                message += f" (did you mean {', '.join(near)}? the run parameters are: {', '.join(flags)})"
         self.print_usage(sys.stderr)
         self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")
 

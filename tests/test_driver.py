@@ -1,0 +1,250 @@
+"""The one driver (``treeik.driver.run``): every stopping rule, cancellation, the observers'
+calls, Ctrl+C; Python strategies run through it (``PythonEngine``, ``treeik solve --strategy``,
+examples/python_strategy.py); the one statistics writer's column order."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import treeik
+from treeik import driver, schema
+from treeik.cli import main
+from treeik.driver import REASONS, Outcome, Stop, Watcher
+from treeik.statsio import COLUMNS, stats_text, write_stats
+from treeik.strategy import Population, Problem, PythonEngine, load_strategy
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "python_strategy.py"
+SC = treeik.load_scenario("report-example")
+
+
+class Log(Watcher):
+    """Records every call it gets."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, Any]] = []
+
+    def on_start(self, engine: Any) -> None:
+        self.calls.append(("start", engine.generation))
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        self.calls.append(("step", stats.generation))
+
+    def on_end(self, engine: Any, outcome: Outcome) -> None:
+        self.calls.append(("end", outcome.reason))
+
+
+def _report_engine(**kw: Any) -> treeik.Engine:
+    return treeik.Engine(SC, preset="seed", seed=3, population=40, tournament=4, **kw)
+
+
+def test_max_generations_steps_exactly_that_many_and_tells_every_observer() -> None:
+    log = Log()
+    engine = _report_engine()
+    out = driver.run(engine, Stop(max_generations=7), [log])
+    assert out.reason == "max-generations" and out.steps == 7 and engine.generation == 7
+    assert log.calls == [("start", 0), *[("step", g) for g in range(1, 8)], ("end", "max-generations")]
+    assert out.evaluations == engine.evaluations
+
+
+def test_the_driver_gives_the_same_run_as_stepping_by_hand() -> None:
+    a, b = _report_engine(), _report_engine()
+    driver.run(a, Stop(max_generations=12))
+    for _ in range(12):
+        b.step(1)
+    assert [s.to_dict() | {"seconds": 0} for s in a.history] == [s.to_dict() | {"seconds": 0} for s in b.history]
+
+
+def test_max_evaluations_stops_at_the_first_generation_over_the_budget() -> None:
+    engine = _report_engine()
+    per = engine.evaluations
+    out = driver.run(engine, Stop(max_evaluations=per * 3 + 1))
+    assert out.reason == "max-evaluations" and engine.evaluations >= per * 3 + 1
+    assert engine.history[-2].evaluations < per * 3 + 1
+
+
+def test_target_distance_is_checked_before_any_generation() -> None:
+    engine = treeik.Engine(SC, seed=1)  # fast: solved within a few generations
+    out = driver.run(engine, Stop(max_generations=500, target_distance=1e-6))
+    assert out.reason == "target-distance" and out.solved and engine.solved(1e-6)
+    again = driver.run(engine, Stop(max_generations=500, target_distance=1e-6))
+    assert again.steps == 0 and again.reason == "target-distance"
+
+
+def test_time_limit_counts_from_started() -> None:
+    import time
+
+    engine = _report_engine()
+    out = driver.run(engine, Stop(max_generations=10**6, time_limit=1.0), started=time.perf_counter() - 2.0)
+    assert out.reason == "time-limit" and out.steps == 0
+
+
+def test_cancel_from_another_thread_stops_the_run() -> None:
+    token = schema.core().CancelToken()
+    engine = _report_engine()
+    seen = threading.Event()
+    stepper = driver.OnStep(lambda e, s: seen.set())
+
+    def cancel_soon() -> None:
+        seen.wait(30)
+        token.cancel()
+
+    t = threading.Thread(target=cancel_soon)
+    t.start()
+    out = driver.run(engine, Stop(max_generations=10**9), [stepper], cancel=token)
+    t.join()
+    assert out.reason == "cancelled" and 1 <= out.steps < 10**9
+    assert token.cancelled
+    token.reset()
+    assert driver.run(engine, Stop(max_generations=engine.generation + 1), cancel=token).reason == "max-generations"
+
+
+def test_ctrl_c_still_ends_the_observers() -> None:
+    log = Log()
+
+    def interrupt(engine: Any, stats: Any) -> None:
+        if stats.generation == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        driver.run(_report_engine(), Stop(max_generations=10), [driver.OnStep(interrupt), log])
+    assert log.calls[-1] == ("end", "cancelled")
+
+
+@pytest.mark.parametrize(
+    "stop",
+    [{"max_generations": -1}, {"max_evaluations": 1.5}, {"time_limit": float("inf")}, {"target_distance": float("nan")}],
+)
+def test_bad_stops_are_refused(stop: dict[str, Any]) -> None:
+    with pytest.raises(treeik.ConfigError, match=next(iter(stop))):
+        Stop(**stop)
+
+
+def test_a_run_without_any_limit_is_refused() -> None:
+    with pytest.raises(treeik.ConfigError, match="never end"):
+        driver.run(_report_engine(), Stop(target_distance=1e-6))
+
+
+def test_reasons_are_the_documented_ones() -> None:
+    text = (ROOT / "docs" / "algorithm.md").read_text()
+    for reason in REASONS:
+        assert f"`{reason}`" in text
+
+
+# ---------------------------------------------------------------- the statistics writer
+@pytest.mark.parametrize("fmt", ["csv", "jsonl"])
+def test_one_column_order_from_the_statistics_fields(fmt: str, tmp_path: Path) -> None:
+    engine = _report_engine()
+    driver.run(engine, Stop(max_generations=3))
+    path = tmp_path / f"s.{fmt}"
+    write_stats(path, engine.history, {"seed": engine.seed})
+    assert COLUMNS == tuple(treeik.STATISTICS_FIELDS) == tuple(treeik.Statistics.FIELDS)
+    if fmt == "csv":
+        with path.open(newline="") as f:
+            rows = list(csv.reader(f))
+        assert rows[0] == ["seed", *COLUMNS] and len(rows) == 5
+    else:
+        rows = [json.loads(line) for line in path.read_text().splitlines()]
+        assert [list(r) for r in rows] == [["seed", *COLUMNS]] * 4
+    text = (ROOT / "docs" / "algorithm.md").read_text()
+    assert ", ".join(f"`{c}`" for c in COLUMNS) in text
+
+
+def test_the_writer_never_writes_non_finite_json() -> None:
+    row = {c: 1 for c in COLUMNS} | {"best_score": float("inf"), "mean_score": float("nan")}
+    (line,) = stats_text([row], "jsonl").splitlines()
+    assert json.loads(line)["best_score"] is None and "Infinity" not in line and "NaN" not in line
+
+
+# ---------------------------------------------------------------- Python strategies
+class RandomSearch:
+    """Draws ``k`` random poses per generation and keeps the best one seen."""
+
+    def __init__(self, k: int = 8) -> None:
+        self.k = k
+
+    def start(self, problem: Problem, rng: np.random.Generator) -> Population:
+        return problem.evaluate(problem.random(rng, self.k))
+
+    def next(self, problem: Problem, population: Population, rng: np.random.Generator) -> Population:
+        return (population.best(1) + problem.evaluate(problem.random(rng, self.k))).best(self.k)
+
+
+def test_a_python_strategy_runs_through_the_driver_and_counts_every_evaluation() -> None:
+    log = Log()
+    engine = PythonEngine(SC, RandomSearch(), seed=5)
+    out = driver.run(engine, Stop(max_generations=6), [log])
+    assert out.reason == "max-generations" and engine.generation == 6
+    assert engine.evaluations == 8 * 7  # start + 6 generations, counted by the Problem
+    assert [s.generation for s in engine.history] == list(range(7))
+    assert [s.evaluations for s in engine.history] == [8 * (g + 1) for g in range(7)]
+    assert log.calls[0] == ("start", 0) and log.calls[-1] == ("end", "max-generations")
+    scores = [s.best_feasible_score for s in engine.history if s.best_feasible_score is not None]
+    assert scores and scores == sorted(scores, reverse=True)  # the best feasible pose is kept
+    doc = engine.solution()
+    assert doc["preset"] == "python:RandomSearch" and doc["evaluations"] == engine.evaluations
+
+
+def test_a_python_strategy_repeats_from_its_seed() -> None:
+    runs = []
+    for _ in range(2):
+        e = PythonEngine(SC, RandomSearch(), seed=11)
+        driver.run(e, Stop(max_generations=5))
+        runs.append(e.best.angles)
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_a_strategy_that_returns_nonsense_is_refused_by_name() -> None:
+    class Bad:
+        def start(self, problem: Problem, rng: np.random.Generator) -> Any:
+            return [1, 2, 3]
+
+        def next(self, problem: Problem, population: Population, rng: np.random.Generator) -> Any:
+            return None
+
+    with pytest.raises(treeik.ConfigError, match="Bad: must return"):
+        PythonEngine(SC, Bad())
+    with pytest.raises(treeik.ConfigError, match="start"):
+        PythonEngine(SC, object())
+
+
+def test_the_example_runs_from_a_checkout_and_prints_its_result() -> None:
+    r = subprocess.run([sys.executable, str(EXAMPLE)], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert "OnePlusLambda" in r.stdout and "target-distance" in r.stdout and "0 violations" in r.stdout
+
+
+@pytest.mark.parametrize("spec", [f"{EXAMPLE}:OnePlusLambda", "python_strategy:OnePlusLambda"])
+def test_solve_runs_a_python_strategy(spec: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.syspath_prepend(str(EXAMPLE.parent))
+    assert main(["solve", "--strategy", spec, "--seed", "1", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["preset"].startswith("python:") and doc["feasible"] and doc["max_distance"] <= 1e-6
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--strategy", "no_such_module:X"], "cannot import"),
+        (["--strategy", f"{EXAMPLE}:Nope"], "has no Nope"),
+        (["--strategy", "nocolon"], "MODULE:CLASS"),
+        (["--strategy", f"{EXAMPLE}:OnePlusLambda", "--population", "5"], "does not apply"),
+    ],
+)
+def test_bad_strategies_exit_2_with_a_message(args: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["solve", *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_load_strategy_names_module_and_class() -> None:
+    name, cls = load_strategy(f"{EXAMPLE}:OnePlusLambda")
+    assert name == "python_strategy:OnePlusLambda" and cls.__name__ == "OnePlusLambda"
