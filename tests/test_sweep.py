@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import time
 from pathlib import Path
@@ -17,7 +18,7 @@ from treeik.cli import main
 from treeik.sweep import load_spec, parse_spec
 from treeik.sweep.execute import strip_timing
 from treeik.sweep.runner import run_sweep
-from treeik.sweep.spec import SpecError
+from treeik.sweep.spec import MAX_NESTING, MAX_RUNS, SpecError
 from treeik.sweep.store import HISTORIES, LOG, RUNS, read_rows
 
 
@@ -381,3 +382,64 @@ def test_quartiles_treat_missing_feasible_as_none() -> None:
 
     assert _cell([1.0, 2.0, 3.0]) == "2 [1.5, 2.5]"
     assert _cell([1.0, math.inf, math.inf]) == "none [1, none]"
+
+
+# --- hostile specs (issue 12): non-finite values, deep nesting, huge expansions ---------------------------
+def _hostile(extra_top: str = "", stop: str = "max_generations = 3") -> str:
+    return f'scenarios = ["report-example"]\nseeds = [1]\n{extra_top}\n[stop]\n{stop}\n'
+
+
+@pytest.mark.parametrize("key", ["time_limit", "target_distance"])
+@pytest.mark.parametrize("value", ["inf", "-inf", "nan", "+inf"])
+def test_non_finite_stop_values_are_refused_at_their_line(tmp_path: Path, key: str, value: str) -> None:
+    text = _hostile(stop=f"max_generations = 3\n{key} = {value}")
+    line = text.splitlines().index(f"{key} = {value}") + 1
+    with pytest.raises(SpecError, match=rf"^{re.escape(str(tmp_path / 's.toml'))}:{line}: stop\.{key}: .*finite"):
+        parse_spec(text, path=tmp_path / "s.toml")
+
+
+@pytest.mark.parametrize("value", ["inf", "nan"])
+def test_non_finite_parameter_values_are_refused_at_their_line(value: str) -> None:
+    text = _hostile(f"[params]\nmutation_chance = [0.5, {value}]")
+    with pytest.raises(SpecError, match=r":4: params\.mutation_chance: .*finite"):
+        parse_spec(text)
+
+
+@pytest.mark.parametrize("opening", ["[", "{a = "])
+def test_deep_nesting_is_refused_at_its_line_without_recursion_error(opening: str) -> None:
+    closing = "]" if opening == "[" else "}"
+    text = _hostile("x = " + opening * 100_000 + "1" + closing * 100_000)
+    with pytest.raises(SpecError, match=rf":3: arrays or tables nested more than {MAX_NESTING} levels deep"):
+        parse_spec(text)
+
+
+def test_nesting_inside_strings_and_comments_does_not_count() -> None:
+    text = _hostile('description = "' + "[" * 100 + '"  # ' + "{" * 100)
+    assert len(parse_spec(text).runs) == 1
+
+
+@pytest.mark.parametrize(
+    ("extra", "count", "key"),
+    [
+        ("seeds = {start = 0, stop = 1000000000000}", "1000000000000", "seeds"),
+        (
+            "[params]\npopulation = [" + ", ".join(str(i) for i in range(10, 1010)) + "]\n"
+            "mutation_chance = [" + ", ".join(str(i / 1000) for i in range(1000)) + "]",
+            "1000000",
+            "params",
+        ),
+    ],
+    ids=["a trillion seeds", "a million-combination grid"],
+)
+def test_huge_expansions_are_counted_and_refused_before_anything_is_expanded(extra: str, count: str, key: str) -> None:
+    text = _hostile(extra).replace("seeds = [1]\n", "") if extra.startswith("seeds") else _hostile(extra)
+    with pytest.raises(SpecError) as e:
+        parse_spec(text)
+    msg = str(e.value)
+    assert f"{key}: expands to {count} runs" in msg and str(MAX_RUNS) in msg
+
+
+def test_the_run_cap_is_documented() -> None:
+    lines = (Path(__file__).resolve().parents[1] / "docs" / "reliability.md").read_text().splitlines()
+    assert any(f"{MAX_RUNS:,}" in ln and "`MAX_RUNS`" in ln for ln in lines)
+    assert any(f"at most {MAX_NESTING} deep" in ln and "`MAX_NESTING`" in ln for ln in lines)
