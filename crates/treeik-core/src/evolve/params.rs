@@ -326,7 +326,16 @@ pub fn config_from(preset_name: &str, overrides: &Map<String, Value>) -> Result<
                 ),
             )
         })?;
-        if !v.is_null() {
+        if v.is_null() {
+            // null is a value only where the table allows none; elsewhere omit the key.
+            if !p.optional {
+                return Err(config_error(
+                    k,
+                    "must not be null (leave it out to keep the preset's value)",
+                ));
+            }
+            map.insert(k.clone(), Value::Null);
+        } else {
             map.insert(k.clone(), p.check(v)?);
         }
     }
