@@ -51,12 +51,13 @@ def main() -> None:
     from treeik.driver import Stop, run
     from treeik.strategy import PythonEngine
 
-    scenario = treeik.load_scenario("report-example")
+    name = "report-example"  # a bundled scenario; treeik.Scenario.load(path) reads any scenario file
+    scenario = treeik.load_scenario(name)
     engine = PythonEngine(scenario, OnePlusLambda(), seed=1)
     outcome = run(engine, Stop(max_generations=20_000, target_distance=1e-6))
     best = engine.best
     print(
-        f"{scenario.name}: {engine.name}, seed {engine.seed}: {outcome.reason} after {engine.generation} generations, "
+        f"{name}: {engine.name}, seed {engine.seed}: {outcome.reason} after {engine.generation} generations, "
         f"{engine.evaluations} evaluations; score {best.score:.3g}, {best.violations} violations, "
         f"max leaf distance {best.max_distance:.3g}"
     )

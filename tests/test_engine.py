@@ -4,6 +4,8 @@ errors, the GIL, checkpoints, and the fast preset's correctness."""
 
 from __future__ import annotations
 
+import inspect
+import json
 import math
 import sys
 import threading
@@ -14,10 +16,11 @@ from typing import Any
 import numpy as np
 import pytest
 import treeik
-from treeik import ConfigError, DocumentError, Engine, Scenario, Statistics, load_scenario
+from treeik import ConfigError, DocumentError, Engine, Scenario, Statistics, load_scenario, schema
 from treeik.generate import generate
 
-#: The ``report`` preset (the original program's defaults), as docs/algorithm.md tabulates it.
+#: The ``report`` preset's values of the parameters the 2012 program had (its defaults), as
+#: docs/algorithm.md tabulates them. Parameters added later are checked from the table.
 REPORT_PRESET: dict[str, Any] = {
     "preset": "report",
     "population": 500,
@@ -36,7 +39,7 @@ REPORT_PRESET: dict[str, Any] = {
     "threads": None,
 }
 
-#: The ``fast`` preset, as docs/algorithm.md tabulates it.
+#: The ``fast`` preset's values of the same parameters, as docs/algorithm.md tabulates them.
 FAST_PRESET: dict[str, Any] = {
     **REPORT_PRESET,
     "preset": "fast",
@@ -49,23 +52,29 @@ FAST_PRESET: dict[str, Any] = {
     "objective": "squared",
 }
 
-#: One non-default value for every parameter.
-OVERRIDES: dict[str, Any] = {
-    "population": 37,
-    "infeasible_share": 0.25,
-    "mutation": "uniform",
-    "mutation_chance": 0.3,
-    "mutation_angle": 12.5,
-    "generations_per_level": 7,
-    "crossover": "best-child",
-    "crossover_paths": ["R", "LL"],
-    "tournament": 5,
-    "direct_inheritance": 0.9,
-    "objective": "squared",
-    "selection": "idea-ranked",
-    "walls": False,
-    "threads": 2,
-}
+PINNED = {"report": REPORT_PRESET, "fast": FAST_PRESET}
+
+
+def _other_value(p: schema.Parameter, preset: str) -> Any:
+    """A valid value of ``p`` other than ``preset``'s, made from the table (type, bounds, choices)."""
+    default = p.default(preset)
+    if p.type == "choice":
+        return next(c for c in p.choices if c != default)
+    if p.type == "bool":
+        return not default
+    if p.type == "paths":
+        return ["L"] if default == ["R", "LL"] else ["R", "LL"]
+    if p.type == "int":
+        if default is None:
+            return int(p.minimum or 0) + 1
+        return default + 1 if p.maximum is None or default + 1 <= p.maximum else default - 1
+    assert p.type == "float" and p.minimum is not None and p.maximum is not None
+    return (default + p.maximum) / 2 if default < p.maximum else (p.minimum + default) / 2
+
+
+def _overrides(preset: str) -> dict[str, Any]:
+    """One non-default value for every parameter of the table."""
+    return {p.name: _other_value(p, preset) for p in schema.parameters()}
 
 
 @pytest.fixture(scope="module")
@@ -99,18 +108,20 @@ def _same_run(a: Engine, b: Engine) -> None:
 # --- presets and parameters ---------------------------------------------------------------
 
 
-@pytest.mark.parametrize("preset, table", [("report", REPORT_PRESET), ("fast", FAST_PRESET)])
-def test_preset_defaults(report: Scenario, preset: str, table: dict[str, Any]) -> None:
+@pytest.mark.parametrize("preset", treeik.PRESETS)
+def test_preset_defaults(report: Scenario, preset: str) -> None:
     e = Engine(report, preset=preset, seed=3)
     cfg = e.config
-    assert cfg == {**table, "seed": 3}
+    assert cfg == {**treeik._core.check_config(preset, {}), "seed": 3}
+    pinned = PINNED.get(preset, {})
+    assert {k: cfg[k] for k in pinned} == pinned
     assert e.preset == preset
     assert e.seed == 3
-    if preset == "report":
-        assert len(e.population) == table["population"]
+    if e.strategy == "report":
+        assert len(e.population) == cfg["population"]
     else:
         # fast draws a few individuals before its construction, the rest only if it falls short.
-        assert 1 <= len(e.population) <= table["population"]
+        assert 1 <= len(e.population) <= cfg["population"]
 
 
 def test_default_preset_is_fast_and_seed_is_drawn(report: Scenario) -> None:
@@ -125,19 +136,21 @@ def test_default_preset_is_fast_and_seed_is_drawn(report: Scenario) -> None:
     _same_run(e, again)
 
 
-@pytest.mark.parametrize("name", sorted(OVERRIDES))
+@pytest.mark.parametrize("name", schema.parameter_names())
 @pytest.mark.parametrize("preset", treeik.PRESETS)
 def test_every_override_is_reflected(report: Scenario, preset: str, name: str) -> None:
-    value = OVERRIDES[name]
+    value = _overrides(preset)[name]
+    assert value != schema.parameter(name).default(preset)
     e = Engine(report, preset=preset, seed=1, **{name: value})
-    table = REPORT_PRESET if preset == "report" else FAST_PRESET
-    assert e.config == {**table, name: value, "seed": 1}
+    assert e.config == {**treeik._core.check_config(preset, {}), name: value, "seed": 1}
 
 
-def test_all_overrides_together(report: Scenario) -> None:
-    e = Engine(report, preset="report", seed=2, **OVERRIDES)
-    assert e.config == {**REPORT_PRESET, **OVERRIDES, "seed": 2}
-    assert len(e.population) == OVERRIDES["population"]
+@pytest.mark.parametrize("preset", treeik.PRESETS)
+def test_all_overrides_together(report: Scenario, preset: str) -> None:
+    overrides = _overrides(preset)
+    e = Engine(report, preset=preset, seed=2, **overrides)
+    assert e.config == {"preset": preset, **overrides, "seed": 2}
+    assert 1 <= len(e.population) <= overrides["population"]
 
 
 @pytest.mark.parametrize("preset", treeik.PRESETS)
@@ -149,13 +162,33 @@ def test_config_rebuilds_the_run_bit_identically(report: Scenario, preset: str) 
     _same_run(e, again)
 
 
+@pytest.mark.parametrize(
+    ("kind", "names", "section"),
+    [
+        ("crossover", treeik.CROSSOVERS, "## Crossover"),
+        ("mutation", treeik.MUTATIONS, "## Mutation"),
+        ("selection", treeik.SELECTIONS, "## Selection"),
+    ],
+)
+def test_name_lists_are_the_registries_and_each_operator_is_documented(kind: str, names: list[str], section: str) -> None:
+    registry = treeik._core.operators(kind)
+    assert names == [op["name"] for op in registry]
+    assert all(op["help"] for op in registry)
+    # Every preset's operator is registered.
+    assert {treeik._core.check_config(p, {})[kind] for p in treeik.PRESETS} <= set(names)
+    text = (Path(__file__).parent.parent / "docs" / "algorithm.md").read_text(encoding="utf-8")
+    part = text.split(f"\n{section}\n", 1)[1].split("\n## ", 1)[0]
+    assert [n for n in names if f"`{n}`" not in part] == [], f"undocumented in docs/algorithm.md {section}"
+
+
 def test_name_lists() -> None:
-    assert treeik.PRESETS == ["fast", "report"]
-    assert treeik.CROSSOVERS == ["random-child", "best-child"]
-    assert treeik.MUTATIONS == ["uniform", "one-depth", "random-subtree"]
-    assert treeik.SELECTIONS == ["idea", "idea-ranked"]
+    assert treeik.PRESETS == [p["name"] for p in treeik._core.presets()]
+    assert treeik.PRESETS[0] == treeik._core.DEFAULT_PRESET == schema.DEFAULT_PRESET
     assert treeik.OBJECTIVES == ["linear", "squared"]
     assert list(Statistics.FIELDS) == list(treeik.STATISTICS_FIELDS)
+    # The binding's signature writes the default preset out; it must be the registry's.
+    assert inspect.signature(treeik._core.Engine).parameters["preset"].default == treeik._core.DEFAULT_PRESET
+    assert inspect.signature(Engine).parameters["preset"].default == treeik._core.DEFAULT_PRESET
 
 
 @pytest.mark.parametrize("mutation", treeik.MUTATIONS)
@@ -372,7 +405,7 @@ def test_different_seeds_differ(report: Scenario) -> None:
 
 BAD_PARAMETERS: list[tuple[str, dict[str, Any]]] = [
     ("preset", {"preset": "slow"}),
-    ("mutation", {"mutation": "gaussian"}),
+    ("mutation", {"mutation": "no-such-mutation"}),
     ("crossover", {"crossover": "one-point"}),
     ("selection", {"selection": "nsga2"}),
     ("objective", {"objective": "cubic"}),
@@ -572,6 +605,18 @@ def test_fast_solves_generated_trees(depth: int, obstacles: int, limits: float |
     e = _solve(sc, 500, seed=gen_seed)
     assert e.solved()
     _check_solved(e)
+
+
+@pytest.mark.parametrize("preset", ["report", "seed"])
+def test_the_report_preset_is_bit_identical_to_the_original_release(preset: str, capsys: pytest.CaptureFixture[str]) -> None:
+    # The figures of `treeik solve --preset seed --seed 1 --max-generations 300 --json` before the
+    # strategies and the parameter table were introduced: any change to the report's algorithm shows here.
+    from treeik.cli import main
+
+    assert main(["solve", "--preset", preset, "--seed", "1", "--max-generations", "300", "--json"]) == 1  # not solved
+    doc = json.loads(capsys.readouterr().out)
+    assert (doc["preset"], doc["generations"], doc["evaluations"]) == ("report", 300, 278263)
+    assert doc["score"] == 0.00015561737869657444
 
 
 @pytest.mark.parametrize("name", ["report-example", "narrow-passage", "joint-limits", "chain-and-unbalanced"])

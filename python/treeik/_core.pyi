@@ -10,6 +10,7 @@ import numpy.typing as npt
 __version__: str
 __all__ = [
     "CROSSOVERS",
+    "DEFAULT_PRESET",
     "CancelToken",
     "ConfigError",
     "DocumentError",
@@ -41,6 +42,7 @@ __all__ = [
 ]
 
 PRESETS: list[str]
+DEFAULT_PRESET: str
 CROSSOVERS: list[str]
 MUTATIONS: list[str]
 SELECTIONS: list[str]

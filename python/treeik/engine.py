@@ -53,6 +53,25 @@ def _preset_doc() -> str:
     )
 
 
+def solution_of(engine: Any, scenario_name: str | None = None) -> dict[str, Any]:
+    """The solution JSON (a dict) of what an engine found, its best feasible individual, else its best:
+    for an ``Engine`` and a ``treeik.strategy.PythonEngine`` alike (both have the surface it reads)."""
+    ind = engine.best_feasible or engine.best
+    cfg = engine.config
+    return solution_document(
+        engine.scenario,
+        ind.angles.tolist(),
+        objective=cfg["objective"],
+        walls=cfg["walls"],
+        seed=engine.seed,
+        preset=engine.preset,
+        generations=engine.generation,
+        evaluations=engine.evaluations,
+        seconds=engine.seconds,
+        scenario_name=scenario_name,
+    )
+
+
 def _check_seed(seed: Any) -> None:
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64):
         err = _core.ConfigError(f"seed: must be an integer in [0, 2**64), got {seed!r}")
@@ -67,7 +86,7 @@ class Engine:
         self,
         scenario: Scenario,
         *,
-        preset: str = "fast",
+        preset: str = _core.DEFAULT_PRESET,
         seed: int | None = None,
         cancel: CancelToken | None = None,
         **params: Any,
@@ -183,20 +202,7 @@ class Engine:
 
     def solution(self, scenario_name: str | None = None) -> dict[str, Any]:
         """The solution JSON (a dict) of the best feasible individual, else the best."""
-        ind = self.best_feasible or self.best
-        cfg = self.config
-        return solution_document(
-            self.scenario,
-            ind.angles.tolist(),
-            objective=cfg["objective"],
-            walls=cfg["walls"],
-            seed=self.seed,
-            preset=self.preset,
-            generations=self.generation,
-            evaluations=self.evaluations,
-            seconds=self.seconds,
-            scenario_name=scenario_name,
-        )
+        return solution_of(self, scenario_name)
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write a checkpoint (JSON) atomically; ``Engine.load`` continues the run bit-identically."""
@@ -228,7 +234,7 @@ class Engine:
 
 Engine.__doc__ = f"""A seeded evolutionary run on one scenario; ``step()`` advances it.
 
-``Engine(scenario, *, preset="fast", seed=None, cancel=None, **parameters)``.
+``Engine(scenario, *, preset="{_core.DEFAULT_PRESET}", seed=None, cancel=None, **parameters)``.
 Parameters not given (or None) take the preset's values; invalid or unknown
 ones raise ``ConfigError`` naming the parameter (``.field``). ``cancel`` is a
 ``CancelToken``: when it fires, the running step returns at its next slice

@@ -14,10 +14,9 @@ from typing import Annotated, Any, Literal, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, ValidationError, create_model
 
-from treeik._core import ConfigError
+from treeik._core import DEFAULT_PRESET, ConfigError
 
-#: The preset used when none is named.
-DEFAULT_PRESET = "fast"
+# DEFAULT_PRESET, the preset used when none is named, comes from the core's preset registry.
 #: Parameters every run takes besides the table's: the preset and the random seed.
 RUN_KEYS = ("preset", "seed")
 #: Largest seed (seeds are unsigned 64-bit integers).

@@ -21,8 +21,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from treeik._core import ConfigError, Scenario
-from treeik.schema import check_seed, config_error, core
-from treeik.solution import solution_document
+from treeik.schema import DEFAULT_PRESET, check_seed, config_error, core
 
 
 @dataclass(frozen=True)
@@ -139,7 +138,7 @@ class PythonEngine:
             raise ConfigError(
                 f"strategy: {type(strategy).__name__} has no start(problem, rng) and next(problem, population, rng)"
             )
-        core().check_config("fast", {"objective": objective, "walls": walls})  # the core's names and types
+        core().check_config(DEFAULT_PRESET, {"objective": objective, "walls": walls})  # the core's names and types
         seed = check_seed(seed)
         self.seed = secrets.randbits(64) if seed is None else seed
         self.strategy = strategy
@@ -240,19 +239,10 @@ class PythonEngine:
         ).reshape(-1, self.problem.dof, 4)
 
     def solution(self, scenario_name: str | None = None) -> dict[str, Any]:
-        """The solution JSON (a dict) of the best individual."""
-        return solution_document(
-            self.scenario,
-            self.best.angles.tolist(),
-            objective=self.problem.objective,
-            walls=self.problem.walls,
-            seed=self.seed,
-            preset=self.preset,
-            generations=self.generation,
-            evaluations=self.evaluations,
-            seconds=self.seconds,
-            scenario_name=scenario_name,
-        )
+        """The solution JSON (a dict) of the best individual (the best feasible one when there is one)."""
+        from treeik.engine import solution_of
+
+        return solution_of(self, scenario_name)
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Python strategies keep their own state; there is no checkpoint format for them."""

@@ -2,6 +2,8 @@
 //! name; checkpoints written by the previous release (`treeik-checkpoint-1`)
 //! are migrated and continue exactly as that release continued them.
 
+mod common;
+
 use treeik_core::evolve::CHECKPOINT_FORMAT;
 use treeik_core::{Checkpoint, Engine};
 
@@ -85,4 +87,38 @@ fn an_old_checkpoint_for_an_edited_scenario_is_refused() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("fingerprint"), "{err}");
+}
+
+#[test]
+fn a_parameter_added_since_the_checkpoint_takes_its_presets_value() {
+    // A checkpoint written before `generations_per_level` existed: every preset's value of a
+    // parameter is what the code did before it, so the run continues exactly as it would have.
+    for (text, preset) in [(OLD_SEED, "report"), (OLD_FAST, "fast")] {
+        let full = Checkpoint::from_json(text, "old.ckpt").unwrap();
+        let mut doc: serde_json::Value = serde_json::from_str(&full.to_json()).unwrap();
+        let config = doc["config"].as_object_mut().unwrap();
+        assert!(config.remove("generations_per_level").is_some());
+        let older = Checkpoint::from_json(&doc.to_string(), "older.ckpt").unwrap();
+        assert_eq!(
+            older.config.generations_per_level,
+            treeik_core::Config::of_preset(preset)
+                .unwrap()
+                .generations_per_level
+        );
+        let (mut a, mut b) = (
+            Engine::resume(full.clone()).unwrap(),
+            Engine::resume(older).unwrap(),
+        );
+        a.run(3);
+        b.run(3);
+        assert_eq!(common::trace(&a), common::trace(&b), "{preset}");
+        assert_eq!(a.population(), b.population(), "{preset}");
+    }
+    // A parameter the table does not know is still refused, by name.
+    let mut doc: serde_json::Value = serde_json::from_str(OLD_SEED).unwrap();
+    doc["config"]["populaton"] = serde_json::json!(3);
+    let err = Checkpoint::from_json(&doc.to_string(), "x.ckpt")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("populaton"), "{err}");
 }

@@ -1,5 +1,7 @@
 //! The engine and its operators behave as docs/algorithm.md describes.
 
+mod common;
+
 use std::sync::Arc;
 use treeik_core::evolve::crossover::{self, Parents};
 use treeik_core::evolve::mutation::{self, one_depth_base_depth};
@@ -471,20 +473,7 @@ fn checkpoint_resumes_bit_identically() {
             Engine::resume(treeik_core::Checkpoint::from_json(&json, "cp").unwrap()).unwrap();
         resumed.run(6);
         assert_eq!(whole.population(), resumed.population(), "{preset}");
-        let strip = |e: &Engine| {
-            e.history()
-                .iter()
-                .map(|s| {
-                    (
-                        s.generation,
-                        s.evaluations,
-                        s.best_score.to_bits(),
-                        s.mean_score.to_bits(),
-                    )
-                })
-                .collect::<Vec<_>>()
-        };
-        assert_eq!(strip(&whole), strip(&resumed));
+        assert_eq!(common::trace(&whole), common::trace(&resumed));
     }
 }
 

@@ -2,13 +2,21 @@
 //! (every entry, not a pinned list): cancellation, slices and threads, the
 //! parameter table's bounds.
 
+mod common;
+
+use common::trace;
 use std::sync::Arc;
-use treeik_core::evolve::{crossover, mutation, params, preset, selection, strategy};
-use treeik_core::{Config, Engine, Error, Scenario};
+use treeik_core::evolve::{
+    crossover, mutation, params, preset, selection, strategy, OperatorContext,
+};
+use treeik_core::{
+    Config, Engine, Error, Evaluator, Individual, Objective, Problem, Rng, Scenario,
+};
 
 const REPORT: &str = include_str!("../../../python/treeik/scenarios/report-example.txt");
 const DEEP: &str = include_str!("../../../python/treeik/scenarios/deep-tree.txt");
 const UNREACHABLE: &str = include_str!("../../../python/treeik/scenarios/unreachable.txt");
+const LIMITS: &str = include_str!("../../../python/treeik/scenarios/joint-limits.txt");
 
 fn scenario(text: &str) -> Arc<Scenario> {
     Arc::new(Scenario::parse(text, "test").unwrap())
@@ -22,22 +30,13 @@ fn small(preset: &str) -> Config {
     }
 }
 
-fn trace(e: &Engine) -> Vec<(u64, u64, u64, u64)> {
-    e.history()
-        .iter()
-        .map(|s| {
-            (
-                s.generation,
-                s.evaluations,
-                s.best_score.to_bits(),
-                s.mean_score.to_bits(),
-            )
-        })
-        .collect()
-}
-
 #[test]
 fn every_preset_names_a_registered_strategy_and_a_valid_config() {
+    assert_eq!(
+        preset::REGISTRY[0].name,
+        preset::DEFAULT,
+        "the first is the default"
+    );
     for entry in preset::REGISTRY {
         let (config, strategy) = preset::build(entry.name).unwrap();
         assert_eq!(config.preset, entry.name);
@@ -169,6 +168,92 @@ fn every_operator_is_built_from_its_registry_and_used_by_a_run() {
                 assert!(message.contains("choose one of"), "{message}");
             }
             other => panic!("{kind}: {other:?}"),
+        }
+    }
+}
+
+/// Every mutation and crossover of the registries, applied to random individuals of a
+/// scenario with limited joints: the result stays within the joint limits, a mutation
+/// that says it changed nothing changed nothing, and the same random stream gives the
+/// same result.
+#[test]
+fn every_operator_keeps_the_joint_limits_and_repeats_from_its_stream() {
+    let sc = scenario(LIMITS);
+    let tree = &sc.tree;
+    let ev = Evaluator::new(sc.clone(), Objective::Linear, true);
+    let problem = Problem::new(ev.clone(), Some(1)).unwrap();
+    let mut buf = ev.buffer();
+    let mut draw = Rng::new(1);
+    let population: Vec<Individual> = (0..30)
+        .map(|_| {
+            let angles = tree
+                .edges()
+                .iter()
+                .map(|e| mutation::uniform_draw(e, &mut draw))
+                .collect();
+            Individual::evaluated(angles, &ev, &mut buf)
+        })
+        .collect();
+    let within = |angles: &[f64]| angles.iter().zip(tree.edges()).all(|(a, e)| e.admits(*a));
+    // Every operator acts at every chance it is given.
+    let cfg = Config {
+        mutation_chance: 1.0,
+        direct_inheritance: 0.5,
+        ..small("report")
+    };
+    let mut ctx = OperatorContext {
+        problem: &problem,
+        generation: 0,
+        buf: &mut buf,
+    };
+    for m in mutation::REGISTRY {
+        let op = (m.build)(&cfg);
+        assert_eq!(op.name(), m.name);
+        let mut changed_any = false;
+        for (k, parent) in population.iter().enumerate() {
+            let mutate = |ctx: &mut OperatorContext<'_>| {
+                let mut child = parent.clone();
+                let changed = op.mutate(&mut child, &mut Rng::derive(7, 1, k as u64), ctx);
+                (child.angles, changed)
+            };
+            let (angles, changed) = mutate(&mut ctx);
+            assert!(within(&angles), "{}: outside the joint limits", m.name);
+            assert!(
+                changed || angles == parent.angles,
+                "{}: changed but said not",
+                m.name
+            );
+            assert_eq!(
+                (angles, changed),
+                mutate(&mut ctx),
+                "{}: not repeatable",
+                m.name
+            );
+            changed_any |= changed;
+        }
+        assert!(changed_any, "{}: never mutated at chance 1", m.name);
+    }
+    let roots: Vec<usize> = tree.roots().iter().map(|&r| r as usize).collect();
+    for c in crossover::REGISTRY {
+        let op = (c.build)(&cfg);
+        assert_eq!(op.name(), c.name);
+        for k in 0..population.len() as u64 {
+            let make = |ctx: &mut OperatorContext<'_>| {
+                let mut sample = Vec::new();
+                let mut rng = Rng::derive(7, 2, k);
+                crossover::make_child(
+                    op.as_ref(),
+                    &population,
+                    &roots,
+                    4,
+                    &mut rng,
+                    &mut sample,
+                    ctx,
+                )
+            };
+            let child = make(&mut ctx);
+            assert!(within(&child), "{}: outside the joint limits", c.name);
+            assert_eq!(child, make(&mut ctx), "{}: not repeatable", c.name);
         }
     }
 }

@@ -261,7 +261,8 @@ impl CancelToken {
 #[pymethods]
 impl Engine {
     /// A seeded run on `scenario`. Parameters not given take the preset's
-    /// values; `treeik._core.parameters()` lists them.
+    /// values; `treeik._core.parameters()` lists them. The default preset is
+    /// written out for the signature (and the stub); a test checks it is `DEFAULT_PRESET`.
     #[new]
     #[pyo3(signature = (scenario, *, preset = "fast", seed = None, cancel = None, **params))]
     fn new(
@@ -483,6 +484,7 @@ impl Engine {
 /// Name lists (the same strings as the CLI, GUI and config JSON use).
 pub fn register_names(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PRESETS", core::evolve::preset::names())?;
+    m.add("DEFAULT_PRESET", core::evolve::preset::DEFAULT)?;
     m.add("STRATEGIES", core::evolve::strategy::names())?;
     m.add("CROSSOVERS", core::evolve::crossover::names())?;
     m.add("MUTATIONS", core::evolve::mutation::names())?;

@@ -189,6 +189,23 @@ fn pose_array<'py>(
         .map_err(|_| bad())
 }
 
+/// `angles` as a `(population, edges)` array of poses of a scenario with `dof` edges.
+fn poses<'py>(
+    py: Python<'py>,
+    angles: &Bound<'py, PyAny>,
+    dof: usize,
+) -> PyResult<PyReadonlyArray2<'py, f64>> {
+    let angles = pose_array(py, angles)?;
+    let found = angles.shape()[1];
+    if found != dof {
+        return Err(crate::errors::to_py(core::Error::AngleCount {
+            expected: dof,
+            found,
+        }));
+    }
+    Ok(angles)
+}
+
 pub fn evaluation_from(ev: &core::Evaluator, e: &core::Evaluation) -> Evaluation {
     let sc = ev.scenario();
     let tree = &sc.tree;
@@ -432,14 +449,7 @@ impl Scenario {
         walls: bool,
     ) -> PyResult<crate::engine::Statistics> {
         let obj = core::Objective::from_name(objective).py_err()?;
-        let angles = pose_array(py, angles)?;
-        let shape = angles.shape().to_vec();
-        if shape[1] != self.inner.dof() {
-            return Err(crate::errors::to_py(core::Error::AngleCount {
-                expected: self.inner.dof(),
-                found: shape[1],
-            }));
-        }
+        let angles = poses(py, angles, self.inner.dof())?;
         let arr = angles.as_array();
         let poses: Vec<Vec<f64>> = arr.rows().into_iter().map(|r| r.to_vec()).collect();
         let ev = core::Evaluator::new(self.inner.clone(), obj, walls);
@@ -478,14 +488,8 @@ impl Scenario {
         walls: bool,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let obj = core::Objective::from_name(objective).py_err()?;
-        let angles = pose_array(py, angles)?;
+        let angles = poses(py, angles, self.inner.dof())?;
         let shape = angles.shape().to_vec();
-        if shape[1] != self.inner.dof() {
-            return Err(crate::errors::to_py(core::Error::AngleCount {
-                expected: self.inner.dof(),
-                found: shape[1],
-            }));
-        }
         let flat: Vec<f64> = match angles.as_slice() {
             Ok(s) => s.to_vec(),
             Err(_) => angles.as_array().iter().copied().collect(),

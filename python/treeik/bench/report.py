@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from treeik import schema
 from treeik.bench.suite import Case
 
 #: The heading of the section this module writes in docs/performance.md.
@@ -66,6 +67,23 @@ def _solvers(records: Sequence[Any]) -> list[str]:
     return list(dict.fromkeys(r.solver for r in records))
 
 
+def _names(names: Sequence[str]) -> str:
+    quoted = [f"`{n}`" for n in names]
+    return " and ".join(quoted) if len(quoted) < 3 else ", ".join(quoted[:-1]) + " and " + quoted[-1]
+
+
+def _objectives(solvers: Sequence[str]) -> str:
+    """What each solver minimises, from the presets' ``objective`` (the baselines minimise the squared score)."""
+    objective = schema.parameter("objective")
+    presets = [s for s in solvers if s in schema.preset_choices()]
+    squared = [s for s in presets if objective.default(s) == "squared"]
+    linear = [s for s in presets if objective.default(s) != "squared"]
+    text = "what " + ", ".join([*(f"`{s}`" for s in squared), "CMA-ES and DE"]) + " minimise"
+    if linear:
+        text += f"; {_names(linear)} {'minimises' if len(linear) == 1 else 'minimise'} the linear one"
+    return text
+
+
 def markdown(
     records: Sequence[Any],
     cases: Sequence[Case],
@@ -92,7 +110,8 @@ def markdown(
     out = [
         HEADING,
         "",
-        "treeik's presets `fast` and `seed` against two generic black-box optimisers on the same scenarios,",
+        f"treeik's presets {_names([s for s in solvers if s in schema.preset_choices()])} against two generic "
+        "black-box optimisers on the same scenarios,",
         "in one process on one machine, one run after another: CMA-ES (pycma, IPOP restarts: the",
         "population doubles at each restart) and scipy's differential evolution (best1bin, restarted when",
         "it converges).",
@@ -166,8 +185,7 @@ def markdown(
         out += [
             "### Scenarios with no exact pose",
             "",
-            "The squared score (sum of squared leaf distances: what `fast`, CMA-ES and DE minimise; "
-            "`seed` minimises the linear one) of the best "
+            f"The squared score (sum of squared leaf distances: {_objectives(solvers)}) of the best "
             "feasible pose at the end of the budget (lower is better); for "
             "generated scenarios the last column is the median score of the generator's pose from before the "
             "targets were moved (feasible, an upper bound of the optimum).",
@@ -190,12 +208,13 @@ def markdown(
                 )
         out.append("")
 
-    failed = [r for r in records if r.solver == "fast" and r.solvable and not r.solved]
+    default = schema.DEFAULT_PRESET
+    failed = [r for r in records if r.solver == default and r.solvable and not r.solved]
     if failed:
         out += [
-            "### Unsolved runs of `fast`",
+            f"### Unsolved runs of `{default}`",
             "",
-            "Each can be reproduced with `treeik solve FILE --preset fast --seed S`"
+            f"Each can be reproduced with `treeik solve FILE --preset {default} --seed S`"
             " on the scenario named (made by the generator command below with the same seed S).",
             "",
         ]

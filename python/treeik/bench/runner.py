@@ -15,12 +15,16 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from treeik._core import Scenario, TreeikError
+from treeik import schema
+from treeik._core import PRESETS, Scenario, TreeikError
 from treeik.bench.baselines import TARGET_DISTANCE, Outcome
 from treeik.bench.suite import Case, full_suite, quick_suite
 
-#: Solver names, in table order.
-SOLVERS = ("fast", "seed", "cma-es", "de")
+#: The generic optimisers treeik's presets are compared with.
+BASELINES = ("cma-es", "de")
+
+#: Solver names, in table order: every preset of the core's registry, then the baselines.
+SOLVERS = (*PRESETS, *BASELINES)
 
 #: A solver: (scenario, seed, evaluation budget, seconds allowed) -> outcome.
 Solver = Callable[[Scenario, int, int, float], Outcome]
@@ -100,9 +104,9 @@ def solvers(names: Sequence[str], engine_factory: Callable[..., Any] | None = No
     """The named solvers (from ``SOLVERS``)."""
     out: dict[str, Solver] = {}
     for name in names:
-        if name in ("fast", "seed"):
+        if name in schema.preset_choices():  # a preset (or an older name of one), run by treeik.Engine
             out[name] = engine_solver(name, engine_factory)
-        elif name in ("cma-es", "de"):
+        elif name in BASELINES:
             try:
                 if name == "cma-es":
                     import cma  # noqa: F401

@@ -1,9 +1,13 @@
 //! Checkpoints: everything needed to continue a run bit-identically, as JSON.
 //! The shared state (population, counters, history) is stored as it is; each
 //! strategy's own state under `"strategy": name, "state": ...`. Older formats
-//! are migrated on load, or refused with a message naming their version.
+//! are migrated on load, or refused with a message naming their version. A
+//! parameter added to the table after a checkpoint was written takes the value
+//! of the checkpoint's preset (a new parameter's preset values keep what the
+//! code did before it existed), so older checkpoints still resume.
 
 use super::config::Config;
+use super::preset;
 use super::stats::Statistics;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
@@ -107,7 +111,28 @@ impl Checkpoint {
                 MIGRATED_FORMATS.join(", ")
             )));
         }
+        complete_config(&mut doc);
         serde_json::from_value(doc).map_err(|e| bad(format!("not a valid checkpoint: {e}")))
+    }
+}
+
+/// Give every parameter missing from the checkpoint's config (one added to the
+/// table since it was written) the value of the checkpoint's preset. Anything
+/// else wrong with the config (an unknown preset or parameter, a bad value) is
+/// left for deserialising and checking to report.
+fn complete_config(doc: &mut Value) {
+    let Some(config) = doc.get_mut("config").and_then(Value::as_object_mut) else {
+        return;
+    };
+    let Some(defaults) = config
+        .get("preset")
+        .and_then(Value::as_str)
+        .and_then(|name| preset::config(name).ok())
+    else {
+        return;
+    };
+    for (name, value) in defaults.to_json_map() {
+        config.entry(name).or_insert(value);
     }
 }
 

@@ -1,6 +1,7 @@
 //! The problem a strategy works on: the evaluator and the thread pool, with an
 //! evaluation counter that every evaluation goes through (no strategy counts by
-//! hand), and the cancel token long work checks between slices.
+//! hand), the cancel token long work checks between slices, and how a step
+//! ended ([`Flow`]).
 
 use super::config::config_error;
 use super::individual::Individual;
@@ -40,6 +41,15 @@ impl Cancel {
     pub fn reset(&self) {
         self.0.store(false, Ordering::SeqCst);
     }
+}
+
+/// How a step (or a piece of one) ended: in full, or cut short by the cancel token.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// The generation was made in full.
+    Done,
+    /// The cancel token fired; the generation holds what was made until then.
+    Interrupted,
 }
 
 /// The evaluator, the worker threads and the evaluation count of one run.

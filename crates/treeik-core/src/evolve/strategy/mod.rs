@@ -6,19 +6,11 @@ pub mod fast;
 pub mod report;
 
 use super::config::Config;
+pub use super::problem::Flow;
 use super::problem::{Cancel, Problem};
 use super::registry::{self, Entry};
 use super::state::State;
 use crate::error::Result;
-
-/// How a step ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Flow {
-    /// The generation was made in full.
-    Done,
-    /// The cancel token fired; the generation holds what was made until then.
-    Interrupted,
-}
 
 /// A way of evolving a population, one generation per [`Strategy::next`].
 pub trait Strategy: Send + Sync {
