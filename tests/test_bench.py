@@ -121,10 +121,10 @@ class FakeEngine:
 
     @property
     def best_feasible(self) -> _Individual | None:
-        if self.ref is None or (self.preset == "seed" and self.generation < 1):
+        if self.ref is None or (self.preset == "report" and self.generation < 1):
             return None
         ev = self.scenario.evaluate(self.ref)
-        if self.preset == "seed" or self.generation < self.SOLVE_AFTER:
+        if self.preset == "report" or self.generation < self.SOLVE_AFTER:
             return None if not ev.feasible else _Individual(np.array(self.ref), ev.score + 1, 0, True, 0.5)
         return _Individual(np.array(self.ref), ev.score, ev.violations, ev.feasible, ev.max_distance)
 
@@ -172,6 +172,22 @@ def test_engine_solver_counts_generations_and_checks_the_claim(fake_engine) -> N
 
     out = engine_solver("fast", Liar)(sc, 0, 1000, 60.0)
     assert not out.solved and "does not pass the check" in out.note
+
+
+def test_the_solvers_are_every_preset_of_the_registry_then_the_baselines(fake_engine) -> None:
+    import treeik
+    from treeik import schema
+    from treeik.bench.runner import BASELINES, BenchError, solvers
+
+    assert SOLVERS == (*treeik.PRESETS, *BASELINES)
+    # Every preset, by its name or an older one, runs as an engine solver.
+    chosen = solvers(schema.preset_choices(), fake_engine)
+    assert list(chosen) == schema.preset_choices()
+    sc = load_scenario("report-example")
+    for name in schema.preset_choices():
+        assert chosen[name](sc, 0, 500, 60.0).note.endswith("generations")
+    with pytest.raises(BenchError, match="choose from " + ", ".join(SOLVERS)):
+        solvers(["nope"], fake_engine)
 
 
 def test_missing_engine_is_a_clear_error(capsys, monkeypatch) -> None:
@@ -243,8 +259,8 @@ def test_bench_quick_end_to_end_writes_tables_and_a_plot(tmp_path, fake_engine) 
                 )
                 == 1
             )
-    # the fake 'fast' solves every solvable run after 3 generations; 'seed' never does
-    assert "| fast | 2 | 100% |" in text and "| seed | 2 | 0% |" in text
+    # the fake 'fast' solves every solvable run after 3 generations; 'report' never does
+    assert "| fast | 2 | 100% |" in text and "| report | 2 | 0% |" in text
 
     records = json.loads(raw.read_text())
     assert len(records) == len(cases) * len(SOLVERS)
