@@ -1,8 +1,11 @@
 //! Run parameters. What each means, its bounds and its help line live in the
-//! parameter table ([`super::params`]); the values of each preset in the preset
-//! registry ([`super::preset`]).
+//! parameter table ([`super::params`], which also holds [`Config::validate`]);
+//! the values of each preset in the preset registry ([`super::preset`], which
+//! also holds [`Config::of_preset`] and `Config::default`). This module is a
+//! leaf: the operators, the problem and the strategies read a `Config`
+//! without depending on the registries.
 
-use crate::error::{Error, Result};
+use crate::error::Error;
 use crate::evaluate::Objective;
 use serde::{Deserialize, Serialize};
 
@@ -50,32 +53,7 @@ pub struct Config {
     pub threads: Option<usize>,
 }
 
-impl Default for Config {
-    /// The original program's defaults (the `report` preset).
-    fn default() -> Self {
-        super::preset::config("report").expect("the report preset is registered")
-    }
-}
-
-/// Largest population accepted.
-pub const MAX_POPULATION: usize = super::params::MAX_POPULATION;
-
 impl Config {
-    /// The parameters of the preset called `name` (or an alias of it).
-    pub fn of_preset(name: &str) -> Result<Config> {
-        super::preset::config(name)
-    }
-
-    /// Check every value against the parameter table; the error names the field.
-    pub fn validate(&self) -> Result<()> {
-        self.validated().map(|_| ())
-    }
-
-    /// The config checked, with older names (aliases) replaced by the current ones.
-    pub fn validated(&self) -> Result<Config> {
-        super::params::validated(self)
-    }
-
     /// The configuration as a JSON object.
     pub fn to_json_map(&self) -> serde_json::Map<String, serde_json::Value> {
         match serde_json::to_value(self).expect("config serialises") {

@@ -288,6 +288,18 @@ fn normalise(map: &mut Map<String, Value>) -> Result<Config> {
     Ok(config)
 }
 
+impl Config {
+    /// Check every value against the parameter table; the error names the field.
+    pub fn validate(&self) -> Result<()> {
+        self.validated().map(|_| ())
+    }
+
+    /// The config checked, with older names (aliases) replaced by the current ones.
+    pub fn validated(&self) -> Result<Config> {
+        validated(self)
+    }
+}
+
 /// `config` checked against the table, with aliases replaced by their names.
 pub fn validated(config: &Config) -> Result<Config> {
     let mut map = match serde_json::to_value(config).expect("config serialises") {

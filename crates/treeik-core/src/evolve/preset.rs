@@ -78,6 +78,20 @@ fn fast() -> Config {
     }
 }
 
+impl Default for Config {
+    /// The original program's defaults (the `report` preset).
+    fn default() -> Self {
+        report()
+    }
+}
+
+impl Config {
+    /// The parameters of the preset called `name` (or an alias of it).
+    pub fn of_preset(name: &str) -> Result<Config> {
+        config(name)
+    }
+}
+
 /// Every preset's name.
 pub fn names() -> Vec<&'static str> {
     registry::names(REGISTRY)
