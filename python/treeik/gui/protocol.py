@@ -58,6 +58,8 @@ CLIENT_TYPES = (
     "replay",
     "export",
     "ping",
+    "editor_open",  # the scenario editor (gui/editor.py)
+    "editor_check",
 )
 
 

@@ -42,6 +42,7 @@ import treeik
 from treeik import render
 from treeik._core import Scenario, ScenarioError, TreeikError
 from treeik.bundled import DEFAULT_SCENARIO, bundled_path, bundled_scenarios
+from treeik.gui import editor
 from treeik.gui import protocol as P
 from treeik.gui.protocol import ProtocolError
 
@@ -285,6 +286,7 @@ class Run:
             "export": self.on_export,
             "ping": self.on_ping,
         }
+        editor.attach(self)  # the scenario editor's messages (gui/editor.py)
 
     # ------------------------------------------------------------ transport
     async def send(self, msg: dict[str, Any]) -> None:
