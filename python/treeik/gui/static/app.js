@@ -2,6 +2,7 @@
 
 import { Board } from "./board.js";
 import { Charts } from "./charts.js";
+import { mountEditor } from "./editor.js";
 import { ParamForm } from "./form.js";
 import { RunSocket } from "./socket.js";
 import { StatsTable, num } from "./stats.js";
@@ -270,6 +271,7 @@ sock.on("loaded", (msg) => {
   app.kept = [0, 0];
   app.runState = "idle";
   app.paramsChanged = false;
+  app.loadedRef = app.pendingLoad; // the Edit mode opens the loaded scenario from it
   app.pendingLoad = null;
   form.set(msg.config);
   for (const el of document.querySelectorAll(".field.changed")) el.classList.remove("changed");
@@ -527,6 +529,11 @@ async function main() {
   updateEvolveLabel();
   buildScenarioChoice(list);
   wire();
+  // the Edit mode (editor.js); "Run this scenario" loads the edited text as an upload
+  mountEditor({ sock, app, runScenario: (name, text) => {
+    $("scenario-select").value = addChoice({ source: "upload", name, text }, `${name} (edited)`);
+    loadScenario();
+  } });
   updateControls();
   sock.connect();
 }

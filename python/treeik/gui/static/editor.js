@@ -1,0 +1,699 @@
+// The workbench's Edit mode (docs/gui.md): build or change a scenario on the board, with the core
+// validating every edit and the fast preset solving it live; undo/redo, save, and run it.
+//
+// The page keeps the scenario as structured parts ({width, height, start, targets, edges,
+// obstacles}); every edit sends them in an `editor_check`, and the server answers `editor_checked`
+// (the core's verdict, problems at their elements, the canonical text) and, for a valid scenario,
+// `editor_solved` (the live solve's best pose).
+
+import { EditorBoard } from "./editor-board.js";
+import { TreeOutline, addEdge, clone, deleteSubtree, depthFirst, isFree, kinematics, leafOrder, round3 } from "./editor-tree.js";
+
+const $ = (id) => document.getElementById(id);
+const SOLVE_DELAY = 250; // ms after the last edit before the live solve is asked for
+const PREVIEW_EVERY = 120; // ms between checks while dragging
+const HISTORY = 300;
+
+const LEFT = `
+<section class="card editor-card" aria-labelledby="editor-h-scenario">
+  <h2 id="editor-h-scenario">Edit scenario</h2>
+  <div class="grid">
+    <label class="field"><span>Board width</span><input type="number" id="editor-new-width" min="0.001" step="any" value="10"></label>
+    <label class="field"><span>Board height</span><input type="number" id="editor-new-height" min="0.001" step="any" value="8"></label>
+  </div>
+  <div class="row buttons wrap">
+    <button id="editor-new">New empty board</button>
+    <button id="editor-open">Edit loaded scenario</button>
+  </div>
+  <label class="field wide"><span>File name</span><input type="text" id="editor-label" value="edited.txt" autocomplete="off" maxlength="200"></label>
+  <div class="row buttons">
+    <button id="editor-undo" title="Undo (Ctrl+Z)" disabled>Undo</button>
+    <button id="editor-redo" title="Redo (Ctrl+Shift+Z or Ctrl+Y)" disabled>Redo</button>
+  </div>
+  <div class="row buttons">
+    <button id="editor-save" disabled>Save scenario…</button>
+    <button id="editor-run" class="primary" disabled>Run this scenario</button>
+  </div>
+  <div id="editor-save-note" class="hint">Save and Run need a valid scenario.</div>
+</section>
+<section class="card editor-card" aria-labelledby="editor-h-tools">
+  <h2 id="editor-h-tools">Tools</h2>
+  <div class="tools" role="radiogroup" aria-label="Board tool">
+    <label><input type="radio" name="editor-tool" value="select" checked> <span>Select / move <kbd>V</kbd></span></label>
+    <label><input type="radio" name="editor-tool" value="target"> <span>Add target <kbd>T</kbd></span></label>
+    <label><input type="radio" name="editor-tool" value="obstacle"> <span>Draw obstacle <kbd>O</kbd></span></label>
+    <label><input type="radio" name="editor-tool" value="pan"> <span>Pan <kbd>H</kbd></span></label>
+  </div>
+  <div class="row">
+    <label class="toggle"><input type="checkbox" id="editor-snap" checked> snap to grid</label>
+    <label class="field compact"><span class="sr-only">Grid step</span>
+      <select id="editor-step" aria-label="Grid step">
+        <option value="1">1</option><option value="0.5">0.5</option><option value="0.25">0.25</option><option value="0.1">0.1</option>
+      </select>
+    </label>
+  </div>
+  <div class="row buttons">
+    <button id="editor-zoom-out" aria-label="Zoom out">−</button>
+    <button id="editor-fit">Fit</button>
+    <button id="editor-zoom-in" aria-label="Zoom in">+</button>
+  </div>
+  <p class="hint">Drag the start point, targets and obstacle ends; drag an obstacle to move it; drag empty board (or the
+    middle button, or Space + drag) to pan, wheel to zoom. Arrow keys move the selection by one grid step, Delete removes it.</p>
+</section>
+<section class="card editor-card" aria-labelledby="editor-h-selected">
+  <h2 id="editor-h-selected">Selected: <span id="editor-selected-name">board</span></h2>
+  <form id="editor-form" class="grid" autocomplete="off"></form>
+  <div id="editor-form-problem" class="error-box" role="alert" hidden></div>
+  <div class="row wrap" id="editor-form-actions"></div>
+</section>`;
+
+const SIDE = `
+<h2 id="editor-h-tree">Tree</h2>
+<ul id="editor-tree" class="editor-tree" aria-labelledby="editor-h-tree"></ul>
+<div class="row wrap">
+  <button id="editor-add-l" title="l">Add L child</button>
+  <button id="editor-add-r" title="r">Add R child</button>
+  <button id="editor-delete-subtree" title="Delete">Delete subtree</button>
+</div>
+<h2 class="editor-sub">Live check</h2>
+<div id="editor-validity" class="editor-status" role="status" aria-live="polite">–</div>
+<ul id="editor-problems" class="editor-problems"></ul>
+<div id="editor-solve" class="editor-status" role="status" aria-live="polite">–</div>
+<div id="editor-pose" class="editor-status">–</div>`;
+
+export function mountEditor({ sock, app, runScenario }) {
+  // --------------------------------------------------------------- page structure
+  const controls = document.querySelector(".controls");
+  const left = document.createElement("div");
+  left.className = "editor-only editor-left";
+  left.innerHTML = LEFT;
+  controls.prepend(left);
+  const side = document.createElement("section");
+  side.className = "card editor-only editor-side";
+  side.setAttribute("aria-label", "Tree and live check");
+  side.innerHTML = SIDE;
+  document.querySelector(".top").appendChild(side);
+  const canvas = document.createElement("canvas");
+  canvas.id = "editor-board";
+  canvas.className = "editor-only";
+  canvas.tabIndex = 0;
+  canvas.setAttribute("role", "application");
+  canvas.setAttribute("aria-label", "Scenario board: drag points, draw obstacles; the forms beside it edit the same elements");
+  $("board-wrap").appendChild(canvas);
+
+  // --------------------------------------------------------------- state
+  const st = {
+    model: emptyModel(10, 8),
+    preview: null, // the model while a drag is under way
+    label: "edited.txt",
+    selection: null,
+    undo: [],
+    redo: [],
+    seq: 0,
+    checked: null, // newest editor_checked
+    solved: null, // newest editor_solved
+    angles: new Map(), // path -> angle of the newest solved pose (kept across edits)
+    tool: "select",
+    snapOn: true,
+    gridStep: 1,
+    opened: false,
+    fresh: true,
+    solving: false,
+  };
+  let solveTimer = null;
+  let previewTimer = null;
+
+  const shown = () => st.preview ?? st.model;
+  const walls = () => !(app.config && app.config.walls === false);
+  const objective = () => (app.config && app.config.objective) || "linear";
+
+  function derived() {
+    const m = shown();
+    const paths = depthFirst(m.edges.map((e) => e.path));
+    const result = [st.checked?.pose, st.solved].filter((r) => r && r.paths && sameList(r.paths, paths)).sort((a, b) => b.seq - a.seq)[0];
+    return { model: m, leaves: leafOrder(m.edges), limb: kinematics(m, st.angles), flags: flags(), result: result || null };
+  }
+
+  function flags() {
+    const out = new Map();
+    const c = st.checked;
+    if (!c) return out;
+    for (const w of c.warnings || []) out.set(key(w.element), "warning");
+    for (const p of c.problems || []) out.set(key(p.element), "problem");
+    return out;
+  }
+
+  const board = new EditorBoard(canvas, {
+    state: () => {
+      const d = derived();
+      return {
+        ...d,
+        selection: st.selection,
+        gridStep: st.snapOn ? st.gridStep : 1,
+        walls: walls(),
+        clone: () => clone(st.model),
+      };
+    },
+    tool: () => st.tool,
+    snap: (v) => (st.snapOn ? Number((Math.round(v / st.gridStep) * st.gridStep).toFixed(6)) : round3(v)),
+    select: (sel) => select(sel),
+    preview: (m, cancelled) => preview(cancelled ? null : m),
+    commit: (m) => commit(m),
+  });
+
+  const tree = new TreeOutline($("editor-tree"), {
+    select: (node) => select(node === "" ? { kind: "start" } : { kind: "edge", path: node }),
+    addChild: (node, side) => addChild(node, side),
+    deleteSubtree: (path) => removeSubtree(path),
+  });
+
+  // --------------------------------------------------------------- edits and history
+  function commit(m, { keepSelection = false } = {}) {
+    st.undo.push(st.model);
+    if (st.undo.length > HISTORY) st.undo.shift();
+    st.redo = [];
+    st.model = m;
+    st.preview = null;
+    if (!keepSelection) fixSelection();
+    changed();
+  }
+
+  function preview(m) {
+    st.preview = m;
+    render();
+    if (m === null) return;
+    if (previewTimer === null) {
+      previewTimer = setTimeout(() => {
+        previewTimer = null;
+        if (st.preview) sendCheck(st.preview, false);
+      }, PREVIEW_EVERY);
+    }
+  }
+
+  function undo() {
+    if (st.undo.length === 0) return;
+    st.redo.push(st.model);
+    st.model = st.undo.pop();
+    fixSelection();
+    changed();
+  }
+
+  function redo() {
+    if (st.redo.length === 0) return;
+    st.undo.push(st.model);
+    st.model = st.redo.pop();
+    fixSelection();
+    changed();
+  }
+
+  function changed() {
+    st.seq += 1; // answers to earlier states no longer count (Save and Run wait for this one's)
+    render();
+    clearTimeout(solveTimer);
+    setText("editor-solve", "Live solve: waiting for the edit to settle…");
+    solveTimer = setTimeout(() => sendCheck(st.model, true), SOLVE_DELAY);
+  }
+
+  function sendCheck(m, solve) {
+    st.seq += 1;
+    st.solving = solve;
+    const ok = sock.send("editor_check", {
+      seq: st.seq,
+      scenario: m,
+      label: st.label,
+      solve,
+      walls: walls(),
+      objective: objective(),
+    });
+    if (!ok) setText("editor-validity", "Not connected to the server: edits are not checked.");
+    else if (solve) setText("editor-solve", "Live solve: solving…");
+  }
+
+  function fixSelection() {
+    const m = st.model, s = st.selection;
+    if (!s) return;
+    if ((s.kind === "target" && s.index >= m.targets.length) || (s.kind === "obstacle" && s.index >= m.obstacles.length)) {
+      st.selection = null;
+    }
+    if (s.kind === "edge" && !m.edges.some((e) => e.path === s.path)) st.selection = s.path.length > 1 ? { kind: "edge", path: s.path.slice(0, -1) } : { kind: "start" };
+  }
+
+  function select(sel) {
+    st.selection = sel;
+    render();
+  }
+
+  function open(parts, label) {
+    st.angles = new Map();
+    st.checked = st.solved = null;
+    st.label = label;
+    $("editor-label").value = label;
+    st.selection = null;
+    if (st.fresh) {
+      st.fresh = false; // the placeholder board before the first open is not an edit to undo to
+      st.model = parts;
+      changed();
+    } else commit(parts);
+    board.fit();
+  }
+
+  function addChild(node, side) {
+    try {
+      const m = addEdge(st.model, node, side, (mm, path) => {
+        const s = kinematics(mm, st.angles).get(path);
+        return s ? [s.x2, s.y2] : mm.start;
+      });
+      st.selection = { kind: "edge", path: node + side };
+      commit(m, { keepSelection: true });
+    } catch (e) {
+      setText("editor-validity", e.message);
+    }
+  }
+
+  function removeSubtree(path) {
+    if (!path) return;
+    st.selection = path.length > 1 ? { kind: "edge", path: path.slice(0, -1) } : { kind: "start" };
+    commit(deleteSubtree(st.model, path), { keepSelection: true });
+  }
+
+  function deleteSelected() {
+    const s = st.selection;
+    if (!s) return;
+    const m = clone(st.model);
+    if (s.kind === "target") m.targets.splice(s.index, 1);
+    else if (s.kind === "obstacle") m.obstacles.splice(s.index, 1);
+    else if (s.kind === "edge") return removeSubtree(s.path);
+    else return;
+    st.selection = null;
+    commit(m);
+  }
+
+  function nudge(dx, dy) {
+    const s = st.selection;
+    if (!s) return;
+    const m = clone(st.model);
+    const step = st.snapOn ? st.gridStep : 0.1;
+    const mv = (x, y) => [round6(x + dx * step), round6(y + dy * step)];
+    if (s.kind === "start") m.start = mv(...m.start);
+    else if (s.kind === "target") m.targets[s.index] = mv(...m.targets[s.index]);
+    else if (s.kind === "obstacle") {
+      const o = m.obstacles[s.index];
+      m.obstacles[s.index] = [...mv(o[0], o[1]), ...mv(o[2], o[3])];
+    } else return;
+    commit(m, { keepSelection: true });
+  }
+
+  // --------------------------------------------------------------- server answers
+  sock.on("editor_opened", (msg) => open(msg.scenario, msg.label));
+
+  sock.on("editor_checked", (msg) => {
+    if (msg.seq !== st.seq) return; // an older edit's answer
+    st.checked = msg;
+    if (msg.pose) msg.pose.seq = msg.seq;
+    if (!msg.ok) setText("editor-solve", "Live solve: not run while the scenario has a problem.");
+    render();
+  });
+
+  sock.on("editor_solved", (msg) => {
+    if (msg.seq !== st.seq) return;
+    st.solved = msg;
+    st.solving = false;
+    if (msg.paths) st.angles = new Map(msg.paths.map((p, i) => [p, msg.angles[i]]));
+    render();
+  });
+
+  sock.on("error", (msg) => {
+    if (String(msg.request || "").startsWith("editor_")) setText("editor-validity", `The server refused the edit: ${msg.message}`);
+  });
+
+  // --------------------------------------------------------------- drawing the panels
+  function render() {
+    const d = derived();
+    board.draw();
+    const sel = st.selection;
+    const node = sel ? (sel.kind === "edge" ? sel.path : sel.kind === "start" ? "" : sel.kind === "target" ? d.leaves[sel.index] ?? null : null) : null;
+    tree.render(shown(), node, d.flags);
+    const hasNode = node !== null && node !== undefined;
+    const paths = new Set(st.model.edges.map((e) => e.path));
+    $("editor-add-l").disabled = !hasNode || paths.has(node + "L");
+    $("editor-add-r").disabled = !hasNode || paths.has(node + "R");
+    $("editor-delete-subtree").disabled = !hasNode || node === "";
+    $("editor-undo").disabled = st.undo.length === 0;
+    $("editor-redo").disabled = st.redo.length === 0;
+    const valid = st.checked && st.checked.ok && st.checked.seq === st.seq && !st.preview;
+    $("editor-save").disabled = !valid;
+    $("editor-run").disabled = !valid;
+    $("editor-save-note").hidden = !!valid;
+    renderStatus(d);
+    renderForm();
+  }
+
+  function renderStatus(d) {
+    const c = st.checked;
+    const list = $("editor-problems");
+    list.replaceChildren();
+    if (c) {
+      if (c.ok) {
+        const s = c.summary;
+        setText("editor-validity", `Valid: ${s.edges} edges, ${s.leaves.length} leaves, depth ${s.depth}, ${s.obstacles} obstacles.`);
+      } else setText("editor-validity", "Problem:");
+      for (const [kind, items] of [["problem", c.problems || []], ["warning", c.warnings || []]]) {
+        for (const p of items) {
+          const li = document.createElement("li");
+          li.className = kind;
+          const b = document.createElement("button");
+          b.className = "link";
+          b.textContent = elementName(p.element);
+          b.addEventListener("click", () => select(selectionOf(p.element)));
+          li.append(b, `: ${p.message}`);
+          list.appendChild(li);
+        }
+      }
+    }
+    const s = st.solved;
+    if (s && s.seq === st.seq) {
+      if (s.status === "too-large" || s.status === "failed") setText("editor-solve", `Live solve: ${s.message}`);
+      else {
+        const how = `${s.evaluations.toLocaleString("en-US")} evaluations, ${s.generations} generations`;
+        const stop = { evaluations: ", evaluation budget reached", time: ", time budget reached" }[s.reason] || "";
+        setText(
+          "editor-solve",
+          s.status === "exact" ? `Live solve: exact pose (${how}).` : `Live solve: best pose, score ${fmt(s.score)}, ${plural(s.violations, "violation")} (${how}${stop}).`,
+        );
+      }
+    }
+    const r = d.result;
+    if (c && c.pose_problem && c.seq === st.seq) setText("editor-pose", `Pose: ${c.pose_problem}`);
+    else if (r) {
+      const crossing = r.paths.filter((_, i) => r.edge_violations[i] > 0);
+      setText(
+        "editor-pose",
+        r.exact
+          ? "Pose: exact, every leaf on its target, no violations."
+          : `Pose: score ${fmt(r.score)}, ${plural(r.violations, "violation")}${crossing.length ? ` (edges ${crossing.join(", ")})` : ""}, max distance ${fmt(r.max_distance)}.`,
+      );
+    } else setText("editor-pose", "Pose: none yet (the tree is sketched grey).");
+  }
+
+  function renderForm() {
+    const sel = st.selection;
+    const m = shown();
+    const f = $("editor-form");
+    const actions = $("editor-form-actions");
+    if (f.contains(document.activeElement) && st.preview === null && f.dataset.for === selKey(sel)) {
+      // keep the field being typed in; only refresh the problem line
+    } else {
+      f.replaceChildren();
+      actions.replaceChildren();
+      f.dataset.for = selKey(sel);
+      const fields = [];
+      let title = "board";
+      if (!sel) fields.push(["width", "Board width", m.width], ["height", "Board height", m.height]);
+      else if (sel.kind === "start") {
+        title = "start point";
+        fields.push(["x", "Start x", m.start[0]], ["y", "Start y", m.start[1]]);
+      } else if (sel.kind === "target") {
+        const leaf = leafOrder(m.edges)[sel.index];
+        title = `target ${sel.index + 1}${leaf ? ` (leaf ${leaf})` : " (no leaf)"}`;
+        fields.push(["x", "Target x", m.targets[sel.index][0]], ["y", "Target y", m.targets[sel.index][1]]);
+        actions.append(button("Delete target", deleteSelected));
+      } else if (sel.kind === "obstacle") {
+        title = `obstacle ${sel.index + 1}`;
+        const o = m.obstacles[sel.index];
+        fields.push(["x1", "x1", o[0]], ["y1", "y1", o[1]], ["x2", "x2", o[2]], ["y2", "y2", o[3]]);
+        actions.append(button("Delete obstacle", deleteSelected));
+      } else if (sel.kind === "edge") {
+        const e = m.edges.find((x) => x.path === sel.path);
+        title = `edge ${sel.path}`;
+        fields.push(["length", "Length", e.length], ["min", "Joint min (°)", e.min], ["max", "Joint max (°)", e.max]);
+        actions.append(
+          button("Free joint (0…360)", () => editEdge(sel.path, { min: 0, max: 360 })),
+          button("Delete subtree", () => removeSubtree(sel.path)),
+        );
+      }
+      $("editor-selected-name").textContent = title;
+      for (const [name, label, value] of fields) {
+        const l = document.createElement("label");
+        l.className = "field";
+        const span = document.createElement("span");
+        span.textContent = label;
+        const input = document.createElement("input");
+        input.type = "number";
+        input.step = "any";
+        input.id = `editor-field-${name}`;
+        input.name = name;
+        input.value = String(value);
+        input.addEventListener("change", () => formChanged(sel, name, input, l));
+        l.append(span, input);
+        f.appendChild(l);
+      }
+      if (sel && sel.kind === "edge") {
+        const e = m.edges.find((x) => x.path === sel.path);
+        const p = document.createElement("p");
+        p.className = "hint field wide";
+        p.textContent = isFree(e)
+          ? "A free joint: any angle. Angle 0 continues the parent's direction (the dashed line at the joint)."
+          : "The wedge at the joint is the allowed range; angle 0 continues the parent's direction (dashed).";
+        f.appendChild(p);
+      }
+    }
+    const problem = (st.checked?.problems || []).concat(st.checked?.warnings || []).find((p) => sameElement(p.element, sel));
+    const box = $("editor-form-problem");
+    box.hidden = !problem;
+    box.textContent = problem ? problem.message : "";
+  }
+
+  function formChanged(sel, name, input, label) {
+    const v = Number(input.value);
+    if (input.value.trim() === "" || !Number.isFinite(v)) {
+      label.classList.add("invalid");
+      return;
+    }
+    label.classList.remove("invalid");
+    const m = clone(st.model);
+    if (!sel) m[name] = v;
+    else if (sel.kind === "start") m.start[name === "x" ? 0 : 1] = v;
+    else if (sel.kind === "target") m.targets[sel.index][name === "x" ? 0 : 1] = v;
+    else if (sel.kind === "obstacle") m.obstacles[sel.index][["x1", "y1", "x2", "y2"].indexOf(name)] = v;
+    else if (sel.kind === "edge") return editEdge(sel.path, { [name]: v });
+    commit(m, { keepSelection: true });
+  }
+
+  function editEdge(path, change) {
+    const m = clone(st.model);
+    Object.assign(m.edges.find((e) => e.path === path), change);
+    commit(m, { keepSelection: true });
+    if (document.activeElement === document.body) tree.focusSelected();
+  }
+
+  // --------------------------------------------------------------- controls
+  function setMode(mode) {
+    document.body.dataset.mode = mode;
+    $("mode-run").setAttribute("aria-selected", String(mode === "run"));
+    $("mode-edit").setAttribute("aria-selected", String(mode === "edit"));
+    if (mode === "edit") {
+      if (!st.opened) {
+        st.opened = true;
+        if (app.loadedRef) sock.send("editor_open", { scenario: app.loadedRef });
+        else open(emptyModel(10, 8), "edited.txt");
+      }
+      board.resize();
+    }
+  }
+  $("mode-run").addEventListener("click", () => setMode("run"));
+  $("mode-edit").addEventListener("click", () => setMode("edit"));
+
+  $("editor-new").addEventListener("click", () => {
+    const w = Number($("editor-new-width").value), h = Number($("editor-new-height").value);
+    if (!(w > 0 && h > 0)) {
+      setText("editor-validity", "New board: enter a width and a height above 0.");
+      return;
+    }
+    open(emptyModel(w, h), "edited.txt");
+  });
+  $("editor-open").addEventListener("click", () => {
+    if (app.loadedRef) sock.send("editor_open", { scenario: app.loadedRef });
+  });
+  $("editor-label").addEventListener("change", () => {
+    const v = $("editor-label").value.trim() || "edited.txt";
+    st.label = v.toLowerCase().endsWith(".txt") ? v : `${v}.txt`;
+    $("editor-label").value = st.label;
+    changed();
+  });
+  $("editor-undo").addEventListener("click", undo);
+  $("editor-redo").addEventListener("click", redo);
+  $("editor-save").addEventListener("click", () => {
+    if (!st.checked || !st.checked.ok) return;
+    const url = URL.createObjectURL(new Blob([st.checked.text], { type: "text/plain" }));
+    const a = document.createElement("a");
+    a.href = url;
+    a.download = st.checked.label;
+    document.body.appendChild(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 10000);
+  });
+  $("editor-run").addEventListener("click", () => {
+    if (!st.checked || !st.checked.ok) return;
+    setMode("run");
+    runScenario(st.checked.label, st.checked.text);
+  });
+  $("editor-add-l").addEventListener("click", () => addChild(treeNode(), "L"));
+  $("editor-add-r").addEventListener("click", () => addChild(treeNode(), "R"));
+  $("editor-delete-subtree").addEventListener("click", () => removeSubtree(treeNode()));
+  for (const r of document.querySelectorAll('input[name="editor-tool"]')) {
+    r.addEventListener("change", () => {
+      if (r.checked) st.tool = r.value;
+    });
+  }
+  $("editor-snap").addEventListener("change", (e) => {
+    st.snapOn = e.target.checked;
+    board.draw();
+  });
+  $("editor-step").addEventListener("change", (e) => {
+    st.gridStep = Number(e.target.value);
+    board.draw();
+  });
+  $("editor-zoom-in").addEventListener("click", () => board.zoomBy(1.25));
+  $("editor-zoom-out").addEventListener("click", () => board.zoomBy(0.8));
+  $("editor-fit").addEventListener("click", () => board.fit());
+
+  function treeNode() {
+    const s = st.selection;
+    if (!s) return null;
+    if (s.kind === "edge") return s.path;
+    if (s.kind === "start") return "";
+    if (s.kind === "target") return leafOrder(st.model.edges)[s.index] ?? null;
+    return null;
+  }
+
+  function setTool(t) {
+    st.tool = t;
+    for (const r of document.querySelectorAll('input[name="editor-tool"]')) r.checked = r.value === t;
+  }
+
+  document.addEventListener("keydown", (e) => {
+    if (document.body.dataset.mode !== "edit") return;
+    const typing = e.target.closest && e.target.closest("input, select, textarea");
+    const mod = e.ctrlKey || e.metaKey;
+    if (mod && !typing) {
+      const k = e.key.toLowerCase();
+      if (k === "z" && !e.shiftKey) {
+        undo();
+        e.preventDefault();
+      } else if ((k === "z" && e.shiftKey) || k === "y") {
+        redo();
+        e.preventDefault();
+      }
+      return;
+    }
+    if (e.target !== canvas || mod) return;
+    const tools = { v: "select", t: "target", o: "obstacle", h: "pan" };
+    const arrows = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, -1], ArrowDown: [0, 1] };
+    if (tools[e.key]) setTool(tools[e.key]);
+    else if (arrows[e.key]) nudge(...arrows[e.key]);
+    else if (e.key === "Delete" || e.key === "Backspace") deleteSelected();
+    else if (e.key === "+" || e.key === "=") board.zoomBy(1.25);
+    else if (e.key === "-") board.zoomBy(0.8);
+    else if (e.key === "0") board.fit();
+    else if (e.key === "Escape") {
+      board.cancel();
+      select(null);
+    } else return;
+    e.preventDefault();
+  });
+
+  function setText(id, text) {
+    $(id).textContent = text;
+  }
+
+  const api = {
+    state: st,
+    board,
+    toScreen: (x, y) => {
+      const p = board.toScreen(x, y);
+      const r = canvas.getBoundingClientRect();
+      return { x: r.left + p.x, y: r.top + p.y };
+    },
+    limb: () => Object.fromEntries(derived().limb),
+    setMode,
+  };
+  window.treeikEditor = api;
+  render();
+  return api;
+}
+
+// ------------------------------------------------------------------ helpers
+function emptyModel(w, h) {
+  return { width: w, height: h, start: [round3(w / 2), round3(h / 2)], targets: [], edges: [], obstacles: [] };
+}
+
+function key(el) {
+  if (el.kind === "target" || el.kind === "obstacle") return `${el.kind}:${el.index}`;
+  if (el.kind === "edge") return `edge:${el.path}`;
+  return el.kind;
+}
+
+function selKey(sel) {
+  return sel ? key(sel) : "board";
+}
+
+function sameElement(el, sel) {
+  if (!sel) return el.kind === "board";
+  if (el.kind === "targets" && sel.kind === "target") return true;
+  return key(el) === key(sel);
+}
+
+function selectionOf(el) {
+  if (el.kind === "target" || el.kind === "obstacle") return { kind: el.kind, index: el.index };
+  if (el.kind === "edge") return { kind: "edge", path: el.path };
+  if (el.kind === "start" || el.kind === "targets" || el.kind === "tree") return { kind: "start" };
+  return null;
+}
+
+function elementName(el) {
+  switch (el.kind) {
+    case "board":
+      return `Board ${el.field}`;
+    case "start":
+      return "Start point";
+    case "target":
+      return `Target ${el.index + 1}`;
+    case "targets":
+      return "Targets";
+    case "obstacle":
+      return `Obstacle ${el.index + 1}`;
+    case "edge":
+      return `Edge ${el.path}`;
+    case "tree":
+      return "Tree";
+    default:
+      return "Scenario";
+  }
+}
+
+function sameList(a, b) {
+  return a.length === b.length && a.every((x, i) => x === b[i]);
+}
+
+function plural(n, word) {
+  return `${n} ${word}${n === 1 ? "" : "s"}`;
+}
+
+function fmt(v) {
+  if (v === null || v === undefined) return "–";
+  if (v === 0) return "0";
+  return Math.abs(v) >= 1e-3 ? String(Number(v.toPrecision(6))) : v.toExponential(3);
+}
+
+function round6(v) {
+  return Math.round(v * 1e6) / 1e6;
+}
+
+function button(text, fn) {
+  const b = document.createElement("button");
+  b.type = "button";
+  b.textContent = text;
+  b.addEventListener("click", fn);
+  return b;
+}
