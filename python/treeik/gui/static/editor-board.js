@@ -134,8 +134,8 @@ export class EditorBoard {
     if (tool === "target") {
       const m = st.clone();
       m.targets.push([this.hooks.snap(b.x), this.hooks.snap(b.y)]);
-      this.hooks.select({ kind: "target", index: m.targets.length - 1 });
       this.hooks.commit(m);
+      this.hooks.select({ kind: "target", index: m.targets.length - 1 });
       return;
     }
     if (tool === "obstacle") {
@@ -210,8 +210,8 @@ export class EditorBoard {
       }
       const m = d.base;
       m.obstacles.push([d.x, d.y, to[0], to[1]]);
-      this.hooks.select({ kind: "obstacle", index: m.obstacles.length - 1 });
       this.hooks.commit(m);
+      this.hooks.select({ kind: "obstacle", index: m.obstacles.length - 1 });
       return;
     }
     if (d.kind === "move" && d.moved) this.hooks.commit(d.model);

@@ -130,7 +130,7 @@ export function mountEditor({ sock, app, runScenario }) {
   function derived() {
     const m = shown();
     const paths = depthFirst(m.edges.map((e) => e.path));
-    const result = [st.checked?.pose, st.solved].filter((r) => r && r.paths && sameList(r.paths, paths)).sort((a, b) => b.seq - a.seq)[0];
+    const result = [st.checked?.pose, st.solved].filter((r) => r && r.paths && sameList(r.paths, paths)).sort((a, b) => b.seq - a.seq || (b === st.solved) - (a === st.solved))[0];
     return { model: m, leaves: leafOrder(m.edges), limb: kinematics(m, st.angles), flags: flags(), result: result || null };
   }
 
