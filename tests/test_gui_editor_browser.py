@@ -256,3 +256,45 @@ def test_an_obstacle_moved_onto_the_pose_is_reported_then_moved_away(server: str
 
     assert problems == []
     context.close()
+
+
+def test_adding_and_deleting_leaves_adds_and_removes_their_targets(server: str, browser: Any) -> None:
+    context, page, problems = _page(browser, server)
+    ed = Editor(page)
+    page.fill("#editor-new-width", "10")
+    page.fill("#editor-new-height", "10")
+    page.click("#editor-new")
+    ed.node("")
+    tree = "#editor-tree [data-node='']"
+    page.focus(tree)
+    page.keyboard.press("l")  # L: the first leaf, with a new target
+    ed.node("")
+    page.focus(tree)
+    page.keyboard.press("r")  # R: a second leaf and target
+    assert len(ed.model()["targets"]) == 2
+    ed.node("L")
+    page.click("#editor-add-l")  # LL takes over L's target: still two
+    assert len(ed.model()["targets"]) == 2
+    r_target = ed.model()["targets"][1]
+    ed.node("L")
+    page.click("#editor-add-r")  # LR: a new target, second in leaf order
+    m = ed.model()
+    assert len(m["targets"]) == 3 and m["targets"][2] == r_target
+    assert "→ target 3" in ed.text("#editor-tree [data-node='R']")
+    ed.wait_text("#editor-validity", "Valid: 4 edges, 3 leaves")
+    # deleting L's subtree removes the targets of LL and LR; R keeps its own
+    ed.node("L")
+    page.click("#editor-delete-subtree")
+    m = ed.model()
+    assert [e["path"] for e in m["edges"]] == ["R"] and m["targets"] == [r_target]
+    # deleting a target by hand is not silently repaired: the core's count problem is shown at the targets
+    page.focus("#editor-board")
+    ed.click(*r_target)
+    page.keyboard.press("Delete")
+    ed.wait_text("#editor-problems", r"Targets: 0 target\(s\) but the tree has 1 leaves")
+    assert "→ no target" in ed.text("#editor-tree [data-node='R']")
+    assert page.get_attribute("#editor-tree [data-node='']", "aria-invalid") == "true"
+    page.keyboard.press("Control+z")
+    ed.wait_text("#editor-validity", "Valid: 1 edges, 1 leaves")
+    assert problems == []
+    context.close()
