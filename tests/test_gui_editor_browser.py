@@ -296,5 +296,13 @@ def test_adding_and_deleting_leaves_adds_and_removes_their_targets(server: str, 
     assert page.get_attribute("#editor-tree [data-node='']", "aria-invalid") == "true"
     page.keyboard.press("Control+z")
     ed.wait_text("#editor-validity", "Valid: 1 edges, 1 leaves")
+    # by keyboard on the board: n selects the start point, then the target; arrows move it a grid step
+    page.keyboard.press("n")
+    assert ed.text("#editor-selected-name") == "start point"
+    page.keyboard.press("n")
+    assert ed.text("#editor-selected-name") == "target 1 (leaf R)"
+    page.keyboard.press("ArrowUp")
+    assert ed.model()["targets"] == [[r_target[0], pytest.approx(r_target[1] - 1, abs=1e-6)]]
+    assert float(page.input_value("#editor-field-y")) == pytest.approx(r_target[1] - 1, abs=1e-6)
     assert problems == []
     context.close()

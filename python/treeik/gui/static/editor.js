@@ -58,7 +58,7 @@ const LEFT = `
     <button id="editor-zoom-in" aria-label="Zoom in">+</button>
   </div>
   <p class="hint">Drag the start point, targets and obstacle ends; drag an obstacle to move it; drag empty board (or the
-    middle button, or Space + drag) to pan, wheel to zoom. Arrow keys move the selection by one grid step, Delete removes it.</p>
+    middle button, or Space + drag) to pan, wheel to zoom. <kbd>N</kbd>/<kbd>P</kbd> select the next or previous point or obstacle, arrow keys move it by one grid step, Delete removes it.</p>
 </section>
 <section class="card editor-card" aria-labelledby="editor-h-selected">
   <h2 id="editor-h-selected">Selected: <span id="editor-selected-name">board</span></h2>
@@ -567,6 +567,14 @@ export function mountEditor({ sock, app, runScenario }) {
     return null;
   }
 
+  /** Keyboard selection on the board: the start point, every target, every obstacle, in turn. */
+  function cycle(dir) {
+    const m = st.model;
+    const all = [{ kind: "start" }, ...m.targets.map((_, i) => ({ kind: "target", index: i })), ...m.obstacles.map((_, i) => ({ kind: "obstacle", index: i }))];
+    const i = all.findIndex((s) => st.selection && key(s) === key(st.selection));
+    select(all[(i + dir + all.length) % all.length]);
+  }
+
   function setTool(t) {
     st.tool = t;
     for (const r of document.querySelectorAll('input[name="editor-tool"]')) r.checked = r.value === t;
@@ -592,6 +600,7 @@ export function mountEditor({ sock, app, runScenario }) {
     const arrows = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, -1], ArrowDown: [0, 1] };
     if (tools[e.key]) setTool(tools[e.key]);
     else if (arrows[e.key]) nudge(...arrows[e.key]);
+    else if (e.key === "n" || e.key === "p") cycle(e.key === "n" ? 1 : -1);
     else if (e.key === "Delete" || e.key === "Backspace") deleteSelected();
     else if (e.key === "+" || e.key === "=") board.zoomBy(1.25);
     else if (e.key === "-") board.zoomBy(0.8);
