@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from starlette.websockets import WebSocketState
 
 import treeik
 from treeik._core import PoseError, Scenario, ScenarioError, TreeikError
@@ -332,6 +333,15 @@ class EditorSession:
         return answer, sc
 
     async def _solve(self, req: EditorCheck, sc: Scenario) -> None:
+        try:
+            await self._solve_and_send(req, sc)
+        except Exception:  # the socket closed under a solve: nothing to answer
+            log.debug("treeik gui: live solve answer not sent", exc_info=True)
+
+    def _gone(self) -> bool:
+        return self.run.ws.client_state != WebSocketState.CONNECTED
+
+    async def _solve_and_send(self, req: EditorCheck, sc: Scenario) -> None:
         async with self.solve_lock:
             if req.seq != self.latest:
                 return  # a newer edit came in while an older solve ran
@@ -357,7 +367,7 @@ class EditorSession:
         engine = treeik.Engine(sc, preset="fast", seed=LIVE_SEED, objective=req.objective, walls=req.walls)
         reason = "exact"
         while not engine.solved(EXACT_DISTANCE):
-            if req.seq != self.latest:
+            if req.seq != self.latest or self._gone():
                 return None
             if engine.evaluations >= LIVE_EVALUATIONS:
                 reason = "evaluations"

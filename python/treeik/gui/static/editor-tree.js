@@ -92,8 +92,9 @@ export function sketchAngle(e, siblings) {
 export function kinematics(model, angles) {
   const out = new Map();
   const rad = Math.PI / 180;
-  for (const path of depthFirst(model.edges.map((e) => e.path))) {
-    const e = model.edges.find((x) => x.path === path);
+  const byPath = new Map(model.edges.map((e) => [e.path, e]));
+  for (const path of depthFirst(byPath.keys())) {
+    const e = byPath.get(path);
     const parent = path.slice(0, -1);
     let x, y, parentDir;
     if (parent === "") {
@@ -106,7 +107,8 @@ export function kinematics(model, angles) {
       y = p.y2;
       parentDir = p.dir;
     }
-    const a = angles.has(path) ? angles.get(path) : sketchAngle(e, childrenOf(model.edges, parent).length);
+    const siblings = (byPath.has(parent + "L") ? 1 : 0) + (byPath.has(parent + "R") ? 1 : 0);
+    const a = angles.has(path) ? angles.get(path) : sketchAngle(e, siblings);
     const dir = parentDir + a;
     out.set(path, {
       x1: x,
@@ -149,7 +151,9 @@ export class TreeOutline {
    * element keys ("edge:LR", "target:2", "targets", "tree") to "problem" or "warning". */
   render(model, selected, flags) {
     const leaves = leafOrder(model.edges);
-    const nodes = ["", ...depthFirst(model.edges.map((e) => e.path))];
+    const leafIndex = new Map(leaves.map((p, i) => [p, i]));
+    const byPath = new Map(model.edges.map((e) => [e.path, e]));
+    const nodes = ["", ...depthFirst(byPath.keys())];
     this.nodes = nodes;
     this.selected = selected;
     const hadFocus = this.root.contains(document.activeElement);
@@ -171,10 +175,10 @@ export class TreeOutline {
         info.textContent = `(${fmt(model.start[0])}, ${fmt(model.start[1])}) · ${leaves.length} leaves, ${model.targets.length} targets`;
         if (flags.get("targets") || flags.get("tree")) li.classList.add(flags.get("targets") || flags.get("tree"));
       } else {
-        const e = model.edges.find((x) => x.path === node);
+        const e = byPath.get(node);
         name.textContent = node;
         info.textContent = `length ${fmt(e.length)} · ${isFree(e) ? "free" : `${fmt(e.min)}…${fmt(e.max)}°`}`;
-        const k = leaves.indexOf(node);
+        const k = leafIndex.has(node) ? leafIndex.get(node) : -1;
         if (k >= 0) {
           const reach = document.createElement("span");
           reach.className = "node-target";

@@ -48,7 +48,7 @@ const LEFT = `
     <label class="toggle"><input type="checkbox" id="editor-snap" checked> snap to grid</label>
     <label class="field compact"><span class="sr-only">Grid step</span>
       <select id="editor-step" aria-label="Grid step">
-        <option value="1">1</option><option value="0.5">0.5</option><option value="0.25">0.25</option><option value="0.1">0.1</option>
+        <option value="10">10</option><option value="5">5</option><option value="1" selected>1</option><option value="0.5">0.5</option><option value="0.25">0.25</option><option value="0.1">0.1</option>
       </select>
     </label>
   </div>
