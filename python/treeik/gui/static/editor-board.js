@@ -22,7 +22,7 @@ export class EditorBoard {
   constructor(canvas, hooks) {
     this.canvas = canvas;
     this.ctx = canvas.getContext("2d");
-    this.hooks = hooks; // {state(), select(sel), preview(model), commit(model), tool()}
+    this.hooks = hooks; // {model(), state(), select(sel), preview(model), commit(model), tool(), snap(v)}
     this.zoom = 1; // relative to the fitted view
     this.panX = 0; // CSS pixels
     this.panY = 0;
@@ -60,7 +60,7 @@ export class EditorBoard {
 
   /** Board-to-CSS-pixel transform: the fitted view, zoomed and panned. */
   get view() {
-    const m = this.hooks.state().model;
+    const m = this.hooks.model();
     const fit = Math.min((this.cssW - 2 * PAD) / m.width, (this.cssH - 2 * PAD) / m.height);
     const s = Math.max(fit, 1e-9) * this.zoom;
     const ox = (this.cssW - s * m.width) / 2 + this.panX;
@@ -266,38 +266,46 @@ export class EditorBoard {
     ctx.lineCap = "round";
     const res = st.result;
     const leaves = st.leaves;
+    const index = res ? new Map(res.paths.map((p, i) => [p, i])) : null;
+    const plain = { sketch: [], feasible: [], infeasible: [] };
+    const crossing = [];
+    const marked = [];
     for (const [path, s] of st.limb) {
-      const k = res ? res.paths.indexOf(path) : -1;
-      const crossing = k >= 0 && res.edge_violations[k] > 0;
-      if (crossing) {
-        ctx.strokeStyle = EDITOR.violation;
-        ctx.lineWidth = width * 3.2;
-        ctx.globalAlpha = 0.35;
-        line(ctx, v, s.x1, s.y1, s.x2, s.y2);
-        ctx.globalAlpha = 1;
-      }
+      const k = index && index.has(path) ? index.get(path) : -1;
+      if (k >= 0 && res.edge_violations[k] > 0) crossing.push(s);
       const f = flags.get(`edge:${path}`);
-      if (f || (sel && sel.kind === "edge" && sel.path === path)) {
-        ctx.strokeStyle = f ? EDITOR[f] : EDITOR.selected;
-        ctx.lineWidth = width * 2.6;
-        ctx.setLineDash(f ? [6, 4] : []);
-        line(ctx, v, s.x1, s.y1, s.x2, s.y2);
-        ctx.setLineDash([]);
-      }
-      ctx.strokeStyle = !res || k < 0 ? EDITOR.sketch : res.feasible ? COLOURS.feasible : COLOURS.infeasible;
-      ctx.setLineDash(!res || k < 0 ? [5, 4] : []);
-      ctx.lineWidth = width;
-      line(ctx, v, s.x1, s.y1, s.x2, s.y2);
-      ctx.setLineDash([]);
+      if (f || (sel && sel.kind === "edge" && sel.path === path)) marked.push([s, f]);
+      plain[k < 0 ? "sketch" : res.feasible ? "feasible" : "infeasible"].push(s);
     }
+    // edges that meet an obstacle: a wide translucent band under them
+    ctx.strokeStyle = EDITOR.violation;
+    ctx.lineWidth = width * 3.2;
+    ctx.globalAlpha = 0.35;
+    lines(ctx, v, crossing);
+    ctx.globalAlpha = 1;
+    for (const [s, f] of marked) {
+      ctx.strokeStyle = f ? EDITOR[f] : EDITOR.selected;
+      ctx.lineWidth = width * 2.6;
+      ctx.setLineDash(f ? [6, 4] : []);
+      lines(ctx, v, [s]);
+    }
+    ctx.lineWidth = width;
+    for (const [style, colour] of [["sketch", EDITOR.sketch], ["infeasible", COLOURS.infeasible], ["feasible", COLOURS.feasible]]) {
+      ctx.strokeStyle = colour;
+      ctx.setLineDash(style === "sketch" ? [5, 4] : []);
+      lines(ctx, v, plain[style]);
+    }
+    ctx.setLineDash([]);
     // a leaf that is not on its target: a dotted line to it
     ctx.strokeStyle = COLOURS.target;
     ctx.lineWidth = 1;
     ctx.setLineDash([2, 3]);
+    const gaps = [];
     leaves.forEach((path, i) => {
       const s = st.limb.get(path), t = m.targets[i];
-      if (s && t && Math.hypot(s.x2 - t[0], s.y2 - t[1]) > 1e-6) line(ctx, v, s.x2, s.y2, t[0], t[1]);
+      if (s && t && Math.hypot(s.x2 - t[0], s.y2 - t[1]) > 1e-6) gaps.push({ x1: s.x2, y1: s.y2, x2: t[0], y2: t[1] });
     });
+    lines(ctx, v, gaps);
     ctx.setLineDash([]);
     // the selected edge's joint: its allowed range as an arc around the joint
     if (sel && sel.kind === "edge" && st.limb.has(sel.path)) this.drawJoint(m, st.limb.get(sel.path), sel.path, v);
@@ -330,17 +338,26 @@ export class EditorBoard {
     const r = Math.max(5, Math.min(9, v.s * 0.09));
     ctx.font = "600 11px system-ui, sans-serif";
     ctx.textBaseline = "middle";
+    const labelled = m.targets.length <= 300; // beyond that the labels would only cover each other
+    ctx.fillStyle = COLOURS.target;
+    ctx.beginPath();
     m.targets.forEach(([tx, ty], i) => {
       const f = flags.get(`target:${i}`) || (i >= leaves.length ? "problem" : null);
       const chosen = sel && sel.kind === "target" && sel.index === i;
-      if (f || chosen) ring(ctx, v.x(tx), v.y(ty), r + 4, f ? EDITOR[f] : EDITOR.selected);
-      ctx.fillStyle = COLOURS.target;
-      ctx.beginPath();
+      if (f || chosen) {
+        ctx.fill(); // the circles so far, before the ring starts a path of its own
+        ring(ctx, v.x(tx), v.y(ty), r + 4, f ? EDITOR[f] : EDITOR.selected);
+        ctx.fillStyle = COLOURS.target;
+        ctx.beginPath();
+      }
+      ctx.moveTo(v.x(tx) + r, v.y(ty));
       ctx.arc(v.x(tx), v.y(ty), r, 0, 2 * Math.PI);
-      ctx.fill();
-      ctx.fillStyle = "#3b2a12";
-      ctx.fillText(`${i + 1}${leaves[i] ? " " + leaves[i] : ""}`, v.x(tx) + r + 4, v.y(ty) - r);
     });
+    ctx.fill();
+    if (labelled) {
+      ctx.fillStyle = "#3b2a12";
+      m.targets.forEach(([tx, ty], i) => ctx.fillText(`${i + 1}${leaves[i] ? " " + leaves[i] : ""}`, v.x(tx) + r + 4, v.y(ty) - r));
+    }
     const sf = flags.get("start");
     if (sf || (sel && sel.kind === "start")) ring(ctx, v.x(m.start[0]), v.y(m.start[1]), r * 1.2 + 4, sf ? EDITOR[sf] : EDITOR.selected);
     ctx.fillStyle = COLOURS.start;
@@ -388,6 +405,17 @@ function line(ctx, v, x1, y1, x2, y2) {
   ctx.beginPath();
   ctx.moveTo(v.x(x1), v.y(y1));
   ctx.lineTo(v.x(x2), v.y(y2));
+  ctx.stroke();
+}
+
+/** Many segments ({x1, y1, x2, y2}) in one stroke. */
+function lines(ctx, v, segments) {
+  if (segments.length === 0) return;
+  ctx.beginPath();
+  for (const s of segments) {
+    ctx.moveTo(v.x(s.x1), v.y(s.y1));
+    ctx.lineTo(v.x(s.x2), v.y(s.y2));
+  }
   ctx.stroke();
 }
 

@@ -150,6 +150,9 @@ export class TreeOutline {
   /** Redraw for `model`; `selected` is an edge path, "" for the start point, or null; `flags` maps
    * element keys ("edge:LR", "target:2", "targets", "tree") to "problem" or "warning". */
   render(model, selected, flags) {
+    if (model === this.model && flags === this.flags) return this.reselect(selected);
+    this.model = model;
+    this.flags = flags;
     const leaves = leafOrder(model.edges);
     const leafIndex = new Map(leaves.map((p, i) => [p, i]));
     const byPath = new Map(model.edges.map((e) => [e.path, e]));
@@ -197,6 +200,21 @@ export class TreeOutline {
       li.setAttribute("aria-label", `${node === "" ? "start point" : `edge ${node}`}: ${info.textContent}`);
       this.root.appendChild(li);
     }
+    if (hadFocus) this.focusSelected();
+  }
+
+  /** Only the selection changed: move aria-selected and the roving tabindex. */
+  reselect(selected) {
+    if (selected === this.selected) return;
+    const hadFocus = this.root.contains(document.activeElement);
+    for (const node of [this.selected ?? "", selected ?? ""]) {
+      const li = this.root.querySelector(`[data-node="${node}"]`);
+      if (!li) continue;
+      const on = node === (selected ?? "");
+      li.setAttribute("aria-selected", String(node === selected));
+      li.tabIndex = on ? 0 : -1;
+    }
+    this.selected = selected;
     if (hadFocus) this.focusSelected();
   }
 

@@ -127,11 +127,19 @@ export function mountEditor({ sock, app, runScenario }) {
   const walls = () => !(app.config && app.config.walls === false);
   const objective = () => (app.config && app.config.objective) || "linear";
 
+  // what the board and panels draw, recomputed only when the model, the pose or an answer changed
+  let memo = { key: [], value: null };
   function derived() {
     const m = shown();
+    const keyNow = [m, st.angles, st.checked, st.solved];
+    if (memo.value && keyNow.every((k, i) => k === memo.key[i])) return memo.value;
     const paths = depthFirst(m.edges.map((e) => e.path));
-    const result = [st.checked?.pose, st.solved].filter((r) => r && r.paths && sameList(r.paths, paths)).sort((a, b) => b.seq - a.seq || (b === st.solved) - (a === st.solved))[0];
-    return { model: m, leaves: leafOrder(m.edges), limb: kinematics(m, st.angles), flags: flags(), result: result || null };
+    const result = [st.checked?.pose, st.solved]
+      .filter((r) => r && r.paths && sameList(r.paths, paths))
+      .sort((a, b) => b.seq - a.seq || (b === st.solved) - (a === st.solved))[0];
+    const value = { model: m, leaves: leafOrder(m.edges), limb: kinematics(m, st.angles), flags: flags(), result: result || null };
+    memo = { key: keyNow, value };
+    return value;
   }
 
   function flags() {
@@ -144,6 +152,7 @@ export function mountEditor({ sock, app, runScenario }) {
   }
 
   const board = new EditorBoard(canvas, {
+    model: () => shown(),
     state: () => {
       const d = derived();
       return {
@@ -332,7 +341,8 @@ export function mountEditor({ sock, app, runScenario }) {
     board.draw();
     const sel = st.selection;
     const node = sel ? (sel.kind === "edge" ? sel.path : sel.kind === "start" ? "" : sel.kind === "target" ? d.leaves[sel.index] ?? null : null) : null;
-    tree.render(shown(), node, d.flags);
+    // while dragging, the outline (coordinates of the start point and targets) waits for the drop
+    if (st.preview === null) tree.render(shown(), node, d.flags);
     const hasNode = node !== null && node !== undefined;
     const paths = new Set(st.model.edges.map((e) => e.path));
     $("editor-add-l").disabled = !hasNode || paths.has(node + "L");
@@ -402,6 +412,12 @@ export function mountEditor({ sock, app, runScenario }) {
     const actions = $("editor-form-actions");
     if (f.contains(document.activeElement) && st.preview === null && f.dataset.for === selKey(sel)) {
       // keep the field being typed in; only refresh the problem line
+    } else if (st.preview !== null && f.dataset.for === selKey(sel)) {
+      // a drag: the dragged element's fields follow it
+      for (const input of f.querySelectorAll("input")) {
+        const v = fieldValue(m, sel, input.name);
+        if (v !== undefined) input.value = String(v);
+      }
     } else {
       f.replaceChildren();
       actions.replaceChildren();
@@ -461,6 +477,15 @@ export function mountEditor({ sock, app, runScenario }) {
     const box = $("editor-form-problem");
     box.hidden = !problem;
     box.textContent = problem ? problem.message : "";
+  }
+
+  function fieldValue(m, sel, name) {
+    if (!sel) return m[name];
+    const xy = { x: 0, y: 1 }[name];
+    if (sel.kind === "start") return m.start[xy];
+    if (sel.kind === "target") return m.targets[sel.index]?.[xy];
+    if (sel.kind === "obstacle") return m.obstacles[sel.index]?.[["x1", "y1", "x2", "y2"].indexOf(name)];
+    return undefined;
   }
 
   function formChanged(sel, name, input, label) {
