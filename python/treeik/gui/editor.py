@@ -356,8 +356,8 @@ class EditorSession:
                     {"type": "editor_solved", "seq": req.seq, "status": "failed", "message": f"internal error: {e}"}
                 )
                 return
-            if report is None:
-                return
+            if report is None or req.seq != self.latest:
+                return  # superseded: the newer edit's answer is the one that counts
             self.pose = (tuple(report["paths"]), report["angles"])
             await self.run.send({"type": "editor_solved", "seq": req.seq, **report})
 
