@@ -325,3 +325,23 @@ def test_a_malformed_open_is_answered_with_an_error_naming_the_field(sock: Socke
     assert err["type"] == "error" and err["request"] == "editor_open" and err["field"] == field
     sock.send("ping", id="still")
     assert sock.recv() == {"type": "pong", "id": "still"}
+
+
+def test_the_command_line_file_opens_and_the_run_is_untouched(tmp_path: Any) -> None:
+    f = tmp_path / "mine.txt"
+    f.write_text(treeik.bundled_path("narrow-passage").read_text())
+    with TestClient(create_app(str(f), host="127.0.0.1", port=8000), base_url=BASE) as c:
+        with c.websocket_connect(WS, headers=ORIGIN) as ws:
+            s = Socket(ws)
+            assert s.recv()["type"] == "hello"
+            s.send("load", scenario={"source": "cli"}, seed=3)
+            s.until("loaded")
+            s.until("frame")
+            s.send("editor_open", scenario={"source": "cli"})
+            opened = s.until("editor_opened")
+            assert opened["label"] == "mine.txt"
+            assert s.check(opened["scenario"])["ok"]
+            assert s.solved()["status"] == "exact"
+            # the run goes on where it was
+            s.send("step")
+            assert s.until("frame")["generation"] == 1
