@@ -17,16 +17,15 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 from starlette.websockets import WebSocketState
 
 import treeik
 from treeik._core import PoseError, Scenario, ScenarioError, TreeikError
 from treeik.gui import protocol as P
-from treeik.gui.protocol import ProtocolError
 
 if TYPE_CHECKING:
-    from treeik.gui.server import Run
+    from treeik.gui.session import Run
 
 log = logging.getLogger("treeik.gui.editor")
 
@@ -82,7 +81,7 @@ Segment = Annotated[list[Coord], Field(min_length=4, max_length=4)]
 
 
 class _Model(BaseModel):
-    # strict: no "3" for 3, no true for 1; unknown fields are refused
+    # strict: no "3" for 3, no true for 1; unknown fields are refused (as protocol.py's messages)
     model_config = ConfigDict(extra="forbid", strict=True)
 
 
@@ -110,12 +109,14 @@ class ScenarioParts(_Model):
 class EditorOpen(_Model):
     """``editor_open``: the parts of a bundled, command-line or uploaded scenario, to edit."""
 
-    scenario: dict[str, Any]
+    type: Literal["editor_open"]
+    scenario: Annotated[P.Bundled | P.Cli | P.Upload, Field(discriminator="source")]
 
 
 class EditorCheck(_Model):
     """``editor_check``: validate the edited scenario; with ``solve``, solve it live."""
 
+    type: Literal["editor_check"]
     seq: Annotated[int, Field(ge=0, le=MAX_SEQ)]
     scenario: ScenarioParts
     label: Annotated[str, Field(max_length=P.MAX_NAME_CHARS)] = "edited.txt"
@@ -124,26 +125,9 @@ class EditorCheck(_Model):
     objective: Literal["linear", "squared"] = "linear"
 
 
-def _field_name(loc: tuple[int | str, ...]) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out or "message"
-
-
-def validate(model: type[_Model], msg: dict[str, Any]) -> Any:
-    """``msg`` (without its ``type``) as ``model``, or ProtocolError naming the first bad field."""
-    try:
-        return model.model_validate({k: v for k, v in msg.items() if k != "type"})
-    except ValidationError as e:
-        err = e.errors(include_url=False)[0]
-        name = _field_name(tuple(err["loc"]))
-        text = err["msg"]
-        if err["type"] == "extra_forbidden":
-            text = "unknown field"
-        elif err["type"] == "missing":
-            text = "missing field"
-        raise ProtocolError(f"{msg.get('type')}: {name}: {text}"[:300], name) from None
+#: The editor's messages, checked by protocol.decode like every other message.
+MESSAGES: dict[str, type[_Model]] = {"editor_open": EditorOpen, "editor_check": EditorCheck}
+P.register(MESSAGES)  # type: ignore[arg-type]
 
 
 # ---------------------------------------------------------------- parts <-> text
@@ -275,17 +259,15 @@ class EditorSession:
         """The editor's message handlers, by type."""
         return {"editor_open": self.on_open, "editor_check": self.on_check}
 
-    async def on_open(self, msg: dict[str, Any]) -> None:
-        req = validate(EditorOpen, msg)
+    async def on_open(self, req: EditorOpen) -> None:
         bench = self.run.bench
-        ref = P.check_scenario_ref(req.scenario, bench.bundled(), bench.cli_name)
+        ref = P.scenario_ref(req.scenario, bench.bundled(), bench.cli_name)
         sc = await self.run.loop.run_in_executor(bench.executor, bench.load, ref)
         self.pose = None
         label = ref.name if ref.name.lower().endswith(".txt") else f"{ref.name}.txt"
         await self.run.send({"type": "editor_opened", "label": label, "scenario": parts_of(sc), "limits": limits()})
 
-    async def on_check(self, msg: dict[str, Any]) -> None:
-        req: EditorCheck = validate(EditorCheck, msg)
+    async def on_check(self, req: EditorCheck) -> None:
         self.latest = req.seq
         label = P.upload_label(req.label)
         result = await self.run.loop.run_in_executor(self.run.bench.executor, self._check, req, label)

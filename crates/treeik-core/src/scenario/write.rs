@@ -16,12 +16,16 @@ fn num(v: f64) -> String {
 impl Scenario {
     /// The scenario as scenario-file text; parsing it gives back an equal scenario.
     pub fn to_text(&self) -> String {
+        self.to_text_with_header(&[format!("treeik scenario (written from {})", self.name)])
+    }
+
+    /// As [`Scenario::to_text`], with `header` (one comment line each) instead
+    /// of the line naming where the scenario came from.
+    pub fn to_text_with_header(&self, header: &[String]) -> String {
         let mut out = String::new();
-        let _ = writeln!(
-            out,
-            "# treeik scenario (written from {})",
-            self.name.replace('\n', " ")
-        );
+        for h in header {
+            let _ = writeln!(out, "# {}", h.replace(['\n', '\r'], " "));
+        }
         let _ = writeln!(
             out,
             "# board width\n{}\n# board height\n{}",
@@ -34,11 +38,27 @@ impl Scenario {
             num(self.start.x),
             num(self.start.y)
         );
-        let _ = writeln!(out, "# targets, matched to the leaves left to right");
+        let paths: std::collections::HashSet<&str> =
+            self.tree.edges().iter().map(|e| e.path.as_str()).collect();
+        let mut leaves: Vec<&str> = paths
+            .iter()
+            .copied()
+            .filter(|p| {
+                !paths.contains(format!("{p}L").as_str())
+                    && !paths.contains(format!("{p}R").as_str())
+            })
+            .collect();
+        // Sorted, paths of L and R are in depth-first order: the leaves left to right.
+        leaves.sort_unstable();
+        let _ = writeln!(
+            out,
+            "# targets, one per leaf, left to right: {}",
+            leaves.join(" ")
+        );
         for t in &self.targets {
             let _ = writeln!(out, "{} {}", num(t.x), num(t.y));
         }
-        let _ = writeln!(out, "# edges: PATH length min max");
+        let _ = writeln!(out, "# edges: path length min max");
         for e in self.tree.edges() {
             let _ = writeln!(
                 out,
