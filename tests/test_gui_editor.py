@@ -114,7 +114,7 @@ def test_a_valid_edit_is_solved_live_to_an_exact_pose(sock: Socket) -> None:
     checked = sock.check(REPORT)
     assert checked["ok"] and checked["summary"]["leaves"] == ["LL", "LR", "RL", "RR"]
     solved = sock.solved()
-    assert solved["status"] == "exact" and solved["reason"] == "exact"
+    assert solved["status"] == "exact" and solved["reason"] == "target-distance"
     assert solved["violations"] == 0 and solved["max_distance"] <= E.EXACT_DISTANCE
     assert solved["paths"] == ["L", "LL", "LR", "R", "RL", "RR"] and len(solved["segments"]) == 6
     assert solved["evaluations"] <= E.LIVE_EVALUATIONS
@@ -139,7 +139,7 @@ def test_the_kept_pose_is_evaluated_on_the_next_edit(sock: Socket) -> None:
     sock.check(blocked)
     again = sock.solved()
     assert again["status"] == "best" and again["violations"] >= 2
-    assert again["reason"] in ("evaluations", "time")
+    assert again["reason"] in ("max-evaluations", "time-limit")
 
 
 def test_a_changed_tree_drops_the_kept_pose(sock: Socket) -> None:

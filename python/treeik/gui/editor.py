@@ -13,7 +13,6 @@ import asyncio
 import logging
 import math
 import re
-import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
@@ -21,7 +20,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from starlette.websockets import WebSocketState
 
 import treeik
-from treeik._core import PoseError, Scenario, ScenarioError, TreeikError
+from treeik import driver
+from treeik._core import CancelToken, PoseError, Scenario, ScenarioError, TreeikError
+from treeik.driver import OnStep, Stop
 from treeik.gui import protocol as P
 
 if TYPE_CHECKING:
@@ -47,7 +48,7 @@ MAX_SEQ = 2**53
 #: The live solve: trees with more edges are not solved interactively (a generation of a deeper
 #: tree can take seconds, see the scale issue); the page says so instead.
 LIVE_MAX_EDGES = 126
-#: The live solve stops after this many seconds ...
+#: The live solve (the fast preset through treeik.driver) stops after this many seconds ...
 LIVE_SECONDS = 2.0
 #: ... or this many pose evaluations, whichever comes first (the evaluations cap usually ends an
 #: unsolvable scenario's solve first, so its result does not depend on the machine's speed).
@@ -253,6 +254,7 @@ class EditorSession:
         self.latest = -1  # seq of the newest check; an older solve stops at its next generation
         self.pose: tuple[tuple[str, ...], list[float]] | None = None  # paths, angles of the last solve
         self.solve_lock = asyncio.Lock()
+        self.cancel: CancelToken | None = None  # the live solve's, fired by a newer check
         self.tasks: set[asyncio.Task[None]] = set()
 
     def handlers(self) -> dict[str, Any]:
@@ -269,6 +271,8 @@ class EditorSession:
 
     async def on_check(self, req: EditorCheck) -> None:
         self.latest = req.seq
+        if self.cancel is not None:
+            self.cancel.cancel()  # the solve of an older edit stops at its next slice
         label = P.upload_label(req.label)
         result = await self.run.loop.run_in_executor(self.run.bench.executor, self._check, req, label)
         answer, sc = result
@@ -344,28 +348,30 @@ class EditorSession:
             await self.run.send({"type": "editor_solved", "seq": req.seq, **report})
 
     def _solve_now(self, req: EditorCheck, sc: Scenario) -> dict[str, Any] | None:
-        """The fast preset on ``sc`` within the live budget; None when a newer edit superseded it."""
-        started = time.monotonic()
-        engine = treeik.Engine(sc, preset="fast", seed=LIVE_SEED, objective=req.objective, walls=req.walls)
-        reason = "exact"
-        while not engine.solved(EXACT_DISTANCE):
-            if req.seq != self.latest or self._gone():
-                return None
-            if engine.evaluations >= LIVE_EVALUATIONS:
-                reason = "evaluations"
-                break
-            if time.monotonic() - started >= LIVE_SECONDS:
-                reason = "time"
-                break
-            engine.step(1)
+        """The fast preset on ``sc`` through the one driver, within the live budget; None when a newer
+        edit (or the socket's closing) cancelled it, at its next slice even inside a generation."""
+        cancel = CancelToken()
+        self.cancel = cancel
+        if req.seq != self.latest:  # a newer check came while this one waited for the worker
+            return None
+        engine = treeik.Engine(sc, preset="fast", seed=LIVE_SEED, objective=req.objective, walls=req.walls, cancel=cancel)
+
+        def watch(engine: Any, stats: Any) -> None:
+            if self._gone() or self.run.cancel.cancelled:
+                cancel.cancel()
+
+        stop = Stop(target_distance=EXACT_DISTANCE, max_evaluations=LIVE_EVALUATIONS, time_limit=LIVE_SECONDS)
+        outcome = driver.run(engine, stop, [OnStep(watch)], cancel)
+        if outcome.reason == "cancelled":
+            return None
         best = engine.best_feasible or engine.best
         report = pose_report(sc, best.angles.tolist(), req.objective, req.walls)
         report.update(
             status="exact" if report["exact"] else "best",
-            reason=reason,
-            generations=engine.generation,
-            evaluations=engine.evaluations,
-            seconds=round(time.monotonic() - started, 4),
+            reason=outcome.reason,
+            generations=outcome.generation,
+            evaluations=outcome.evaluations,
+            seconds=round(outcome.seconds, 4),
             seed=LIVE_SEED,
         )
         return report

@@ -385,7 +385,7 @@ export function mountEditor({ sock, app, runScenario }) {
       if (s.status === "too-large" || s.status === "failed") setText("editor-solve", `Live solve: ${s.message}`);
       else {
         const how = `${s.evaluations.toLocaleString("en-US")} evaluations, ${s.generations} generations`;
-        const stop = { evaluations: ", evaluation budget reached", time: ", time budget reached" }[s.reason] || "";
+        const stop = { "max-evaluations": ", evaluation budget reached", "time-limit": ", time budget reached" }[s.reason] || "";
         setText(
           "editor-solve",
           s.status === "exact" ? `Live solve: exact pose (${how}).` : `Live solve: best pose, score ${fmt(s.score)}, ${plural(s.violations, "violation")} (${how}${stop}).`,
