@@ -384,7 +384,7 @@ export function mountEditor({ sock, app, runScenario }) {
     if (s && s.seq === st.seq) {
       if (s.status === "too-large" || s.status === "failed") setText("editor-solve", `Live solve: ${s.message}`);
       else {
-        const how = `${s.evaluations.toLocaleString("en-US")} evaluations, ${s.generations} generations`;
+        const how = `${plural(s.evaluations, "evaluation").replace(String(s.evaluations), s.evaluations.toLocaleString("en-US"))}, ${plural(s.generations, "generation")}`;
         const stop = { "max-evaluations": ", evaluation budget reached", "time-limit": ", time budget reached" }[s.reason] || "";
         setText(
           "editor-solve",
