@@ -17,6 +17,7 @@ from treeik._core import (
     Edge,
     Evaluation,
     Individual,
+    Motion,
     Population,
     PoseError,
     Scenario,
@@ -25,7 +26,7 @@ from treeik._core import (
     TreeikError,
     __version__,
 )
-from treeik.bundled import bundled_path, bundled_scenarios, load_scenario
+from treeik.bundled import bundled_motion_path, bundled_motions, bundled_path, bundled_scenarios, load_motion, load_scenario
 from treeik.engine import Engine
 
 __all__ = [
@@ -37,6 +38,7 @@ __all__ = [
     "STATISTICS_FIELDS",
     "Engine",
     "Individual",
+    "Motion",
     "Population",
     "Statistics",
     "ConfigError",
@@ -48,7 +50,10 @@ __all__ = [
     "ScenarioError",
     "TreeikError",
     "__version__",
+    "bundled_motion_path",
+    "bundled_motions",
     "bundled_path",
     "bundled_scenarios",
+    "load_motion",
     "load_scenario",
 ]

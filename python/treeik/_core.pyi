@@ -17,6 +17,7 @@ __all__ = [
     "Evaluation",
     "Individual",
     "MUTATIONS",
+    "Motion",
     "OBJECTIVES",
     "PRESETS",
     "Population",
@@ -129,6 +130,26 @@ class Scenario:
     def evaluate_many(
         self, angles: npt.ArrayLike, objective: str = "linear", walls: bool = True
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]: ...
+
+@final
+class Motion:
+    @staticmethod
+    def load(path: str | PathLike[str]) -> Motion: ...  # a path, or a bundled motion's name
+    @staticmethod
+    def parse(text: str | bytes, name: str = "<string>") -> Motion: ...  # anything else: ScenarioError
+    @property
+    def name(self) -> str: ...
+    @property
+    def duration(self) -> float: ...
+    @property
+    def looping(self) -> bool: ...
+    @property
+    def scenario(self) -> str | None: ...
+    @property
+    def parts(self) -> list[str]: ...
+    def check(self, scenario: Scenario) -> None: ...
+    def scenario_at(self, scenario: Scenario, t: float) -> Scenario: ...
+    def local_time(self, t: float) -> float: ...
 
 @final
 class Statistics:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from treeik._core import Scenario, ScenarioError
+from treeik._core import Motion, Scenario, ScenarioError
 
 _DIR = Path(__file__).with_name("scenarios")
 
@@ -32,3 +32,24 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if p.exists() or p.suffix or "/" in str(name_or_path):
         return Scenario.load(p)
     return Scenario.load(bundled_path(str(name_or_path)))
+
+
+_MOTIONS = Path(__file__).with_name("motions")
+
+
+def bundled_motions() -> list[str]:
+    """Names of the bundled motions (file names without ``.txt``), sorted."""
+    return sorted(p.stem for p in _MOTIONS.glob("*.txt"))
+
+
+def bundled_motion_path(name: str) -> Path:
+    """Path of the bundled motion ``name``; raises ``ScenarioError`` listing the valid names."""
+    if name not in bundled_motions():
+        names = ", ".join(bundled_motions())
+        raise ScenarioError(f"no bundled motion named {name!r}; choose one of: {names}")
+    return _MOTIONS / f"{name}.txt"
+
+
+def load_motion(name_or_path: str | Path) -> Motion:
+    """Load a motion from a file path, or a bundled motion by name (``Motion.load`` does the same)."""
+    return Motion.load(name_or_path)

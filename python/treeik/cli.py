@@ -61,16 +61,23 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_render(args: argparse.Namespace) -> int:
     from treeik import render
     from treeik._atomic import write_atomic
+    from treeik.bundled import load_scenario
     from treeik.solution import read_solution
 
-    sc = Scenario.load(args.file)
+    sc = load_scenario(args.file)
     limbs = []
     if args.solution:
         angles = read_solution(args.solution, sc)
         ev = sc.evaluate(angles, walls=not args.no_walls)
         limbs.append((ev.segments.tolist(), ev.feasible))
+    if args.frames:  # an animation of tracked frames (treeik track's output)
+        from treeik.frames import read_frames
+
+        text = render.animation(sc, read_frames(args.frames, sc), walls=not args.no_walls)
+    else:
+        text = render.svg(sc, limbs, walls=not args.no_walls)
     try:
-        write_atomic(args.output, render.svg(sc, limbs, walls=not args.no_walls))
+        write_atomic(args.output, text)
     except OSError as e:
         print(f"treeik: {args.output}: cannot write: {e.strerror or e}", file=sys.stderr)
         return EXIT_INPUT
@@ -298,6 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="draw a scenario (and a solution) as SVG")
     r.add_argument("file", metavar="FILE")
     r.add_argument("--solution", metavar="SOLUTION.json", help="a solution JSON to draw on the board")
+    r.add_argument("--frames", metavar="FRAMES.jsonl", help="tracked frames (treeik track -o): write an animated SVG")
     r.add_argument("-o", "--output", required=True, metavar="OUT.svg")
     r.add_argument("--no-walls", action="store_true", help="do not count the board's borders as obstacles")
     r.set_defaults(func=cmd_render)

@@ -4,7 +4,8 @@ infeasible and green where feasible."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any
 from xml.sax.saxutils import escape
 
 from treeik._core import Scenario
@@ -69,5 +70,100 @@ def svg(
         out.append(f'<circle cx="{X(tx):.2f}" cy="{Y(ty):.2f}" r="{r:.2f}" fill="{TARGET}"/>')
     sx, sy = scenario.start
     out.append(f'<circle cx="{X(sx):.2f}" cy="{Y(sy):.2f}" r="{r * 1.2:.2f}" fill="{START}"/>')
+    out.append("</svg>")
+    return "\n".join(out) + "\n"
+
+
+def _path_d(segments: Sequence[Sequence[float]], X: Callable[[float], float], Y: Callable[[float], float]) -> str:
+    return " ".join(f"M{X(x1):.2f} {Y(y1):.2f}L{X(x2):.2f} {Y(y2):.2f}" for x1, y1, x2, y2 in segments)
+
+
+def animation(
+    scenario: Scenario,
+    frames: Sequence[Mapping[str, Any]],
+    *,
+    scale: float | None = None,
+    title: str | None = None,
+    walls: bool = True,
+) -> str:
+    """An animated SVG of the limb following ``frames`` (rows of a frames JSONL).
+
+    The animation is SMIL (``<animate>`` with ``calcMode="discrete"``): one value
+    per frame, shown for one frame interval, looping; it plays in browsers
+    without script or CSS. Each frame's limb is drawn from its ``angles`` and its
+    ``start`` (the scenario's when absent), green when the row is feasible and
+    blue when not; targets, the start point and obstacles move when the rows
+    carry ``targets``, ``start`` and ``obstacles``.
+    """
+    w, h = scenario.board
+    if scale is None:
+        scale = 600.0 / max(w, h)
+    pad = 10.0
+    W, H = w * scale + 2 * pad, h * scale + 2 * pad
+
+    def X(v: float) -> float:
+        return pad + v * scale
+
+    Y = X  # y grows downward, as in the original
+    n = len(frames)
+    times = [float(f.get("time", i / 30.0)) for i, f in enumerate(frames)]
+    steps = sorted(b - a for a, b in zip(times, times[1:], strict=False) if b > a)
+    interval = steps[len(steps) // 2] if steps else 1.0 / 30.0
+    dur = f"{n * interval:.6g}s"
+
+    def anim(attribute: str, values: Sequence[str]) -> str:
+        if len(set(values)) == 1:
+            return ""
+        return (
+            f'<animate attributeName="{attribute}" dur="{dur}" repeatCount="indefinite" calcMode="discrete" '
+            f'values="{";".join(values)}"/>'
+        )
+
+    sx0, sy0 = scenario.start
+    limbs, colours, starts = [], [], []
+    for f in frames:
+        sx, sy = f.get("start", (sx0, sy0))
+        ev = scenario.evaluate(f["angles"], walls=walls)
+        dx, dy = sx - sx0, sy - sy0
+        segs = [(x1 + dx, y1 + dy, x2 + dx, y2 + dy) for x1, y1, x2, y2 in ev.segments.tolist()]
+        limbs.append(_path_d(segs, X, Y))
+        colours.append(FEASIBLE if f.get("feasible", ev.feasible) else INFEASIBLE)
+        starts.append((X(sx), Y(sy)))
+    lw = max(1.0, scale * 0.03)
+    out = [
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:.1f}" height="{H:.1f}" viewBox="0 0 {W:.1f} {H:.1f}">',
+        f"<title>{escape(title or scenario.name)}: {n} frames, {n * interval:.3g} s</title>",
+        f'<rect x="0" y="0" width="{W:.1f}" height="{H:.1f}" fill="white"/>',
+        f'<rect x="{X(0):.2f}" y="{Y(0):.2f}" width="{w * scale:.2f}" height="{h * scale:.2f}" '
+        f'fill="none" stroke="{OBSTACLE if walls else "#999999"}" stroke-width="{lw:.2f}"/>',
+    ]
+    obstacles = [
+        _path_d([(a[0], a[1], b[0], b[1]) for a, b in f["obstacles"]], X, Y) if "obstacles" in f else None for f in frames
+    ]
+    still = _path_d(scenario.obstacles, X, Y)
+    values = [o if o is not None else still for o in obstacles]
+    out.append(
+        f'<path d="{values[0]}" stroke="{OBSTACLE}" stroke-width="{lw * 1.5:.2f}" stroke-linecap="round" fill="none">'
+        f"{anim('d', values)}</path>"
+    )
+    out.append(
+        f'<path class="limb" d="{limbs[0]}" stroke="{colours[0]}" stroke-width="{lw:.2f}" stroke-linecap="round" fill="none">'
+        f"{anim('d', limbs)}{anim('stroke', colours)}</path>"
+    )
+    r = max(2.5, scale * 0.08)
+    for k, (tx0, ty0) in enumerate(scenario.targets):
+        pts = [f["targets"][k] if "targets" in f else (tx0, ty0) for f in frames]
+        cx = [f"{X(p[0]):.2f}" for p in pts]
+        cy = [f"{Y(p[1]):.2f}" for p in pts]
+        out.append(
+            f'<circle class="target" cx="{cx[0]}" cy="{cy[0]}" r="{r:.2f}" fill="{TARGET}">'
+            f"{anim('cx', cx)}{anim('cy', cy)}</circle>"
+        )
+    scx = [f"{p[0]:.2f}" for p in starts]
+    scy = [f"{p[1]:.2f}" for p in starts]
+    out.append(
+        f'<circle class="start" cx="{scx[0]}" cy="{scy[0]}" r="{r * 1.2:.2f}" fill="{START}">'
+        f"{anim('cx', scx)}{anim('cy', scy)}</circle>"
+    )
     out.append("</svg>")
     return "\n".join(out) + "\n"

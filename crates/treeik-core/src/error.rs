@@ -238,6 +238,8 @@ pub enum ParseErrorKind {
     },
     /// A data line is not valid UTF-8 text.
     NotText,
+    /// A motion file (or a motion for a scenario) is wrong in a way of its own.
+    Motion(crate::motion::MotionErrorKind),
 }
 
 impl fmt::Display for ParseErrorKind {
@@ -285,6 +287,7 @@ impl fmt::Display for ParseErrorKind {
                 limit / (1024 * 1024)
             ),
             NotText => write!(f, "line is not valid UTF-8 text"),
+            Motion(kind) => kind.fmt(f),
         }
     }
 }

@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 
 mod engine;
 mod errors;
+mod motion;
 mod scenario;
 
 /// The extension module.
@@ -21,5 +22,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<engine::Population>()?;
     m.add_class::<engine::Individual>()?;
     engine::register_names(m)?;
+    motion::register(m)?;
     Ok(())
 }

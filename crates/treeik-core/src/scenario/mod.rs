@@ -3,6 +3,7 @@
 mod parse;
 mod write;
 
+pub(crate) use parse::number;
 pub use parse::{parse_bytes, parse_file};
 
 use crate::geometry::{Point, Segment};

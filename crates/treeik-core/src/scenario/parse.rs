@@ -64,7 +64,7 @@ fn is_path(token: &str) -> bool {
 }
 
 /// Parse a number as the original program's files write them: `1.5` or `1,5`.
-fn number(token: &str, field: &'static str) -> Result<f64, K> {
+pub(crate) fn number(token: &str, field: &'static str) -> Result<f64, K> {
     let parsed = if token.contains(',') {
         token.replace(',', ".").parse::<f64>()
     } else {
