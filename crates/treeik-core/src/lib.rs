@@ -14,6 +14,7 @@ pub mod kinematics;
 pub mod motion;
 pub mod rng;
 pub mod scenario;
+pub mod track;
 pub mod tree;
 
 pub use error::{Error, ParseError, ParseErrorKind, Result};
@@ -25,4 +26,5 @@ pub use geometry::{Point, Segment};
 pub use motion::Motion;
 pub use rng::Rng;
 pub use scenario::{Limits, Scenario};
+pub use track::{Budget, TrackConfig, Tracker};
 pub use tree::{Edge, Tree};

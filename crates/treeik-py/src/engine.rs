@@ -212,7 +212,7 @@ fn guard_core<T>(f: impl FnOnce() -> core::Result<T>) -> PyResult<core::Result<T
     guard(|| Ok(f()))
 }
 
-fn random_seed() -> u64 {
+pub(crate) fn random_seed() -> u64 {
     use std::hash::{BuildHasher, Hasher};
     let mut h = std::collections::hash_map::RandomState::new().build_hasher();
     h.write_u128(

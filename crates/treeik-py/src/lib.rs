@@ -8,6 +8,7 @@ mod errors;
 mod motion;
 mod params;
 mod scenario;
+mod track;
 
 /// The extension module.
 #[pymodule]
@@ -32,5 +33,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario::segment_distances, m)?)?;
     engine::register_names(m)?;
     motion::register(m)?;
+    track::register(m)?;
     Ok(())
 }

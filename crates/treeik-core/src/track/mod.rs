@@ -1,0 +1,453 @@
+//! Tracking moving targets frame by frame: the dynamic problem the report's
+//! algorithm comes from. A [`Tracker`] holds a scenario, an optional
+//! [`Motion`] and a tracking strategy (`restart`, `warm` or `predict`, see
+//! [`strategy::REGISTRY`]); each [`Tracker::step`] moves the scenario to the
+//! next frame's time (or to targets set by the caller) and searches it under a
+//! fixed per-frame [`Budget`]. The tracker steps; callers loop.
+//!
+//! Every frame's answer is the best feasible pose found within its budget (the
+//! best infeasible one only if none is feasible). With an evaluations budget a
+//! run is reproducible from its seed on any machine and thread count; with a
+//! milliseconds budget what a frame reaches depends on the machine's speed.
+
+pub mod predict;
+pub mod restart;
+pub mod search;
+pub mod strategy;
+pub mod warm;
+
+pub use strategy::{Memory, Plan, Planner, Track};
+
+use crate::error::Result;
+use crate::evaluate::{Evaluator, Objective};
+use crate::evolve::config::{config_error, Config};
+use crate::evolve::problem::{Cancel, Problem};
+use crate::evolve::state::State;
+use crate::evolve::strategy::{Flow, Strategy};
+use crate::geometry::{Point, Segment};
+use crate::motion::Motion;
+use crate::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What one frame may spend: a number of evaluations (reproducible) or a time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Budget {
+    /// Pose evaluations per frame.
+    pub evaluations: Option<u64>,
+    /// Milliseconds per frame (results then depend on the machine's speed).
+    pub milliseconds: Option<f64>,
+}
+
+/// Most evaluations per frame.
+pub const MAX_FRAME_EVALUATIONS: u64 = 1_000_000_000;
+/// Most milliseconds per frame.
+pub const MAX_FRAME_MILLISECONDS: f64 = 3_600_000.0;
+
+impl Budget {
+    /// `n` evaluations per frame.
+    pub fn evaluations(n: u64) -> Budget {
+        Budget {
+            evaluations: Some(n),
+            milliseconds: None,
+        }
+    }
+
+    /// `ms` milliseconds per frame.
+    pub fn milliseconds(ms: f64) -> Budget {
+        Budget {
+            evaluations: None,
+            milliseconds: Some(ms),
+        }
+    }
+
+    /// Exactly one of the two, within its range.
+    pub fn validate(&self) -> Result<()> {
+        match (self.evaluations, self.milliseconds) {
+            (Some(n), None) if (1..=MAX_FRAME_EVALUATIONS).contains(&n) => Ok(()),
+            (Some(n), None) => Err(config_error(
+                "budget_evals",
+                format!("must be between 1 and {MAX_FRAME_EVALUATIONS}, got {n}"),
+            )),
+            (None, Some(ms)) if ms.is_finite() && ms > 0.0 && ms <= MAX_FRAME_MILLISECONDS => {
+                Ok(())
+            }
+            (None, Some(ms)) => Err(config_error(
+                "budget_ms",
+                format!("must be in (0, {MAX_FRAME_MILLISECONDS}] milliseconds, got {ms}"),
+            )),
+            _ => Err(config_error(
+                "budget",
+                "give either an evaluations budget or a milliseconds budget per frame, not both or neither",
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for Budget {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (self.evaluations, self.milliseconds) {
+            (Some(n), _) => write!(f, "{n} evaluations"),
+            (None, Some(ms)) => write!(f, "{ms} ms"),
+            _ => write!(f, "no budget"),
+        }
+    }
+}
+
+/// A tracking run's parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackConfig {
+    /// The tracking strategy's name.
+    pub strategy: String,
+    /// What each frame may spend.
+    pub budget: Budget,
+    /// Frames per second: frame `k` is at time `k / fps`.
+    pub fps: f64,
+    /// Population of the evolution stage (reached only with budgets of at least
+    /// three times this many evaluations).
+    pub population: usize,
+    /// The objective (as the fast preset: squared).
+    pub objective: Objective,
+    /// Whether the board's borders count as obstacles.
+    pub walls: bool,
+    /// Worker threads (None: all cores). Results do not depend on it.
+    pub threads: Option<usize>,
+}
+
+/// The default strategy.
+pub const DEFAULT_STRATEGY: &str = "predict";
+/// The default budget: 100 evaluations per frame.
+pub const DEFAULT_EVALUATIONS: u64 = 100;
+/// The default frame rate.
+pub const DEFAULT_FPS: f64 = 30.0;
+/// The default population of the evolution stage.
+pub const DEFAULT_POPULATION: usize = 16;
+
+impl Default for TrackConfig {
+    fn default() -> Self {
+        TrackConfig {
+            strategy: DEFAULT_STRATEGY.into(),
+            budget: Budget::evaluations(DEFAULT_EVALUATIONS),
+            fps: DEFAULT_FPS,
+            population: DEFAULT_POPULATION,
+            objective: Objective::Squared,
+            walls: true,
+            threads: None,
+        }
+    }
+}
+
+impl TrackConfig {
+    /// Check every value; the error names the field.
+    pub fn validate(&self) -> Result<()> {
+        strategy::planner(&self.strategy)?;
+        self.budget.validate()?;
+        if !(self.fps.is_finite() && self.fps > 0.0 && self.fps <= 1000.0) {
+            return Err(config_error(
+                "fps",
+                format!("must be in (0, 1000] frames per second, got {}", self.fps),
+            ));
+        }
+        self.breeding_config().map(|_| ())
+    }
+
+    /// The configuration of the evolution stage: the fast preset's operators
+    /// with this run's population, objective and walls.
+    pub fn breeding_config(&self) -> Result<Config> {
+        let mut c = Config::of_preset("fast")?;
+        c.population = self.population;
+        c.objective = self.objective;
+        c.walls = self.walls;
+        c.threads = self.threads;
+        c.validated()
+    }
+}
+
+/// One tracked frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Frame number, from 0.
+    pub frame: u64,
+    /// Seconds: `frame / fps`.
+    pub time: f64,
+    /// The answer's joint angles.
+    pub angles: Vec<f64>,
+    /// Its score (the run's objective) with this frame's targets.
+    pub score: f64,
+    /// Its violations with this frame's obstacles.
+    pub violations: u32,
+    /// Its largest leaf distance: the tracking error.
+    pub max_distance: f64,
+    /// Evaluations the frame cost.
+    pub evaluations: u64,
+    /// Milliseconds the frame took.
+    pub milliseconds: f64,
+    /// This frame's targets.
+    pub targets: Vec<Point>,
+    /// This frame's start point.
+    pub start: Point,
+    /// This frame's obstacles, if the motion moves any.
+    pub obstacles: Option<Vec<Segment>>,
+    /// Whether the cancel token cut the frame short.
+    pub interrupted: bool,
+}
+
+impl Frame {
+    /// No violations.
+    pub fn feasible(&self) -> bool {
+        self.violations == 0
+    }
+}
+
+/// A tracking run.
+pub struct Tracker {
+    scenario: Arc<Scenario>,
+    motion: Option<Arc<Motion>>,
+    config: TrackConfig,
+    seed: u64,
+    pool: Option<rayon::ThreadPool>,
+    strategy: Box<dyn Strategy>,
+    state: State,
+    frame: u64,
+    targets: Option<Vec<Point>>,
+    start: Option<Point>,
+    cancel: Cancel,
+}
+
+impl std::fmt::Debug for Tracker {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Tracker")
+            .field("scenario", &self.scenario.name)
+            .field("strategy", &self.strategy.name())
+            .field("seed", &self.seed)
+            .field("frame", &self.frame)
+            .finish()
+    }
+}
+
+impl Tracker {
+    /// A tracker for `scenario`, moved by `motion` if given (it must fit the
+    /// scenario: the error names the motion file's line).
+    pub fn new(
+        scenario: Arc<Scenario>,
+        motion: Option<Arc<Motion>>,
+        config: TrackConfig,
+        seed: u64,
+    ) -> Result<Tracker> {
+        if let Some(m) = &motion {
+            m.check_fits(&scenario)?;
+        }
+        config.validate()?;
+        let breeding = config.breeding_config()?;
+        let pool = match config.threads {
+            Some(t) => Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .map_err(|e| {
+                        config_error("threads", format!("cannot start {t} threads: {e}"))
+                    })?,
+            ),
+            None => None,
+        };
+        let mut strategy: Box<dyn Strategy> =
+            Box::new(Track::new(&config.strategy, config.budget)?);
+        let problem = Problem::new(
+            Evaluator::new(scenario.clone(), config.objective, config.walls),
+            None,
+        )?;
+        strategy.start(&problem, &breeding, seed)?;
+        Ok(Tracker {
+            scenario,
+            motion,
+            config,
+            seed,
+            pool,
+            strategy,
+            state: State::default(),
+            frame: 0,
+            targets: None,
+            start: None,
+            cancel: Cancel::new(),
+        })
+    }
+
+    /// The scenario frame `frame` is searched on: the motion's positions at its
+    /// time, then the targets and start point set by the caller.
+    pub fn scenario_at_frame(&self, frame: u64) -> Scenario {
+        let mut sc = match &self.motion {
+            Some(m) => m.scenario_at(&self.scenario, self.time_of(frame)),
+            None => (*self.scenario).clone(),
+        };
+        if let Some(t) = &self.targets {
+            sc.targets.clone_from(t);
+        }
+        if let Some(s) = self.start {
+            sc.start = s;
+        }
+        sc
+    }
+
+    /// The time of frame `frame`, seconds.
+    pub fn time_of(&self, frame: u64) -> f64 {
+        frame as f64 / self.config.fps
+    }
+
+    /// Search the next frame; returns its answer.
+    pub fn step(&mut self) -> Frame {
+        let t0 = Instant::now();
+        let frame = self.frame;
+        let sc = Arc::new(self.scenario_at_frame(frame));
+        let evaluator = Evaluator::new(sc.clone(), self.config.objective, self.config.walls);
+        let problem = Problem::new(evaluator, None).expect("no thread pool to start");
+        let (strategy, state, cancel, p) =
+            (&mut self.strategy, &mut self.state, &self.cancel, &problem);
+        let mut run = move || strategy.next(p, state, cancel);
+        let flow = match &self.pool {
+            Some(pool) => pool.install(run),
+            None => run(),
+        };
+        let evaluations = problem.evaluations();
+        self.state.evaluations += evaluations;
+        self.frame += 1;
+        let milliseconds = t0.elapsed().as_secs_f64() * 1000.0;
+        self.state.seconds += milliseconds / 1000.0;
+        let best = strategy::answer(&self.state).expect("every frame evaluates a pose");
+        let moved_obstacles = self.motion.as_ref().is_some_and(|m| {
+            m.moving
+                .iter()
+                .any(|p| matches!(p.part, crate::motion::Part::ObstacleEnd(..)))
+        });
+        Frame {
+            frame,
+            time: self.time_of(frame),
+            angles: best.angles.clone(),
+            score: best.score,
+            violations: best.violations,
+            max_distance: best.max_distance,
+            evaluations,
+            milliseconds,
+            targets: sc.targets.clone(),
+            start: sc.start,
+            obstacles: moved_obstacles.then(|| sc.obstacles.clone()),
+            interrupted: flow == Flow::Interrupted,
+        }
+    }
+
+    /// Set every target (leaf order) for the frames from now on, in place of the
+    /// motion's.
+    pub fn set_targets(&mut self, targets: Vec<Point>) -> Result<()> {
+        let k = self.scenario.targets.len();
+        if targets.len() != k {
+            return Err(config_error(
+                "targets",
+                format!("needs {k} points (one per leaf), got {}", targets.len()),
+            ));
+        }
+        if let Some(i) = targets.iter().position(|p| !finite(*p)) {
+            return Err(config_error(
+                "targets",
+                format!("target {} is not a finite point", i + 1),
+            ));
+        }
+        self.targets = Some(targets);
+        Ok(())
+    }
+
+    /// Set target `index` (0-based, leaf order), keeping the others where the
+    /// current frame has them.
+    pub fn set_target(&mut self, index: usize, point: Point) -> Result<()> {
+        let mut targets = self.scenario_at_frame(self.frame).targets;
+        if index >= targets.len() {
+            return Err(config_error(
+                "targets",
+                format!(
+                    "no target {index}: the scenario has {} (0 to {})",
+                    targets.len(),
+                    targets.len() - 1
+                ),
+            ));
+        }
+        targets[index] = point;
+        self.set_targets(targets)
+    }
+
+    /// Set the start point for the frames from now on (it must lie on the board).
+    pub fn set_start(&mut self, point: Point) -> Result<()> {
+        let sc = &self.scenario;
+        if !finite(point)
+            || point.x < 0.0
+            || point.y < 0.0
+            || point.x > sc.width
+            || point.y > sc.height
+        {
+            return Err(config_error(
+                "start",
+                format!(
+                    "({}, {}) is not on the board [0, {}] x [0, {}]",
+                    point.x, point.y, sc.width, sc.height
+                ),
+            ));
+        }
+        self.start = Some(point);
+        Ok(())
+    }
+
+    /// Let the motion (or the scenario) place the targets and the start again.
+    pub fn clear_overrides(&mut self) {
+        self.targets = None;
+        self.start = None;
+    }
+
+    /// The next frame's number.
+    pub fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    /// The run's seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The run's parameters.
+    pub fn config(&self) -> &TrackConfig {
+        &self.config
+    }
+
+    /// The scenario as given (frame positions come from [`Tracker::scenario_at_frame`]).
+    pub fn scenario(&self) -> &Arc<Scenario> {
+        &self.scenario
+    }
+
+    /// The motion, if any.
+    pub fn motion(&self) -> Option<&Arc<Motion>> {
+        self.motion.as_ref()
+    }
+
+    /// The tracking strategy's name.
+    pub fn strategy_name(&self) -> &'static str {
+        self.strategy.name()
+    }
+
+    /// The last frame's individuals (best first), its evaluations and time so far.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// The cancel token the tracker looks at between units of a frame.
+    pub fn cancel_token(&self) -> Cancel {
+        self.cancel.clone()
+    }
+
+    /// Look at `cancel` from now on.
+    pub fn set_cancel(&mut self, cancel: Cancel) {
+        self.cancel = cancel;
+    }
+}
+
+fn finite(p: Point) -> bool {
+    p.x.is_finite() && p.y.is_finite()
+}

@@ -1,0 +1,182 @@
+//! One frame's search under a fixed budget, built from the fast strategy's
+//! parts: evaluate starting poses, polish with Levenberg-Marquardt, construct
+//! from circle intersections, and breed a small population, each unit started
+//! only if the budget still allows it. Every evaluation goes through the
+//! frame's [`Problem`], which counts them; so does the budget.
+
+use crate::evolve::breed::{draw_initial, Breeding};
+use crate::evolve::individual::Individual;
+use crate::evolve::problem::{Cancel, Problem};
+use crate::evolve::state::State;
+use crate::evolve::strategy::fast::{construct, refine};
+use crate::evolve::strategy::Flow;
+use std::cell::Cell;
+use std::time::{Duration, Instant};
+
+/// Leaf distance under which a feasible pose counts as exact and the frame's
+/// search stops (the fast strategy's threshold).
+pub const EXACT: f64 = crate::evolve::strategy::fast::EXACT;
+/// Levenberg-Marquardt iterations per polish (fewer when the budget is short).
+pub const POLISH_ITERATIONS: usize = 25;
+
+/// Whether `ind` is feasible with every leaf on its target.
+pub fn exact(ind: &Individual) -> bool {
+    ind.feasible() && ind.max_distance <= EXACT
+}
+
+/// What one frame may spend, and the frame's problem.
+pub struct Search<'a> {
+    /// The frame's problem (its evaluation count starts at 0).
+    pub problem: &'a Problem,
+    /// Evaluations allowed (`u64::MAX` for a time budget alone).
+    pub evaluations: u64,
+    /// When the frame must end, for a time budget.
+    pub deadline: Option<Instant>,
+    /// Stops the frame between units.
+    pub cancel: &'a Cancel,
+    /// How long the construction took when it last ran (time budgets only: it
+    /// is not started when less time than that is left). Updated by [`Search::construct`].
+    pub construct_time: Cell<Option<Duration>>,
+}
+
+impl Search<'_> {
+    /// Evaluations still allowed.
+    pub fn left(&self) -> u64 {
+        self.evaluations.saturating_sub(self.problem.evaluations())
+    }
+
+    /// Whether a unit needing `cost` evaluations may start: the budget, the
+    /// deadline and the cancel token allow it.
+    pub fn allows(&self, cost: u64) -> bool {
+        let in_time = match self.deadline {
+            Some(d) => Instant::now() < d,
+            None => true,
+        };
+        self.left() >= cost && in_time && !self.cancel.is_cancelled()
+    }
+
+    /// Evaluate `poses` in order while the budget lasts.
+    pub fn evaluate(&self, poses: Vec<Vec<f64>>) -> Vec<Individual> {
+        let mut buf = self.problem.buffer();
+        let mut out = Vec::with_capacity(poses.len());
+        for p in poses {
+            if !self.allows(1) {
+                break;
+            }
+            out.push(self.problem.individual(p, &mut buf));
+        }
+        out
+    }
+
+    /// Polish `ind` with as many Levenberg-Marquardt iterations as the budget
+    /// allows (up to [`POLISH_ITERATIONS`]); `None` if not even two evaluations are left.
+    pub fn polish(&self, ind: &Individual) -> Option<Individual> {
+        self.polish_within(ind, u64::MAX)
+    }
+
+    /// As [`Search::polish`], spending at most `most` evaluations.
+    pub fn polish_within(&self, ind: &Individual, most: u64) -> Option<Individual> {
+        let most = most.min(self.left());
+        if most < 2 || !self.allows(2) {
+            return None;
+        }
+        let iterations = (most - 1).min(POLISH_ITERATIONS as u64) as usize;
+        let mut buf = self.problem.buffer();
+        let (out, evaluations) =
+            refine::refine(self.problem.evaluator(), ind, iterations, &mut buf);
+        self.problem.record(evaluations);
+        Some(out)
+    }
+
+    /// The fast strategy's construction (no evaluations: geometry only) with
+    /// `fallback` for the subtrees it cannot build; the built pose and, if it is
+    /// not exact once polished, the other approximate matches, each evaluated and
+    /// polished while the budget lasts. Best first.
+    pub fn construct(&self, fallback: &[f64]) -> Vec<Individual> {
+        if !self.allows(1) {
+            return Vec::new();
+        }
+        if let (Some(deadline), Some(took)) = (self.deadline, self.construct_time.get()) {
+            if Instant::now() + took > deadline {
+                return Vec::new();
+            }
+        }
+        let t0 = Instant::now();
+        let outcome = construct::construct(self.problem.evaluator(), fallback);
+        self.construct_time.set(Some(t0.elapsed()));
+        if outcome.solved_roots.is_empty() && outcome.approximate_roots.is_empty() {
+            return Vec::new();
+        }
+        let mut out = Vec::new();
+        let mut poses = vec![outcome.angles];
+        poses.extend(outcome.alternatives);
+        for (k, pose) in poses.into_iter().enumerate() {
+            if k > 0 && out.first().is_some_and(exact) {
+                break;
+            }
+            let Some(built) = self.evaluate(vec![pose]).pop() else {
+                break;
+            };
+            let polished = if exact(&built) {
+                built
+            } else {
+                self.polish(&built).unwrap_or(built)
+            };
+            out.push(polished);
+            out.sort_by(|a, b| a.cmp_score(b));
+        }
+        out
+    }
+
+    /// Generations of `breeding` on `state.population` while the budget allows a
+    /// whole one (each child costs at most two evaluations), each followed by a
+    /// polish of the best individual; stops when the best is exact.
+    pub fn evolve(&self, breeding: &Breeding, seed: u64, state: &mut State) -> Flow {
+        let cost = 2 * breeding.size() as u64;
+        while !state.population.is_empty() && !exact(state.best()) {
+            if self.cancel.is_cancelled() {
+                return Flow::Interrupted;
+            }
+            if !self.allows(cost) {
+                break;
+            }
+            let flow = breeding.next_generation(self.problem, seed, state, self.cancel);
+            state.generation += 1;
+            state.sort();
+            if flow == Flow::Interrupted {
+                return flow;
+            }
+            if let Some(p) = self.polish(state.best()) {
+                state.population[0] = p;
+                state.sort();
+            }
+        }
+        Flow::Done
+    }
+
+    /// Fill `state.population` up to `size`: `first` (already evaluated on this
+    /// frame), then `carried` poses (evaluated now), then uniform draws from the
+    /// stream of `seed`, while the budget lasts.
+    pub fn fill(
+        &self,
+        state: &mut State,
+        first: Vec<Individual>,
+        carried: Vec<Vec<f64>>,
+        size: usize,
+        seed: u64,
+    ) {
+        let mut pop = first;
+        pop.truncate(size);
+        let room = size - pop.len();
+        let take: Vec<Vec<f64>> = carried.into_iter().take(room).collect();
+        if self.left() >= take.len() as u64 {
+            pop.extend(self.evaluate(take));
+        }
+        let more = size - pop.len();
+        if more > 0 && self.allows(more as u64) {
+            pop.extend(draw_initial(self.problem, seed, pop.len()..size));
+        }
+        state.population = pop;
+        state.sort();
+    }
+}

@@ -1,0 +1,324 @@
+//! `Tracker` and `TrackFrame` as Python sees them: frame-by-frame tracking of
+//! moving targets; `step()` searches one frame (without the GIL).
+
+use crate::engine::CancelToken;
+use crate::errors::{guard, IntoPy};
+use crate::motion::Motion;
+use crate::scenario::Scenario;
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::Arc;
+use treeik_core as core;
+use treeik_core::track::{Budget, TrackConfig};
+
+/// Register the classes and the strategy names.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Tracker>()?;
+    m.add_class::<TrackFrame>()?;
+    m.add("TRACK_STRATEGIES", core::track::strategy::names())?;
+    Ok(())
+}
+
+/// One tracked frame: its answer (the best feasible pose found within the
+/// budget), the frame's targets and what it cost.
+#[pyclass(module = "treeik._core", frozen)]
+pub struct TrackFrame {
+    inner: core::track::Frame,
+}
+
+fn point(p: core::Point) -> (f64, f64) {
+    (p.x, p.y)
+}
+
+#[pymethods]
+impl TrackFrame {
+    /// Frame number, from 0.
+    #[getter]
+    fn frame(&self) -> u64 {
+        self.inner.frame
+    }
+    /// Seconds: `frame / fps`.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time
+    }
+    /// The answer's joint angles (depth-first edge order).
+    #[getter]
+    fn angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.angles)
+    }
+    /// Its score with this frame's targets.
+    #[getter]
+    fn score(&self) -> f64 {
+        self.inner.score
+    }
+    /// Its violations with this frame's obstacles.
+    #[getter]
+    fn violations(&self) -> u32 {
+        self.inner.violations
+    }
+    /// No violations.
+    #[getter]
+    fn feasible(&self) -> bool {
+        self.inner.feasible()
+    }
+    /// Its largest leaf distance: the tracking error.
+    #[getter]
+    fn max_distance(&self) -> f64 {
+        self.inner.max_distance
+    }
+    /// Evaluations the frame cost.
+    #[getter]
+    fn evaluations(&self) -> u64 {
+        self.inner.evaluations
+    }
+    /// Milliseconds the frame took.
+    #[getter]
+    fn milliseconds(&self) -> f64 {
+        self.inner.milliseconds
+    }
+    /// This frame's targets, leaf order.
+    #[getter]
+    fn targets(&self) -> Vec<(f64, f64)> {
+        self.inner.targets.iter().map(|&p| point(p)).collect()
+    }
+    /// This frame's start point.
+    #[getter]
+    fn start(&self) -> (f64, f64) {
+        point(self.inner.start)
+    }
+    /// This frame's obstacles `(x1, y1, x2, y2)`, if the motion moves any.
+    #[getter]
+    fn obstacles(&self) -> Option<Vec<(f64, f64, f64, f64)>> {
+        self.inner
+            .obstacles
+            .as_ref()
+            .map(|o| o.iter().map(|s| (s.a.x, s.a.y, s.b.x, s.b.y)).collect())
+    }
+    /// Whether the cancel token cut the frame short.
+    #[getter]
+    fn interrupted(&self) -> bool {
+        self.inner.interrupted
+    }
+
+    /// The frame as a row of the frames JSONL (docs/format.md).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let f = &self.inner;
+        let d = PyDict::new(py);
+        d.set_item("frame", f.frame)?;
+        d.set_item("time", f.time)?;
+        d.set_item("max_distance", f.max_distance)?;
+        d.set_item("score", f.score)?;
+        d.set_item("violations", f.violations)?;
+        d.set_item("feasible", f.feasible())?;
+        d.set_item("evaluations", f.evaluations)?;
+        d.set_item("milliseconds", f.milliseconds)?;
+        d.set_item("angles", f.angles.clone())?;
+        let pts = |ps: &[core::Point]| -> Vec<[f64; 2]> { ps.iter().map(|p| [p.x, p.y]).collect() };
+        d.set_item("targets", pts(&f.targets))?;
+        d.set_item("start", [f.start.x, f.start.y])?;
+        if let Some(o) = &f.obstacles {
+            let segs: Vec<[[f64; 2]; 2]> =
+                o.iter().map(|s| [[s.a.x, s.a.y], [s.b.x, s.b.y]]).collect();
+            d.set_item("obstacles", segs)?;
+        }
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "TrackFrame(frame={}, time={}, max_distance={}, violations={}, evaluations={})",
+            self.inner.frame,
+            self.inner.time,
+            self.inner.max_distance,
+            self.inner.violations,
+            self.inner.evaluations
+        )
+    }
+}
+
+/// Tracks a scenario's moving targets frame by frame; `step()` searches the
+/// next frame under the per-frame budget; the caller loops.
+#[pyclass(module = "treeik._core")]
+pub struct Tracker {
+    inner: core::Tracker,
+    scenario: Py<Scenario>,
+    motion: Option<Py<Motion>>,
+}
+
+fn to_point(p: (f64, f64)) -> core::Point {
+    core::Point::new(p.0, p.1)
+}
+
+#[pymethods]
+impl Tracker {
+    /// A tracker for `scenario`, moved by `motion` (a `Motion`) if given.
+    /// `budget_evals` (reproducible) or `budget_ms` (depends on the machine's
+    /// speed) is what each frame may spend: 100 evaluations if neither is given.
+    #[new]
+    #[pyo3(signature = (
+        scenario, motion = None, *, strategy = "predict", budget_evals = None, budget_ms = None,
+        seed = None, fps = 30.0, population = 16, objective = "squared", walls = true,
+        threads = None, cancel = None
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        scenario: Py<Scenario>,
+        motion: Option<Py<Motion>>,
+        strategy: &str,
+        budget_evals: Option<u64>,
+        budget_ms: Option<f64>,
+        seed: Option<u64>,
+        fps: f64,
+        population: usize,
+        objective: &str,
+        walls: bool,
+        threads: Option<usize>,
+        cancel: Option<PyRef<'_, CancelToken>>,
+    ) -> PyResult<Tracker> {
+        let budget = match (budget_evals, budget_ms) {
+            (None, None) => Budget::evaluations(core::track::DEFAULT_EVALUATIONS),
+            (e, m) => Budget {
+                evaluations: e,
+                milliseconds: m,
+            },
+        };
+        let config = TrackConfig {
+            strategy: strategy.to_string(),
+            budget,
+            fps,
+            population,
+            objective: core::Objective::from_name(objective).py_err()?,
+            walls,
+            threads,
+        };
+        let seed = seed.unwrap_or_else(crate::engine::random_seed);
+        let sc = scenario.get().inner.clone();
+        let m = motion.as_ref().map(|m| m.get().inner.clone());
+        let mut inner = guard(|| {
+            py.detach(|| core::Tracker::new(sc, m, config, seed))
+                .py_err()
+        })?;
+        if let Some(t) = cancel {
+            inner.set_cancel(t.inner.clone());
+        }
+        Ok(Tracker {
+            inner,
+            scenario,
+            motion,
+        })
+    }
+
+    /// Search the next frame; returns its `TrackFrame`.
+    fn step(&mut self, py: Python<'_>) -> PyResult<TrackFrame> {
+        let inner = &mut self.inner;
+        let frame = guard(|| Ok(py.detach(|| inner.step())))?;
+        Ok(TrackFrame { inner: frame })
+    }
+
+    /// Set every target (one `(x, y)` per leaf) for the frames from now on, in
+    /// place of the motion's; raises `ConfigError` (field `targets`).
+    fn set_targets(&mut self, targets: Vec<(f64, f64)>) -> PyResult<()> {
+        self.inner
+            .set_targets(targets.into_iter().map(to_point).collect())
+            .py_err()
+    }
+
+    /// Set target `index` (0-based, leaf order) to `point`, keeping the others.
+    fn set_target(&mut self, index: usize, point: (f64, f64)) -> PyResult<()> {
+        self.inner.set_target(index, to_point(point)).py_err()
+    }
+
+    /// Set the start point for the frames from now on (on the board).
+    fn set_start(&mut self, point: (f64, f64)) -> PyResult<()> {
+        self.inner.set_start(to_point(point)).py_err()
+    }
+
+    /// Let the motion (or the scenario) place the targets and start again.
+    fn clear_overrides(&mut self) {
+        self.inner.clear_overrides();
+    }
+
+    /// Look at `cancel` from now on (None: a fresh token that never fires).
+    #[pyo3(signature = (cancel))]
+    fn set_cancel(&mut self, cancel: Option<PyRef<'_, CancelToken>>) {
+        self.inner
+            .set_cancel(cancel.map_or_else(core::Cancel::new, |t| t.inner.clone()));
+    }
+
+    /// The scenario the next frame will be searched on.
+    fn frame_scenario(&self) -> Scenario {
+        Scenario {
+            inner: Arc::new(self.inner.scenario_at_frame(self.inner.frame())),
+        }
+    }
+
+    /// The scenario as given.
+    #[getter]
+    fn scenario(&self, py: Python<'_>) -> Py<Scenario> {
+        self.scenario.clone_ref(py)
+    }
+    /// The motion, if any.
+    #[getter]
+    fn motion(&self, py: Python<'_>) -> Option<Py<Motion>> {
+        self.motion.as_ref().map(|m| m.clone_ref(py))
+    }
+    /// The tracking strategy's name.
+    #[getter]
+    fn strategy(&self) -> &'static str {
+        self.inner.strategy_name()
+    }
+    /// The run's seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.seed()
+    }
+    /// The next frame's number (frames stepped so far).
+    #[getter]
+    fn frame(&self) -> u64 {
+        self.inner.frame()
+    }
+    /// The next frame's time, seconds.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time_of(self.inner.frame())
+    }
+    /// Frames per second.
+    #[getter]
+    fn fps(&self) -> f64 {
+        self.inner.config().fps
+    }
+    /// Evaluations per frame, if that is the budget.
+    #[getter]
+    fn budget_evals(&self) -> Option<u64> {
+        self.inner.config().budget.evaluations
+    }
+    /// Milliseconds per frame, if that is the budget.
+    #[getter]
+    fn budget_ms(&self) -> Option<f64> {
+        self.inner.config().budget.milliseconds
+    }
+    /// Evaluations over all frames.
+    #[getter]
+    fn evaluations(&self) -> u64 {
+        self.inner.state().evaluations
+    }
+    /// Seconds spent stepping.
+    #[getter]
+    fn seconds(&self) -> f64 {
+        self.inner.state().seconds
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Tracker(scenario={:?}, strategy={:?}, budget={}, seed={}, frame={})",
+            self.inner.scenario().name,
+            self.inner.strategy_name(),
+            self.inner.config().budget,
+            self.inner.seed(),
+            self.inner.frame()
+        )
+    }
+}
