@@ -69,7 +69,7 @@ impl Search<'_> {
     }
 
     /// Polish `ind` with as many Levenberg-Marquardt iterations as the budget
-    /// allows (up to [`POLISH_ITERATIONS`]); `None` if not even two evaluations are left.
+    /// allows (up to [`POLISH_ITERATIONS`] steps); `None` if not even three evaluations are left.
     pub fn polish(&self, ind: &Individual) -> Option<Individual> {
         self.polish_within(ind, u64::MAX)
     }
@@ -77,13 +77,17 @@ impl Search<'_> {
     /// As [`Search::polish`], spending at most `most` evaluations.
     pub fn polish_within(&self, ind: &Individual, most: u64) -> Option<Individual> {
         let most = most.min(self.left());
-        if most < 2 || !self.allows(2) {
+        if most < 3 || !self.allows(3) {
             return None;
         }
-        let iterations = (most - 1).min(POLISH_ITERATIONS as u64) as usize;
         let mut buf = self.problem.buffer();
-        let (out, evaluations) =
-            refine::refine(self.problem.evaluator(), ind, iterations, &mut buf);
+        let (out, evaluations) = refine::refine_within(
+            self.problem.evaluator(),
+            ind,
+            POLISH_ITERATIONS,
+            most,
+            &mut buf,
+        );
         self.problem.record(evaluations);
         Some(out)
     }

@@ -56,6 +56,19 @@ pub fn refine(
     iterations: usize,
     buf: &mut Evaluation,
 ) -> (Individual, u64) {
+    refine_within(ev, start, iterations, u64::MAX, buf)
+}
+
+/// As [`refine`], making at most `most` evaluations (at least 2: the start and
+/// the result are evaluated; each step tried costs one more). A tracker's
+/// per-frame budget uses it; with `u64::MAX` it is [`refine`].
+pub fn refine_within(
+    ev: &Evaluator,
+    start: &Individual,
+    iterations: usize,
+    most: u64,
+    buf: &mut Evaluation,
+) -> (Individual, u64) {
     let sc = ev.scenario();
     let tree = &sc.tree;
     let n = tree.len();
@@ -105,6 +118,7 @@ pub fn refine(
             }
         }
         let mut accepted = false;
+        let mut exhausted = false;
         for _attempt in 0..8 {
             // Active set: a limited joint resting on a bound that the step would push
             // past is held fixed, and the step re-solved without it.
@@ -151,6 +165,11 @@ pub fn refine(
                 lambda *= 10.0;
                 continue;
             }
+            if evaluations + 2 > most {
+                // No room for this trial and the final evaluation.
+                exhausted = true;
+                break;
+            }
             for j in 0..n {
                 trial[j] = edges[j].clamp_angle(x[j] + step[j]);
             }
@@ -169,7 +188,7 @@ pub fn refine(
             }
             lambda *= 4.0;
         }
-        if !accepted {
+        if !accepted || exhausted {
             break;
         }
     }
