@@ -339,11 +339,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_engine_options(so)
     so.set_defaults(func=cmd_solve)
 
-    from treeik import bench, generate
+    from treeik import bench, generate, track
     from treeik.gui import add_parser as add_gui_parser
 
     generate.add_parser(sub)
     bench.add_parser(sub)
+    track.add_parser(sub)
     add_gui_parser(sub)
 
     from treeik.sweep import report, runner

@@ -8,6 +8,7 @@ use treeik_core::{Config, Engine, Error, Evaluator, Motion, Point, Scenario};
 
 const REPORT: &str = include_str!("../../../python/treeik/scenarios/report-example.txt");
 const CHAIN: &str = include_str!("../../../python/treeik/scenarios/chain-and-unbalanced.txt");
+const UNREACHABLE: &str = include_str!("../../../python/treeik/scenarios/unreachable.txt");
 const CIRCLE: &str = include_str!("../../../python/treeik/motions/circle.txt");
 const EIGHT: &str = include_str!("../../../python/treeik/motions/figure-eight.txt");
 const BEHIND: &str = include_str!("../../../python/treeik/motions/behind-obstacle.txt");
@@ -103,6 +104,24 @@ fn frames_do_not_depend_on_the_thread_count() {
             .collect();
         assert_eq!(one, two, "{name}");
         assert_eq!(one, all, "{name}");
+    }
+    // No exact pose exists on the unreachable scenario: every frame reaches the
+    // evolution stage (a population bred on the worker threads).
+    let (sc, m) = pair(UNREACHABLE, "duration 2\nloop\ntarget 2 circle 4 3 0.5 2\n");
+    for name in strategy::names() {
+        let one: Vec<_> = run(&sc, &m, config(name, 200, Some(1)), 9, 12)
+            .iter()
+            .map(figures)
+            .collect();
+        let two: Vec<_> = run(&sc, &m, config(name, 200, Some(2)), 9, 12)
+            .iter()
+            .map(figures)
+            .collect();
+        assert_eq!(one, two, "{name}");
+        assert!(
+            one.iter().all(|f| f.5 > 3 * 16),
+            "{name}: the evolution stage ran"
+        );
     }
 }
 
