@@ -34,8 +34,8 @@ pub struct Search<'a> {
     pub deadline: Option<Instant>,
     /// Stops the frame between units.
     pub cancel: &'a Cancel,
-    /// How long the construction took when it last ran (time budgets only: it
-    /// is not started when less time than that is left). Updated by [`Search::construct`].
+    /// The shortest time the construction has taken so far (time budgets only:
+    /// it is not started when less time than that is left). Updated by [`Search::construct`].
     pub construct_time: Cell<Option<Duration>>,
 }
 
@@ -107,7 +107,11 @@ impl Search<'_> {
         }
         let t0 = Instant::now();
         let outcome = construct::construct(self.problem.evaluator(), fallback);
-        self.construct_time.set(Some(t0.elapsed()));
+        // The shortest so far: one slow run (a busy machine) does not rule it out for good.
+        let took = t0.elapsed();
+        self.construct_time.set(Some(
+            self.construct_time.get().map_or(took, |t| t.min(took)),
+        ));
         if outcome.solved_roots.is_empty() && outcome.approximate_roots.is_empty() {
             return Vec::new();
         }
@@ -118,8 +122,17 @@ impl Search<'_> {
             if k > 0 && out.first().is_some_and(exact) {
                 break;
             }
-            let Some(built) = self.evaluate(vec![pose]).pop() else {
-                break;
+            // The built pose is part of the construction's unit: it is evaluated
+            // even if the construction ran past the deadline (not past the
+            // evaluations budget).
+            let built = if k == 0 && self.left() >= 1 {
+                let mut buf = self.problem.buffer();
+                self.problem.individual(pose, &mut buf)
+            } else {
+                match self.evaluate(vec![pose]).pop() {
+                    Some(b) => b,
+                    None => break,
+                }
             };
             let polished = if exact(&built) {
                 built

@@ -105,7 +105,7 @@ pub struct Track {
     breeding: Option<Breeding>,
     seed: u64,
     memory: Memory,
-    /// The last construction's duration, for time budgets.
+    /// The shortest construction so far, for time budgets.
     construct_time: Option<Duration>,
 }
 
