@@ -61,20 +61,7 @@ def _check_seed(seed: Any) -> None:
 
 
 class Engine:
-    """A seeded evolutionary run on one scenario; ``step()`` advances it.
-
-        ``Engine(scenario, *, preset="fast", seed=None, cancel=None, **parameters)``.
-        Parameters not given (or None) take the preset's values; invalid or unknown
-        ones raise ``ConfigError`` naming the parameter (``.field``). ``cancel`` is a
-        ``CancelToken``: when it fires, the running step returns at its next slice
-        boundary and ``interrupted`` is true.
-
-        Presets:
-    {presets}
-
-        Parameters (from the core's parameter table, ``treeik._core.parameters()``):
-    {parameters}
-    """
+    """A seeded evolutionary run on one scenario; ``step()`` advances it (the full text is set below)."""
 
     def __init__(
         self,
@@ -89,6 +76,10 @@ class Engine:
         if not isinstance(preset, str):
             err = _core.ConfigError(f"preset: must be a preset name, got {preset!r}")
             err.field = "preset"  # type: ignore[attr-defined]
+            raise err
+        if not isinstance(scenario, Scenario):
+            err = _core.ConfigError(f"scenario: must be a Scenario, got {type(scenario).__name__}")
+            err.field = "scenario"  # type: ignore[attr-defined]
             raise err
         self._core = _core.Engine(scenario, preset=preset, seed=seed, cancel=cancel, **params)
 
@@ -235,4 +226,17 @@ class Engine:
         return repr(self._core)
 
 
-Engine.__doc__ = (Engine.__doc__ or "").format(presets=_preset_doc(), parameters=parameters_doc())
+Engine.__doc__ = f"""A seeded evolutionary run on one scenario; ``step()`` advances it.
+
+``Engine(scenario, *, preset="fast", seed=None, cancel=None, **parameters)``.
+Parameters not given (or None) take the preset's values; invalid or unknown
+ones raise ``ConfigError`` naming the parameter (``.field``). ``cancel`` is a
+``CancelToken``: when it fires, the running step returns at its next slice
+boundary and ``interrupted`` is true.
+
+Presets:
+{_preset_doc()}
+
+Parameters (generated from the core's parameter table, ``treeik._core.parameters()``):
+{parameters_doc()}
+"""
