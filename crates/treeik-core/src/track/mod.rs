@@ -159,6 +159,8 @@ impl TrackConfig {
     pub fn breeding_config(&self) -> Result<Config> {
         let mut c = Config::of_preset("fast")?;
         c.population = self.population;
+        // The preset's tournament of 4 shrinks with a smaller population.
+        c.tournament = c.tournament.min(self.population.max(2));
         c.objective = self.objective;
         c.walls = self.walls;
         c.threads = self.threads;
