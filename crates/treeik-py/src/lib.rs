@@ -5,8 +5,10 @@ use pyo3::prelude::*;
 
 mod engine;
 mod errors;
+mod motion;
 mod params;
 mod scenario;
+mod track;
 
 /// The extension module.
 #[pymodule]
@@ -30,5 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario::forward_kinematics, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::segment_distances, m)?)?;
     engine::register_names(m)?;
+    motion::register(m)?;
+    track::register(m)?;
     Ok(())
 }
