@@ -503,6 +503,7 @@ def test_bad_message_after_load_is_answered_and_the_run_survives(sock: Socket, t
     sock.ws.send_text(text)
     err = sock.error()
     assert err.get("field") == field, err
+    assert err.get("request") == json.loads(text)["type"], err  # the refused message's type is named
     sock.usable()
     sock.send("step")  # the run is untouched by the refused message
     assert sock.until("frame")["generation"] == 2

@@ -68,9 +68,11 @@ CLIENT_TYPES = (
 class ProtocolError(ValueError):
     """A message that breaks the protocol; ``field`` names the offending field when there is one."""
 
-    def __init__(self, message: str, field: str | None = None) -> None:
+    def __init__(self, message: str, field: str | None = None, request: str | None = None) -> None:
         super().__init__(message)
         self.field = field
+        #: The type of the message refused, when it was known (answered as the error's ``request``).
+        self.request = request
 
 
 # ---------------------------------------------------------------- parameters (from the core's table)
@@ -370,14 +372,16 @@ def decode(text: str) -> _Message:
         raise ProtocolError(f"unknown message type {_show(kind)}; known: {', '.join(CLIENT_TYPES)}", "type")
     try:
         return model.model_validate(msg)
-    except ProtocolError:
+    except ProtocolError as e:
+        e.request = kind
         raise
     except ValidationError as e:
         inner = _inner_protocol_error(e)
         if inner is not None:
+            inner.request = kind
             raise inner from None
         message, field = _message(e, "", model)
-        raise ProtocolError(message, field) from None
+        raise ProtocolError(message, field, kind) from None
 
 
 def _inner_protocol_error(e: ValidationError) -> ProtocolError | None:

@@ -160,7 +160,7 @@ class Run:
             kind = msg.type  # type: ignore[attr-defined]
             await self.handlers[kind](msg)
         except ProtocolError as e:
-            await self.error(str(e), kind, e.field)
+            await self.error(str(e), kind or e.request, e.field)
         except ScenarioError as e:
             await self.error(str(e), kind, "scenario", line=e.line)
         except TreeikError as e:
