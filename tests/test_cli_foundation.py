@@ -22,7 +22,7 @@ def assert_refused(result, path: Path | str, line: int | None, fragment: str) ->
     assert "Traceback" not in output and "panicked" not in output, output
     first = result.stderr.splitlines()[0]
     if line is not None:
-        assert first.startswith(f"{path}:{line}: "), first
+        assert first.startswith(f"treeik: {path}:{line}: "), first  # one form: treeik: FILE:LINE: message
     assert fragment in result.stderr, result.stderr
 
 

@@ -1,22 +1,56 @@
 """Atomic file writes: a temporary file in the same folder, then a rename, so an
-interrupted write never leaves a half-written file and never loses the old one."""
+interrupted write never leaves a half-written file and never loses the old one.
+The file gets the mode an ordinary write would give it: an existing file keeps its
+mode, a new one gets 0666 less the umask."""
 
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from pathlib import Path
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it where the system allows (Linux)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)  # elsewhere: the classic read-by-setting, restored at once
+    os.umask(mask)
+    return mask
+
+
 def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> None:
-    """Write ``data`` to ``path`` atomically (same-folder temp file, fsync, rename)."""
+    """Write ``data`` to ``path`` atomically (same-folder temp file, fsync, rename).
+
+    Refuses (``OSError``) to replace anything but a regular file: renaming over a
+    device node, a FIFO or a folder would replace it with a regular file.
+    """
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
+    try:
+        old: os.stat_result | None = os.stat(target)
+    except (FileNotFoundError, NotADirectoryError):
+        old = None
+    if old is not None and not stat.S_ISREG(old.st_mode):
+        raise OSError(0, "not a regular file (a device, FIFO or folder); refusing to replace it", str(target))
+    mode = stat.S_IMODE(old.st_mode) if old is not None else 0o666 & ~_umask()
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     except OSError as e:  # name the file asked for, not the temporary one
         raise OSError(e.errno, e.strerror, str(target)) from None
     try:
+        try:
+            if hasattr(os, "fchmod"):
+                os.fchmod(fd, mode)  # mkstemp makes 0600 whatever the umask
+        except BaseException:
+            os.close(fd)
+            raise
         with os.fdopen(fd, "wb") as f:
             f.write(data.encode("utf-8") if isinstance(data, str) else data)
             f.flush()

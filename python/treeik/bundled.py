@@ -26,12 +26,17 @@ def bundled_path(name: str) -> Path:
     return path
 
 
+def load_bundled(name: str) -> Scenario:
+    """The bundled scenario ``name``, named by that name (not by its path inside the installed package)."""
+    return Scenario.parse(bundled_path(name).read_bytes(), name=name)
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a scenario from a file path, or a bundled scenario by name."""
     p = Path(name_or_path)
     if p.exists() or p.suffix or "/" in str(name_or_path):
         return Scenario.load(p)
-    return Scenario.load(bundled_path(str(name_or_path)))
+    return load_bundled(str(name_or_path))
 
 
 _MOTIONS = Path(__file__).with_name("motions")

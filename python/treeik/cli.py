@@ -14,6 +14,7 @@ from typing import Any
 
 from treeik import driver, schema
 from treeik._core import Scenario, TreeikError
+from treeik._files import check_outputs, for_terminal
 
 EXIT_OK = 0
 EXIT_UNSOLVED = 1
@@ -37,7 +38,7 @@ def _summary(sc: Scenario) -> str:
     edges = sc.edges
     free = sum(e.free for e in edges)
     return (
-        f"{sc.name}: ok: {sc.dof} edges, {len(sc.leaves)} leaves, depth {sc.depth}, "
+        f"{for_terminal(sc.name)}: ok: {sc.dof} edges, {len(sc.leaves)} leaves, depth {sc.depth}, "
         f"{len(sc.obstacles)} obstacles, {free} free and {len(edges) - free} limited joints, "
         f"board {sc.width:g} x {sc.height:g}"
     )
@@ -49,7 +50,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         try:
             sc = Scenario.load(f)
         except TreeikError as e:
-            print(str(e), file=sys.stderr)
+            print(f"treeik: {for_terminal(str(e))}", file=sys.stderr)
             status = EXIT_INPUT
             continue
         print(_summary(sc))
@@ -58,13 +59,13 @@ def cmd_validate(args: argparse.Namespace) -> int:
             d = ((tx - sc.start[0]) ** 2 + (ty - sc.start[1]) ** 2) ** 0.5
             if d > r + 1e-9:
                 print(
-                    f"{sc.name}: warning: target ({tx:g}, {ty:g}) of leaf {leaf} is {d:.6g} from the start, "
+                    f"{for_terminal(sc.name)}: warning: target ({tx:g}, {ty:g}) of leaf {leaf} is {d:.6g} from the start, "
                     f"farther than the {r:.6g} its path can reach: no pose touches it",
                     file=sys.stderr,
                 )
         sx, sy = sc.start
         if sx in (0, sc.width) or sy in (0, sc.height):
-            print(f"{sc.name}: warning: the start point lies on the border (a wall)", file=sys.stderr)
+            print(f"{for_terminal(sc.name)}: warning: the start point lies on the border (a wall)", file=sys.stderr)
     return status
 
 
@@ -74,6 +75,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     from treeik.bundled import load_scenario
     from treeik.solution import read_solution
 
+    check_outputs([args.output], inputs=[args.file, args.solution, args.frames])
     sc = load_scenario(args.file)
     limbs = []
     if args.solution:
@@ -212,7 +214,7 @@ def _summary_line(engine: Any, target_distance: float | None = None) -> str:
     if target_distance is not None:
         tail = ", solved" if e.solved(target_distance) else ", not solved"
     return (
-        f"{e.scenario.name}: preset {e.preset}, seed {e.seed}: generation {e.generation}, "
+        f"{for_terminal(e.scenario.name)}: preset {e.preset}, seed {e.seed}: generation {e.generation}, "
         f"{e.evaluations} evaluations, {e.seconds:.3f} s; best feasible score {bf}, "
         f"max leaf distance {st.best_max_distance:.3g}, best score {st.best_score:.6g} "
         f"({st.best_violations} violations){tail}"
@@ -231,19 +233,59 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise_input("run: give a scenario FILE (or --resume CHECKPOINT)")
     if args.generations is None:
         raise_input("run: --generations G is required")
+    if args.stats:
+        driver.StatisticsFile(args.stats)  # a bad extension is refused before the checkpoint is read
+    if args.resume:
+        engine = Engine.load(args.resume, Scenario.load(args.file)) if args.file else Engine.load(args.resume)
+        _resume_outputs(args, engine)
+    else:
+        engine = Engine(Scenario.load(args.file), preset=args.preset, seed=args.seed, **engine_params(args))
+    _run_outputs(args, engine)
     observers: list[Any] = []
     if args.checkpoint:
         observers.append(driver.Checkpoints(args.checkpoint, args.checkpoint_every))
     if args.stats:
         observers.append(driver.StatisticsFile(args.stats, args.checkpoint_every if args.checkpoint else None))
-    if args.resume:
-        engine = Engine.load(args.resume, Scenario.load(args.file)) if args.file else Engine.load(args.resume)
-    else:
-        engine = Engine(Scenario.load(args.file), preset=args.preset, seed=args.seed, **engine_params(args))
     total = engine.generation + args.generations
     driver.run(engine, driver.Stop(max_generations=total), [driver.Progress("run", total), *observers])
     print(_summary_line(engine))
     return EXIT_OK
+
+
+def _resume_outputs(args: argparse.Namespace, engine: Any) -> None:
+    """A resumed run goes on writing the checkpoint and statistics files it was started with, unless
+    told otherwise (``--checkpoint``/``--stats`` elsewhere, ``--no-checkpoint``, ``--no-stats``)."""
+    from treeik import _runfiles
+
+    files = engine.run_files
+    kept = []
+    if args.checkpoint is None and not args.no_checkpoint and _runfiles.wrote_checkpoint(files):
+        args.checkpoint = args.resume
+        kept.append(f"checkpoint {args.checkpoint}")
+    if args.checkpoint_every is None:
+        args.checkpoint_every = _runfiles.checkpoint_every(files)
+    if args.stats is None and not args.no_stats and _runfiles.stats_path(files):
+        args.stats = _runfiles.stats_path(files)
+        kept.append(f"statistics {args.stats}")
+    if kept:
+        print(f"run: resumed; writing {' and '.join(map(for_terminal, kept))} as the run did", file=sys.stderr)
+
+
+def _run_outputs(args: argparse.Namespace, engine: Any) -> None:
+    """Check the run's outputs before any generation, and remember them in its checkpoints."""
+    import os
+
+    from treeik.statsio import stats_format
+
+    if args.stats:
+        stats_format(args.stats)
+    check_outputs([args.checkpoint, args.stats], inputs=[args.file])
+    if args.checkpoint:
+        engine.run_files = {
+            "checkpoint": True,
+            "checkpoint_every": args.checkpoint_every,
+            "stats": os.path.abspath(args.stats) if args.stats else None,
+        }
 
 
 def _solve_engine(args: argparse.Namespace, sc: Scenario) -> Any:
@@ -271,13 +313,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
     import json
 
     from treeik._atomic import write_atomic
-    from treeik.bundled import DEFAULT_SCENARIO, bundled_path
+    from treeik.bundled import DEFAULT_SCENARIO, load_scenario
 
     observers: list[Any] = [driver.Progress("solve", args.max_generations)]
     if args.stats:
         observers.append(driver.StatisticsFile(args.stats))
-    path = args.file or str(bundled_path(DEFAULT_SCENARIO))
-    sc = Scenario.load(path)
+    check_outputs([args.output, args.stats], inputs=[args.file])
+    sc = Scenario.load(args.file) if args.file else load_scenario(DEFAULT_SCENARIO)
     engine = _solve_engine(args, sc)
     stop = driver.Stop(
         max_generations=args.max_generations,
@@ -286,8 +328,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         target_distance=args.target_distance,
     )
     outcome = driver.run(engine, stop, observers)
-    doc = engine.solution(scenario_name=args.file or f"{DEFAULT_SCENARIO} (bundled)")
-    text = json.dumps(doc, indent=2) + "\n"
+    doc = engine.solution()
+    text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
     if args.output:
         write_atomic(args.output, text)
     if args.json:
@@ -349,7 +391,9 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
     run.add_argument("--stats", metavar="OUT.csv|OUT.jsonl", help="per-generation statistics file")
     run.add_argument("--checkpoint", metavar="FILE", help="write a checkpoint here (at the end and every G)")
     run.add_argument("--checkpoint-every", type=_nonneg_int, metavar="G", help="checkpoint every G generations")
-    run.add_argument("--resume", metavar="CHECKPOINT", help="continue a checkpointed run")
+    run.add_argument("--resume", metavar="CHECKPOINT", help="continue a checkpointed run (writing its files again)")
+    run.add_argument("--no-checkpoint", action="store_true", help="with --resume: do not write the checkpoint")
+    run.add_argument("--no-stats", action="store_true", help="with --resume: do not write the statistics file")
     add_engine_options(run, preset)
     run.set_defaults(func=cmd_run)
 
@@ -410,7 +454,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except TreeikError as e:
-        print(f"treeik: {e}", file=sys.stderr)
+        print(f"treeik: {for_terminal(str(e))}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("treeik: interrupted", file=sys.stderr)
@@ -419,7 +463,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_OK
     except OSError as e:  # an output (or input) file that cannot be written or read
         where = f"{e.filename}: " if e.filename else ""
-        print(f"treeik: {where}{e.strerror or e}", file=sys.stderr)
+        print(f"treeik: {for_terminal(where + str(e.strerror or e))}", file=sys.stderr)
         return EXIT_INPUT
 
 

@@ -10,9 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from treeik import _core
+from treeik import _core, _runfiles
 from treeik._atomic import write_atomic
 from treeik._core import CancelToken, DocumentError, Individual, Population, Scenario, Statistics
+from treeik._files import read_input
 from treeik.solution import solution_document
 
 #: Most bytes read from a checkpoint file.
@@ -198,9 +199,12 @@ class Engine:
             scenario_name=scenario_name,
         )
 
+    #: Output files a ``treeik run`` remembers in its checkpoints (see ``treeik._runfiles``).
+    run_files: dict[str, Any] | None = None
+
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write a checkpoint (JSON) atomically; ``Engine.load`` continues the run bit-identically."""
-        write_atomic(path, self._core.checkpoint_json())
+        write_atomic(path, _runfiles.inject(self._core.checkpoint_json(), self.run_files))
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], scenario: Scenario | None = None) -> Engine:
@@ -211,16 +215,16 @@ class Engine:
         """
         p = Path(path)
         try:
-            if p.stat().st_size > MAX_CHECKPOINT_BYTES:
-                raise DocumentError(f"{p}: checkpoint larger than {MAX_CHECKPOINT_BYTES} bytes")
-            text = p.read_bytes().decode("utf-8")
-        except OSError as e:
-            raise DocumentError(f"{p}: {e.strerror or e}") from None
+            text = read_input(p, MAX_CHECKPOINT_BYTES, what="checkpoint").decode("utf-8")
         except UnicodeDecodeError:
             raise DocumentError(f"{p}: not a checkpoint (not UTF-8 text)") from None
+        text, files = _runfiles.split(text, str(p))
         if scenario is None:
-            return cls._wrap(_core.Engine.resume_json(text, str(p)))
-        return cls._wrap(_core.Engine.from_checkpoint_json(scenario, text, str(p)))
+            engine = cls._wrap(_core.Engine.resume_json(text, str(p)))
+        else:
+            engine = cls._wrap(_core.Engine.from_checkpoint_json(scenario, text, str(p)))
+        engine.run_files = files
+        return engine
 
     def __repr__(self) -> str:
         return repr(self._core)

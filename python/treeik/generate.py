@@ -355,8 +355,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
     import json
 
     from treeik._atomic import write_atomic
+    from treeik._files import check_outputs
 
     mode = next(m for m in MODES if getattr(args, m) is not None)
+    check_outputs([args.output, companion_path(args.output, args.unreachable is not None)])
     text, doc = generate(
         mode,
         getattr(args, mode),

@@ -75,7 +75,7 @@ impl fmt::Display for Error {
                 )
             }
             Error::NonFiniteAngle { path } => {
-                write!(f, "angle of edge \"{path}\" is not a finite number")
+                write!(f, "angle of edge \"{}\" is not a finite number", cut(path))
             }
             Error::AngleOutsideLimits {
                 path,
@@ -84,9 +84,10 @@ impl fmt::Display for Error {
                 max,
             } => write!(
                 f,
-                "angle of edge \"{path}\": {angle} is outside the joint's limits [{min}, {max}]"
+                "angle of edge \"{}\": {angle} is outside the joint's limits [{min}, {max}]",
+                cut(path)
             ),
-            Error::UnknownPath { path } => write!(f, "no edge has the path \"{path}\""),
+            Error::UnknownPath { path } => write!(f, "no edge has the path \"{}\"", cut(path)),
             Error::Document { source, message } => write!(f, "{source}: {message}"),
         }
     }
@@ -143,6 +144,15 @@ pub enum ParseErrorKind {
         field: &'static str,
         /// The token as written.
         token: String,
+    },
+    /// A number lies outside the accepted range `[-limit, limit]`.
+    OutOfRange {
+        /// The field.
+        field: &'static str,
+        /// The token as written.
+        token: String,
+        /// The largest magnitude accepted.
+        limit: f64,
     },
     /// A line has the wrong number of fields.
     FieldCount {
@@ -242,33 +252,50 @@ pub enum ParseErrorKind {
     Motion(crate::motion::MotionErrorKind),
 }
 
+/// Longest token (in characters) repeated whole in a message; longer ones are cut.
+pub const MESSAGE_TOKEN_CHARS: usize = 40;
+
+/// `text` as a message shows it: at most [`MESSAGE_TOKEN_CHARS`] characters, then
+/// `…`, so a 10-million-digit number does not make a 10 MB line.
+pub fn cut(text: &str) -> std::borrow::Cow<'_, str> {
+    match text.char_indices().nth(MESSAGE_TOKEN_CHARS) {
+        None => std::borrow::Cow::Borrowed(text),
+        Some((i, _)) => std::borrow::Cow::Owned(format!("{}…", &text[..i])),
+    }
+}
+
 impl fmt::Display for ParseErrorKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         use ParseErrorKind::*;
         match self {
             Empty => write!(f, "empty file: expected the board width"),
             UnexpectedEnd { expected } => write!(f, "file ends too early: expected {expected}"),
-            NotANumber { field, token } => write!(f, "{field}: \"{token}\" is not a number"),
-            NonFinite { field, token } => write!(f, "{field}: \"{token}\" is not a finite number (NaN and infinities are refused)"),
+            NotANumber { field, token } => write!(f, "{field}: \"{}\" is not a number", cut(token)),
+            NonFinite { field, token } => write!(f, "{field}: \"{}\" is not a finite number (NaN and infinities are refused)", cut(token)),
+            OutOfRange { field, token, limit } => write!(
+                f,
+                "{field}: {} is outside the accepted range [-{limit:e}, {limit:e}]",
+                cut(token)
+            ),
             FieldCount { what, expected, found } => {
                 write!(f, "{what} needs {expected} fields, found {found}")
             }
-            BadPath { path } => write!(f, "edge \"{path}\": path may contain only L and R"),
+            BadPath { path } => write!(f, "edge \"{}\": path may contain only L and R", cut(path)),
             DuplicatePath { path, first_line } => {
-                write!(f, "edge \"{path}\": duplicate path (first defined on line {first_line})")
+                write!(f, "edge \"{}\": duplicate path (first defined on line {first_line})", cut(path))
             }
             MissingParent { path, parent } => {
-                write!(f, "edge \"{path}\": its parent edge \"{parent}\" is missing")
+                write!(f, "edge \"{}\": its parent edge \"{}\" is missing", cut(path), cut(parent))
             }
             TargetAfterEdges => write!(f, "target line after the edge lines (targets must come before the first edge)"),
             EdgeAfterObstacles { path } => {
-                write!(f, "edge \"{path}\": edge line after the obstacle lines (edges must come before the first obstacle)")
+                write!(f, "edge \"{}\": edge line after the obstacle lines (edges must come before the first obstacle)", cut(path))
             }
             NonPositiveLength { path, length } => {
-                write!(f, "edge \"{path}\": length must be > 0, got {length}")
+                write!(f, "edge \"{}\": length must be > 0, got {length}", cut(path))
             }
             MinAboveMax { path, min, max } => {
-                write!(f, "edge \"{path}\": min angle {min} is greater than max angle {max}")
+                write!(f, "edge \"{}\": min angle {min} is greater than max angle {max}", cut(path))
             }
             NonPositiveBoard { field, value } => write!(f, "board {field} must be > 0, got {value}"),
             TargetCount { targets, leaves } => write!(

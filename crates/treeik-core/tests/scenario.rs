@@ -456,7 +456,8 @@ fn report_example_round_trips() {
 
 #[test]
 fn awkward_numbers_round_trip_exactly() {
-    let text = "0.1\n1e-300\n0.030000000000000002 5e-301\n-1e300 1.7976931348623157e308\n\
+    // Numbers beyond +-1e9 are refused (see the range test); the awkward ones stay inside.
+    let text = "0.1\n1e-300\n0.030000000000000002 5e-301\n-999999999.9999999 1e9\n\
                 L 0.1 -0.0 359.99999999999994\n";
     let sc = parse(text);
     let back = parse(&sc.to_text());
@@ -477,6 +478,7 @@ fn limits_refuse_large_inputs_early() {
         max_edges: 3,
         max_targets: 2,
         max_obstacles: 1,
+        ..Limits::DEFAULT
     };
     let refuse_with = |text: &str| parse_bytes(text.as_bytes(), "big.txt", &small).unwrap_err();
     let e = refuse_with("8\n6\n3 5\n1 1\n2 2\n3 3\nL 1 0 360\n");
@@ -612,4 +614,95 @@ fn missing_file_and_directory_are_io_errors() {
     assert!(matches!(e, Error::Io { .. }));
     let e = Scenario::load(std::env::temp_dir()).unwrap_err();
     assert!(matches!(e, Error::Io { ref message, .. } if message.contains("directory")));
+}
+
+#[test]
+fn every_number_outside_the_documented_range_is_refused_at_its_line() {
+    let limit = Limits::DEFAULT.max_magnitude;
+    assert_eq!(limit, 1e9);
+    // (line, replacement, field): board, start, target, edge length and limits, obstacle.
+    let cases = [
+        (1, "1e308", "board width"),
+        (2, "2e9", "board height"),
+        (5, "-1e308 1", "target x"),
+        (6, "6 1000000001", "target y"),
+        (9, "LL 1e300 0 360", "edge length"),
+        (12, "RL 4 -1e10 360", "edge min angle"),
+        (13, "RR 1 0 1e20", "edge max angle"),
+        (14, "1 2 2 1e308", "obstacle y2"),
+        (15, "-1.5e9 2 2 4", "obstacle x1"),
+    ];
+    for (line, replacement, field) in cases {
+        let e = refuse(&with_line(line, replacement));
+        assert_eq!(e.line, line, "{replacement}");
+        match &e.kind {
+            K::OutOfRange {
+                field: f, limit: l, ..
+            } => assert_eq!((*f, *l), (field, limit), "{replacement}"),
+            other => panic!("{replacement}: expected OutOfRange, got {other:?}"),
+        }
+        assert!(
+            e.to_string()
+                .contains("outside the accepted range [-1e9, 1e9]"),
+            "{e}"
+        );
+    }
+    // The bounds themselves are accepted, and scores on such a board stay finite.
+    let text = "1e9\n1e9\n0 0\n1e9 1e9\nL 1e9 -1e9 1e9\n-1e9 1 1e9 1\n";
+    let sc = parse(text);
+    let ev = treeik_core::Evaluator::new(
+        std::sync::Arc::new(sc),
+        treeik_core::Objective::Squared,
+        true,
+    );
+    let e = ev.try_evaluate(&[45.0]).expect("evaluates");
+    assert!(e.score.is_finite(), "{}", e.score);
+}
+
+#[test]
+fn long_tokens_are_cut_in_messages() {
+    let huge = "9".repeat(1_000_000);
+    for text in [
+        with_line(9, &format!("LL {huge}x 0 360")), // not a number
+        with_line(9, &format!("LL {huge} 0 360")),  // not finite (overflows to inf)
+        with_line(9, &format!("LL 1{} 0 360", "0".repeat(200))), // out of range
+        with_line(9, &format!("L{} 2 0 360", "X".repeat(100_000))), // bad path
+    ] {
+        let msg = refuse(&text).to_string();
+        assert!(msg.len() < 300, "{} bytes: {}", msg.len(), &msg[..300]);
+        assert!(msg.contains('…'), "{msg}");
+    }
+    // A path of exactly the cut length is shown whole.
+    let short = format!("{}X", "L".repeat(39));
+    let msg = refuse(&with_line(9, &format!("{short} 2 0 360"))).to_string();
+    assert!(msg.contains(&format!("\"{short}\"")), "{msg}");
+}
+
+#[test]
+fn a_fifo_or_a_device_is_refused_without_blocking() {
+    let dir = std::env::temp_dir().join(format!("treeik-fifo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fifo = dir.join("scenario.fifo");
+    let status = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(status.success());
+    let e = Scenario::load(&fifo).unwrap_err();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(
+        matches!(e, Error::Io { ref message, .. } if message.contains("FIFO")),
+        "{e}"
+    );
+    let e = Scenario::load("/dev/zero").unwrap_err();
+    assert!(
+        matches!(e, Error::Io { ref message, .. } if message.contains("device")),
+        "{e}"
+    );
+    // The operating system's message without Rust's "(os error 2)".
+    let e = Scenario::load("/nonexistent/treeik.txt").unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "/nonexistent/treeik.txt: No such file or directory"
+    );
 }

@@ -94,11 +94,17 @@ impl Statistics {
         STAT_FIELDS.to_vec()
     }
 
-    fn __repr__(&self) -> String {
-        format!(
-            "Statistics(generation={}, best_score={}, best_violations={}, best_feasible_score={:?}, originality={})",
-            self.generation, self.best_score, self.best_violations, self.best_feasible_score, self.originality
-        )
+    fn __repr__(slf: &Bound<'_, Self>) -> PyResult<String> {
+        // Python's own repr of each value (`None`, `3.36e-13`), not Rust's (`Some(3.36e-13)`).
+        let field = |name: &str| -> PyResult<String> { Ok(slf.getattr(name)?.repr()?.to_string()) };
+        Ok(format!(
+            "Statistics(generation={}, best_score={}, best_violations={}, best_feasible_score={}, originality={})",
+            field("generation")?,
+            field("best_score")?,
+            field("best_violations")?,
+            field("best_feasible_score")?,
+            field("originality")?
+        ))
     }
 
     fn __eq__(&self, other: &Statistics) -> bool {

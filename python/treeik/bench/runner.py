@@ -227,6 +227,23 @@ def environment() -> str:
 DEFAULT_MAX_SECONDS = 30.0
 
 
+def default_outputs(out: str | None, plot: str | None) -> tuple[str, str]:
+    """Where the Markdown and the plot go: as given, else a new ``bench-DATE-TIME/`` folder (never the tracked
+    docs/ unless ``--out`` names them); the plot defaults to ``bench.png`` beside the Markdown."""
+    if out is None:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        folder = Path(f"bench-{stamp}")
+        n = 1
+        while folder.exists():
+            n += 1
+            folder = Path(f"bench-{stamp}-{n}")
+        folder.mkdir()
+        out = str(folder / "performance.md")
+    if plot is None:
+        plot = str(Path(out).with_name("bench.png"))
+    return out, plot
+
+
 def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | None = None) -> int:
     """Run ``treeik bench``: all runs, then the Markdown section, the plot and (optionally) raw JSON."""
     from treeik.bench import report
@@ -251,10 +268,10 @@ def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | Non
     except ImportError:
         raise BenchError("the plot needs matplotlib: pip install 'treeik[bench]'") from None
 
-    for target in (args.out, args.plot, args.raw):
-        folder = Path(target).parent if target else None
-        if folder is not None and not folder.is_dir():
-            raise BenchError(f"{target}: cannot write: folder {folder} does not exist")
+    from treeik._files import check_outputs
+
+    args.out, args.plot = default_outputs(args.out, args.plot)
+    check_outputs([args.out, args.plot, args.raw])
     t0 = time.perf_counter()
     records = run(
         cases, args.seeds, chosen, max_seconds=args.max_seconds, progress=lambda s: print(s, file=sys.stderr)
@@ -308,15 +325,10 @@ def add_parser(sub: Any) -> None:
     )
     b.add_argument(
         "--out",
-        default="docs/performance.md",
         metavar="FILE.md",
-        help="Markdown file whose 'Solver comparison' section is (re)written (default docs/performance.md)",
+        help="Markdown file whose 'Solver comparison' section is (re)written (default: performance.md in a new "
+        "folder bench-DATE-TIME/; the project's page is docs/performance.md)",
     )
-    b.add_argument(
-        "--plot",
-        default="docs/bench.png",
-        metavar="FILE.png",
-        help="plot of success against time (default docs/bench.png)",
-    )
+    b.add_argument("--plot", metavar="FILE.png", help="plot of success against time (default: bench.png beside --out)")
     b.add_argument("--raw", metavar="FILE.json", help="also write every run as JSON")
     b.set_defaults(func=cmd_bench)

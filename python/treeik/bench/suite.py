@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from treeik._core import Scenario
-from treeik.bundled import bundled_path
+from treeik.bundled import load_bundled
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class Case:
     def scenario(self, seed: int) -> tuple[Scenario, float | None]:
         """The scenario of run ``seed`` and the squared score of its known reference pose (if any)."""
         if self.bundled is not None:
-            return Scenario.load(bundled_path(self.bundled)), (0.0 if self.solvable else None)
+            return load_bundled(self.bundled), (0.0 if self.solvable else None)
         from treeik.generate import generate
 
         g = dict(self.generator)
@@ -77,7 +77,7 @@ def full_suite() -> list[Case]:
     10 to 200, chains, unbalanced trees, joint limits and unreachable targets."""
     cases = []
     for name in BUNDLED:
-        edges = Scenario.load(bundled_path(name)).dof
+        edges = load_bundled(name).dof
         cases.append(Case(name, _budget(edges), bundled=name))
     cases += [
         _gen("gen-depth2-obst10", "depth", 2, 6, obstacles=10),

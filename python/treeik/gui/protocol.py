@@ -19,6 +19,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator, ValidationError
 
 from treeik import schema
+from treeik._files import json_int
 
 # ---------------------------------------------------------------- limits
 #: Longest text message accepted on the WebSocket (an upload travels in one message).
@@ -355,7 +356,7 @@ def decode(text: str) -> _Message:
     if len(text) > MAX_MESSAGE_CHARS:
         raise ProtocolError(f"message is over the {MAX_MESSAGE_CHARS} character limit")
     try:
-        msg = json.loads(text)
+        msg = json.loads(text, parse_int=json_int)  # a 5,000-digit number: inf, refused at its field
     except json.JSONDecodeError as e:
         raise ProtocolError(f"malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     except RecursionError:

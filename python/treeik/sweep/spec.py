@@ -288,11 +288,13 @@ def _as_list(value: Any) -> list[Any]:
 
 def load_spec(path: str | Path) -> Spec:
     """Read and check a sweep specification; raises ``SpecError`` naming the key (and line) at fault."""
+    from treeik._files import MAX_SPEC_BYTES, InputError, read_input
+
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise SpecError(f"cannot read the sweep specification: {e.strerror or e}", file=str(p)) from None
+        text = read_input(p, MAX_SPEC_BYTES, what="sweep specification").decode("utf-8")
+    except InputError as e:  # missing, a folder, a FIFO, a device, too large
+        raise SpecError(e.reason, file=e.file) from None
     except UnicodeDecodeError as e:
         raise SpecError(f"not UTF-8 text ({e.reason})", file=str(p)) from None
     return parse_spec(text, path=p)

@@ -5,6 +5,8 @@ dropped when the folder is opened again."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 from collections.abc import Iterator, Sequence
@@ -13,7 +15,8 @@ from typing import Any
 
 from treeik._atomic import write_atomic
 from treeik._core import TreeikError
-from treeik.statsio import read_stats_csv, stats_text
+from treeik._files import MAX_HISTORY_BYTES, MAX_RUNS_BYTES, InputError, cut, json_int, read_input
+from treeik.statsio import stats_text
 
 RUNS = "runs.jsonl"
 HISTORIES = "histories"
@@ -34,7 +37,7 @@ def _scan(path: Path) -> tuple[list[dict[str, Any]], int]:
     """Rows of a runs file and the byte length of its intact part (everything up to the last whole row)."""
     if not path.exists():
         return [], 0
-    data = path.read_bytes()
+    data = _read(path, MAX_RUNS_BYTES)
     rows: list[dict[str, Any]] = []
     seen: set[str] = set()
     good = 0
@@ -132,9 +135,81 @@ def history_csv(history: Sequence[Any]) -> str:
     return stats_text(history, "csv")
 
 
+def _read(path: Path, limit: int) -> bytes:
+    try:
+        return read_input(path, limit)
+    except InputError as e:
+        raise StoreError(str(e)) from None
+
+
+def scan_rows(folder: str | os.PathLike[str]) -> tuple[list[tuple[int, Any]], list[str]]:
+    """Every complete line of ``folder/runs.jsonl`` as ``(line number, parsed JSON)``, and a
+    ``FILE:LINE: message`` for each line that is not JSON; nothing is checked beyond that, nothing raises
+    but a file that cannot be read at all (``StoreError``). A truncated last line is ignored."""
+    path = Path(folder) / RUNS
+    data = _read(path, MAX_RUNS_BYTES)
+    out: list[tuple[int, Any]] = []
+    problems: list[str] = []
+    lines = data.split(b"\n")
+    if lines and lines[-1] == b"":
+        lines.pop()
+    elif lines:
+        lines.pop()  # no newline yet: the write of this row did not finish
+    for lineno, chunk in enumerate(lines, 1):
+        if not chunk.strip():
+            continue
+        try:
+            out.append((lineno, json.loads(chunk, parse_int=json_int)))
+        except UnicodeDecodeError:
+            problems.append(f"{path}:{lineno}: not UTF-8 text")
+        except json.JSONDecodeError as e:
+            problems.append(f"{path}:{lineno}: not a JSON row ({e.msg})")
+        except (ValueError, RecursionError) as e:
+            problems.append(f"{path}:{lineno}: not a JSON row ({cut(e, 80)})")
+    return out, problems
+
+
+def history_path(folder: str | os.PathLike[str], run_id: str) -> Path:
+    """Where the history of run ``run_id`` is kept."""
+    return Path(folder) / HISTORIES / f"{run_id}.csv"
+
+
 def read_history(folder: str | os.PathLike[str], run_id: str) -> list[dict[str, float | None]]:
-    """The per-generation statistics of one run, as floats (``None`` for an empty cell)."""
-    return read_stats_csv(Path(folder) / HISTORIES / f"{run_id}.csv")
+    """The per-generation statistics of one run, as floats (``None`` for an empty cell).
+
+    A missing file raises ``FileNotFoundError``; a damaged one (not text, not CSV, a cell that is not a
+    number, a row longer than the header) ``StoreError`` with ``FILE:LINE``."""
+    path = history_path(folder, run_id)
+    if not path.exists():
+        raise FileNotFoundError(2, "No such file or directory", str(path))
+    try:
+        text = _read(path, MAX_HISTORY_BYTES).decode("utf-8")
+    except UnicodeDecodeError:
+        raise StoreError(f"{path}: not UTF-8 text (a damaged or binary file)") from None
+    reader = csv.reader(io.StringIO(text, newline=""))
+    out: list[dict[str, float | None]] = []
+    try:
+        header = next(reader, None)
+        if header is None:
+            return out
+        for cells in reader:
+            line = reader.line_num
+            if len(cells) > len(header):
+                raise StoreError(f"{path}:{line}: {len(cells)} cells but the header names {len(header)} columns")
+            row: dict[str, float | None] = {}
+            for col, v in zip(header, cells, strict=False):
+                if v == "":
+                    row[col] = None
+                    continue
+                try:
+                    x = float(v)
+                except ValueError:
+                    raise StoreError(f"{path}:{line}: column {cut(col)!r}: {cut(v)!r} is not a number") from None
+                row[col] = x
+            out.append(row)
+    except csv.Error as e:
+        raise StoreError(f"{path}:{reader.line_num}: not CSV ({e})") from None
+    return out
 
 
 def iter_histories(

@@ -1,6 +1,7 @@
 //! The scenario: board, start point, targets, the limb's tree and obstacles.
 
 mod parse;
+mod read;
 mod write;
 
 pub(crate) use parse::number;
@@ -11,7 +12,7 @@ use crate::tree::Tree;
 
 /// Documented bounds on what a scenario may hold; inputs beyond them are
 /// refused before they can exhaust time or memory.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
     /// Largest file accepted, in bytes.
     pub max_file_bytes: u64,
@@ -21,16 +22,21 @@ pub struct Limits {
     pub max_targets: usize,
     /// Most obstacle segments (walls not counted).
     pub max_obstacles: usize,
+    /// Largest magnitude of any number in the file (board size, coordinates,
+    /// lengths, angles): every one must lie within `[-max_magnitude, max_magnitude]`,
+    /// so that sums and squares of them stay finite.
+    pub max_magnitude: f64,
 }
 
 impl Limits {
     /// The limits treeik applies by default: 64 MiB, 65,536 edges and targets,
-    /// 100,000 obstacles.
+    /// 100,000 obstacles, numbers within ±1e9.
     pub const DEFAULT: Limits = Limits {
         max_file_bytes: 64 * 1024 * 1024,
         max_edges: 65_536,
         max_targets: 65_536,
         max_obstacles: 100_000,
+        max_magnitude: 1e9,
     };
 }
 

@@ -2,46 +2,30 @@
 //! included (CRLF, BOM, tabs, decimal commas, Windows-1250 comments), and
 //! refusing everything else with `FILE:LINE: what is wrong`.
 
+use super::read::read_regular;
 use super::{Limits, Scenario};
-use crate::error::{Error, ParseError, ParseErrorKind as K};
+use crate::error::{ParseError, ParseErrorKind as K};
 use crate::geometry::{Point, Segment};
 use crate::tree::{Edge, Tree};
 use std::collections::HashMap;
-use std::io::Read;
 use std::path::Path;
 
-/// Read and parse the scenario file at `path` within `limits`.
+/// Read and parse the scenario file at `path` within `limits`. Anything but a
+/// regular file (a folder, a FIFO, a device) is refused without blocking.
 pub fn parse_file(path: &Path, limits: &Limits) -> crate::Result<Scenario> {
     let name = path.display().to_string();
-    let io = |e: std::io::Error| Error::Io {
-        path: name.clone(),
-        message: e.to_string(),
-    };
-    let file = std::fs::File::open(path).map_err(io)?;
-    let meta = file.metadata().map_err(io)?;
-    if meta.is_dir() {
-        return Err(Error::Io {
-            path: name,
-            message: "is a directory, not a scenario file".into(),
-        });
-    }
-    if meta.len() > limits.max_file_bytes {
-        return Err(ParseError {
+    match read_regular(path, limits.max_file_bytes, &name)? {
+        Ok(bytes) => Ok(parse_bytes(&bytes, &name, limits)?),
+        Err(bytes) => Err(ParseError {
             file: name,
             line: 1,
             kind: K::FileTooLarge {
-                bytes: meta.len(),
+                bytes,
                 limit: limits.max_file_bytes,
             },
         }
-        .into());
+        .into()),
     }
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    // Read at most one byte past the limit: a file that grows while read is still bounded.
-    file.take(limits.max_file_bytes + 1)
-        .read_to_end(&mut bytes)
-        .map_err(io)?;
-    Ok(parse_bytes(&bytes, &name, limits)?)
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -65,13 +49,23 @@ fn is_path(token: &str) -> bool {
 
 /// Parse a number as the original program's files write them: `1.5` or `1,5`.
 pub(crate) fn number(token: &str, field: &'static str) -> Result<f64, K> {
+    within(token, field, f64::INFINITY)
+}
+
+/// [`number`], also within `[-limit, limit]` (a scenario's numbers, `Limits::max_magnitude`).
+fn within(token: &str, field: &'static str, limit: f64) -> Result<f64, K> {
     let parsed = if token.contains(',') {
         token.replace(',', ".").parse::<f64>()
     } else {
         token.parse::<f64>()
     };
     match parsed {
-        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) if v.is_finite() && v.abs() <= limit => Ok(v),
+        Ok(v) if v.is_finite() => Err(K::OutOfRange {
+            field,
+            token: token.into(),
+            limit,
+        }),
         Ok(_) => Err(K::NonFinite {
             field,
             token: token.into(),
@@ -127,7 +121,7 @@ pub fn parse_bytes(bytes: &[u8], name: &str, limits: &Limits) -> Result<Scenario
         let n = line.tokens.len();
         let at = |kind: K| err(line.number, kind);
         let num = |i: usize, field: &'static str| {
-            number(line.tokens[i], field).map_err(|k| err(line.number, k))
+            within(line.tokens[i], field, limits.max_magnitude).map_err(|k| err(line.number, k))
         };
         let first = line.tokens[0];
         // A word that is not a number (`inf` and `nan` are numbers, refused as

@@ -1,0 +1,66 @@
+"""The output files of a ``treeik run`` remembered inside its checkpoint, so that ``run --resume``
+goes on writing the same statistics file (and the same checkpoint) unless told otherwise.
+
+They travel as one extra top-level key written first in the checkpoint's JSON object
+(``{"treeik_run_files": {...}, ...rest of the engine's checkpoint}``) and are stripped again
+before the text reaches the engine, which refuses unknown keys. Only the text's first bytes are
+touched, so this works whatever the engine's own checkpoint format holds, and costs nothing for
+a large checkpoint."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from treeik._core import DocumentError
+
+KEY = "treeik_run_files"
+_PREFIX = '{"' + KEY + '":'
+
+#: Longest remembered entry (JSON text) read back.
+_MAX_ENTRY = 64 * 1024
+
+
+def inject(checkpoint: str, files: dict[str, Any] | None) -> str:
+    """``checkpoint`` (a JSON object's text) with ``files`` added as its first key (unchanged if ``None``)."""
+    if not files:
+        return checkpoint
+    body = checkpoint.lstrip()
+    if not body.startswith("{"):
+        return checkpoint
+    rest = body[1:].lstrip()
+    sep = "" if rest.startswith("}") else ","
+    return _PREFIX + json.dumps(files, sort_keys=True, allow_nan=False) + sep + rest
+
+
+def split(text: str, source: str = "checkpoint") -> tuple[str, dict[str, Any] | None]:
+    """``(engine checkpoint text, remembered files or None)`` from a checkpoint file's text."""
+    if not text.startswith(_PREFIX):
+        return text, None
+    try:
+        files, end = json.JSONDecoder().raw_decode(text[: len(_PREFIX) + _MAX_ENTRY], len(_PREFIX))
+    except (ValueError, RecursionError):
+        raise DocumentError(f"{source}: field {KEY!r} is not valid JSON") from None
+    if not isinstance(files, dict):
+        raise DocumentError(f"{source}: field {KEY!r} must be an object")
+    rest = text[end:].lstrip()
+    if rest.startswith(","):
+        rest = rest[1:]
+    return "{" + rest, files
+
+
+def stats_path(files: dict[str, Any] | None) -> str | None:
+    """The statistics file a run was started with, if it is a usable name."""
+    v = (files or {}).get("stats")
+    return v if isinstance(v, str) and v and "\0" not in v else None
+
+
+def wrote_checkpoint(files: dict[str, Any] | None) -> bool:
+    """Whether the run was writing its checkpoint (to the file it is resumed from)."""
+    return (files or {}).get("checkpoint") is True
+
+
+def checkpoint_every(files: dict[str, Any] | None) -> int | None:
+    """The ``--checkpoint-every`` the run was started with."""
+    v = (files or {}).get("checkpoint_every")
+    return v if isinstance(v, int) and not isinstance(v, bool) and 0 < v < 2**63 else None
