@@ -47,6 +47,9 @@ def _inputs(tmp_path: Path, bad: Path) -> list[list[str | Path]]:
         ["render", REPORT, "--solution", bad, "-o", tmp_path / "b.svg"],
         ["sweep", bad, "--out", results],
         ["gui", bad, "--no-browser", "--port", "0"],
+        ["track", bad, "circle", "--frames", "1"],
+        ["track", "report-example", bad, "--frames", "1"],
+        ["render", REPORT, "--frames", bad, "-o", tmp_path / "b.svg"],
     ]
 
 
@@ -120,6 +123,7 @@ def test_outputs_onto_a_device_or_fifo_are_refused(cli: Cli, tmp_path: Path) -> 
             ["render", REPORT, "-o", target],
             ["run", REPORT, "--generations", "1", "--checkpoint", target],
             ["generate", "--depth", "2", "--seed", "1", "-o", target],
+            ["track", "report-example", "circle", "--frames", "1", "-o", target],
         ):
             r = cli(*args, timeout=60)
             _refused(r, target, "refusing to replace it")

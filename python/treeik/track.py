@@ -58,9 +58,11 @@ def row(frame: TrackFrame) -> dict[str, Any]:
 
 def cmd_track(args: argparse.Namespace) -> int:
     from treeik._atomic import write_atomic
+    from treeik._files import check_outputs
     from treeik.bundled import load_motion, load_scenario
     from treeik.cli import EXIT_OK
 
+    check_outputs([args.output], inputs=[args.scenario, args.motion])
     sc = load_scenario(args.scenario)
     motion = load_motion(args.motion)
     motion.check(sc)

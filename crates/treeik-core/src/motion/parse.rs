@@ -5,43 +5,30 @@
 use super::error::MotionErrorKind as M;
 use super::trajectory::{Interpolation, Key, Trajectory};
 use super::{End, Motion, MotionLimits, Moving, Part, MAX_COORDINATE, MAX_DURATION, MIN_PERIOD};
-use crate::error::{Error, ParseError, ParseErrorKind as K};
+use crate::error::{ParseError, ParseErrorKind as K};
 use crate::geometry::Point;
-use crate::scenario::number;
+use crate::scenario::{number, read_regular};
 use std::collections::HashMap;
-use std::io::Read;
 use std::path::Path;
 
 /// Read and parse the motion file at `path` within `limits`.
 pub fn parse_file(path: &Path, limits: &MotionLimits) -> crate::Result<Motion> {
     let name = path.display().to_string();
-    let io = |e: std::io::Error| Error::Io {
-        path: name.clone(),
-        message: e.to_string(),
-    };
-    let file = std::fs::File::open(path).map_err(io)?;
-    let meta = file.metadata().map_err(io)?;
-    if meta.is_dir() {
-        return Err(Error::Io {
-            path: name,
-            message: "is a directory, not a motion file".into(),
-        });
-    }
-    if meta.len() > limits.max_file_bytes {
-        return Err(ParseError {
-            file: name,
-            line: 1,
-            kind: K::FileTooLarge {
-                bytes: meta.len(),
-                limit: limits.max_file_bytes,
-            },
+    // Only a regular file, read with a counted bound (a FIFO or a device is refused, never blocks).
+    let bytes = match read_regular(path, limits.max_file_bytes, &name)? {
+        Ok(bytes) => bytes,
+        Err(bytes) => {
+            return Err(ParseError {
+                file: name,
+                line: 1,
+                kind: K::FileTooLarge {
+                    bytes,
+                    limit: limits.max_file_bytes,
+                },
+            }
+            .into())
         }
-        .into());
-    }
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
-    file.take(limits.max_file_bytes + 1)
-        .read_to_end(&mut bytes)
-        .map_err(io)?;
+    };
     Ok(parse_bytes(&bytes, &name, limits)?)
 }
 

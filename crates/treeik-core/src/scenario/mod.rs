@@ -6,6 +6,7 @@ mod write;
 
 pub(crate) use parse::number;
 pub use parse::{parse_bytes, parse_file};
+pub(crate) use read::read_regular;
 
 use crate::geometry::{Point, Segment};
 use crate::tree::Tree;
