@@ -26,7 +26,8 @@ def test_bundled_motions_by_name_and_path() -> None:
         assert np.allclose(m.scenario_at(sc, 0.0).targets, sc.targets, atol=1e-9)
     # The repository root has a `motions` link like `scenarios`.
     root = Path(__file__).resolve().parents[1]
-    assert (root / "motions").resolve() == treeik.bundled_motion_path("circle").parent.resolve()
+    assert (root / "motions").resolve() == (root / "python" / "treeik" / "motions").resolve()
+    assert sorted(p.stem for p in (root / "motions").glob("*.txt")) == treeik.bundled_motions()
 
 
 def test_unknown_motion_name_lists_the_bundled_ones() -> None:
