@@ -335,6 +335,13 @@ MESSAGES: dict[str, type[_Message]] = {
 assert tuple(MESSAGES) == CLIENT_TYPES
 
 
+def register(models: dict[str, type[_Message]]) -> None:
+    """Accept more message types, validated by their own models (the scenario editor's, gui/editor.py)."""
+    global CLIENT_TYPES
+    MESSAGES.update(models)
+    CLIENT_TYPES = tuple(MESSAGES)
+
+
 def _message(e: ValidationError, prefix: str = "", model: type[BaseModel] | None = None) -> tuple[str, str]:
     """(message, field) of a pydantic error, the field path first in the message."""
     field, text = schema.located(e, prefix, model)

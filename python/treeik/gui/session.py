@@ -17,7 +17,7 @@ from starlette.websockets import WebSocket, WebSocketDisconnect, WebSocketState
 import treeik
 from treeik import schema
 from treeik._core import Scenario, ScenarioError, TreeikError
-from treeik.gui import exports, worker
+from treeik.gui import exports, track, worker
 from treeik.gui import protocol as P
 from treeik.gui.protocol import ProtocolError
 
@@ -110,6 +110,7 @@ class Run:
             "export": self.on_export,
             "ping": self.on_ping,
         }
+        self.track = track.attach(self)  # Track mode's messages (gui/track.py)
 
     # ------------------------------------------------------------ transport
     async def send(self, msg: dict[str, Any]) -> None:

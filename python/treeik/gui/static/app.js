@@ -5,6 +5,7 @@ import { Charts } from "./charts.js";
 import { ParamForm } from "./form.js";
 import { RunSocket } from "./socket.js";
 import { StatsTable, num } from "./stats.js";
+import { mountTrack } from "./track.js";
 
 const $ = (id) => document.getElementById(id);
 const SPEEDS = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000];
@@ -521,6 +522,7 @@ async function main() {
   updateEvolveLabel();
   buildScenarioChoice(list);
   wire();
+  mountTrack({ sock }); // the Track mode (track.js)
   updateControls();
   sock.connect();
 }

@@ -1,0 +1,496 @@
+// The workbench's Track mode (docs/gui.md): a tracker follows a bundled motion frame by frame,
+// or the target (or start point) the mouse drags on the board; per-frame tracking-error and
+// feasibility charts; a time slider over the frames kept; frames JSONL and animation exports.
+//
+// Dragging sends `track_drag` with at most one message in flight: while the server solves one
+// position, newer ones only replace the pending one (the server coalesces the same way), so a
+// fast mouse never queues work.
+
+import { Board } from "./board.js";
+import { num } from "./stats.js";
+import { TrackCharts } from "./track-charts.js";
+
+const $ = (id) => document.getElementById(id);
+const GRAB = 14; // CSS pixels: how close to a target or the start point a press grabs it
+const EXACT = 1e-6;
+
+const LEFT = `
+<section class="card" aria-labelledby="track-h-motion">
+  <h2 id="track-h-motion">Track</h2>
+  <label class="field wide"><span>Motion</span><select id="track-motion" aria-label="Motion"></select></label>
+  <label class="field wide"><span>Scenario</span><select id="track-scenario" aria-label="Track scenario"></select></label>
+  <ul id="track-motion-list" class="track-motions" aria-label="Bundled motions"></ul>
+  <div class="grid">
+    <label class="field"><span>Strategy</span><select id="track-strategy" aria-label="Strategy"></select></label>
+    <label class="field"><span>Seed</span><input type="text" id="track-seed" inputmode="numeric" placeholder="random" autocomplete="off"></label>
+    <label class="field"><span>Budget per frame</span><input type="number" id="track-budget" min="1" step="any" value="100"></label>
+    <label class="field"><span>Budget unit</span>
+      <select id="track-budget-unit" aria-label="Budget unit"><option value="evals">evaluations</option><option value="ms">milliseconds</option></select>
+    </label>
+  </div>
+  <div class="row"><button id="track-load" class="primary" disabled>Load</button></div>
+  <div id="track-info" class="hint"></div>
+</section>
+<section class="card" aria-labelledby="track-h-play">
+  <h2 id="track-h-play">Play</h2>
+  <div class="row">
+    <label class="field compact"><span>Frames per Play</span><input type="number" id="track-frames" min="1" step="1"></label>
+  </div>
+  <div class="row buttons">
+    <button id="track-play" class="primary" disabled>Play</button>
+    <button id="track-pause" disabled>Pause</button>
+  </div>
+  <div class="row buttons"><button id="track-release" disabled>Release dragged points</button></div>
+  <p class="hint">Drag a target (orange) or the start point (green) on the board: the limb follows, obstacles respected.
+    <b>Release</b> gives them back to the motion.</p>
+</section>
+<section class="card" aria-labelledby="track-h-export">
+  <h2 id="track-h-export">Export</h2>
+  <div class="row wrap">
+    <button data-track-export="frames-jsonl" disabled>Frames JSONL</button>
+    <button data-track-export="animation-svg" disabled>Animation SVG</button>
+  </div>
+</section>`;
+
+const SIDE = `
+<h2>Frame</h2>
+<table class="stats" id="track-stats"><tbody>
+  <tr><th>Frame</th><td id="track-stat-frame">–</td></tr>
+  <tr><th>Time (s)</th><td id="track-stat-time">–</td></tr>
+  <tr><th>Tracking error</th><td id="track-stat-error">–</td></tr>
+  <tr><th>Score</th><td id="track-stat-score">–</td></tr>
+  <tr><th>Violations</th><td id="track-stat-violations">–</td></tr>
+  <tr><th>Evaluations</th><td id="track-stat-evaluations">–</td></tr>
+  <tr><th>Milliseconds</th><td id="track-stat-ms">–</td></tr>
+</tbody></table>
+<h2 class="track-sub">All frames</h2>
+<table class="stats"><tbody>
+  <tr><th>Frames</th><td id="track-sum-frames">–</td></tr>
+  <tr><th>Mean error</th><td id="track-sum-mean">–</td></tr>
+  <tr><th>Feasible</th><td id="track-sum-feasible">–</td></tr>
+  <tr><th>Exact (≤ 1e-6)</th><td id="track-sum-exact">–</td></tr>
+  <tr><th>Drag updates / s</th><td id="track-rate">–</td></tr>
+</tbody></table>`;
+
+const CHARTS = `
+<div class="card chart-card">
+  <div class="card-head"><h2>Tracking error per frame</h2></div>
+  <div id="track-chart-error" class="chart"></div>
+</div>
+<div class="card chart-card">
+  <div class="card-head"><h2>Feasibility per frame</h2></div>
+  <div id="track-chart-feasible" class="chart"></div>
+</div>`;
+
+const TIME = `
+<span>Time</span>
+<input type="range" id="track-time" min="0" max="0" value="0" disabled aria-label="Track time">
+<output id="track-time-label">–</output>
+<button id="track-live" class="link" disabled>live</button>`;
+
+export function mountTrack({ sock }) {
+  // --------------------------------------------------------------- page structure
+  const left = document.createElement("div");
+  left.className = "track-only track-left";
+  left.innerHTML = LEFT;
+  document.querySelector(".controls").prepend(left);
+  const side = document.createElement("section");
+  side.className = "card track-only track-side";
+  side.innerHTML = SIDE;
+  document.querySelector(".top").appendChild(side);
+  const charts = document.createElement("div");
+  charts.className = "track-only track-charts";
+  charts.innerHTML = CHARTS;
+  document.querySelector(".main").appendChild(charts);
+  const canvas = document.createElement("canvas");
+  canvas.id = "track-board";
+  canvas.className = "track-only";
+  canvas.setAttribute("aria-label", "Track board: drag a target or the start point");
+  $("board-wrap").appendChild(canvas);
+  const time = document.createElement("div");
+  time.className = "track-only replay track-time";
+  time.innerHTML = TIME;
+  document.querySelector(".board-card").appendChild(time);
+
+  const board = new Board(canvas);
+  const chart = new TrackCharts($("track-chart-error"), $("track-chart-feasible"));
+
+  // --------------------------------------------------------------- state
+  const st = {
+    motions: [],
+    scenarios: [],
+    limits: null,
+    loaded: null, // track_loaded
+    frames: [], // track_frame messages kept (the server's kept_frames at most)
+    shown: null, // index into frames shown by the time slider, null when live
+    state: "idle",
+    drag: null, // {what: index | "start", point: [x, y]} while the mouse holds a point
+    inFlight: false, // a track_drag awaits its frame
+    pending: null, // the newest position not sent yet
+    rate: { first: 0, last: 0, n: 0 }, // drag frames of the current drag, for updates per second
+    requested: false,
+    opened: false,
+    drawScheduled: false,
+    newFrames: [],
+    sum: { n: 0, err: 0, feasible: 0, exact: 0 },
+  };
+  window.treeikTrack = { st, board, chart }; // for tests and the console
+
+  // --------------------------------------------------------------- mode switch
+  function syncTabs() {
+    const mode = document.body.dataset.mode || "run";
+    for (const tab of document.querySelectorAll(".mode-tabs [role=tab]")) {
+      tab.setAttribute("aria-selected", String(tab.id === `mode-${mode}`));
+    }
+    if (mode === "track") {
+      if (!st.opened && st.motions.length > 0) {
+        st.opened = true;
+        load();
+      }
+      board.resize();
+      chart.resize();
+    }
+  }
+  new MutationObserver(syncTabs).observe(document.body, { attributes: true, attributeFilter: ["data-mode"] });
+  $("mode-track").addEventListener("click", () => { document.body.dataset.mode = "track"; });
+  $("mode-run").addEventListener("click", () => { document.body.dataset.mode = "run"; });
+
+  // --------------------------------------------------------------- controls
+  function updateControls() {
+    const open = sock.open;
+    const loaded = st.loaded !== null && open;
+    const playing = st.state === "playing";
+    $("track-load").disabled = !open || st.motions.length === 0;
+    $("track-play").disabled = !loaded || playing;
+    $("track-pause").disabled = !loaded || !playing;
+    $("track-release").disabled = !loaded;
+    for (const b of document.querySelectorAll("[data-track-export]")) b.disabled = !loaded || st.frames.length === 0;
+    const slider = $("track-time");
+    slider.disabled = st.frames.length < 2;
+    slider.max = String(Math.max(0, st.frames.length - 1));
+    if (st.shown === null) slider.value = slider.max;
+    const f = shownFrame();
+    $("track-time-label").textContent = f ? `${num(f.time)} s · frame ${f.frame}` : "–";
+    $("track-live").disabled = st.shown === null;
+  }
+
+  function fillChoices(msg) {
+    st.motions = msg.motions;
+    st.scenarios = msg.scenarios;
+    st.limits = msg.limits;
+    const m = $("track-motion");
+    m.replaceChildren();
+    for (const mo of msg.motions) {
+      const o = document.createElement("option");
+      o.value = mo.name;
+      o.textContent = `${mo.name} (${mo.scenario})`;
+      m.appendChild(o);
+    }
+    const none = document.createElement("option");
+    none.value = "";
+    none.textContent = "none: drag the targets";
+    m.appendChild(none);
+    const s = $("track-scenario");
+    s.replaceChildren();
+    for (const name of msg.scenarios) {
+      const o = document.createElement("option");
+      o.value = name;
+      o.textContent = name;
+      s.appendChild(o);
+    }
+    const strat = $("track-strategy");
+    strat.replaceChildren();
+    for (const name of msg.limits.strategies) {
+      const o = document.createElement("option");
+      o.value = name;
+      o.textContent = name;
+      strat.appendChild(o);
+    }
+    strat.value = msg.limits.strategies.includes("predict") ? "predict" : msg.limits.strategies[0];
+    const list = $("track-motion-list");
+    list.replaceChildren();
+    for (const mo of msg.motions) {
+      const li = document.createElement("li");
+      const b = document.createElement("b");
+      b.textContent = mo.name;
+      li.append(b, ` · ${mo.scenario} · ${num(mo.duration)} s${mo.looping ? ", loops" : ""} — ${mo.about}`);
+      list.appendChild(li);
+    }
+    motionChanged();
+    updateControls();
+    if (document.body.dataset.mode === "track") syncTabs();
+  }
+
+  function motionChanged() {
+    const mo = st.motions.find((x) => x.name === $("track-motion").value);
+    if (mo && st.scenarios.includes(mo.scenario)) $("track-scenario").value = mo.scenario;
+  }
+
+  function readSeed() {
+    const raw = $("track-seed").value.trim();
+    if (raw === "") return null;
+    if (!/^\d{1,20}$/.test(raw)) throw new Error("Seed: enter a whole number (or leave it empty for a random seed)");
+    return raw;
+  }
+
+  function load() {
+    let msg;
+    try {
+      const budget = Number($("track-budget").value);
+      const unit = $("track-budget-unit").value;
+      msg = { strategy: $("track-strategy").value, seed: readSeed() };
+      if (unit === "ms") {
+        if (!(budget > 0 && budget <= st.limits.max_budget_ms)) throw new Error(`Budget: enter milliseconds above 0 and at most ${st.limits.max_budget_ms}`);
+        msg.budget_ms = budget;
+      } else {
+        if (!Number.isInteger(budget) || budget < 1 || budget > st.limits.max_budget_evals) {
+          throw new Error(`Budget: enter a whole number of evaluations from 1 to ${st.limits.max_budget_evals}`);
+        }
+        msg.budget_evals = budget;
+      }
+    } catch (e) {
+      toast(e.message);
+      return;
+    }
+    const motion = $("track-motion").value;
+    msg.motion = motion === "" ? null : motion;
+    msg.scenario = { source: "bundled", name: $("track-scenario").value };
+    sock.send("track_load", msg);
+  }
+
+  function toast(text) {
+    const t = document.createElement("div");
+    t.className = "toast error";
+    t.textContent = text;
+    $("toasts").appendChild(t);
+    setTimeout(() => t.remove(), 9000);
+  }
+
+  // --------------------------------------------------------------- drawing
+  function shownFrame() {
+    if (st.frames.length === 0) return null;
+    return st.shown === null ? st.frames[st.frames.length - 1] : st.frames[st.shown];
+  }
+
+  function draw() {
+    st.drawScheduled = false;
+    if (st.newFrames.length > 0) {
+      chart.extend(st.newFrames);
+      st.newFrames = [];
+    }
+    const sc = st.loaded && st.loaded.scenario;
+    if (!sc) return;
+    const f = shownFrame();
+    const targets = (f ? f.targets : sc.targets).map((p) => [p[0], p[1]]);
+    let start = f ? [f.start[0], f.start[1]] : sc.start;
+    if (st.drag && st.shown === null) {
+      if (st.drag.what === "start") start = st.drag.point;
+      else targets[st.drag.what] = st.drag.point;
+    }
+    const obstacles = f && f.obstacles ? f.obstacles.map(([a, b]) => [a[0], a[1], b[0], b[1]]) : sc.obstacles;
+    board.scenario = { ...sc, targets, start, obstacles };
+    board.individuals = f ? [{ rank: 0, score: f.score, violations: f.violations, feasible: f.feasible, segments: f.segments }] : [];
+    board.draw();
+    if (f) showStats(f);
+    updateControls();
+  }
+
+  function schedule() {
+    if (!st.drawScheduled) {
+      st.drawScheduled = true;
+      requestAnimationFrame(draw);
+    }
+  }
+
+  function showStats(f) {
+    const set = (id, v) => { $(id).textContent = v; };
+    set("track-stat-frame", String(f.frame));
+    set("track-stat-time", num(f.time));
+    set("track-stat-error", num(f.max_distance));
+    set("track-stat-score", num(f.score));
+    set("track-stat-violations", String(f.violations));
+    set("track-stat-evaluations", String(f.evaluations));
+    set("track-stat-ms", num(f.milliseconds));
+    const s = st.sum;
+    set("track-sum-frames", String(s.n));
+    set("track-sum-mean", s.n ? num(s.err / s.n) : "–");
+    set("track-sum-feasible", s.n ? `${s.feasible}/${s.n}` : "–");
+    set("track-sum-exact", s.n ? `${s.exact}/${s.n}` : "–");
+    const r = st.rate;
+    set("track-rate", r.n >= 2 && r.last > r.first ? num(((r.n - 1) * 1000) / (r.last - r.first)) : "–");
+  }
+
+  // --------------------------------------------------------------- server messages
+  sock.on("hello", () => {
+    if (!st.requested) {
+      st.requested = true;
+      sock.send("track_motions");
+    }
+  });
+  sock.on("open", updateControls);
+  sock.on("close", () => { st.state = "idle"; updateControls(); });
+  sock.on("track_motions", fillChoices);
+
+  sock.on("track_loaded", (msg) => {
+    st.loaded = msg;
+    st.frames = [];
+    st.newFrames = [];
+    st.shown = null;
+    st.state = "idle";
+    st.drag = null;
+    st.inFlight = false;
+    st.pending = null;
+    st.rate = { first: 0, last: 0, n: 0 };
+    st.sum = { n: 0, err: 0, feasible: 0, exact: 0 };
+    if (msg.frames) $("track-frames").value = String(msg.frames);
+    else if (!$("track-frames").value) $("track-frames").value = String(Math.round(5 * msg.fps));
+    $("track-frames").max = String(st.limits.max_play_frames);
+    const budget = msg.budget_ms !== null ? `${num(msg.budget_ms)} ms` : `${msg.budget_evals} evaluations`;
+    $("track-info").textContent = `${msg.motion ? msg.motion.name : "no motion"} on ${msg.scenario.label}: ` +
+      `${msg.strategy}, ${budget} per frame, seed ${msg.seed}, ${num(msg.fps)} fps; ` +
+      `${msg.scenario.dof} edges, depth ${msg.scenario.depth}`;
+    board.setScenario(msg.scenario, true);
+    chart.reset();
+    schedule();
+  });
+
+  sock.on("track_frame", (msg) => {
+    st.frames.push(msg);
+    const keep = st.loaded ? st.loaded.kept_frames : 1;
+    if (st.frames.length > keep) {
+      st.frames.splice(0, st.frames.length - keep);
+      if (st.shown !== null) st.shown = Math.max(0, st.shown - 1);
+    }
+    st.newFrames.push(msg);
+    const s = st.sum;
+    s.n += 1;
+    s.err += msg.max_distance;
+    if (msg.feasible) s.feasible += 1;
+    if (msg.feasible && msg.max_distance <= EXACT) s.exact += 1;
+    if (msg.source === "drag") {
+      const now = performance.now();
+      if (st.rate.n === 0) st.rate.first = now;
+      st.rate.last = now;
+      st.rate.n += 1;
+      st.inFlight = false;
+      flushDrag();
+    }
+    schedule();
+  });
+
+  sock.on("track_state", (msg) => {
+    st.state = msg.state;
+    updateControls();
+  });
+
+  sock.on("error", (msg) => {
+    if (msg.request === "track_drag") {
+      st.inFlight = false;
+      st.pending = null;
+    }
+  });
+
+  // --------------------------------------------------------------- dragging
+  function boardPoint(e) {
+    const r = canvas.getBoundingClientRect();
+    return [e.clientX - r.left, e.clientY - r.top];
+  }
+
+  function grab(cx, cy) {
+    const sc = board.scenario;
+    if (!sc || !st.loaded) return null;
+    const v = board.view;
+    let best = null, bestD = GRAB;
+    sc.targets.forEach(([x, y], i) => {
+      const d = Math.hypot(v.x(x) - cx, v.y(y) - cy);
+      if (d <= bestD) { best = i; bestD = d; }
+    });
+    const ds = Math.hypot(v.x(sc.start[0]) - cx, v.y(sc.start[1]) - cy);
+    if (ds <= bestD) best = "start";
+    return best;
+  }
+
+  function toBoard(cx, cy) {
+    const v = board.view, sc = st.loaded.scenario;
+    const clamp = (a, lo, hi) => Math.min(hi, Math.max(lo, a));
+    return [clamp((cx - v.ox) / v.s, 0, sc.width), clamp((cy - v.oy) / v.s, 0, sc.height)];
+  }
+
+  function sendDrag(what, point) {
+    if (st.inFlight) {
+      st.pending = { what, point };
+      return;
+    }
+    if (sock.send("track_drag", { target: what, x: point[0], y: point[1] })) st.inFlight = true;
+  }
+
+  function flushDrag() {
+    if (st.pending && !st.inFlight) {
+      const p = st.pending;
+      st.pending = null;
+      sendDrag(p.what, p.point);
+    }
+  }
+
+  canvas.addEventListener("pointerdown", (e) => {
+    const [cx, cy] = boardPoint(e);
+    const what = grab(cx, cy);
+    if (what === null) return;
+    e.preventDefault();
+    canvas.setPointerCapture(e.pointerId);
+    st.shown = null; // dragging works on the live frame
+    st.drag = { what, point: toBoard(cx, cy) };
+    st.rate = { first: 0, last: 0, n: 0 };
+    canvas.style.cursor = "grabbing";
+    sendDrag(what, st.drag.point);
+    schedule();
+  });
+  canvas.addEventListener("pointermove", (e) => {
+    const [cx, cy] = boardPoint(e);
+    if (!st.drag) {
+      canvas.style.cursor = grab(cx, cy) !== null ? "grab" : "crosshair";
+      return;
+    }
+    st.drag.point = toBoard(cx, cy);
+    sendDrag(st.drag.what, st.drag.point);
+    schedule();
+  });
+  const drop = (e) => {
+    if (!st.drag) return;
+    const [cx, cy] = boardPoint(e);
+    const d = st.drag;
+    d.point = toBoard(cx, cy);
+    sendDrag(d.what, d.point); // the drop point is solved once more, so the limb settles on it
+    st.drag = null;
+    canvas.style.cursor = "grab";
+    schedule();
+  };
+  canvas.addEventListener("pointerup", drop);
+  canvas.addEventListener("pointercancel", drop);
+
+  // --------------------------------------------------------------- page events
+  $("track-motion").addEventListener("change", motionChanged);
+  $("track-load").addEventListener("click", load);
+  $("track-play").addEventListener("click", () => {
+    st.shown = null;
+    const n = Number($("track-frames").value);
+    const fields = Number.isInteger(n) && n >= 1 ? { frames: Math.min(n, st.limits.max_play_frames) } : {};
+    sock.send("track_play", fields);
+  });
+  $("track-pause").addEventListener("click", () => sock.send("track_pause"));
+  $("track-release").addEventListener("click", () => sock.send("track_release"));
+  for (const b of document.querySelectorAll("[data-track-export]")) {
+    b.addEventListener("click", () => sock.send("track_export", { what: b.dataset.trackExport }));
+  }
+  $("track-time").addEventListener("input", () => {
+    if (st.state === "playing") sock.send("track_pause"); // scrubbing pauses
+    const i = Number($("track-time").value);
+    st.shown = i >= st.frames.length - 1 ? null : i;
+    schedule();
+  });
+  $("track-live").addEventListener("click", () => {
+    st.shown = null;
+    schedule();
+  });
+  updateControls();
+}
