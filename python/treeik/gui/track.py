@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, PlainValidator
 
 from treeik import render
 from treeik._core import TRACK_STRATEGIES, Motion, Scenario, Tracker, TreeikError, forward_kinematics
@@ -85,6 +85,13 @@ def limits() -> dict[str, Any]:
 Coord = Annotated[float, Field(ge=-MAX_COORD, le=MAX_COORD, allow_inf_nan=False)]
 
 
+def _target(v: Any) -> int | str:
+    """A dragged point: ``"start"`` or a target's index (0 based, the scenario's target order)."""
+    if v == "start" or (isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= P.MAX_EDGES):
+        return v  # type: ignore[no-any-return]
+    raise ValueError(f'must be "start" or a target index from 0 to {P.MAX_EDGES}, got {P._show(v)}')
+
+
 class TrackMotions(P._Message):
     """``track_motions``: the bundled motions (and scenarios) the page may choose from."""
 
@@ -123,7 +130,7 @@ class TrackDrag(P._Message):
     """``track_drag``: move a target (by index) or the start point to (x, y); the limb follows."""
 
     type: Literal["track_drag"]
-    target: Annotated[int, Field(strict=True, ge=0, le=P.MAX_EDGES)] | Literal["start"]
+    target: Annotated[int | str, PlainValidator(_target)]
     x: Coord
     y: Coord
 
@@ -164,11 +171,16 @@ def motion_about(name: str) -> str:
     return ""
 
 
+def load_motion(name: str) -> Motion:
+    """A bundled motion by name, labelled by its name (its messages never show the server's paths)."""
+    return Motion.parse(bundled_motion_path(name).read_bytes(), name=f"{name}.txt")
+
+
 def motion_list() -> list[dict[str, Any]]:
     """The bundled motions: name, the scenario they go with, duration, looping, moving parts, one line about each."""
     out = []
     for name in bundled_motions():
-        m = Motion.load(bundled_motion_path(name))
+        m = load_motion(name)
         out.append(
             {
                 "name": name,
@@ -305,7 +317,7 @@ class TrackSession:
                 raise ProtocolError(
                     f"no bundled motion named {P._show(msg.motion)}; choose one of: {', '.join(bundled_motions())}", "motion"
                 )
-            motion = Motion.load(bundled_motion_path(msg.motion))
+            motion = load_motion(msg.motion)
             info = {"name": msg.motion, "scenario": motion.scenario, "duration": motion.duration, "looping": motion.looping}
         if msg.scenario is not None:
             ref = P.scenario_ref(msg.scenario, self.run.bench.bundled(), self.run.bench.cli_name)
@@ -420,7 +432,7 @@ class TrackSession:
         built = self._need()
         sc = built.scenario
         if msg.target != "start" and not 0 <= msg.target < len(sc.targets):
-            raise ProtocolError(f"target must be \"start\" or a target index from 0 to {len(sc.targets) - 1}", "target")
+            raise ProtocolError(f'target must be "start" or a target index from 0 to {len(sc.targets) - 1}', "target")
         if not 0 <= msg.x <= sc.width:
             raise ProtocolError(f"x must be on the board, between 0 and {sc.width:g}", "x")
         if not 0 <= msg.y <= sc.height:
@@ -465,7 +477,9 @@ class TrackSession:
         else:
             shown = rows[-MAX_ANIMATION_FRAMES:]
             title = f"{built.ref.name}" + (f" + {built.motion['name']}" if built.motion else "") + f", {built.tracker.strategy}"
-            text = await self.run.loop.run_in_executor(self.run.bench.executor, lambda: render.animation(built.scenario, shown, title=title))
+            text = await self.run.loop.run_in_executor(
+                self.run.bench.executor, lambda: render.animation(built.scenario, shown, title=title)
+            )
             filename, mime = f"{name}-animation.svg", "image/svg+xml"
         await self.run.send({"type": "export", "what": msg.what, "filename": filename, "mime": mime, "text": text})
 

@@ -1,0 +1,314 @@
+"""The workbench's Track mode over the WebSocket (docs/gui.md, "Track mode"): the bundled motions,
+loading a tracker, playing and pausing, dragging a target or the start point (coalesced), the
+exports, and malformed messages (answered with an error naming the field; the socket stays usable)."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+from treeik._core import Motion, Scenario
+from treeik.bundled import bundled_motion_path, bundled_motions, bundled_path
+from treeik.gui import protocol as P
+from treeik.gui import track as T
+from treeik.gui.app import Workbench
+from treeik.gui.server import create_app
+
+pytestmark = pytest.mark.timeout(120)
+
+BASE = "http://127.0.0.1:8000"
+ORIGIN = {"origin": BASE}
+WS = "ws://127.0.0.1:8000/ws"
+#: In the report example, leaf RR (target 3) can reach (6, 4) exactly: the report's pose with RR turned.
+EXACT_DROP = (6.0, 4.0)
+
+
+class Socket:
+    """A WebSocket session with helpers to wait for a message type."""
+
+    def __init__(self, ws: Any) -> None:
+        self.ws = ws
+
+    def send(self, kind: str, **fields: Any) -> None:
+        self.ws.send_text(json.dumps({"type": kind, **fields}))
+
+    def recv(self) -> dict[str, Any]:
+        return self.ws.receive_json()
+
+    def until(self, kind: str, limit: int = 100_000, **match: Any) -> dict[str, Any]:
+        """The next message of ``kind`` (with the given field values); an unexpected error fails."""
+        for _ in range(limit):
+            msg = self.recv()
+            if msg["type"] == "error" and kind != "error":
+                raise AssertionError(f"unexpected error: {msg}")
+            if msg["type"] == kind and all(msg.get(k) == v for k, v in match.items()):
+                return msg
+        raise AssertionError(f"no {kind} message in {limit}")
+
+    def error(self) -> dict[str, Any]:
+        """The next error, skipping the frames and states of a playing tracker."""
+        while (msg := self.recv())["type"] in ("track_frame", "track_state"):
+            pass
+        assert msg["type"] == "error", msg
+        assert isinstance(msg["message"], str) and msg["message"]
+        return msg
+
+    def usable(self) -> None:
+        self.send("ping", id="alive")
+        assert self.until("pong")["id"] == "alive"
+
+    def load(self, **fields: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+        fields.setdefault("seed", 1)
+        self.send("track_load", **fields)
+        loaded = self.until("track_loaded")
+        frame = self.until("track_frame", source="load")
+        return loaded, frame
+
+
+@pytest.fixture
+def sock() -> Iterator[Socket]:
+    with TestClient(create_app(host="127.0.0.1", port=8000), base_url=BASE) as c:
+        with c.websocket_connect(WS, headers=ORIGIN) as ws:
+            s = Socket(ws)
+            assert s.recv()["type"] == "hello"
+            yield s
+
+
+def leaf_end(frame: dict[str, Any], scenario: dict[str, Any], target: int) -> tuple[float, float]:
+    """The drawn end point of the leaf matched to ``target``."""
+    edge = scenario["paths"].index(scenario["leaves"][target])
+    x1, y1, x2, y2 = frame["segments"][edge]
+    return x2, y2
+
+
+def test_motions_are_listed_with_their_scenarios(sock: Socket) -> None:
+    sock.send("track_motions")
+    msg = sock.until("track_motions")
+    names = [m["name"] for m in msg["motions"]]
+    assert names == bundled_motions() and {"circle", "figure-eight", "behind-obstacle"} <= set(names)
+    for m in msg["motions"]:
+        assert m["scenario"] in msg["scenarios"] and m["duration"] > 0 and m["parts"] and m["about"]
+    assert msg["limits"]["strategies"] == ["restart", "warm", "predict"]
+
+
+def test_load_a_motion_sends_its_scenario_and_frame_zero(sock: Socket) -> None:
+    loaded, frame = sock.load(motion="circle", strategy="warm", budget_evals=50)
+    assert loaded["scenario"]["label"] == "report-example" and loaded["motion"]["name"] == "circle"
+    assert (loaded["strategy"], loaded["budget_evals"], loaded["budget_ms"], loaded["seed"]) == ("warm", 50, None, "1")
+    assert loaded["frames"] == 120  # 4 s at 30 fps
+    assert frame["frame"] == 0 and frame["kept"] == 1 and len(frame["segments"]) == loaded["scenario"]["dof"]
+    assert frame["segments"][0][:2] == frame["start"]
+    assert frame["evaluations"] <= 50
+    if frame["feasible"] and frame["max_distance"] < 1e-9:
+        for i, t in enumerate(frame["targets"]):
+            assert math.dist(leaf_end(frame, loaded["scenario"], i), t) < 1e-4
+
+
+def test_play_tracks_the_motion_and_the_rows_recheck(sock: Socket) -> None:
+    loaded, _ = sock.load(motion="circle", budget_evals=100)
+    sock.send("track_play", frames=12)
+    assert sock.until("track_state")["state"] == "playing"
+    frames = [sock.until("track_frame", source="play") for _ in range(12)]
+    assert [f["frame"] for f in frames] == list(range(1, 13))
+    end = sock.until("track_state")
+    assert (end["state"], end["reason"], end["frame"]) == ("idle", "finished", 12)
+    # target 3 (RR) circles: the frames' targets move, the others stay
+    assert frames[0]["targets"][3] != frames[-1]["targets"][3]
+    assert all(f["targets"][:3] == loaded["scenario"]["targets"][:3] for f in frames)
+    sock.send("track_export", what="frames-jsonl")
+    exp = sock.until("export", what="frames-jsonl")
+    assert exp["filename"] == "report-example-circle-predict-frames.jsonl"
+    rows = [json.loads(line) for line in exp["text"].splitlines()]
+    assert [r["frame"] for r in rows] == list(range(13))
+    sc = Scenario.load(bundled_path("report-example"))
+    motion = Motion.load(bundled_motion_path("circle"))
+    for r in rows:  # every row re-checks with the scenario at that frame's time
+        ev = motion.scenario_at(sc, r["time"]).evaluate(r["angles"], objective="squared")
+        assert ev.violations == r["violations"] and ev.max_distance == pytest.approx(r["max_distance"], abs=1e-9)
+    sock.send("track_export", what="animation-svg")
+    svg = sock.until("export", what="animation-svg")
+    assert svg["mime"] == "image/svg+xml" and svg["text"].startswith("<svg") and "<animate" in svg["text"]
+
+
+def test_pause_stops_playing_and_play_again_continues(sock: Socket) -> None:
+    sock.load(motion="figure-eight", budget_evals=40)
+    sock.send("track_play", frames=100_000)
+    assert sock.until("track_state")["state"] == "playing"
+    sock.until("track_frame", source="play")
+    sock.send("track_play")  # refused while playing; the playback goes on
+    assert "already playing" in sock.error()["message"]
+    sock.send("track_pause")
+    end = sock.until("track_state", state="idle")
+    assert end["reason"] == "paused"
+    sock.send("track_play", frames=2)
+    sock.until("track_state", state="playing")
+    first = sock.until("track_frame", source="play")
+    assert first["frame"] == end["frame"] + 1
+    assert sock.until("track_state", state="idle")["reason"] == "finished"
+
+
+def test_dragging_a_target_moves_the_matching_leaf(sock: Socket) -> None:
+    loaded, frame = sock.load(scenario={"source": "bundled", "name": "report-example"}, budget_evals=100)
+    assert loaded["motion"] is None
+    x0, y0 = frame["targets"][3]
+    steps = 10
+    for k in range(1, steps + 1):
+        x, y = x0 + (EXACT_DROP[0] - x0) * k / steps, y0 + (EXACT_DROP[1] - y0) * k / steps
+        sock.send("track_drag", target=3, x=x, y=y)
+        f = sock.until("track_frame", source="drag")
+    assert f["targets"][3] == list(EXACT_DROP)
+    assert f["feasible"] and f["max_distance"] < 1e-6
+    assert math.dist(leaf_end(f, loaded["scenario"], 3), EXACT_DROP) < 1e-4
+    # the start point too: the limb's first joint follows it
+    sock.send("track_drag", target="start", x=3.2, y=5.0)
+    f = sock.until("track_frame", source="drag")
+    assert f["start"] == [3.2, 5.0] and f["segments"][0][:2] == [3.2, 5.0]
+    # release gives the points back to the scenario
+    sock.send("track_release")
+    f = sock.until("track_frame", source="release")
+    assert f["targets"] == loaded["scenario"]["targets"] and f["start"] == loaded["scenario"]["start"]
+
+
+def test_a_drag_pauses_playing(sock: Socket) -> None:
+    sock.load(motion="circle", budget_evals=30)
+    sock.send("track_play", frames=100_000)
+    sock.until("track_frame", source="play")
+    sock.send("track_drag", target=0, x=1.5, y=1.0)
+    assert sock.until("track_state", state="idle")["reason"] == "drag"
+    assert sock.until("track_frame", source="drag")["targets"][0] == [1.5, 1.0]
+
+
+class FakeRun:
+    """What TrackSession needs of a session.Run, recording what it sends."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
+        self.bench = Workbench(None, 4, 1800.0)
+        self.bench.runs.add(self)  # type: ignore[arg-type]
+        self.loop = loop
+        self.sent: list[dict[str, Any]] = []
+        self.last_activity = 0.0
+
+    async def send(self, msg: dict[str, Any]) -> None:
+        self.sent.append(msg)
+
+    async def error(self, message: str, request: str | None = None, field: str | None = None, **extra: Any) -> None:
+        self.sent.append({"type": "error", "message": message, "request": request, "field": field})
+
+
+def test_drags_are_coalesced_to_the_newest_position() -> None:
+    async def scenario() -> None:
+        run = FakeRun(asyncio.get_running_loop())
+        session = T.TrackSession(run)  # type: ignore[arg-type]
+        await session.on_load(P.decode(json.dumps({"type": "track_load", "motion": "circle", "seed": 3})))  # type: ignore[arg-type]
+        run.sent.clear()
+        # 50 positions arrive before the event loop runs the drag task: only the newest is solved
+        for k in range(50):
+            await session.on_drag(P.decode(json.dumps({"type": "track_drag", "target": 3, "x": 7 - k / 50, "y": 5.0})))  # type: ignore[arg-type]
+        assert session.drag_task is not None
+        await session.drag_task
+        frames = [m for m in run.sent if m["type"] == "track_frame"]
+        assert len(frames) == 1 and frames[0]["targets"][3] == [7 - 49 / 50, 5.0]
+        assert (session.drags, session.solved_drags) == (50, 1)
+        run.bench.executor.shutdown()
+
+    asyncio.run(scenario())
+
+
+def test_a_new_load_drops_the_old_trackers_work(sock: Socket) -> None:
+    sock.load(motion="circle", budget_evals=30)
+    sock.send("track_play", frames=100_000)
+    sock.until("track_frame", source="play")
+    loaded, frame = sock.load(motion="figure-eight", budget_evals=30)
+    assert loaded["scenario"]["label"] == "chain-and-unbalanced" and frame["frame"] == 0
+    sock.usable()
+
+
+# ---------------------------------------------------------------- bad messages
+def _msg(kind: str, **fields: Any) -> str:
+    return json.dumps({"type": kind, **fields})
+
+
+BAD_BEFORE_LOAD: list[tuple[str, str | None]] = [
+    (_msg("track_play"), None),
+    (_msg("track_pause"), None),
+    (_msg("track_release"), None),
+    (_msg("track_drag", target=0, x=1, y=1), None),
+    (_msg("track_export", what="frames-jsonl"), None),
+    (_msg("track_motions", extra=1), "extra"),
+    (_msg("track_load", motion="moonwalk"), "motion"),
+    (_msg("track_load", motion="../../etc/passwd"), "motion"),
+    (_msg("track_load", motion=7), "motion"),
+    (_msg("track_load", motion="circle", scenario={"source": "bundled", "name": "chain-and-unbalanced"}), "motion"),
+    (_msg("track_load", scenario={"source": "bundled", "name": "nowhere"}), "scenario.name"),
+    (_msg("track_load", scenario={"source": "disk", "name": "/etc/passwd"}), "scenario.source"),
+    (_msg("track_load"), "scenario"),
+    (_msg("track_load", motion="circle", strategy="teleport"), "strategy"),
+    (_msg("track_load", motion="circle", budget_evals=0), "budget_evals"),
+    (_msg("track_load", motion="circle", budget_evals=T.MAX_BUDGET_EVALS + 1), "budget_evals"),
+    (_msg("track_load", motion="circle", budget_evals="100"), "budget_evals"),
+    (_msg("track_load", motion="circle", budget_evals=2.5), "budget_evals"),
+    (_msg("track_load", motion="circle", budget_ms=0), "budget_ms"),
+    (_msg("track_load", motion="circle", budget_ms=T.MAX_BUDGET_MS * 2), "budget_ms"),
+    ('{"type": "track_load", "motion": "circle", "budget_ms": NaN}', "budget_ms"),
+    (_msg("track_load", motion="circle", budget_ms=5, budget_evals=5), "budget_ms"),
+    (_msg("track_load", motion="circle", fps=0), "fps"),
+    (_msg("track_load", motion="circle", fps=1e4), "fps"),
+    (_msg("track_load", motion="circle", population=1), "population"),
+    (_msg("track_load", motion="circle", population=10**6), "population"),
+    (_msg("track_load", motion="circle", seed=-1), "seed"),
+    (_msg("track_load", motion="circle", seed=2**64), "seed"),
+    (_msg("track_load", motion="circle", frames=10), "frames"),
+    (_msg("track_play", frames=0), "frames"),
+    (_msg("track_play", frames=T.MAX_PLAY_FRAMES + 1), "frames"),
+    (_msg("track_play", frames=1.5), "frames"),
+    (_msg("track_drag", target=0, x=1), "y"),
+    (_msg("track_drag", x=1, y=1), "target"),
+    (_msg("track_drag", target="end", x=1, y=1), "target"),
+    (_msg("track_drag", target=-1, x=1, y=1), "target"),
+    (_msg("track_drag", target=True, x=1, y=1), "target"),
+    (_msg("track_drag", target=0, x="1", y=1), "x"),
+    (_msg("track_drag", target=0, x=1e9, y=1), "x"),
+    ('{"type": "track_drag", "target": 0, "x": 1, "y": Infinity}', "y"),
+    (_msg("track_export", what="gif"), "what"),
+]
+
+
+@pytest.mark.parametrize(("text", "field"), BAD_BEFORE_LOAD)
+def test_bad_message_before_load_is_answered(sock: Socket, text: str, field: str | None) -> None:
+    sock.ws.send_text(text)
+    err = sock.error()
+    assert err.get("field") == field, err
+    assert "/work" not in err["message"] and "site-packages" not in err["message"]  # no server path is shown
+    sock.usable()
+    sock.load(motion="circle")  # and it can still track
+
+
+BAD_AFTER_LOAD: list[tuple[str, str | None]] = [
+    (_msg("track_drag", target=4, x=1, y=1), "target"),
+    (_msg("track_drag", target=P.MAX_EDGES + 1, x=1, y=1), "target"),
+    (_msg("track_drag", target=0, x=8.5, y=1), "x"),
+    (_msg("track_drag", target=0, x=-0.1, y=1), "x"),
+    (_msg("track_drag", target="start", x=1, y=6.01), "y"),
+    (_msg("track_drag", target=0, x=1, y=1, z=0), "z"),
+]
+
+
+@pytest.mark.parametrize(("text", "field"), BAD_AFTER_LOAD)
+def test_bad_message_after_load_leaves_the_tracker_untouched(sock: Socket, text: str, field: str | None) -> None:
+    _, first = sock.load(motion="circle")
+    sock.ws.send_text(text)
+    err = sock.error()
+    assert err.get("field") == field, err
+    sock.usable()
+    sock.send("track_play", frames=1)
+    f = sock.until("track_frame", source="play")
+    assert f["frame"] == first["frame"] + 1 and f["targets"][:3] == first["targets"][:3]
+
+
+def test_track_messages_are_in_the_protocol_table() -> None:
+    assert set(T.TRACK_TYPES) <= set(P.CLIENT_TYPES) and all(P.MESSAGES[t] is T.MESSAGES[t] for t in T.TRACK_TYPES)
