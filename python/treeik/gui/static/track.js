@@ -13,6 +13,7 @@ import { TrackCharts } from "./track-charts.js";
 const $ = (id) => document.getElementById(id);
 const GRAB = 14; // CSS pixels: how close to a target or the start point a press grabs it
 const EXACT = 1e-6;
+const CHART_MS = 250; // at most four chart updates a second
 
 const LEFT = `
 <section class="card" aria-labelledby="track-h-motion">
@@ -132,6 +133,8 @@ export function mountTrack({ sock }) {
     opened: false,
     drawScheduled: false,
     newFrames: [],
+    chartTimer: null,
+    chartAt: 0,
     sum: { n: 0, err: 0, feasible: 0, exact: 0 },
   };
   window.treeikTrack = { st, board, chart }; // for tests and the console
@@ -272,11 +275,21 @@ export function mountTrack({ sock }) {
     return st.shown === null ? st.frames[st.frames.length - 1] : st.frames[st.shown];
   }
 
-  function draw() {
-    st.drawScheduled = false;
+  // The charts take the new frames at most every CHART_MS (plotly redraws are the page's costliest
+  // work); the board is drawn at every animation frame.
+  function flushCharts() {
+    st.chartTimer = null;
+    st.chartAt = performance.now();
     if (st.newFrames.length > 0) {
       chart.extend(st.newFrames);
       st.newFrames = [];
+    }
+  }
+
+  function draw() {
+    st.drawScheduled = false;
+    if (st.newFrames.length > 0 && st.chartTimer === null) {
+      st.chartTimer = setTimeout(flushCharts, Math.max(0, CHART_MS - (performance.now() - st.chartAt)));
     }
     const sc = st.loaded && st.loaded.scenario;
     if (!sc) return;
@@ -335,6 +348,8 @@ export function mountTrack({ sock }) {
     st.loaded = msg;
     st.frames = [];
     st.newFrames = [];
+    if (st.chartTimer !== null) clearTimeout(st.chartTimer);
+    st.chartTimer = null;
     st.shown = null;
     st.state = "idle";
     st.drag = null;
@@ -437,7 +452,11 @@ export function mountTrack({ sock }) {
     const what = grab(cx, cy);
     if (what === null) return;
     e.preventDefault();
-    canvas.setPointerCapture(e.pointerId);
+    try {
+      canvas.setPointerCapture(e.pointerId);
+    } catch {
+      // a synthetic event's pointer cannot be captured; the drag works without
+    }
     st.shown = null; // dragging works on the live frame
     st.drag = { what, point: toBoard(cx, cy) };
     st.rate = { first: 0, last: 0, n: 0 };
