@@ -140,12 +140,22 @@ export function mountTrack({ sock }) {
   window.treeikTrack = { st, board, chart }; // for tests and the console
 
   // --------------------------------------------------------------- mode switch
+  let runTitle = null; // the top bar's title of the other modes, given back when Track mode is left
+  function showTitle() {
+    if (document.body.dataset.mode === "track" && st.loaded) $("scenario-title").textContent = $("track-info").textContent;
+  }
   function syncTabs() {
     const mode = document.body.dataset.mode || "run";
     for (const tab of document.querySelectorAll(".mode-tabs [role=tab]")) {
       tab.setAttribute("aria-selected", String(tab.id === `mode-${mode}`));
     }
+    if (mode !== "track" && runTitle !== null) {
+      $("scenario-title").textContent = runTitle;
+      runTitle = null;
+    }
     if (mode === "track") {
+      if (runTitle === null) runTitle = $("scenario-title").textContent;
+      showTitle();
       if (!st.opened && st.motions.length > 0) {
         st.opened = true;
         load();
@@ -364,6 +374,7 @@ export function mountTrack({ sock }) {
     $("track-info").textContent = `${msg.motion ? msg.motion.name : "no motion"} on ${msg.scenario.label}: ` +
       `${msg.strategy}, ${budget} per frame, seed ${msg.seed}, ${num(msg.fps)} fps; ` +
       `${msg.scenario.dof} edges, depth ${msg.scenario.depth}`;
+    showTitle();
     board.setScenario(msg.scenario, true);
     chart.reset();
     schedule();
