@@ -339,7 +339,7 @@ assert tuple(MESSAGES) == CLIENT_TYPES
 
 
 def register(models: dict[str, type[_Message]]) -> None:
-    """Accept more message types, validated by their own models (the scenario editor's, gui/editor.py)."""
+    """Accept more message types, validated by their own models (the Edit mode's gui/editor.py, Track mode's gui/track.py)."""
     global CLIENT_TYPES
     MESSAGES.update(models)
     CLIENT_TYPES = tuple(MESSAGES)
