@@ -11,8 +11,10 @@ pub mod evaluate;
 pub mod evolve;
 pub mod geometry;
 pub mod kinematics;
+pub mod motion;
 pub mod rng;
 pub mod scenario;
+pub mod track;
 pub mod tree;
 
 pub use error::{Error, ParseError, ParseErrorKind, Result};
@@ -21,6 +23,8 @@ pub use evolve::{
     Cancel, Checkpoint, Config, Engine, Individual, Problem, State, Statistics, Strategy,
 };
 pub use geometry::{Point, Segment};
+pub use motion::Motion;
 pub use rng::Rng;
 pub use scenario::{Limits, Scenario};
+pub use track::{Budget, TrackConfig, Tracker};
 pub use tree::{Edge, Tree};

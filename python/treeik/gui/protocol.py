@@ -19,6 +19,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator, ValidationError
 
 from treeik import schema
+from treeik._files import json_int
 
 # ---------------------------------------------------------------- limits
 #: Longest text message accepted on the WebSocket (an upload travels in one message).
@@ -68,9 +69,11 @@ CLIENT_TYPES = (
 class ProtocolError(ValueError):
     """A message that breaks the protocol; ``field`` names the offending field when there is one."""
 
-    def __init__(self, message: str, field: str | None = None) -> None:
+    def __init__(self, message: str, field: str | None = None, request: str | None = None) -> None:
         super().__init__(message)
         self.field = field
+        #: The type of the message refused, when it was known (answered as the error's ``request``).
+        self.request = request
 
 
 # ---------------------------------------------------------------- parameters (from the core's table)
@@ -335,6 +338,13 @@ MESSAGES: dict[str, type[_Message]] = {
 assert tuple(MESSAGES) == CLIENT_TYPES
 
 
+def register(models: dict[str, type[_Message]]) -> None:
+    """Accept more message types, validated by their own models (the Edit mode's gui/editor.py, Track mode's gui/track.py)."""
+    global CLIENT_TYPES
+    MESSAGES.update(models)
+    CLIENT_TYPES = tuple(MESSAGES)
+
+
 def _message(e: ValidationError, prefix: str = "", model: type[BaseModel] | None = None) -> tuple[str, str]:
     """(message, field) of a pydantic error, the field path first in the message."""
     field, text = schema.located(e, prefix, model)
@@ -346,7 +356,7 @@ def decode(text: str) -> _Message:
     if len(text) > MAX_MESSAGE_CHARS:
         raise ProtocolError(f"message is over the {MAX_MESSAGE_CHARS} character limit")
     try:
-        msg = json.loads(text)
+        msg = json.loads(text, parse_int=json_int)  # a 5,000-digit number: inf, refused at its field
     except json.JSONDecodeError as e:
         raise ProtocolError(f"malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
     except RecursionError:
@@ -363,14 +373,16 @@ def decode(text: str) -> _Message:
         raise ProtocolError(f"unknown message type {_show(kind)}; known: {', '.join(CLIENT_TYPES)}", "type")
     try:
         return model.model_validate(msg)
-    except ProtocolError:
+    except ProtocolError as e:
+        e.request = kind
         raise
     except ValidationError as e:
         inner = _inner_protocol_error(e)
         if inner is not None:
+            inner.request = kind
             raise inner from None
         message, field = _message(e, "", model)
-        raise ProtocolError(message, field) from None
+        raise ProtocolError(message, field, kind) from None
 
 
 def _inner_protocol_error(e: ValidationError) -> ProtocolError | None:

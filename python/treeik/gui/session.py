@@ -17,7 +17,7 @@ from starlette.websockets import WebSocket, WebSocketDisconnect, WebSocketState
 import treeik
 from treeik import schema
 from treeik._core import Scenario, ScenarioError, TreeikError
-from treeik.gui import exports, worker
+from treeik.gui import editor, exports, track, worker
 from treeik.gui import protocol as P
 from treeik.gui.protocol import ProtocolError
 
@@ -110,6 +110,8 @@ class Run:
             "export": self.on_export,
             "ping": self.on_ping,
         }
+        editor.attach(self)  # the scenario editor's messages (gui/editor.py)
+        self.track = track.attach(self)  # Track mode's messages (gui/track.py)
 
     # ------------------------------------------------------------ transport
     async def send(self, msg: dict[str, Any]) -> None:
@@ -159,7 +161,7 @@ class Run:
             kind = msg.type  # type: ignore[attr-defined]
             await self.handlers[kind](msg)
         except ProtocolError as e:
-            await self.error(str(e), kind, e.field)
+            await self.error(str(e), kind or e.request, e.field)
         except ScenarioError as e:
             await self.error(str(e), kind, "scenario", line=e.line)
         except TreeikError as e:
