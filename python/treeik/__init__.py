@@ -12,20 +12,24 @@ from treeik._core import (
     PRESETS,
     SELECTIONS,
     STATISTICS_FIELDS,
+    TRACK_STRATEGIES,
     ConfigError,
     DocumentError,
     Edge,
     Evaluation,
     Individual,
+    Motion,
     Population,
     PoseError,
     Scenario,
     ScenarioError,
     Statistics,
+    Tracker,
+    TrackFrame,
     TreeikError,
     __version__,
 )
-from treeik.bundled import bundled_path, bundled_scenarios, load_scenario
+from treeik.bundled import bundled_motion_path, bundled_motions, bundled_path, bundled_scenarios, load_motion, load_scenario
 from treeik.engine import Engine
 
 __all__ = [
@@ -37,6 +41,7 @@ __all__ = [
     "STATISTICS_FIELDS",
     "Engine",
     "Individual",
+    "Motion",
     "Population",
     "Statistics",
     "ConfigError",
@@ -46,9 +51,15 @@ __all__ = [
     "PoseError",
     "Scenario",
     "ScenarioError",
+    "TRACK_STRATEGIES",
+    "TrackFrame",
+    "Tracker",
     "TreeikError",
     "__version__",
+    "bundled_motion_path",
+    "bundled_motions",
     "bundled_path",
     "bundled_scenarios",
+    "load_motion",
     "load_scenario",
 ]

@@ -10,6 +10,8 @@ import numpy.typing as npt
 __version__: str
 __all__ = [
     "CROSSOVERS",
+    "DEFAULT_PRESET",
+    "CancelToken",
     "ConfigError",
     "DocumentError",
     "Edge",
@@ -17,26 +19,51 @@ __all__ = [
     "Evaluation",
     "Individual",
     "MUTATIONS",
+    "Motion",
     "OBJECTIVES",
     "PRESETS",
     "Population",
     "PoseError",
     "SELECTIONS",
     "STATISTICS_FIELDS",
+    "STRATEGIES",
     "Scenario",
     "ScenarioError",
     "Statistics",
+    "TRACK_STRATEGIES",
+    "TrackFrame",
+    "Tracker",
     "TreeikError",
     "__version__",
     "_panic_for_tests",
+    "check_config",
+    "forward_kinematics",
+    "operators",
+    "parameters",
+    "presets",
+    "segment_distances",
+    "strategies",
 ]
 
 PRESETS: list[str]
+DEFAULT_PRESET: str
 CROSSOVERS: list[str]
 MUTATIONS: list[str]
 SELECTIONS: list[str]
 OBJECTIVES: list[str]
 STATISTICS_FIELDS: list[str]
+STRATEGIES: list[str]
+TRACK_STRATEGIES: list[str]
+
+def parameters() -> list[dict[str, Any]]: ...
+def presets() -> list[dict[str, Any]]: ...
+def strategies() -> list[dict[str, Any]]: ...
+def operators(kind: str) -> list[dict[str, Any]]: ...
+def check_config(preset: str, params: dict[str, Any] | None = None) -> dict[str, Any]: ...
+def forward_kinematics(
+    paths: list[str], lengths: npt.ArrayLike, angles: npt.ArrayLike, start: tuple[float, float] = ...
+) -> npt.NDArray[np.float64]: ...
+def segment_distances(segment: npt.ArrayLike, segments: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
 
 class TreeikError(ValueError): ...
 
@@ -124,11 +151,50 @@ class Scenario:
     def reach(self) -> list[float]: ...
     @property
     def unreachable_leaves(self) -> list[str]: ...
-    def to_text(self) -> str: ...
+    def to_text(self, header: list[str] | None = None) -> str: ...
+    @staticmethod
+    def from_parts(
+        width: float,
+        height: float,
+        start: tuple[float, float],
+        targets: list[tuple[float, float]],
+        edges: list[tuple[str, float, float, float]],
+        obstacles: list[tuple[float, float, float, float]] = ...,
+        name: str = "<parts>",
+    ) -> Scenario: ...
+    def statistics(
+        self,
+        angles: npt.ArrayLike,
+        generation: int = 0,
+        evaluations: int = 0,
+        seconds: float = 0.0,
+        objective: str = "linear",
+        walls: bool = True,
+    ) -> Statistics: ...
     def evaluate(self, angles: Any, objective: str = "linear", walls: bool = True) -> Evaluation: ...
     def evaluate_many(
         self, angles: npt.ArrayLike, objective: str = "linear", walls: bool = True
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]: ...
+
+@final
+class Motion:
+    @staticmethod
+    def load(path: str | PathLike[str]) -> Motion: ...  # a path, or a bundled motion's name
+    @staticmethod
+    def parse(text: str | bytes, name: str = "<string>") -> Motion: ...  # anything else: ScenarioError
+    @property
+    def name(self) -> str: ...
+    @property
+    def duration(self) -> float: ...
+    @property
+    def looping(self) -> bool: ...
+    @property
+    def scenario(self) -> str | None: ...
+    @property
+    def parts(self) -> list[str]: ...
+    def check(self, scenario: Scenario) -> None: ...
+    def scenario_at(self, scenario: Scenario, t: float) -> Scenario: ...
+    def local_time(self, t: float) -> float: ...
 
 @final
 class Statistics:
@@ -185,6 +251,14 @@ class Population:
     def __len__(self) -> int: ...
 
 @final
+class CancelToken:
+    def __new__(cls) -> CancelToken: ...
+    def cancel(self) -> None: ...
+    @property
+    def cancelled(self) -> bool: ...
+    def reset(self) -> None: ...
+
+@final
 class Engine:
     def __new__(
         cls,
@@ -192,21 +266,14 @@ class Engine:
         *,
         preset: str = "fast",
         seed: int | None = None,
-        population: int | None = None,
-        infeasible_share: float | None = None,
-        mutation: str | None = None,
-        mutation_chance: float | None = None,
-        mutation_angle: float | None = None,
-        generations_per_level: int | None = None,
-        crossover: str | None = None,
-        crossover_paths: list[str] | None = None,
-        tournament: int | None = None,
-        direct_inheritance: float | None = None,
-        objective: str | None = None,
-        selection: str | None = None,
-        walls: bool | None = None,
-        threads: int | None = None,
+        cancel: CancelToken | None = None,
+        **params: Any,
     ) -> Engine: ...
+    def set_cancel(self, cancel: CancelToken | None) -> None: ...
+    @property
+    def interrupted(self) -> bool: ...
+    @property
+    def strategy(self) -> str: ...
     def step(self, n: int = 1) -> list[Statistics]: ...
     @property
     def generation(self) -> int: ...
@@ -237,3 +304,81 @@ class Engine:
     def from_checkpoint_json(scenario: Scenario, text: str, source: str = "checkpoint") -> Engine: ...
     @staticmethod
     def resume_json(text: str, source: str = "checkpoint") -> Engine: ...
+
+@final
+class TrackFrame:
+    @property
+    def frame(self) -> int: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def angles(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def score(self) -> float: ...
+    @property
+    def violations(self) -> int: ...
+    @property
+    def feasible(self) -> bool: ...
+    @property
+    def max_distance(self) -> float: ...
+    @property
+    def evaluations(self) -> int: ...
+    @property
+    def milliseconds(self) -> float: ...
+    @property
+    def targets(self) -> list[tuple[float, float]]: ...
+    @property
+    def start(self) -> tuple[float, float]: ...
+    @property
+    def obstacles(self) -> list[tuple[float, float, float, float]] | None: ...
+    @property
+    def interrupted(self) -> bool: ...
+    def to_dict(self) -> dict[str, Any]: ...
+
+@final
+class Tracker:
+    def __new__(
+        cls,
+        scenario: Scenario,
+        motion: Motion | None = None,
+        *,
+        strategy: str = "predict",
+        budget_evals: int | None = None,
+        budget_ms: float | None = None,
+        seed: int | None = None,
+        fps: float = 30.0,
+        population: int = 16,
+        objective: str = "squared",
+        walls: bool = True,
+        threads: int | None = None,
+        cancel: CancelToken | None = None,
+    ) -> Tracker: ...
+    def step(self) -> TrackFrame: ...
+    def set_targets(self, targets: list[tuple[float, float]]) -> None: ...
+    def set_target(self, index: int, point: tuple[float, float]) -> None: ...
+    def set_start(self, point: tuple[float, float]) -> None: ...
+    def clear_overrides(self) -> None: ...
+    def set_cancel(self, cancel: CancelToken | None) -> None: ...
+    def frame_scenario(self) -> Scenario: ...
+    @property
+    def scenario(self) -> Scenario: ...
+    @property
+    def motion(self) -> Motion | None: ...
+    @property
+    def strategy(self) -> str: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def frame(self) -> int: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def fps(self) -> float: ...
+    @property
+    def budget_evals(self) -> int | None: ...
+    @property
+    def budget_ms(self) -> float | None: ...
+    @property
+    def evaluations(self) -> int: ...
+    @property
+    def seconds(self) -> float: ...

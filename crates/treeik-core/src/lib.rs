@@ -11,14 +11,20 @@ pub mod evaluate;
 pub mod evolve;
 pub mod geometry;
 pub mod kinematics;
+pub mod motion;
 pub mod rng;
 pub mod scenario;
+pub mod track;
 pub mod tree;
 
 pub use error::{Error, ParseError, ParseErrorKind, Result};
 pub use evaluate::{Evaluation, Evaluator, Objective};
-pub use evolve::{Checkpoint, Config, Engine, Individual, Preset, Statistics};
+pub use evolve::{
+    Cancel, Checkpoint, Config, Engine, Individual, Problem, State, Statistics, Strategy,
+};
 pub use geometry::{Point, Segment};
+pub use motion::Motion;
 pub use rng::Rng;
 pub use scenario::{Limits, Scenario};
+pub use track::{Budget, TrackConfig, Tracker};
 pub use tree::{Edge, Tree};

@@ -5,7 +5,7 @@
 // Dense reference linear algebra reads best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use treeik_core::evolve::fast::refine::TreeSolver;
+use treeik_core::evolve::strategy::fast::refine::TreeSolver;
 use treeik_core::kinematics::{forward_into, jacobian_product, jacobian_transpose_product};
 use treeik_core::{Edge, Point, Rng, Tree};
 

@@ -4,13 +4,12 @@
 
 use std::sync::atomic::{AtomicU64, Ordering::SeqCst};
 use std::sync::Arc;
-use treeik_core::evolve::fast;
-use treeik_core::evolve::fast::construct::construct;
-use treeik_core::evolve::fast::refine::refine;
 use treeik_core::evolve::memory;
+use treeik_core::evolve::strategy::fast::construct::{construct, memory_bound};
+use treeik_core::evolve::strategy::fast::refine::refine;
 use treeik_core::kinematics::forward_into;
 use treeik_core::{
-    Config, Engine, Error, Evaluator, Individual, Objective, Point, Preset, Rng, Scenario,
+    Cancel, Config, Engine, Error, Evaluator, Individual, Objective, Point, Rng, Scenario,
 };
 
 /// A full tree of `depth` with free joints and random lengths (0.5-2, as
@@ -99,7 +98,7 @@ fn full_trees_of_depth_7_and_8_are_constructed_exactly() {
 #[test]
 fn fast_engine_solves_a_depth_8_tree_in_its_first_generation() {
     let sc = scenario(8, 4);
-    let mut engine = Engine::new(sc, Preset::Fast.config(), 1).unwrap();
+    let mut engine = Engine::new(sc, Config::of_preset("fast").unwrap(), 1).unwrap();
     engine.step();
     assert!(engine.solved(1e-6), "{:?}", engine.best().max_distance);
 }
@@ -140,22 +139,27 @@ fn construction_stops_at_the_first_cancel_and_keeps_what_it_finished() {
 }
 
 #[test]
-fn a_cancelled_first_generation_returns_at_once_and_the_run_goes_on_unchanged() {
+fn a_cancelled_first_generation_returns_at_once_and_builds_the_same_pose_next() {
     let sc = scenario(8, 8);
-    let mut cut = Engine::new(sc.clone(), Preset::Fast.config(), 2).unwrap();
-    let mut whole = Engine::new(sc, Preset::Fast.config(), 2).unwrap();
-    let calls = AtomicU64::new(0);
-    fast::step_with(&mut cut, &|| calls.fetch_add(1, SeqCst) + 1 >= 5);
-    assert_eq!(calls.load(SeqCst), 5, "the step returned at the first yes");
+    let fast = || Config::of_preset("fast").unwrap();
+    let mut cut = Engine::new(sc.clone(), fast(), 2).unwrap();
+    let mut whole = Engine::new(sc, fast(), 2).unwrap();
+    let token = Cancel::new();
+    cut.set_cancel(token.clone());
+    token.cancel();
+    cut.step();
+    assert!(cut.interrupted());
     assert_eq!(
         cut.evaluations(),
         whole.evaluations(),
         "nothing was evaluated"
     );
     assert!(!cut.solved(1e-6));
-    // The construction runs again in the next step, as if it had never been cut.
+    // The construction runs again in the next step and builds the same pose.
+    token.reset();
     cut.step();
     whole.step();
+    assert!(!cut.interrupted());
     assert!(whole.solved(1e-6));
     assert_eq!(cut.best().angles, whole.best().angles);
     assert_eq!(cut.evaluations(), whole.evaluations());
@@ -193,9 +197,10 @@ fn a_run_too_large_for_memory_is_refused_up_front_naming_population_and_tree() {
     let config = Config {
         population: 100_000,
         tournament: 4,
-        ..Preset::Fast.config()
+        ..Config::of_preset("fast").unwrap()
     };
-    assert!(memory::estimate(&config, &sc) > memory::MAX_MEMORY);
+    let bound = memory_bound(&sc.tree);
+    assert!(memory::estimate(&config, &sc, bound) > memory::MAX_MEMORY);
     match Engine::new(sc.clone(), config, 1) {
         Err(Error::Config { field, message }) => {
             assert_eq!(field, "population");
@@ -206,7 +211,9 @@ fn a_run_too_large_for_memory_is_refused_up_front_naming_population_and_tree() {
         other => panic!("expected a refusal, got {other:?}"),
     }
     // The presets' own populations fit, on the same tree.
-    for preset in [Preset::Fast, Preset::Seed] {
-        assert!(memory::estimate(&preset.config(), &sc) < memory::MAX_MEMORY);
+    for (preset, extra) in [("fast", bound), ("report", 0)] {
+        let config = Config::of_preset(preset).unwrap();
+        assert!(memory::estimate(&config, &sc, extra) < memory::MAX_MEMORY);
+        Engine::new(sc.clone(), config, 1).unwrap();
     }
 }

@@ -5,7 +5,10 @@ use pyo3::prelude::*;
 
 mod engine;
 mod errors;
+mod motion;
+mod params;
 mod scenario;
+mod track;
 
 /// The extension module.
 #[pymodule]
@@ -20,6 +23,16 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<engine::Statistics>()?;
     m.add_class::<engine::Population>()?;
     m.add_class::<engine::Individual>()?;
+    m.add_class::<engine::CancelToken>()?;
+    m.add_function(wrap_pyfunction!(params::parameters, m)?)?;
+    m.add_function(wrap_pyfunction!(params::presets, m)?)?;
+    m.add_function(wrap_pyfunction!(params::strategies, m)?)?;
+    m.add_function(wrap_pyfunction!(params::operators, m)?)?;
+    m.add_function(wrap_pyfunction!(params::check_config, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::forward_kinematics, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::segment_distances, m)?)?;
     engine::register_names(m)?;
+    motion::register(m)?;
+    track::register(m)?;
     Ok(())
 }

@@ -15,12 +15,16 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from treeik._core import Scenario, TreeikError
+from treeik import schema
+from treeik._core import PRESETS, Scenario, TreeikError
 from treeik.bench.baselines import TARGET_DISTANCE, Outcome
 from treeik.bench.suite import Case, full_suite, quick_suite
 
-#: Solver names, in table order.
-SOLVERS = ("fast", "seed", "cma-es", "de")
+#: The generic optimisers treeik's presets are compared with.
+BASELINES = ("cma-es", "de")
+
+#: Solver names, in table order: every preset of the core's registry, then the baselines.
+SOLVERS = (*PRESETS, *BASELINES)
 
 #: A solver: (scenario, seed, evaluation budget, seconds allowed) -> outcome.
 Solver = Callable[[Scenario, int, int, float], Outcome]
@@ -65,14 +69,14 @@ def engine_solver(preset: str, factory: Callable[..., Any] | None = None) -> Sol
             raise BenchError("treeik.Engine is not available in this build; run only --solvers cma-es,de")
 
     def run(scenario: Scenario, seed: int, budget: int, max_seconds: float) -> Outcome:
+        from treeik.driver import Stop
+        from treeik.driver import run as drive
+
         t0 = time.perf_counter()
         engine = factory(scenario, preset=preset, seed=seed)
-        while True:
-            solved = engine.solved(TARGET_DISTANCE)
-            elapsed = time.perf_counter() - t0
-            if solved or engine.evaluations >= budget or elapsed > max_seconds:
-                break
-            engine.step(1)
+        stop = Stop(max_evaluations=budget, time_limit=max_seconds, target_distance=TARGET_DISTANCE)
+        outcome = drive(engine, stop, started=t0)
+        solved, elapsed = outcome.solved, time.perf_counter() - t0
         evaluations = int(engine.evaluations)
         best = engine.best_feasible
         score = max_distance = None
@@ -100,9 +104,9 @@ def solvers(names: Sequence[str], engine_factory: Callable[..., Any] | None = No
     """The named solvers (from ``SOLVERS``)."""
     out: dict[str, Solver] = {}
     for name in names:
-        if name in ("fast", "seed"):
+        if name in schema.preset_choices():  # a preset (or an older name of one), run by treeik.Engine
             out[name] = engine_solver(name, engine_factory)
-        elif name in ("cma-es", "de"):
+        elif name in BASELINES:
             try:
                 if name == "cma-es":
                     import cma  # noqa: F401
@@ -227,6 +231,23 @@ def environment() -> str:
 DEFAULT_MAX_SECONDS = 30.0
 
 
+def default_outputs(out: str | None, plot: str | None) -> tuple[str, str]:
+    """Where the Markdown and the plot go: as given, else a new ``bench-DATE-TIME/`` folder (never the tracked
+    docs/ unless ``--out`` names them); the plot defaults to ``bench.png`` beside the Markdown."""
+    if out is None:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        folder = Path(f"bench-{stamp}")
+        n = 1
+        while folder.exists():
+            n += 1
+            folder = Path(f"bench-{stamp}-{n}")
+        folder.mkdir()
+        out = str(folder / "performance.md")
+    if plot is None:
+        plot = str(Path(out).with_name("bench.png"))
+    return out, plot
+
+
 def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | None = None) -> int:
     """Run ``treeik bench``: all runs, then the Markdown section, the plot and (optionally) raw JSON."""
     from treeik.bench import report, scaling
@@ -254,10 +275,10 @@ def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | Non
     except ImportError:
         raise BenchError("the plot needs matplotlib: pip install 'treeik[bench]'") from None
 
-    for target in (args.out, args.plot, args.raw):
-        folder = Path(target).parent if target else None
-        if folder is not None and not folder.is_dir():
-            raise BenchError(f"{target}: cannot write: folder {folder} does not exist")
+    from treeik._files import check_outputs
+
+    args.out, args.plot = default_outputs(args.out, args.plot)
+    check_outputs([args.out, args.plot, args.raw])
     t0 = time.perf_counter()
     records = run(
         cases, args.seeds, chosen, max_seconds=args.max_seconds, progress=lambda s: print(s, file=sys.stderr)
@@ -311,16 +332,11 @@ def add_parser(sub: Any) -> None:
     )
     b.add_argument(
         "--out",
-        default="docs/performance.md",
         metavar="FILE.md",
-        help="Markdown file whose 'Solver comparison' section is (re)written (default docs/performance.md)",
+        help="Markdown file whose 'Solver comparison' section is (re)written (default: performance.md in a new "
+        "folder bench-DATE-TIME/; the project's page is docs/performance.md)",
     )
-    b.add_argument(
-        "--plot",
-        default="docs/bench.png",
-        metavar="FILE.png",
-        help="plot of success against time (default docs/bench.png)",
-    )
+    b.add_argument("--plot", metavar="FILE.png", help="plot of success against time (default: bench.png beside --out)")
     b.add_argument("--raw", metavar="FILE.json", help="also write every run as JSON")
     from treeik.bench import scaling
 

@@ -6,11 +6,12 @@
 //! individual alive at once (the population and the children of a generation,
 //! each with its angles, subtree scores and subtree violations), the
 //! evaluation buffers and refinement workspaces of the worker threads, the
-//! scenario, and for the `fast` preset the construction's bound
-//! ([`crate::evolve::fast::construct::memory_bound`]). docs/performance.md
-//! gives the formula and measured peaks.
+//! scenario, and what the strategy holds besides
+//! ([`crate::evolve::strategy::Strategy::memory_bound`]: for `fast`, the
+//! construction's bound). docs/performance.md gives the formula and measured
+//! peaks.
 
-use super::config::{config_error, Config, Preset};
+use super::config::{config_error, Config};
 use crate::error::Result;
 use crate::scenario::Scenario;
 
@@ -28,9 +29,10 @@ fn individual_bytes(edges: u64) -> u64 {
     edges * (8 + 8 + 4) + 128
 }
 
-/// Estimated peak bytes of a run of `config` on `scenario`, split into the part
-/// that grows with the population (per individual) and the rest.
-fn parts(config: &Config, scenario: &Scenario) -> (u64, u64) {
+/// Estimated peak bytes of a run of `config` on `scenario` whose strategy holds
+/// `strategy` bytes besides, split into the part that grows with the population
+/// (per individual) and the rest.
+fn parts(config: &Config, scenario: &Scenario, strategy: u64) -> (u64, u64) {
     let n = scenario.tree.len() as u64;
     let k = scenario.tree.leaves().len() as u64;
     let m = scenario.obstacles.len() as u64 + 4;
@@ -48,10 +50,7 @@ fn parts(config: &Config, scenario: &Scenario) -> (u64, u64) {
     // targets, obstacles and their grid.
     let depth = scenario.tree.depth() as u64;
     let scene = n * (24 + 24 + depth + 4 * 5) + k * 16 + m * (32 + 64);
-    let mut rest = 2 * threads * buffer + threads * workspace + 2 * scene;
-    if config.preset == Preset::Fast {
-        rest += super::fast::construct::memory_bound(&scenario.tree);
-    }
+    let rest = 2 * threads * buffer + threads * workspace + 2 * scene + strategy;
     // The allocator's slack on top of what is counted, a tenth, and 128 MiB for
     // the process itself (a Python interpreter with numpy takes about 55 MB).
     (
@@ -60,9 +59,10 @@ fn parts(config: &Config, scenario: &Scenario) -> (u64, u64) {
     )
 }
 
-/// Estimated peak bytes of a run of `config` on `scenario`.
-pub fn estimate(config: &Config, scenario: &Scenario) -> u64 {
-    let (per, rest) = parts(config, scenario);
+/// Estimated peak bytes of a run of `config` on `scenario` whose strategy holds
+/// `strategy` bytes besides the population and the buffers.
+pub fn estimate(config: &Config, scenario: &Scenario, strategy: u64) -> u64 {
+    let (per, rest) = parts(config, scenario, strategy);
     (config.population as u64)
         .saturating_mul(per)
         .saturating_add(rest)
@@ -70,12 +70,12 @@ pub fn estimate(config: &Config, scenario: &Scenario) -> u64 {
 
 /// Refuse a run whose estimate exceeds [`MAX_MEMORY`], naming the population,
 /// the tree's size and the largest population that would fit.
-pub fn check(config: &Config, scenario: &Scenario) -> Result<()> {
-    let need = estimate(config, scenario);
+pub fn check(config: &Config, scenario: &Scenario, strategy: u64) -> Result<()> {
+    let need = estimate(config, scenario, strategy);
     if need <= MAX_MEMORY {
         return Ok(());
     }
-    let (per, rest) = parts(config, scenario);
+    let (per, rest) = parts(config, scenario, strategy);
     let fits = MAX_MEMORY.saturating_sub(rest) / per.max(1);
     let advice = if fits >= 2 {
         format!("a population of at most {fits} fits")

@@ -2,9 +2,11 @@
 
 import { Board } from "./board.js";
 import { Charts } from "./charts.js";
+import { mountEditor } from "./editor.js";
 import { ParamForm } from "./form.js";
 import { RunSocket } from "./socket.js";
 import { StatsTable, num } from "./stats.js";
+import { mountTrack } from "./track.js";
 
 const $ = (id) => document.getElementById(id);
 const SPEEDS = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000];
@@ -270,6 +272,7 @@ sock.on("loaded", (msg) => {
   app.kept = [0, 0];
   app.runState = "idle";
   app.paramsChanged = false;
+  app.loadedRef = app.pendingLoad; // the Edit mode opens the loaded scenario from it
   app.pendingLoad = null;
   form.set(msg.config);
   for (const el of document.querySelectorAll(".field.changed")) el.classList.remove("changed");
@@ -512,14 +515,8 @@ async function main() {
     }
     updateControls();
   });
+  // The page opens on the default preset (fast); choosing another shows its values.
   form.set(Object.fromEntries(defaults.params.map((p) => [p.name, p.default])));
-  // The page opens on the fast preset (treeik's default); choosing "seed" shows the
-  // original program's defaults.
-  if (defaults.presets && defaults.presets.fast) {
-    const fast = { ...defaults.presets.fast };
-    delete fast.preset;
-    form.set({ preset: "fast", ...fast });
-  }
   $("visible").value = String(defaults.view.visible);
   $("visible").max = String(defaults.limits.max_visible);
   $("generations").value = String(defaults.view.generations);
@@ -527,6 +524,12 @@ async function main() {
   updateEvolveLabel();
   buildScenarioChoice(list);
   wire();
+  // the Edit mode (editor.js); "Run this scenario" loads the edited text as an upload
+  mountEditor({ sock, app, runScenario: (name, text) => {
+    $("scenario-select").value = addChoice({ source: "upload", name, text }, `${name} (edited)`);
+    loadScenario();
+  } });
+  mountTrack({ sock }); // the Track mode (track.js)
   updateControls();
   sock.connect();
 }
