@@ -4,7 +4,7 @@ Full trees of depth 2 to 15 (6 to 65,534 edges) and two chains, made by ``treeik
 one has an exact pose), each run in a fresh process so that its peak memory is its own. A run
 records the engine's creation time, the time of every generation, the time to the exact pose
 (every leaf within 1e-6 of its target, no violations; creation included) and the peak resident
-memory of the process (the Python interpreter's own ~35 MB included). The results go into the
+memory of the process (the Python interpreter's own ~60 MB included). The results go into the
 "Scaling" section of docs/performance.md, with a log-log plot.
 """
 
@@ -258,7 +258,7 @@ def markdown(runs: Sequence[Run], *, command: str, environment: str, wall_second
         "edges, 10 obstacles per level) and chains of 30 and 1,000 edges, all from `treeik generate` (so",
         "each has an exact pose; generator seeds 1, 2, ...; run seed = generator seed). Every run is a",
         "fresh process: **peak memory** is its maximum resident set size (the Python interpreter's own",
-        "~35 MB included). **Time to exact**: engine creation plus the generations until every leaf is",
+        "~60 MB included). **Time to exact**: engine creation plus the generations until every leaf is",
         "within 1e-6 of its target with no violations (median over the runs; — when fewer than half got",
         "there). **Generation 1** is `fast`'s construction (and the polish of what it built);",
         "**later generations** are timed on 3 more generations after the exact pose (or on every",
