@@ -15,6 +15,7 @@ from typing import Any
 import pytest
 import treeik
 from fastapi.testclient import TestClient
+from starlette.testclient import WebSocketDenialResponse
 from starlette.websockets import WebSocketDisconnect
 from treeik import cli, schema
 from treeik.bundled import bundled_path
@@ -195,10 +196,10 @@ def test_parse_refuses_oversized_uploads(client: TestClient) -> None:
 def test_foreign_host_header_is_refused(client: TestClient, host: str) -> None:
     r = client.get("/api/scenarios", headers={"host": host})
     assert r.status_code == 400
-    with pytest.raises(WebSocketDisconnect) as e:
+    with pytest.raises(WebSocketDenialResponse) as e:  # refused before the handshake completes (docs/gui.md)
         with client.websocket_connect(WS, headers={"host": host}):
             pass
-    assert e.value.code == 1008
+    assert e.value.status_code == 400 and "is not this server" in e.value.text
 
 
 @pytest.mark.parametrize("host", ["127.0.0.1:8000", "localhost:8000", "[::1]:8000"])
@@ -208,10 +209,10 @@ def test_own_host_forms_are_accepted(client: TestClient, host: str) -> None:
 
 @pytest.mark.parametrize("origin", ["http://evil.example", "http://127.0.0.1:9999", "null", "file://", "ws://x"])
 def test_foreign_origin_is_refused(client: TestClient, origin: str) -> None:
-    with pytest.raises(WebSocketDisconnect) as e:
+    with pytest.raises(WebSocketDenialResponse) as e:
         with client.websocket_connect(WS, headers={"origin": origin}):
             pass
-    assert e.value.code == 1008
+    assert e.value.status_code == 403 and "may not use this server" in e.value.text
     r = client.post("/api/scenarios/parse", content=BROKEN.encode(), headers={"origin": origin})
     assert r.status_code == 403
 
@@ -247,7 +248,7 @@ def test_step_evolve_and_speed(sock: Socket) -> None:
     assert frame["generation"] == 1 and [s["generation"] for s in frame["stats"]] == [1]
     sock.send("speed", generations_per_frame=3)
     assert sock.until("state")["generations_per_frame"] == 3
-    sock.send("evolve", generations=7)
+    sock.send("evolve", generations=7, continue_after_exact=True)
     assert sock.until("state")["state"] == "running"
     gens = []
     while True:
@@ -263,7 +264,7 @@ def test_step_evolve_and_speed(sock: Socket) -> None:
 
 def test_pause_step_resume_and_stop(sock: Socket) -> None:
     sock.load()
-    sock.send("evolve", generations=P.MAX_GENERATIONS)
+    sock.send("evolve", generations=P.MAX_GENERATIONS, continue_after_exact=True)
     sock.until("state", state="running")
     sock.until("frame")
     sock.send("pause")
@@ -278,7 +279,7 @@ def test_pause_step_resume_and_stop(sock: Socket) -> None:
     while (m := sock.recv())["type"] != "pong":
         assert m["type"] != "frame", "a paused run must not evolve"
     assert frame["generation"] >= paused["generation"] + 1
-    sock.send("evolve", generations=5)
+    sock.send("evolve", generations=5, continue_after_exact=True)
     assert "already evolving" in sock.error()["message"]
     sock.send("resume")
     sock.until("state", state="running")
@@ -297,7 +298,7 @@ def test_pause_step_resume_and_stop(sock: Socket) -> None:
 
 def test_step_is_refused_while_running(sock: Socket) -> None:
     sock.load()
-    sock.send("evolve", generations=P.MAX_GENERATIONS)
+    sock.send("evolve", generations=P.MAX_GENERATIONS, continue_after_exact=True)
     sock.until("state", state="running")
     sock.send("step")
     assert "pause it" in sock.error()["message"]
@@ -312,7 +313,7 @@ def test_replay_and_its_bounded_memory(sock: Socket) -> None:
     assert loaded["replay_generations"] == keep == 80
     sock.send("speed", generations_per_frame=10)
     sock.until("state")
-    sock.send("evolve", generations=90)
+    sock.send("evolve", generations=90, continue_after_exact=True)
     done = sock.until("state", state="idle")
     assert done["generation"] == 90
     sock.send("replay", generation=90)
@@ -339,7 +340,7 @@ def test_replay_shows_the_recorded_board(sock: Socket) -> None:
 
 def test_exports(sock: Socket) -> None:
     sock.load(seed=9)
-    sock.send("evolve", generations=4)
+    sock.send("evolve", generations=4, continue_after_exact=True)
     sock.until("state", state="idle")
     sc = treeik.load_scenario("report-example")
 
@@ -582,7 +583,7 @@ def test_closing_a_running_socket_frees_the_run(client: TestClient) -> None:
         s = Socket(ws)
         s.until("hello")
         s.load()
-        s.send("evolve", generations=P.MAX_GENERATIONS)
+        s.send("evolve", generations=P.MAX_GENERATIONS, continue_after_exact=True)
         s.until("frame", generation=1)
         assert len(bench.runs) == 1
     _wait_until(lambda: not bench.runs)
@@ -646,7 +647,7 @@ def test_cli_reports_a_port_in_use(capsys: pytest.CaptureFixture[str]) -> None:
 def test_messages_during_a_streaming_run_never_race_the_engine(sock: Socket) -> None:
     # every handler answers from cached figures while a worker thread steps the engine
     sock.load("deep-tree", params={"population": 2000}, seed=1)
-    sock.send("evolve", generations=P.MAX_GENERATIONS)
+    sock.send("evolve", generations=P.MAX_GENERATIONS, continue_after_exact=True)
     sock.until("state", state="running")
     for i in range(40):
         sock.send("speed", generations_per_frame=1 + i % 3)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
+import socket
 import sys
 from collections.abc import Iterator
 from typing import Any
@@ -16,6 +17,7 @@ from typing import Any
 import pytest
 import schemathesis
 from fastapi.testclient import TestClient
+from starlette.testclient import WebSocketDenialResponse
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from schemathesis.checks import positive_data_acceptance
@@ -256,20 +258,29 @@ def test_upload_name_is_only_a_label(client: TestClient, opened: list[str]) -> N
     ],
 )
 def test_foreign_websocket_handshakes_are_refused(client: TestClient, headers: dict[str, str], why: str) -> None:
-    with pytest.raises(WebSocketDisconnect) as info:
+    # refused with an HTTP answer before the handshake completes (RFC 6455 4.2.2): 400 for the Host, 403 for the Origin
+    with pytest.raises(WebSocketDenialResponse) as info:
         with client.websocket_connect(WS, headers=headers) as ws:
             ws.receive_json()
-    assert info.value.code == 1008, why
+    assert info.value.status_code == (400 if "host" in headers else 403), why
 
 
-def test_wildcard_bind_requires_origin_to_equal_host() -> None:
-    with TestClient(create_app(host="0.0.0.0", port=8000), base_url="http://192.168.1.5:8000") as c:
-        with pytest.raises(WebSocketDisconnect) as info:
-            with c.websocket_connect("ws://192.168.1.5:8000/ws", headers={"origin": "http://evil.example"}) as ws:
+def test_wildcard_bind_still_checks_the_host_and_requires_origin_to_match() -> None:
+    own = socket.gethostname().lower()
+    with TestClient(create_app(host="0.0.0.0", port=8000), base_url=f"http://{own}:8000") as c:
+        # DNS rebinding on a wildcard bind: a foreign name (or an address not on this machine) is refused
+        for host in ("evil.example:8000", "192.0.2.7:8000"):
+            with pytest.raises(WebSocketDenialResponse) as denied:
+                with c.websocket_connect(f"ws://{host}/ws", headers={"host": host, "origin": f"http://{host}"}) as ws:
+                    ws.receive_json()
+            assert denied.value.status_code == 400, host
+        with pytest.raises(WebSocketDenialResponse) as info:
+            with c.websocket_connect(f"ws://{own}:8000/ws", headers={"origin": "http://evil.example"}) as ws:
                 ws.receive_json()
-        assert info.value.code == 1008
-        with c.websocket_connect("ws://192.168.1.5:8000/ws", headers={"origin": "http://192.168.1.5:8000"}) as ws:
-            assert ws.receive_json()["type"] == "hello"
+        assert info.value.status_code == 403
+        for name in (own, "127.0.0.1"):  # the machine's own name, and any of its addresses
+            with c.websocket_connect(f"ws://{name}:8000/ws", headers={"origin": f"http://{name}:8000"}) as ws:
+                assert ws.receive_json()["type"] == "hello"
 
 
 def test_foreign_origin_cannot_post(client: TestClient) -> None:

@@ -13,6 +13,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     g.add_argument("file", nargs="?", metavar="FILE", help="a scenario file to offer besides the bundled ones")
     g.add_argument("--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1, this machine only)")
     g.add_argument("--port", type=int, default=8000, help="port to listen on (default: 8000; 0: any free port)")
+    g.add_argument(
+        "--allow-host",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="also answer to this host name (a Host header), e.g. behind a proxy; repeatable",
+    )
     g.add_argument("--no-browser", action="store_true", help="do not open a browser window")
     g.add_argument(
         "--max-runs",
@@ -56,6 +63,7 @@ def cmd_gui(args: argparse.Namespace) -> int:
             open_browser=not args.no_browser,
             max_runs=args.max_runs or server.DEFAULT_MAX_RUNS,
             idle_timeout=float(args.idle_timeout or server.DEFAULT_IDLE_TIMEOUT),
+            allow_hosts=args.allow_host,
         )
     except OSError as e:
         print(f"treeik gui: cannot listen on {args.host}:{args.port}: {e.strerror or e}", file=sys.stderr)

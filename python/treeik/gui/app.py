@@ -1,12 +1,12 @@
 """The workbench's app: the server-wide state (the command-line scenario, the open runs,
-the worker threads) and the routes: the page, a small HTTP API and one WebSocket per
-browser tab (docs/gui.md). No path from the browser ever reaches the filesystem."""
+the worker pools, who may connect) and the routes: the page, a small HTTP API and one
+WebSocket per browser tab (docs/gui.md). No path from the browser ever reaches the filesystem."""
 
 from __future__ import annotations
 
+import asyncio
 import json
-import os
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +20,8 @@ from treeik import schema
 from treeik._core import Scenario, ScenarioError
 from treeik.bundled import DEFAULT_SCENARIO, bundled_path, bundled_scenarios
 from treeik.gui import protocol as P
-from treeik.gui.guards import GuardMiddleware, allowed_hosts
+from treeik.gui.guards import Access, GuardMiddleware
+from treeik.gui.pool import Pool, cores
 from treeik.gui.session import Run, limits, scenario_summary
 
 STATIC = Path(__file__).with_name("static")
@@ -38,7 +39,12 @@ def plotly_js() -> Path:
 
 
 class Workbench:
-    """Server-wide state: the command-line scenario, the run registry, the thread pool."""
+    """Server-wide state: the command-line scenario, the run registry, the worker pools.
+
+    ``steps`` computes generations (one thread per core: the cap on generations computed at
+    once for the whole server; each tab has at most one under way); ``executor`` does the short
+    work the routes and handlers need (parsing, building an engine, snapshots, exports), so a
+    long generation never holds up another tab's ``load``."""
 
     def __init__(self, cli_file: str | None, max_runs: int, idle_timeout: float) -> None:
         self.cli_name: str | None = None
@@ -51,7 +57,16 @@ class Workbench:
         self.max_runs = max_runs
         self.idle_timeout = idle_timeout
         self.runs: set[Run] = set()
-        self.executor = ThreadPoolExecutor(max_workers=max(2, os.cpu_count() or 2), thread_name_prefix="treeik-run")
+        self.steps = Pool(cores(), "treeik-step")
+        self.executor = Pool(max(2, cores()), "treeik-work")
+
+    def shutdown(self) -> None:
+        """Fire every run's cancel token and stop the pools without waiting for a generation under way."""
+        for run in list(self.runs):
+            run.remaining = 0
+            run.cancel.cancel()
+        self.steps.shutdown(wait=False)
+        self.executor.shutdown(wait=False)
 
     def bundled(self) -> list[str]:
         """Names of the bundled scenarios."""
@@ -74,8 +89,12 @@ def create_app(
     port: int = 8000,
     max_runs: int = DEFAULT_MAX_RUNS,
     idle_timeout: float = DEFAULT_IDLE_TIMEOUT,
+    allow_hosts: Iterable[str] = (),
+    token: str | None = None,
 ) -> FastAPI:
-    """The workbench app for a server listening on ``host:port`` (used for the Host/Origin checks).
+    """The workbench app for a server listening on ``host:port`` (used for the Host/Origin checks;
+    ``allow_hosts``: more names it answers to). With ``token``, every request must carry it (in
+    the URL once, then a cookie; see ``guards.Access``).
 
     ``cli_file`` is read and checked now (``ScenarioError`` when it is malformed).
     """
@@ -140,7 +159,7 @@ def create_app(
             if len(body) > P.MAX_UPLOAD_BYTES:
                 return _too_large()
         try:
-            sc = Scenario.parse(bytes(body), name=label)
+            sc = await run_in_threadpool_of(bench, Scenario.parse, bytes(body), label)
         except ScenarioError as e:
             return JSONResponse({"ok": False, "error": {"message": str(e), "line": e.line}}, status_code=422)
         ref = P.ScenarioRef("upload", label)
@@ -171,8 +190,14 @@ def create_app(
             await run.close()
 
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
-    app.add_middleware(GuardMiddleware, allowed=allowed_hosts(host, port))
+    app.state.access = Access(host, port, allow_hosts, token)
+    app.add_middleware(GuardMiddleware, access=app.state.access)
     return app
+
+
+async def run_in_threadpool_of(bench: Workbench, fn: Any, *args: Any) -> Any:
+    """``fn(*args)`` in the workbench's short-work pool (off the event loop)."""
+    return await asyncio.get_running_loop().run_in_executor(bench.executor, fn, *args)
 
 
 def _too_large() -> JSONResponse:

@@ -25,9 +25,12 @@ def statistics_csv(ref: ScenarioRef, history: list[Any]) -> tuple[str, str, str]
     return f"{stem(ref.name)}-statistics.csv", "text/csv", stats_text(history, "csv")
 
 
-def statistics_json(ref: ScenarioRef, config: dict[str, Any], history: list[Any]) -> tuple[str, str, str]:
-    """(file name, MIME type, text) of the statistics as one JSON document with the scenario and the config."""
-    doc = {"scenario": ref.name, "config": config, "statistics": stats_rows(history)}
+def statistics_json(ref: ScenarioRef, config: dict[str, Any], history: list[Any], dropped: int = 0) -> tuple[str, str, str]:
+    """(file name, MIME type, text) of the statistics as one JSON document with the scenario and the config
+    (``dropped``: generations no longer kept, between generation 0 and the first kept row)."""
+    doc: dict[str, Any] = {"scenario": ref.name, "config": config, "statistics": stats_rows(history)}
+    if dropped:
+        doc["dropped_generations"] = dropped
     return f"{stem(ref.name)}-statistics.json", "application/json", json.dumps(doc, indent=1, allow_nan=False) + "\n"
 
 
@@ -64,3 +67,8 @@ def config_document(
 def config(ref: ScenarioRef, doc: dict[str, Any]) -> tuple[str, str, str]:
     """(file name, MIME type, text) of a configuration document."""
     return f"{stem(ref.name)}-config.json", "application/json", json.dumps(doc, indent=1) + "\n"
+
+
+def parts(text: str, size: int) -> list[str]:
+    """``text`` cut into pieces of at most ``size`` characters (one piece when it is short)."""
+    return [text[i : i + size] for i in range(0, len(text), size)] or [""]

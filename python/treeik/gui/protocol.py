@@ -45,6 +45,14 @@ MAX_GENERATIONS_PER_FRAME = 1000
 MAX_REPLAY_GENERATIONS = 1000
 #: ... and at most this many stored numbers (float32 segment coordinates) per run.
 MAX_REPLAY_FLOATS = 4_000_000
+#: Generations one run may evolve in all (the engine keeps every generation's statistics).
+MAX_RUN_GENERATIONS = 1_000_000
+#: Statistics kept per run for export: generation 0 and the latest generations, this many rows in all.
+MAX_EXPORT_GENERATIONS = 100_000
+#: Longest ``export`` message text; a longer file is sent in parts (``part``, ``parts``).
+MAX_EXPORT_CHARS = 1024 * 1024
+#: Messages of one tab waiting while its run works; more are answered with an error and dropped.
+MAX_WAITING = 64
 #: Largest seed (seeds are unsigned 64-bit integers).
 MAX_SEED = schema.MAX_SEED
 #: Export kinds.
@@ -266,6 +274,8 @@ class Evolve(_Message):
 
     type: Literal["evolve"]
     generations: Annotated[int, Field(strict=True, ge=1, le=MAX_GENERATIONS)]
+    #: Go on evolving after an exact pose is found (by default the evolution stops there).
+    continue_after_exact: Annotated[bool, Field(strict=True)] = False
 
 
 class Step(_Message):
@@ -391,6 +401,20 @@ def _inner_protocol_error(e: ValidationError) -> ProtocolError | None:
         if isinstance(cause, ProtocolError):
             return cause
     return None
+
+
+def peek_type(text: str) -> str | None:
+    """The ``type`` of a short message, without validating it (None when it has none or is long)."""
+    if len(text) > 200:
+        return None
+    try:
+        msg = json.loads(text)
+    except ValueError:  # JSONDecodeError, or an integer of too many digits
+        return None
+    except RecursionError:
+        return None
+    kind = msg.get("type") if isinstance(msg, dict) else None
+    return kind if isinstance(kind, str) and len(kind) <= 40 else None
 
 
 def int_in(v: int, name: str, lo: int, hi: int) -> int:

@@ -1,10 +1,10 @@
 """The workbench server: ``treeik gui`` binds the address, builds the app
 (``treeik.gui.app``) and serves it with uvicorn until interrupted (docs/gui.md).
 
-The pieces: ``guards`` (Host/Origin checks, security headers), ``app`` (routes and the
-server-wide state), ``session`` (one tab's run and its messages), ``worker`` (engine
-work through the driver, in threads), ``exports`` (files the page downloads) and
-``protocol`` (limits and the pydantic models of the messages).
+The pieces: ``guards`` (Host/Origin checks, the launch token, security headers), ``app``
+(routes and the server-wide state), ``session`` (one tab's run and its messages), ``worker``
+(engine work through the driver), ``pool`` (the daemon worker threads), ``exports`` (files
+the page downloads) and ``protocol`` (limits and the pydantic models of the messages).
 """
 
 from __future__ import annotations
@@ -12,28 +12,50 @@ from __future__ import annotations
 import socket
 import sys
 import threading
+from collections.abc import Iterable
+from typing import Any
 
 from treeik._core import Scenario
 from treeik.gui import protocol as P
 from treeik.gui.app import DEFAULT_IDLE_TIMEOUT, DEFAULT_MAX_RUNS, Workbench, create_app, plotly_js
-from treeik.gui.guards import GuardMiddleware, allowed_hosts, origin_allowed
+from treeik.gui.guards import Access, GuardMiddleware, is_loopback, is_wildcard, new_token
 from treeik.gui.session import FRAME_INTERVAL, Run, limits, scenario_summary
 
 __all__ = [
     "DEFAULT_IDLE_TIMEOUT",
     "DEFAULT_MAX_RUNS",
     "FRAME_INTERVAL",
+    "SHUTDOWN_GRACE",
+    "Access",
     "GuardMiddleware",
     "Run",
     "Workbench",
-    "allowed_hosts",
     "create_app",
     "limits",
-    "origin_allowed",
     "plotly_js",
     "scenario_summary",
     "serve",
+    "shown_host",
 ]
+
+#: Seconds uvicorn waits for open sockets and handlers after SIGINT/SIGTERM before cancelling them.
+SHUTDOWN_GRACE = 0.5
+
+
+def shown_host(host: str, sock: socket.socket) -> str:
+    """The address to print for a server bound to ``host``: for a wildcard bind, this machine's
+    address on the network (the one a route to the outside would use), else the host itself."""
+    if is_wildcard(host):
+        family = sock.family
+        probe = ("192.0.2.1", 9) if family == socket.AF_INET else ("2001:db8::1", 9)
+        try:
+            with socket.socket(family, socket.SOCK_DGRAM) as s:
+                s.connect(probe)  # UDP: nothing is sent, the kernel only picks the source address
+                addr = s.getsockname()[0]
+        except OSError:
+            addr = socket.gethostname()
+        host = addr
+    return f"[{host}]" if ":" in host else host
 
 
 def serve(
@@ -44,8 +66,11 @@ def serve(
     open_browser: bool = True,
     max_runs: int = DEFAULT_MAX_RUNS,
     idle_timeout: float = DEFAULT_IDLE_TIMEOUT,
+    allow_hosts: Iterable[str] = (),
 ) -> None:
-    """Listen on ``host:port`` (port 0: any free port), print the address and serve until interrupted."""
+    """Listen on ``host:port`` (port 0: any free port), print the address and serve until interrupted.
+
+    Beyond loopback every request needs a per-launch token, printed in the address."""
     import uvicorn
 
     if cli_file is not None:
@@ -60,20 +85,55 @@ def serve(
         sock.close()
         raise
     port = sock.getsockname()[1]
-    app = create_app(cli_file, host=host, port=port, max_runs=max_runs, idle_timeout=idle_timeout)
-    shown = "127.0.0.1" if host in ("0.0.0.0", "::", "") else (f"[{host}]" if ":" in host else host)
-    url = f"http://{shown}:{port}/"
+    token = None if is_loopback(host) else new_token()
+    allow = list(allow_hosts)
+    app = create_app(
+        cli_file, host=host, port=port, max_runs=max_runs, idle_timeout=idle_timeout, allow_hosts=allow, token=token
+    )
+    bench: Workbench = app.state.bench
+    access: Access = app.state.access
+    url = access.url(shown_host(host, sock))
     config = uvicorn.Config(
         app,
         log_level="warning",
         lifespan="off",
         ws="websockets-sansio",
         ws_max_size=P.MAX_MESSAGE_CHARS * 4 + 1024,
+        timeout_graceful_shutdown=SHUTDOWN_GRACE,
     )
-    server = uvicorn.Server(config)
+    server = _Server(config, bench)
     print(f"treeik gui: serving on {url}  (Ctrl+C stops)", file=sys.stderr, flush=True)
+    if token is not None:
+        print(
+            f"treeik gui: WARNING: listening on {host}, so the workbench is reachable from the network;\n"
+            "  anyone with the address above (its token included) can run work on this machine.\n"
+            f"  Host names answered: {', '.join(sorted(access.names))}"
+            + (", and this machine's IP addresses" if access.wildcard else "")
+            + " (more with --allow-host NAME).",
+            file=sys.stderr,
+            flush=True,
+        )
     if open_browser:
         import webbrowser
 
-        threading.Timer(0.6, webbrowser.open, [url]).start()
-    server.run(sockets=[sock])
+        timer = threading.Timer(0.6, webbrowser.open, [url])
+        timer.daemon = True
+        timer.start()
+    try:
+        server.run(sockets=[sock])
+    finally:
+        bench.shutdown()
+
+
+class _Server:
+    """uvicorn's server, which also fires every run's cancel token as soon as a signal asks it to stop."""
+
+    def __new__(cls, config: Any, bench: Workbench) -> Any:
+        import uvicorn
+
+        class Server(uvicorn.Server):
+            def handle_exit(self, sig: int, frame: Any) -> None:
+                bench.shutdown()  # generations under way end at their next slice; nothing waits for them
+                super().handle_exit(sig, frame)
+
+        return Server(config)

@@ -43,6 +43,10 @@ def limits() -> dict[str, Any]:
         "max_generations_per_frame": P.MAX_GENERATIONS_PER_FRAME,
         "max_replay_generations": P.MAX_REPLAY_GENERATIONS,
         "max_replay_floats": P.MAX_REPLAY_FLOATS,
+        "max_run_generations": P.MAX_RUN_GENERATIONS,
+        "max_export_generations": P.MAX_EXPORT_GENERATIONS,
+        "max_export_chars": P.MAX_EXPORT_CHARS,
+        "max_waiting": P.MAX_WAITING,
     }
 
 
@@ -97,6 +101,14 @@ class Run:
         self.end_reason: str | None = None
         self.resume_event = asyncio.Event()
         self.last_activity = time.monotonic()
+        self.handling = False
+        # stops received and handled: the token is reset only once every stop received is handled
+        self.stops_requested = 0
+        self.stops_handled = 0
+        self.interrupted = False  # the last generation was cut short by a stop
+        self.exact: dict[str, Any] | None = None  # where the run first reached an exact pose
+        self.record = worker.Record()  # the statistics kept for export (bounded)
+        self.continue_after_exact = False
         self.handlers: dict[str, Callable[[Any], Awaitable[None]]] = {
             "load": self.on_load,
             "configure": self.on_configure,
@@ -131,26 +143,72 @@ class Run:
         await self.send(msg)
 
     async def serve(self) -> None:
-        """Receive and answer messages until the socket closes or the run is idle too long."""
+        """Receive messages until the socket closes or the run is idle too long.
+
+        Messages are handled in order by a separate task (``_dispatch``), so a long generation
+        never keeps this loop from noticing a closed socket (the run's cancel token then fires,
+        see ``close``) or a ``stop``, which fires the token at once: the engine ends its step at
+        the next slice. At most ``P.MAX_WAITING`` messages wait; more are answered with an error."""
         await self.send({"type": "hello", "version": treeik.__version__, "limits": limits()})
-        while True:
-            timeout = self.bench.idle_timeout - (time.monotonic() - self.last_activity)
-            try:
-                message = await asyncio.wait_for(self.ws.receive(), timeout=max(timeout, 0.01))
-            except asyncio.TimeoutError:
-                if time.monotonic() - self.last_activity >= self.bench.idle_timeout:
-                    await self.send({"type": "closed", "reason": "idle"})
-                    await self.ws.close(code=1001, reason="idle timeout")
+        inbox: asyncio.Queue[str] = asyncio.Queue()
+        dispatcher = asyncio.create_task(self._dispatch(inbox))
+        try:
+            while True:
+                timeout = self.bench.idle_timeout - (time.monotonic() - self.last_activity)
+                receiving = asyncio.ensure_future(self.ws.receive())
+                done, _ = await asyncio.wait({receiving, dispatcher}, timeout=max(timeout, 0.01), return_when=asyncio.FIRST_COMPLETED)
+                if dispatcher in done:  # it only ends on a failure of the socket
+                    receiving.cancel()
+                    dispatcher.result()
                     return
-                continue
-            if message["type"] == "websocket.disconnect":
-                return
-            self.last_activity = time.monotonic()
-            text = message.get("text")
-            if text is None:
-                await self.error("messages must be JSON text, not binary")
-                continue
-            await self.handle(text)
+                if receiving not in done:
+                    receiving.cancel()
+                    if self.busy():
+                        self.last_activity = time.monotonic()  # working is not idling
+                    elif time.monotonic() - self.last_activity >= self.bench.idle_timeout:
+                        await self.send({"type": "closed", "reason": "idle"})
+                        await self.ws.close(code=1001, reason="idle timeout")
+                        return
+                    continue
+                message = receiving.result()
+                if message["type"] == "websocket.disconnect":
+                    return
+                self.last_activity = time.monotonic()
+                text = message.get("text")
+                if text is None:
+                    await self.error("messages must be JSON text, not binary")
+                    continue
+                if inbox.qsize() >= P.MAX_WAITING:
+                    await self.error(
+                        f"too many messages waiting (at most {P.MAX_WAITING} while the run works); this one was dropped",
+                        P.peek_type(text),
+                    )
+                    continue
+                if P.peek_type(text) == "stop":
+                    self.stops_requested += 1
+                    self.remaining = 0
+                    self.cancel.cancel()  # the running step ends at its next slice
+                inbox.put_nowait(text)
+        finally:
+            dispatcher.cancel()
+            try:
+                await dispatcher
+            except (asyncio.CancelledError, Exception):
+                pass
+
+    async def _dispatch(self, inbox: asyncio.Queue[str]) -> None:
+        """Handle the received messages one at a time, in order."""
+        while True:
+            text = await inbox.get()
+            self.handling = True
+            try:
+                await self.handle(text)
+            finally:
+                self.handling = False
+
+    def busy(self) -> bool:
+        """Whether the run is handling a message or evolving."""
+        return self.handling or (self.task is not None and not self.task.done())
 
     async def handle(self, text: str) -> None:
         """Decode, validate and dispatch one message; every failure becomes an error answer."""
@@ -192,9 +250,25 @@ class Run:
         async with self.engine_lock:
             return await self.loop.run_in_executor(self.bench.executor, fn, *args)
 
-    async def advance(self, engine: Any, n: int) -> tuple[list[Any], worker.Snapshot]:
-        """``n`` generations through the driver, in a worker thread."""
-        return await self.in_worker(worker.advance, engine, n, self.visible, self.replay, self.cancel)
+    async def advance(self, engine: Any, n: int, until_exact: bool = False) -> tuple[list[Any], worker.Snapshot]:
+        """``n`` generations through the driver (fewer when the cancel token fires or, with
+        ``until_exact``, at an exact pose), in the pool of generations (``bench.steps``: at most one
+        job per core for the whole server; the engine lock keeps one per tab)."""
+        if self.generation + n > P.MAX_RUN_GENERATIONS:
+            n = P.MAX_RUN_GENERATIONS - self.generation
+            if n <= 0:
+                raise ProtocolError(
+                    f"this run has evolved {self.generation} generations, the most one run may; load the scenario again for a new run"
+                )
+        async with self.engine_lock:
+            stats, snap, interrupted = await self.loop.run_in_executor(
+                self.bench.steps, worker.advance, engine, n, self.visible, self.replay, self.cancel, until_exact
+            )
+        self.interrupted = interrupted
+        self.record.extend(stats)
+        if self.exact is None:
+            self.exact = worker.first_exact(stats)
+        return stats, snap
 
     # ------------------------------------------------------------ messages out
     def state_msg(self, reason: str | None = None) -> dict[str, Any]:
@@ -224,6 +298,8 @@ class Run:
                 "kept": self.replay.kept(),
                 "state": self.state,
                 "remaining": self.remaining,
+                "interrupted": self.interrupted,
+                "exact": self.exact,
             }
         )
 
@@ -265,6 +341,8 @@ class Run:
         history = await self.in_worker(lambda: list(engine.history))
         self.config, self.seed = engine_config(engine), int(engine.seed)  # fixed for the run: read once
         self.state, self.remaining = "idle", 0
+        self.record = worker.Record(history)
+        self.exact, self.interrupted = worker.first_exact(history), False
         await self.send(
             {
                 "type": "loaded",
@@ -299,7 +377,7 @@ class Run:
         if self.state != "idle":
             raise ProtocolError(f"the run is already evolving ({self.remaining} generations left); stop it first")
         self.state, self.remaining = "running", msg.generations
-        self.cancel.reset()
+        self.continue_after_exact = msg.continue_after_exact
         self.resume_event.set()
         await self.send(self.state_msg())
         self.task = asyncio.create_task(self._evolve())
@@ -313,15 +391,31 @@ class Run:
                     continue
                 started = time.monotonic()
                 n = min(self.generations_per_frame, self.remaining)
-                stats, snap = await self.advance(engine, n)
+                until_exact = not self.continue_after_exact
+                if until_exact and self.exact is not None:
+                    self.end_reason = "exact"  # already exact: nothing to evolve unless told to continue
+                    break
+                stats, snap = await self.advance(engine, n, until_exact)
                 self.remaining = max(0, self.remaining - len(stats)) if self.remaining else 0
                 self.last_activity = time.monotonic()
-                await self.send_frame(stats, snap)
+                if stats or self.cancel.cancelled:
+                    await self.send_frame(stats, snap)
+                if self.cancel.cancelled:
+                    self.end_reason = "stopped"  # a stop (or a closed tab) fired the token
+                    break
+                if until_exact and self.exact is not None:
+                    self.end_reason = "exact"
+                    break
                 pause = FRAME_INTERVAL - (time.monotonic() - started)
                 if pause > 0 and self.remaining > 0:
                     await asyncio.sleep(pause)
-            self.state = "idle"
-            await self.send(self.state_msg(self.end_reason or "finished"))
+            self.state, self.remaining = "idle", 0
+            reason = self.end_reason or "finished"
+            self.end_reason = None
+            msg = self.state_msg(reason)
+            if reason == "exact" and self.exact is not None:
+                msg["message"] = worker.exact_text(self.exact)
+            await self.send(msg)
         except TreeikError as e:
             self.state, self.remaining = "idle", 0
             await self.error(str(e), "evolve")
@@ -347,14 +441,19 @@ class Run:
         self.task = None
         self.end_reason = None
         self.state = "idle"
-        self.cancel.reset()
+        self._reset_cancel()
         return True
+
+    def _reset_cancel(self) -> None:
+        """Ready the token for the next work, unless a stop received is still waiting to be handled."""
+        if self.stops_handled >= self.stops_requested:
+            self.cancel.reset()
 
     async def on_step(self, msg: P.Step) -> None:
         engine = self._need_engine()
         if self.state == "running":
             raise ProtocolError("the run is evolving; pause it to step one generation")
-        self.cancel.reset()
+        # A stop received after this step fires the token now (``serve``): the step ends at its next slice.
         stats, snap = await self.advance(engine, 1)
         await self.send_frame(stats, snap)
 
@@ -373,9 +472,13 @@ class Run:
         await self.send(self.state_msg("resumed" if self.state == "running" else "not paused"))
 
     async def on_stop(self, msg: P.Stop) -> None:
-        self._need_engine()
-        if not await self.halt():  # a stopped evolution reports its own end ("stopped")
-            await self.send(self.state_msg("not evolving"))
+        self.stops_handled += 1
+        try:
+            self._need_engine()
+            if not await self.halt():  # a stopped evolution reports its own end ("stopped")
+                await self.send(self.state_msg("not evolving"))
+        finally:
+            self._reset_cancel()
 
     async def on_speed(self, msg: P.Speed) -> None:
         self.generations_per_frame = msg.generations_per_frame
@@ -398,12 +501,14 @@ class Run:
         engine = self._need_engine()
         assert self.ref is not None and self.scenario is not None
         what = msg.what
-        if what == "statistics-csv":
-            history = await self.in_worker(lambda: list(engine.history))
-            filename, mime, text = exports.statistics_csv(self.ref, history)
+        if what == "statistics-csv":  # the kept statistics (the latest P.MAX_EXPORT_GENERATIONS), written off the loop
+            rows, dropped = self.record.rows()
+            filename, mime, text = await self.loop.run_in_executor(self.bench.executor, exports.statistics_csv, self.ref, rows)
         elif what == "statistics-json":
-            history = await self.in_worker(lambda: list(engine.history))
-            filename, mime, text = exports.statistics_json(self.ref, self.config, history)
+            rows, dropped = self.record.rows()
+            filename, mime, text = await self.loop.run_in_executor(
+                self.bench.executor, exports.statistics_json, self.ref, self.config, rows, dropped
+            )
         elif what == "board-svg":
             if msg.generation is not None:
                 snap = self._find(P.int_in(msg.generation, "generation", 0, self.generation))
@@ -415,7 +520,13 @@ class Run:
             filename, mime, text = exports.solution(self.ref, doc)
         else:
             filename, mime, text = exports.config(self.ref, self.config_document())
-        await self.send({"type": "export", "what": what, "filename": filename, "mime": mime, "text": text})
+        # a long file travels in parts of at most P.MAX_EXPORT_CHARS characters (docs/gui.md)
+        parts = exports.parts(text, P.MAX_EXPORT_CHARS)
+        for i, part in enumerate(parts):
+            msg: dict[str, Any] = {"type": "export", "what": what, "filename": filename, "mime": mime, "text": part}
+            if len(parts) > 1:
+                msg.update(part=i, parts=len(parts))
+            await self.send(msg)
 
     def config_document(self) -> dict[str, Any]:
         """The run's whole configuration, loadable again by the page (docs/gui.md)."""

@@ -1,6 +1,7 @@
 """The workbench's engine work, done in worker threads: building a run's engine, and
 advancing it through the one driver (``treeik.driver.run``) while an observer keeps a
-snapshot of the drawn individuals of every generation for frames and replay."""
+snapshot of the drawn individuals of every generation for frames and replay; the bounded
+record of statistics kept for export, and where a run first reached an exact pose."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import numpy as np
 import treeik
 from treeik import driver
 from treeik._core import Scenario
+from treeik.gui import pool
 
 
 def finite(v: Any) -> Any:
@@ -116,12 +118,75 @@ class Frames(driver.Watcher):
 
 
 def build(scenario: Scenario, params: dict[str, Any], seed: int | None) -> Any:
-    """A new engine for a run (``params`` may name the preset)."""
-    return treeik.Engine(scenario, seed=seed, **params)
+    """A new engine for a run (``params`` may name the preset), on threads of its own: engines
+    sharing rayon's global pool would queue behind one tab's long generation."""
+    return treeik.Engine(scenario, seed=seed, threads=ENGINE_THREADS, **params)
 
 
-def advance(engine: Any, n: int, visible: int, replay: Replay, cancel: Any) -> tuple[list[Any], Snapshot]:
-    """Run ``n`` generations through the driver (fewer when ``cancel`` fires); their statistics and the last snapshot."""
+#: Worker threads of each run's engine (its own pool); results do not depend on it.
+ENGINE_THREADS = pool.cores()
+#: Leaf distance under which a pose counts as exact (as ``Engine.solved`` and the Edit mode).
+EXACT_DISTANCE = 1e-6
+
+
+def advance(
+    engine: Any, n: int, visible: int, replay: Replay, cancel: Any, until_exact: bool = False
+) -> tuple[list[Any], Snapshot, bool]:
+    """Run ``n`` generations through the driver (fewer when ``cancel`` fires, or with ``until_exact``
+    when the best feasible pose is exact); their statistics, the last snapshot, and whether the
+    last generation was cut short by the token."""
     frames = Frames(visible, replay)
-    driver.run(engine, driver.Stop(max_generations=engine.generation + n), [frames], cancel)
-    return frames.stats, frames.last or snapshot(engine, visible)
+    stop = driver.Stop(max_generations=engine.generation + n, target_distance=EXACT_DISTANCE if until_exact else None)
+    outcome = driver.run(engine, stop, [frames], cancel)
+    interrupted = outcome.reason == "cancelled" and bool(getattr(engine, "interrupted", False))
+    return frames.stats, frames.last or snapshot(engine, visible), interrupted
+
+
+def is_exact(stats: Any) -> bool:
+    """Whether a generation's best feasible pose has every leaf within ``EXACT_DISTANCE`` of its target."""
+    return stats.best_feasible_score is not None and stats.best_max_distance <= EXACT_DISTANCE
+
+
+def first_exact(history: list[Any]) -> dict[str, Any] | None:
+    """``{"generation", "milliseconds"}`` of the first exact generation in ``history`` (the engine's
+    stepping time up to it), or None."""
+    for s in history:
+        if is_exact(s):
+            return {"generation": int(s.generation), "milliseconds": round(float(s.seconds) * 1000.0, 3)}
+    return None
+
+
+def exact_text(exact: dict[str, Any]) -> str:
+    """The line the Run page shows: ``exact pose at generation G (T ms)``."""
+    ms = exact["milliseconds"]
+    shown = f"{ms:.3g}" if ms < 10 else f"{ms:,.0f}"
+    return f"exact pose at generation {exact['generation']} ({shown} ms)"
+
+
+class Record:
+    """The statistics a run keeps for export: generation 0 and the latest generations, at most
+    ``MAX_EXPORT_GENERATIONS`` rows in all (older ones are dropped and counted)."""
+
+    def __init__(self, history: list[Any] | None = None, keep: int | None = None) -> None:
+        from treeik.gui.protocol import MAX_EXPORT_GENERATIONS
+
+        self.keep = keep or MAX_EXPORT_GENERATIONS
+        self.first: Any = None
+        self.rest: deque[Any] = deque(maxlen=self.keep - 1)
+        self.dropped = 0
+        self.extend(history or [])
+
+    def extend(self, stats: list[Any]) -> None:
+        """Add the statistics of newly stepped generations."""
+        for s in stats:
+            if self.first is None:
+                self.first = s
+                continue
+            if len(self.rest) == self.rest.maxlen:
+                self.dropped += 1
+            self.rest.append(s)
+
+    def rows(self) -> tuple[list[Any], int]:
+        """(the kept rows in order, how many generations between them were dropped)."""
+        head = [] if self.first is None else [self.first]
+        return head + list(self.rest), self.dropped
