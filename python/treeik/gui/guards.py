@@ -262,7 +262,9 @@ class GuardMiddleware:
     async def refuse(scope: Scope, receive: Receive, send: Send, status: int, reason: str) -> None:
         """Answer ``status`` with ``reason``; a WebSocket handshake without the denial-response
         extension can only be closed (the server then answers 403)."""
-        response = PlainTextResponse(reason, status_code=status, headers=dict((k.decode(), v.decode()) for k, v in _SECURITY_HEADERS))
+        response = PlainTextResponse(
+            reason, status_code=status, headers=dict((k.decode(), v.decode()) for k, v in _SECURITY_HEADERS)
+        )
         if scope["type"] == "websocket" and "websocket.http.response" not in scope.get("extensions", {}):
             await send({"type": "websocket.close", "code": 1008, "reason": reason[:120]})
             return

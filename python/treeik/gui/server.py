@@ -87,9 +87,7 @@ def serve(
     port = sock.getsockname()[1]
     token = None if is_loopback(host) else new_token()
     allow = list(allow_hosts)
-    app = create_app(
-        cli_file, host=host, port=port, max_runs=max_runs, idle_timeout=idle_timeout, allow_hosts=allow, token=token
-    )
+    app = create_app(cli_file, host=host, port=port, max_runs=max_runs, idle_timeout=idle_timeout, allow_hosts=allow, token=token)
     bench: Workbench = app.state.bench
     access: Access = app.state.access
     url = access.url(shown_host(host, sock))

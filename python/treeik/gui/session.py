@@ -156,7 +156,9 @@ class Run:
             while True:
                 timeout = self.bench.idle_timeout - (time.monotonic() - self.last_activity)
                 receiving = asyncio.ensure_future(self.ws.receive())
-                done, _ = await asyncio.wait({receiving, dispatcher}, timeout=max(timeout, 0.01), return_when=asyncio.FIRST_COMPLETED)
+                done, _ = await asyncio.wait(
+                    {receiving, dispatcher}, timeout=max(timeout, 0.01), return_when=asyncio.FIRST_COMPLETED
+                )
                 if dispatcher in done:  # it only ends on a failure of the socket
                     receiving.cancel()
                     dispatcher.result()
@@ -258,7 +260,8 @@ class Run:
             n = P.MAX_RUN_GENERATIONS - self.generation
             if n <= 0:
                 raise ProtocolError(
-                    f"this run has evolved {self.generation} generations, the most one run may; load the scenario again for a new run"
+                    f"this run has evolved {self.generation} generations, the most one run may; "
+                    "load the scenario again for a new run"
                 )
         async with self.engine_lock:
             stats, snap, interrupted = await self.loop.run_in_executor(
