@@ -144,6 +144,16 @@ def test_workbench_in_chromium(server: str, browser: Any, tmp_path: Path) -> Non
     at1 = _stats(page)
     assert at1 != at0
 
+    # the fast preset finds the report example's exact pose at once: Evolve stops there and says so
+    page.click("#evolve-button")
+    page.wait_for_selector("#run-note:not([hidden])")
+    assert re.fullmatch(r"exact pose at generation 1 \([0-9.,]+ ms\)", page.text_content("#run-note") or ""), page.text_content(
+        "#run-note"
+    )
+    page.wait_for_function("document.getElementById('run-state').textContent === 'idle'")
+    assert page.text_content("#stat-generation") == "1"
+    page.check("#continue-exact")  # then on past it
+
     page.fill("#generations", "20")
     assert page.text_content("#evolve-button") == "Evolve 20"
     page.click("#evolve-button")

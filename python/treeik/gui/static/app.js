@@ -227,7 +227,7 @@ function evolve() {
     toast(e.message);
     return;
   }
-  sock.send("evolve", { generations: n });
+  sock.send("evolve", { generations: n, continue_after_exact: $("continue-exact").checked });
 }
 
 function requestReplay(g) {
@@ -283,6 +283,7 @@ sock.on("loaded", (msg) => {
   pendingStats = [];
   board.setScenario(msg.scenario, msg.config.walls !== false);
   stats.reset();
+  showRunNote(null);
   charts.reset();
   updateReplay();
   updateControls();
@@ -319,8 +320,16 @@ function drawFrame() {
 
 sock.on("state", (msg) => {
   app.runState = msg.state;
+  if (msg.reason === "exact") showRunNote(msg.message); // "exact pose at generation G (T ms)"
+  else if (msg.state === "running") showRunNote(null);
   updateControls();
 });
+
+function showRunNote(text) {
+  const note = $("run-note");
+  note.textContent = text || "";
+  note.hidden = !text;
+}
 
 sock.on("replay", (msg) => {
   app.replayInFlight = false;
@@ -333,7 +342,20 @@ sock.on("replay", (msg) => {
   updateReplay();
 });
 
-sock.on("export", (msg) => download(msg.filename, new Blob([msg.text], { type: msg.mime })));
+// A long export arrives in parts (part 0 .. parts - 1, in order); the file is saved after the last.
+let exportParts = [];
+sock.on("export", (msg) => {
+  if (msg.parts === undefined) {
+    download(msg.filename, new Blob([msg.text], { type: msg.mime }));
+    return;
+  }
+  if (msg.part === 0) exportParts = [];
+  exportParts.push(msg.text);
+  if (msg.part === msg.parts - 1) {
+    download(msg.filename, new Blob(exportParts, { type: msg.mime }));
+    exportParts = [];
+  }
+});
 
 sock.on("error", (msg) => {
   if (msg.request === "replay") {
