@@ -180,13 +180,15 @@ class Run:
                 if text is None:
                     await self.error("messages must be JSON text, not binary")
                     continue
-                if inbox.qsize() >= P.MAX_WAITING:
+                kind = P.peek_type(text)
+                # a stop still gets through a full queue (up to twice the bound), so a flood never hides it
+                if inbox.qsize() >= P.MAX_WAITING * (2 if kind == "stop" else 1):
                     await self.error(
                         f"too many messages waiting (at most {P.MAX_WAITING} while the run works); this one was dropped",
-                        P.peek_type(text),
+                        kind,
                     )
                     continue
-                if P.peek_type(text) == "stop":
+                if kind == "stop":
                     self.stops_requested += 1
                     self.remaining = 0
                     self.cancel.cancel()  # the running step ends at its next slice

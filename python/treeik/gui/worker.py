@@ -134,12 +134,11 @@ def advance(
 ) -> tuple[list[Any], Snapshot, bool]:
     """Run ``n`` generations through the driver (fewer when ``cancel`` fires, or with ``until_exact``
     when the best feasible pose is exact); their statistics, the last snapshot, and whether the
-    last generation was cut short by the token."""
+    token cut the work short (inside a generation, or before it began)."""
     frames = Frames(visible, replay)
     stop = driver.Stop(max_generations=engine.generation + n, target_distance=EXACT_DISTANCE if until_exact else None)
     outcome = driver.run(engine, stop, [frames], cancel)
-    interrupted = outcome.reason == "cancelled" and bool(getattr(engine, "interrupted", False))
-    return frames.stats, frames.last or snapshot(engine, visible), interrupted
+    return frames.stats, frames.last or snapshot(engine, visible), outcome.reason == "cancelled"
 
 
 def is_exact(stats: Any) -> bool:
