@@ -1,8 +1,9 @@
 """A bounded load test over loopback: 50 simultaneous WebSocket runs on a real
 uvicorn server, each loading a scenario and stepping, all answered; the run
-cap holds; every run is freed afterwards and memory stays bounded. Latencies
-are printed (``pytest -s tests/test_load.py``) for docs/reliability.md, never
-asserted."""
+cap holds; every run is freed afterwards and memory stays bounded. Then one
+heavy tab evolving a 4094-edge tree while a second client loads and asks for
+the defaults, and the heavy tab's stop. Latencies are printed
+(``pytest -s tests/test_load.py``) for docs/reliability.md, never asserted."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import socket
 import statistics
 import threading
 import time
+import urllib.request
 from collections.abc import Iterator
 from typing import Any
 
@@ -154,3 +156,80 @@ def test_fifty_concurrent_runs(server: Server) -> None:
             assert json.loads(await ws.recv())["type"] == "hello"
 
     asyncio.run(again())
+
+
+# ---------------------------------------------------------------- one heavy tab among light ones
+def _big_tree(edges: int) -> str:
+    paths = ["L", "R"]
+    i = 0
+    while len(paths) < edges:
+        paths += [paths[i] + "L", paths[i] + "R"]
+        i += 1
+    paths = paths[:edges]
+    inner = {p[:-1] for p in paths}
+    leaves = sum(p not in inner for p in paths)
+    return "\n".join(["1000", "1000", "500 500"] + ["500 600"] * leaves + [f"{p} 1 -10 10" for p in paths]) + "\n"
+
+
+LIGHT = 10
+
+
+async def _heavy_and_light(port: int) -> dict[str, Any]:
+    url, origin = f"ws://127.0.0.1:{port}/ws", f"http://127.0.0.1:{port}"
+    out: dict[str, Any] = {"load": [], "defaults": []}
+    async with websockets.connect(url, origin=origin, max_size=2**26) as heavy:
+        await _until(heavy, "hello")
+        # 4094 edges, the report's algorithm at population 900 (3.7 million genes, inside the limits):
+        # every generation takes about a second of both cores
+        await heavy.send(
+            json.dumps(
+                {
+                    "type": "load",
+                    "scenario": {"source": "upload", "name": "big.txt", "text": _big_tree(4094)},
+                    "params": {"preset": "report", "population": 900},
+                    "visible": 1,
+                    "seed": "1",
+                }
+            )
+        )
+        await _until(heavy, "frame")
+        await heavy.send(json.dumps({"type": "evolve", "generations": 1000}))
+        await _until(heavy, "frame")  # evolving
+        out["rss_heavy"] = _rss_mib()
+        for _ in range(LIGHT):
+            t0 = time.perf_counter()
+            async with websockets.connect(url, origin=origin) as ws:
+                await _until(ws, "hello")
+                await ws.send(json.dumps({"type": "load", "scenario": {"source": "bundled", "name": "report-example"}}))
+                await _until(ws, "frame")
+            out["load"].append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            body = await asyncio.to_thread(lambda: urllib.request.urlopen(f"{origin}/api/defaults", timeout=60).read())
+            out["defaults"].append(time.perf_counter() - t0)
+            assert json.loads(body)["default_preset"] == "fast"
+        t0 = time.perf_counter()
+        await heavy.send(json.dumps({"type": "stop"}))
+        stopped = await _until(heavy, "state")
+        while stopped.get("reason") != "stopped":
+            stopped = await _until(heavy, "state")
+        out["stop"] = time.perf_counter() - t0
+        out["generation"] = stopped["generation"]
+    return out
+
+
+def test_a_heavy_tab_leaves_other_clients_responsive(server: Server) -> None:
+    rss0 = _rss_mib()
+    out = asyncio.run(asyncio.wait_for(_heavy_and_light(server.port), timeout=200))
+    assert len(out["load"]) == LIGHT and len(out["defaults"]) == LIGHT
+    assert out["generation"] < 1000  # the stop ended the evolution
+    deadline = time.monotonic() + 30
+    while server.runs and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not server.runs
+    load, defaults = sorted(out["load"]), sorted(out["defaults"])
+    print(
+        f"\nheavy tab (4094 edges, population 900): a second client's load p50 {statistics.median(load) * 1000:.0f} ms, "
+        f"max {load[-1] * 1000:.0f} ms; GET /api/defaults p50 {statistics.median(defaults) * 1000:.0f} ms, "
+        f"max {defaults[-1] * 1000:.0f} ms; stop to idle {out['stop'] * 1000:.0f} ms at generation {out['generation']}; "
+        f"RSS {rss0:.0f} -> {out['rss_heavy']:.0f} (heavy tab open) -> {_rss_mib():.0f} MiB"
+    )
