@@ -29,8 +29,8 @@ import uvicorn
 import websockets
 from fastapi.testclient import TestClient
 from starlette.testclient import WebSocketDenialResponse
+from treeik import driver
 from treeik.gui import protocol as P
-from treeik.gui import worker
 from treeik.gui.server import create_app
 
 pytestmark = pytest.mark.timeout(240)
@@ -121,28 +121,25 @@ async def light_load(server: Server) -> dict[str, Any]:
         return await until(ws, "frame")
 
 
-def slow_advance(started: threading.Event) -> Any:
-    """A stand-in for ``worker.advance`` whose generation lasts until the run's cancel token fires
+def slow_driver(started: threading.Event) -> Any:
+    """A stand-in for ``treeik.driver.run`` whose generation lasts until the run's cancel token fires
     (as a long generation of the core does, which looks at the token between its slices)."""
+    real = driver.run
 
-    def advance(engine: Any, n: int, visible: int, replay: Any, cancel: Any, *rest: Any) -> Any:
+    def run(engine: Any, stop: Any, observers: Any = (), cancel: Any = None, **kw: Any) -> Any:
         started.set()
         deadline = time.monotonic() + 120
-        while not cancel.cancelled and time.monotonic() < deadline:
+        while not (cancel is not None and cancel.cancelled) and time.monotonic() < deadline:
             time.sleep(0.005)
-        engine.set_cancel(cancel)
-        stats = engine.step(1)  # the core's own step, with the token fired
-        snap = worker.snapshot(engine, visible)
-        replay.add(snap)
-        return stats, snap, True  # the token ended this generation
+        return real(engine, stop, observers, cancel, **kw)  # the token has fired: ends at once, "cancelled"
 
-    return advance
+    return run
 
 
 # ---------------------------------------------------------------- 1. one heavy tab among others
 def test_a_long_generation_starves_no_other_client_and_stops_when_its_tab_closes(monkeypatch: pytest.MonkeyPatch) -> None:
     started = threading.Event()
-    monkeypatch.setattr(worker, "advance", slow_advance(started))
+    monkeypatch.setattr(driver, "run", slow_driver(started))
 
     async def scenario(server: Server) -> None:
         heavy = await websockets.connect(server.ws, origin=server.origin, max_size=2**26)
@@ -164,8 +161,8 @@ def test_a_long_generation_starves_no_other_client_and_stops_when_its_tab_closes
         # while the heavy tab's generation runs, another tab loads and the HTTP API answers
         frame = await asyncio.wait_for(light_load(server), timeout=60)
         assert frame["generation"] == 0
-        r = await asyncio.to_thread(urllib.request.urlopen, f"{server.origin}/api/defaults", None, 60)
-        assert r.status == 200 and json.loads(r.read())["default_preset"] == "fast"
+        with await asyncio.to_thread(urllib.request.urlopen, f"{server.origin}/api/defaults", None, 60) as r:
+            assert r.status == 200 and json.loads(r.read())["default_preset"] == "fast"
         assert not run.cancel.cancelled
         await heavy.close()  # the tab goes away in the middle of its generation
         deadline = time.monotonic() + 60
@@ -180,7 +177,7 @@ def test_a_long_generation_starves_no_other_client_and_stops_when_its_tab_closes
 
 def test_stop_ends_a_step_under_way_at_its_next_slice(monkeypatch: pytest.MonkeyPatch) -> None:
     started = threading.Event()
-    monkeypatch.setattr(worker, "advance", slow_advance(started))
+    monkeypatch.setattr(driver, "run", slow_driver(started))
     with TestClient(create_app(host="127.0.0.1", port=8000), base_url=BASE) as c:
         with c.websocket_connect(WS, headers=ORIGIN) as ws:
             assert ws.receive_json()["type"] == "hello"
@@ -191,12 +188,12 @@ def test_stop_ends_a_step_under_way_at_its_next_slice(monkeypatch: pytest.Monkey
             assert started.wait(30)
             ws.send_json({"type": "stop"})  # read while the step runs: the token fires at once
             frame = ws.receive_json()
-            assert frame["type"] == "frame" and frame["generation"] == 1 and frame["interrupted"] is True
+            assert frame["type"] == "frame" and frame["interrupted"] is True
             assert ws.receive_json()["reason"] == "not evolving"  # then the stop itself is answered
             monkeypatch.undo()
             ws.send_json({"type": "step"})  # the token is ready again: the next step is whole
-            frame = ws.receive_json()
-            assert frame["generation"] == 2 and frame["interrupted"] is False
+            after = ws.receive_json()
+            assert after["generation"] == frame["generation"] + 1 and after["interrupted"] is False
 
 
 def test_stop_cuts_a_real_long_generation_short() -> None:
@@ -226,7 +223,7 @@ def test_stop_cuts_a_real_long_generation_short() -> None:
 
 def test_one_tab_computes_one_generation_at_a_time_and_its_queue_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
     started = threading.Event()
-    monkeypatch.setattr(worker, "advance", slow_advance(started))
+    monkeypatch.setattr(driver, "run", slow_driver(started))
     with TestClient(create_app(host="127.0.0.1", port=8000), base_url=BASE) as c:
         bench = c.app.state.bench  # type: ignore[attr-defined]
         with c.websocket_connect(WS, headers=ORIGIN) as ws:
@@ -399,11 +396,14 @@ def test_a_wildcard_bind_prints_the_address_with_its_token_and_warns() -> None:
         with pytest.raises(urllib.error.HTTPError) as refused:
             urllib.request.urlopen(f"{base}/api/defaults", timeout=30)
         assert refused.value.code == 403
+        refused.value.close()
         jar = CookieJar()
         opener = urllib.request.build_opener(urllib.request.HTTPCookieProcessor(jar))
-        assert opener.open(url, timeout=30).status == 200  # the printed address opens the page
+        with opener.open(url, timeout=30) as page:  # the printed address opens the page
+            assert page.status == 200
         # then the cookie carries the token
-        assert opener.open(f"http://{shown}:{port}/api/defaults", timeout=30).status == 200
+        with opener.open(f"http://{shown}:{port}/api/defaults", timeout=30) as api:
+            assert api.status == 200
 
         async def rebinding() -> None:
             # DNS rebinding: a page of evil.example resolved to this machine

@@ -174,6 +174,11 @@ def _big_tree(edges: int) -> str:
 LIGHT = 10
 
 
+def _get(url: str) -> bytes:
+    with urllib.request.urlopen(url, timeout=60) as r:
+        return r.read()
+
+
 async def _heavy_and_light(port: int) -> dict[str, Any]:
     url, origin = f"ws://127.0.0.1:{port}/ws", f"http://127.0.0.1:{port}"
     out: dict[str, Any] = {"load": [], "defaults": []}
@@ -204,7 +209,7 @@ async def _heavy_and_light(port: int) -> dict[str, Any]:
                 await _until(ws, "frame")
             out["load"].append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            body = await asyncio.to_thread(lambda: urllib.request.urlopen(f"{origin}/api/defaults", timeout=60).read())
+            body = await asyncio.to_thread(_get, f"{origin}/api/defaults")
             out["defaults"].append(time.perf_counter() - t0)
             assert json.loads(body)["default_preset"] == "fast"
         t0 = time.perf_counter()

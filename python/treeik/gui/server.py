@@ -97,9 +97,9 @@ def serve(
         lifespan="off",
         ws="websockets-sansio",
         ws_max_size=P.MAX_MESSAGE_CHARS * 4 + 1024,
-        timeout_graceful_shutdown=SHUTDOWN_GRACE,
+        timeout_graceful_shutdown=SHUTDOWN_GRACE,  # type: ignore[arg-type]  # uvicorn waits with asyncio.wait_for
     )
-    server = _Server(config, bench)
+    server = _server(config, bench)
     print(f"treeik gui: serving on {url}  (Ctrl+C stops)", file=sys.stderr, flush=True)
     if token is not None:
         print(
@@ -123,15 +123,13 @@ def serve(
         bench.shutdown()
 
 
-class _Server:
+def _server(config: Any, bench: Workbench) -> Any:
     """uvicorn's server, which also fires every run's cancel token as soon as a signal asks it to stop."""
+    import uvicorn
 
-    def __new__(cls, config: Any, bench: Workbench) -> Any:
-        import uvicorn
+    class Server(uvicorn.Server):
+        def handle_exit(self, sig: int, frame: Any) -> None:
+            bench.shutdown()  # generations under way end at their next slice; nothing waits for them
+            super().handle_exit(sig, frame)
 
-        class Server(uvicorn.Server):
-            def handle_exit(self, sig: int, frame: Any) -> None:
-                bench.shutdown()  # generations under way end at their next slice; nothing waits for them
-                super().handle_exit(sig, frame)
-
-        return Server(config)
+    return Server(config)

@@ -528,10 +528,10 @@ class Run:
         # a long file travels in parts of at most P.MAX_EXPORT_CHARS characters (docs/gui.md)
         parts = exports.parts(text, P.MAX_EXPORT_CHARS)
         for i, part in enumerate(parts):
-            msg: dict[str, Any] = {"type": "export", "what": what, "filename": filename, "mime": mime, "text": part}
+            out: dict[str, Any] = {"type": "export", "what": what, "filename": filename, "mime": mime, "text": part}
             if len(parts) > 1:
-                msg.update(part=i, parts=len(parts))
-            await self.send(msg)
+                out.update(part=i, parts=len(parts))
+            await self.send(out)
 
     def config_document(self) -> dict[str, Any]:
         """The run's whole configuration, loadable again by the page (docs/gui.md)."""
