@@ -17,7 +17,7 @@ from starlette.websockets import WebSocket, WebSocketDisconnect, WebSocketState
 import treeik
 from treeik import schema
 from treeik._core import Scenario, ScenarioError, TreeikError
-from treeik.gui import editor, exports, worker
+from treeik.gui import editor, exports, track, worker
 from treeik.gui import protocol as P
 from treeik.gui.protocol import ProtocolError
 
@@ -123,6 +123,7 @@ class Run:
             "ping": self.on_ping,
         }
         editor.attach(self)  # the scenario editor's messages (gui/editor.py)
+        self.track = track.attach(self)  # Track mode's messages (gui/track.py)
 
     # ------------------------------------------------------------ transport
     async def send(self, msg: dict[str, Any]) -> None:

@@ -6,6 +6,7 @@ import { mountEditor } from "./editor.js";
 import { ParamForm } from "./form.js";
 import { RunSocket } from "./socket.js";
 import { StatsTable, num } from "./stats.js";
+import { mountTrack } from "./track.js";
 
 const $ = (id) => document.getElementById(id);
 const SPEEDS = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000];
@@ -550,6 +551,7 @@ async function main() {
     $("scenario-select").value = addChoice({ source: "upload", name, text }, `${name} (edited)`);
     loadScenario();
   } });
+  mountTrack({ sock }); // the Track mode (track.js)
   updateControls();
   sock.connect();
 }
