@@ -23,8 +23,8 @@ from treeik._core import Scenario, TreeikError, forward_kinematics, segment_dist
 #: Modes of ``generate`` and the matching command-line flags.
 MODES = ("depth", "leaves", "chain")
 
-#: Most edges a generated limb may have (a full tree of depth 12 has 8,190).
-MAX_EDGES = 8190
+#: Most edges a generated limb may have (a full tree of depth 15 has 65,534; scenarios may hold 65,536).
+MAX_EDGES = 65_534
 #: Most obstacles a generated scenario may have.
 MAX_OBSTACLES = 100_000
 #: Rejected obstacle candidates in a row before the generator gives up.
@@ -183,7 +183,8 @@ def generate(
     limb = _limb(mode, size, limits, rng)
     paths = limb.paths
     segs = forward_kinematics(paths, list(limb.lengths), list(limb.angles))
-    leaves = [i for i, p in enumerate(paths) if p + "L" not in paths and p + "R" not in paths]
+    known = set(paths)
+    leaves = [i for i, p in enumerate(paths) if p + "L" not in known and p + "R" not in known]
     leaf_ends = segs[leaves, 2:4].copy()
     targets = leaf_ends.copy()
 
@@ -256,11 +257,12 @@ def _move_targets(
     paths, lengths = limb.paths, limb.lengths
     index = {p: i for i, p in enumerate(paths)}
     leaf_paths = [paths[i] for i in leaves]
+    leaf_at = {p: k for k, p in enumerate(leaf_paths)}
     notes: list[str] = []
     bound = 0.0
     used: set[int] = set()
     pairs = [
-        (k, leaf_paths.index(p[:-1] + "R")) for k, p in enumerate(leaf_paths) if p.endswith("L") and p[:-1] + "R" in leaf_paths
+        (k, leaf_at[p[:-1] + "R"]) for k, p in enumerate(leaf_paths) if p.endswith("L") and p[:-1] + "R" in leaf_at
     ]
     if pairs:
         a, b = pairs[int(rng.integers(len(pairs)))]

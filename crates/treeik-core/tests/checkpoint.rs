@@ -15,7 +15,10 @@ const OLD_FAST: &str = include_str!("fixtures/checkpoint-1-fast.json");
 /// Generation, evaluations, best and mean score after `treeik run --resume OLD --generations 10`
 /// with the previous release.
 const OLD_SEED_RESUMED: (u64, u64, f64, f64) = (15, 14031, 0.03827078395177953, 0.2169919568733904);
-const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 2653, 11.219039327976876, 43.63028322141229);
+/// For `fast`, the same run with the O(edges) Levenberg-Marquardt step (issue 11), whose rounding
+/// differs from the old dense solve's: the same best score, 4 more evaluations (the old release:
+/// 2,653, mean score 43.63028322141229).
+const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 2657, 11.219039327976876, 43.63028322284352);
 
 #[test]
 fn old_checkpoints_are_migrated_and_continue_as_the_old_release_did() {

@@ -250,7 +250,10 @@ def default_outputs(out: str | None, plot: str | None) -> tuple[str, str]:
 
 def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | None = None) -> int:
     """Run ``treeik bench``: all runs, then the Markdown section, the plot and (optionally) raw JSON."""
-    from treeik.bench import report
+    from treeik.bench import report, scaling
+
+    if getattr(args, "scaling", False):
+        return scaling.cmd_scaling(args)
 
     if args.seeds is None:
         args.seeds = 2 if args.quick else 20
@@ -335,4 +338,7 @@ def add_parser(sub: Any) -> None:
     )
     b.add_argument("--plot", metavar="FILE.png", help="plot of success against time (default: bench.png beside --out)")
     b.add_argument("--raw", metavar="FILE.json", help="also write every run as JSON")
+    from treeik.bench import scaling
+
+    scaling.add_arguments(b)
     b.set_defaults(func=cmd_bench)

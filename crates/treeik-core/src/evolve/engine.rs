@@ -72,6 +72,8 @@ impl Engine {
         seed: u64,
     ) -> Result<Engine> {
         let config = config.validated()?;
+        // Refuse up front what would not fit in memory (never an abort mid-step).
+        super::memory::check(&config, &scenario, strategy.memory_bound(&scenario.tree))?;
         let evaluator = Evaluator::new(scenario, config.objective, config.walls);
         let problem = Problem::new(evaluator, config.threads)?;
         strategy.start(&problem, &config, seed)?;

@@ -12,6 +12,7 @@ pub mod config;
 pub mod crossover;
 pub mod engine;
 pub mod individual;
+pub mod memory;
 pub mod mutation;
 pub mod params;
 pub mod preset;

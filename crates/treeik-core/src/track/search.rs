@@ -87,6 +87,7 @@ impl Search<'_> {
             POLISH_ITERATIONS,
             most,
             &mut buf,
+            &|| false,
         );
         self.problem.record(evaluations);
         Some(out)
@@ -106,7 +107,7 @@ impl Search<'_> {
             }
         }
         let t0 = Instant::now();
-        let outcome = construct::construct(self.problem.evaluator(), fallback);
+        let outcome = construct::construct(self.problem.evaluator(), fallback, &|| false);
         // The shortest so far: one slow run (a busy machine) does not rule it out for good.
         let took = t0.elapsed();
         self.construct_time.set(Some(

@@ -40,6 +40,13 @@ pub trait Strategy: Send + Sync {
     fn accepts_population(&self, len: usize, size: usize) -> bool {
         len == size
     }
+
+    /// An upper bound of the bytes the strategy holds beyond the population and
+    /// the per-thread buffers on `tree` (counted in the engine's up-front memory
+    /// check, [`crate::evolve::memory`]).
+    fn memory_bound(&self, _tree: &crate::tree::Tree) -> u64 {
+        0
+    }
 }
 
 /// How a strategy is built (configured afterwards by [`Strategy::start`]).

@@ -65,15 +65,18 @@ pub struct Fast {
     state: Option<FastState>,
 }
 
-/// Polish `ind` with `iterations` Levenberg-Marquardt steps; the solver's
-/// evaluations are counted by the problem.
+/// Polish `ind` with `iterations` Levenberg-Marquardt steps, asking `cancel`
+/// before each (the best pose so far is kept); the solver's evaluations are
+/// counted by the problem.
 fn polish(
     problem: &Problem,
     ind: &Individual,
     iterations: usize,
     buf: &mut Evaluation,
+    cancel: &Cancel,
 ) -> Individual {
-    let (out, evaluations) = refine::refine(problem.evaluator(), ind, iterations, buf);
+    let stop = || cancel.is_cancelled();
+    let (out, evaluations) = refine::refine(problem.evaluator(), ind, iterations, buf, &stop);
     problem.record(evaluations);
     out
 }
@@ -94,8 +97,16 @@ impl Fast {
         fast: &mut FastState,
         cancel: &Cancel,
     ) -> (bool, Flow) {
+        // The construction asks `cancel` every few thousand candidate pairs; cut
+        // short, it leaves the state as it was, so the next generation constructs
+        // again (the same pose: the construction is deterministic).
+        let outcome = construct::construct(problem.evaluator(), &state.best().angles, &|| {
+            cancel.is_cancelled()
+        });
+        if outcome.cancelled {
+            return (false, Flow::Interrupted);
+        }
         fast.constructed = true;
-        let outcome = construct::construct(problem.evaluator(), &state.best().angles);
         fast.candidates = outcome.candidates;
         fast.constructed_subtrees = outcome.solved_roots.clone();
         if outcome.solved_roots.is_empty() && outcome.approximate_roots.is_empty() {
@@ -104,7 +115,7 @@ impl Fast {
         let mut flow = Flow::Done;
         let mut buf = problem.buffer();
         let built = problem.individual(outcome.angles, &mut buf);
-        let mut polished = polish(problem, &built, CONSTRUCT_ITERATIONS, &mut buf);
+        let mut polished = polish(problem, &built, CONSTRUCT_ITERATIONS, &mut buf, cancel);
         // An approximate construction that the refinement did not close: polish the
         // other approximate matches too and keep them all (in order, deterministic).
         if polished.max_distance > EXACT && !outcome.alternatives.is_empty() {
@@ -121,7 +132,7 @@ impl Fast {
                             || problem.buffer(),
                             |buf, a| {
                                 let start = problem.individual(a.clone(), buf);
-                                polish(problem, &start, CONSTRUCT_ITERATIONS, buf)
+                                polish(problem, &start, CONSTRUCT_ITERATIONS, buf, cancel)
                             },
                         )
                         .collect::<Vec<_>>()
@@ -184,6 +195,11 @@ impl Strategy for Fast {
                 .next_generation(problem, self.seed, state, cancel);
             (false, flow)
         };
+        if !fast.constructed {
+            // The construction was cut short: nothing changed, the next call builds again.
+            self.state = Some(fast);
+            return flow;
+        }
         if !fully_constructed && state.population.len() < size {
             // The construction fell short: complete the initial population.
             let more = draw_initial(problem, self.seed, state.population.len()..size);
@@ -226,6 +242,10 @@ impl Strategy for Fast {
     fn accepts_population(&self, len: usize, size: usize) -> bool {
         // Until the construction ran, the population may hold only the first few.
         len == size || (len > 0 && len < size)
+    }
+
+    fn memory_bound(&self, tree: &crate::tree::Tree) -> u64 {
+        construct::memory_bound(tree)
     }
 }
 
@@ -273,7 +293,7 @@ fn polish_population(problem: &Problem, seed: u64, state: &mut State, cancel: &C
             part.par_iter()
                 .map_init(
                     || problem.buffer(),
-                    |buf, &i| (i, polish(problem, &pop[i], REFINE_ITERATIONS, buf)),
+                    |buf, &i| (i, polish(problem, &pop[i], REFINE_ITERATIONS, buf, cancel)),
                 )
                 .collect::<Vec<_>>()
         }));
