@@ -6,50 +6,16 @@ obstacle is moved onto the live pose and away again. In CI (CI=true) these tests
 from __future__ import annotations
 
 import json
-import re
 import subprocess
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 import treeik
-from test_gui_browser import ARGS, CHROMIUM, _require_chromium
+from test_gui_browser import browser, server  # noqa: F401  (the shared fixtures: a treeik gui process and Chromium)
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(240)]
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[str]:
-    """A ``treeik gui`` process on a free loopback port; yields its URL."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "treeik.cli", "gui", "--no-browser", "--host", "127.0.0.1", "--port", "0"],
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        assert proc.stderr is not None
-        line = proc.stderr.readline()
-        m = re.search(r"http://127\.0\.0\.1:\d+/", line)
-        assert m, f"the server did not start: {line!r}"
-        yield m.group(0)
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
-        if proc.stderr is not None:
-            proc.stderr.close()
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    _require_chromium()
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        yield b
-        b.close()
 
 
 class Editor:
@@ -95,7 +61,7 @@ class Editor:
         return self.page.text_content(selector) or ""
 
 
-def _page(browser: Any, server: str) -> tuple[Any, Any, list[str]]:
+def _page(browser: Any, server: str) -> tuple[Any, Any, list[str]]:  # noqa: F811 (fixtures from test_gui_browser)
     context = browser.new_context(viewport={"width": 1440, "height": 1000}, accept_downloads=True)
     page = context.new_page()
     problems: list[str] = []
@@ -108,7 +74,7 @@ def _page(browser: Any, server: str) -> tuple[Any, Any, list[str]]:
     return context, page, problems
 
 
-def test_build_a_depth_2_scenario_from_an_empty_board(server: str, browser: Any, tmp_path: Path) -> None:
+def test_build_a_depth_2_scenario_from_an_empty_board(server: str, browser: Any, tmp_path: Path) -> None:  # noqa: F811 (fixtures from test_gui_browser)
     context, page, problems = _page(browser, server)
     ed = Editor(page)
     ed.wait_text("#editor-solve", "exact pose")  # the loaded report example opened first
@@ -223,7 +189,7 @@ def test_build_a_depth_2_scenario_from_an_empty_board(server: str, browser: Any,
     context.close()
 
 
-def test_an_obstacle_moved_onto_the_pose_is_reported_then_moved_away(server: str, browser: Any) -> None:
+def test_an_obstacle_moved_onto_the_pose_is_reported_then_moved_away(server: str, browser: Any) -> None:  # noqa: F811 (fixtures from test_gui_browser)
     context, page, problems = _page(browser, server)
     ed = Editor(page)
     ed.wait_text("#editor-solve", "exact pose")
@@ -258,7 +224,7 @@ def test_an_obstacle_moved_onto_the_pose_is_reported_then_moved_away(server: str
     context.close()
 
 
-def test_adding_and_deleting_leaves_adds_and_removes_their_targets(server: str, browser: Any) -> None:
+def test_adding_and_deleting_leaves_adds_and_removes_their_targets(server: str, browser: Any) -> None:  # noqa: F811 (fixtures from test_gui_browser)
     context, page, problems = _page(browser, server)
     ed = Editor(page)
     page.fill("#editor-new-width", "10")

@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
-from test_gui_browser import ARGS, CHROMIUM, _require_chromium, server  # noqa: F401  (the server fixture)
+from test_gui_browser import browser, server  # noqa: F401  (the shared fixtures: a treeik gui process and Chromium)
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
 
@@ -20,17 +19,6 @@ pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
 DROP = (6.0, 4.0)
 #: How close (CSS pixels) the leaf's drawn end point must come to the drop point.
 PIXELS = 3.0
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    _require_chromium()
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        yield b
-        b.close()
 
 
 def _css(page: Any, x: float, y: float) -> tuple[float, float]:
