@@ -70,9 +70,12 @@ class Socket:
                 return msg
         raise AssertionError(f"no {kind} message in {limit}")
 
+    #: Message types a streaming session sends on its own (skipped while waiting for an error).
+    STREAMING: tuple[str, ...] = ("frame", "state")
+
     def error(self) -> dict[str, Any]:
         """The next error message, skipping the frames and states of a streaming run."""
-        while (msg := self.recv())["type"] in ("frame", "state"):
+        while (msg := self.recv())["type"] in self.STREAMING:
             pass
         assert msg["type"] == "error", msg
         assert isinstance(msg["message"], str) and msg["message"]

@@ -12,6 +12,7 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
+from test_gui_api import Socket as ApiSocket
 from treeik._core import Motion, Scenario
 from treeik.bundled import bundled_motion_path, bundled_motions, bundled_path
 from treeik.gui import protocol as P
@@ -28,39 +29,10 @@ WS = "ws://127.0.0.1:8000/ws"
 EXACT_DROP = (6.0, 4.0)
 
 
-class Socket:
-    """A WebSocket session with helpers to wait for a message type."""
+class Socket(ApiSocket):
+    """test_gui_api's session helper, for Track mode's messages."""
 
-    def __init__(self, ws: Any) -> None:
-        self.ws = ws
-
-    def send(self, kind: str, **fields: Any) -> None:
-        self.ws.send_text(json.dumps({"type": kind, **fields}))
-
-    def recv(self) -> dict[str, Any]:
-        return self.ws.receive_json()
-
-    def until(self, kind: str, limit: int = 100_000, **match: Any) -> dict[str, Any]:
-        """The next message of ``kind`` (with the given field values); an unexpected error fails."""
-        for _ in range(limit):
-            msg = self.recv()
-            if msg["type"] == "error" and kind != "error":
-                raise AssertionError(f"unexpected error: {msg}")
-            if msg["type"] == kind and all(msg.get(k) == v for k, v in match.items()):
-                return msg
-        raise AssertionError(f"no {kind} message in {limit}")
-
-    def error(self) -> dict[str, Any]:
-        """The next error, skipping the frames and states of a playing tracker."""
-        while (msg := self.recv())["type"] in ("track_frame", "track_state"):
-            pass
-        assert msg["type"] == "error", msg
-        assert isinstance(msg["message"], str) and msg["message"]
-        return msg
-
-    def usable(self) -> None:
-        self.send("ping", id="alive")
-        assert self.until("pong")["id"] == "alive"
+    STREAMING = ("track_frame", "track_state")
 
     def load(self, **fields: Any) -> tuple[dict[str, Any], dict[str, Any]]:
         fields.setdefault("seed", 1)
