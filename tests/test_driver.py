@@ -107,6 +107,27 @@ def test_cancel_from_another_thread_stops_the_run() -> None:
     assert driver.run(engine, Stop(max_generations=engine.generation + 1), cancel=token).reason == "max-generations"
 
 
+def test_sigint_during_a_step_stops_the_core_and_raises() -> None:
+    import os
+    import signal
+
+    # SIGINT reaches Python only between steps; the driver's watchdog fires the engine's token
+    engine = _report_engine()
+    seen = threading.Event()
+    stepper = driver.OnStep(lambda e, s: seen.set())
+
+    def interrupt_soon() -> None:
+        seen.wait(30)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    t = threading.Thread(target=interrupt_soon)
+    t.start()
+    with pytest.raises(KeyboardInterrupt):
+        driver.run(engine, Stop(max_generations=10**9), [stepper])
+    t.join()
+    assert signal.set_wakeup_fd(-1) == -1, "the wake-up fd is given back"
+
+
 def test_ctrl_c_still_ends_the_observers() -> None:
     log = Log()
 

@@ -825,6 +825,17 @@ def test_set_cancel_and_a_token_fired_before_the_step(report: Scenario) -> None:
 
 
 @pytest.mark.parametrize("preset", treeik.PRESETS)
+def test_a_fired_token_ends_step_n_after_one_short_generation(preset: str) -> None:
+    # a generation too short to reach any slice boundary still reports the fired token,
+    # so step(n) (and the driver) stop instead of running all n generations
+    e = Engine(load_scenario("deep-tree"), preset=preset, seed=2, population=20, tournament=2)
+    token = treeik._core.CancelToken()
+    token.cancel()
+    e.set_cancel(token)
+    assert len(e.step(1_000)) == 1 and e.interrupted
+
+
+@pytest.mark.parametrize("preset", treeik.PRESETS)
 def test_scenario_statistics_match_the_engines(report: Scenario, preset: str) -> None:
     e = Engine(report, preset=preset, seed=4, population=30, tournament=4)
     e.step(3)

@@ -327,11 +327,19 @@ def cmd_solve(args: argparse.Namespace) -> int:
         time_limit=args.time_limit,
         target_distance=args.target_distance,
     )
-    outcome = driver.run(engine, stop, observers)
+    outcome = None
+    try:
+        outcome = driver.run(engine, stop, observers)
+    except KeyboardInterrupt:  # Ctrl+C: the best pose so far is still written, then exit 130
+        pass
     doc = engine.solution()
     text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
     if args.output:
         write_atomic(args.output, text)
+    if outcome is None:
+        if args.output:
+            print(f"wrote {args.output}", file=sys.stderr)
+        raise KeyboardInterrupt
     if args.json:
         sys.stdout.write(text)
     else:

@@ -10,7 +10,11 @@ from __future__ import annotations
 
 import math
 import os
+import select
+import signal
+import socket
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -130,8 +134,10 @@ def run(
         )
     t0 = time.perf_counter() if started is None else started
     set_cancel = getattr(engine, "set_cancel", None)
-    if cancel is not None and set_cancel is not None:
-        set_cancel(cancel)  # the core's engine then also stops inside a long step
+    watch = _Watchdog(cancel, None if stop.time_limit is None else t0 + stop.time_limit) if set_cancel is not None else None
+    if set_cancel is not None:
+        # the core's engine then also stops inside a long step (at its next slice)
+        set_cancel(watch.token if watch is not None and watch.token is not None else cancel)
     for o in observers:
         o.on_start(engine)
     steps = 0
@@ -146,11 +152,89 @@ def run(
                     o.on_step(engine, stats)
             steps += 1
             if getattr(engine, "interrupted", False):
-                reason = "cancelled"
+                reason = "time-limit" if watch is not None and watch.timed_out else "cancelled"
     except KeyboardInterrupt:
         _end(engine, observers, "cancelled", stop, t0, steps)
         raise
+    finally:
+        if watch is not None:
+            watch.close()
+            if watch.token is not None and set_cancel is not None:
+                set_cancel(cancel)  # later steps look at the caller's token again, not the spent watchdog's
     return _end(engine, observers, reason, stop, t0, steps)
+
+
+class _Watchdog:
+    """Fires a cancel token while the core is inside a long step: at the time limit, on Ctrl+C
+    (SIGINT reaches Python only between steps, so its wake-up byte is read here), or when the
+    caller's own token fires. ``token`` is None when there is nothing to watch."""
+
+    _POLL = 0.01  # seconds between looks at the caller's token
+
+    def __init__(self, cancel: Any, deadline: float | None) -> None:
+        from treeik._core import CancelToken
+
+        self.cancel = cancel
+        self.deadline = deadline
+        self.timed_out = False
+        self.token: Any = None
+        self._old_fd: int | None = None
+        self._pair: tuple[socket.socket, socket.socket] | None = None
+        self._thread: threading.Thread | None = None
+        main = threading.current_thread() is threading.main_thread()
+        if deadline is None and not main:
+            return  # the caller's token is already the engine's, nothing more to watch
+        self.token = CancelToken()
+        r, w = socket.socketpair()
+        r.setblocking(False)
+        w.setblocking(False)
+        self._pair = (r, w)
+        if main:
+            try:
+                self._old_fd = signal.set_wakeup_fd(w.fileno(), warn_on_full_buffer=False)
+            except ValueError:  # not settable here (e.g. an embedding interpreter)
+                self._old_fd = None
+        self._thread = threading.Thread(target=self._watch, name="treeik-watchdog", daemon=True)
+        self._thread.start()
+
+    def _watch(self) -> None:
+        assert self._pair is not None
+        r = self._pair[0]
+        while True:
+            timeout = None if self.cancel is None else self._POLL
+            if self.deadline is not None:
+                left = max(0.0, self.deadline - time.perf_counter())
+                timeout = left if timeout is None else min(timeout, left)
+            ready, _, _ = select.select([r], [], [], timeout)
+            if ready:
+                data = r.recv(512)
+                if b"\xff" in data:  # close()
+                    return
+                if bytes([signal.SIGINT]) in data:
+                    self.token.cancel()
+            if self.cancel is not None and self.cancel.cancelled:
+                self.token.cancel()
+            if self.deadline is not None and time.perf_counter() >= self.deadline:
+                self.deadline = None  # fires once
+                if not self.token.cancelled:
+                    self.timed_out = True
+                    self.token.cancel()
+
+    def close(self) -> None:
+        if self._pair is None:
+            return
+        if self._old_fd is not None:
+            signal.set_wakeup_fd(self._old_fd)
+        r, w = self._pair
+        try:
+            w.send(b"\xff")
+        except OSError:
+            pass
+        if self._thread is not None:
+            self._thread.join()
+        r.close()
+        w.close()
+        self._pair = None
 
 
 def _end(engine: Any, observers: Sequence[Observer], reason: str, stop: Stop, t0: float, steps: int) -> Outcome:

@@ -97,7 +97,8 @@ impl Engine {
         let flow = self
             .strategy
             .next(&self.problem, &mut self.state, &self.cancel);
-        self.interrupted = flow == Flow::Interrupted;
+        // a token that fired during a step too short to reach a slice boundary still counts
+        self.interrupted = flow == Flow::Interrupted || self.cancel.is_cancelled();
         self.state.generation += 1;
         self.state.seconds += t0.elapsed().as_secs_f64();
         self.state.evaluations = self.problem.evaluations();
