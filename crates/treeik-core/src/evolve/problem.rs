@@ -16,6 +16,16 @@ use std::sync::Arc;
 /// Results do not depend on it: every child has its own random stream.
 pub const DEFAULT_SLICE: usize = 256;
 
+/// Edges evaluated per slice at most (about 10 ms on one core): a tree with more than
+/// `SLICE_EDGES / DEFAULT_SLICE` edges gets a smaller default slice (16 children on the
+/// full 65,534-edge tree), so that a cancel takes effect as fast on huge trees.
+pub const SLICE_EDGES: usize = 1 << 20;
+
+/// The default slice for a tree of `edges` edges.
+pub fn default_slice(edges: usize) -> usize {
+    (SLICE_EDGES / edges.max(1)).clamp(1, DEFAULT_SLICE)
+}
+
 /// A request to stop, shared between threads: `cancel()` from anywhere, and the
 /// running step returns at its next slice boundary, keeping what it has made.
 #[derive(Debug, Clone, Default)]
@@ -84,11 +94,12 @@ impl Problem {
             ),
             None => None,
         };
+        let slice = default_slice(evaluator.scenario().tree.len());
         Ok(Problem {
             evaluator,
             pool,
             evaluations: AtomicU64::new(0),
-            slice: DEFAULT_SLICE,
+            slice,
         })
     }
 

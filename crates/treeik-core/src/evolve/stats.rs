@@ -3,6 +3,7 @@
 use super::individual::Individual;
 use crate::tree::Tree;
 use serde::{Deserialize, Serialize};
+use rayon::prelude::*;
 use std::collections::HashSet;
 
 /// Statistics of one generation's population.
@@ -63,26 +64,46 @@ impl Statistics {
             .map(|i| (i.violations as f64 - mean_violations).powi(2))
             .sum::<f64>()
             / n;
-        let mut distinct: HashSet<Vec<i64>> = HashSet::with_capacity(population.len());
-        for ind in population {
-            distinct.insert(
+        // Per individual (keys) and per block of joints (sums), in parallel: on a huge
+        // tree these loops are the slowest part of a step after a cancel. The sums
+        // over the population keep their order, so the figures do not change.
+        let keys: Vec<Vec<i64>> = population
+            .par_iter()
+            .map(|ind| {
                 ind.angles
                     .iter()
                     .map(|a| (a / ORIGINALITY_RESOLUTION).round() as i64)
-                    .collect(),
-            );
+                    .collect()
+            })
+            .collect();
+        let mut distinct: HashSet<&[i64]> = HashSet::with_capacity(population.len());
+        for k in &keys {
+            distinct.insert(k);
         }
         let originality = distinct.len() as f64 / n;
         let dof = tree.len();
+        const BLOCK: usize = 1024;
+        let spreads: Vec<f64> = (0..dof.div_ceil(BLOCK))
+            .into_par_iter()
+            .flat_map_iter(|b| {
+                let js = b * BLOCK..((b + 1) * BLOCK).min(dof);
+                let mut s = vec![0.0; js.len()];
+                let mut c = vec![0.0; js.len()];
+                for ind in population {
+                    for (k, j) in js.clone().enumerate() {
+                        let (sj, cj) = crate::angle::sin_cos_deg(ind.angles[j]);
+                        s[k] += sj;
+                        c[k] += cj;
+                    }
+                }
+                s.into_iter()
+                    .zip(c)
+                    .map(|(s, c)| 1.0 - (s.hypot(c) / n).min(1.0))
+            })
+            .collect();
         let mut spread = 0.0;
-        for j in 0..dof {
-            let (mut s, mut c) = (0.0, 0.0);
-            for ind in population {
-                let (sj, cj) = crate::angle::sin_cos_deg(ind.angles[j]);
-                s += sj;
-                c += cj;
-            }
-            spread += 1.0 - (s.hypot(c) / n).min(1.0);
+        for v in spreads {
+            spread += v;
         }
         let diversity = if dof > 0 { spread / dof as f64 } else { 0.0 };
         Statistics {
