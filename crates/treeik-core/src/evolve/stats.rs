@@ -2,8 +2,8 @@
 
 use super::individual::Individual;
 use crate::tree::Tree;
-use serde::{Deserialize, Serialize};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 
 /// Statistics of one generation's population.
