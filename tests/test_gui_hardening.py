@@ -29,6 +29,7 @@ import uvicorn
 import websockets
 from fastapi.testclient import TestClient
 from starlette.testclient import WebSocketDenialResponse
+from test_gui_api import tree
 from treeik import driver
 from treeik.gui import protocol as P
 from treeik.gui.server import create_app
@@ -40,20 +41,6 @@ BASE = "http://127.0.0.1:8000"
 WS = "ws://127.0.0.1:8000/ws"
 ORIGIN = {"origin": BASE}
 EXACT_LINE = re.compile(r"exact pose at generation (\d+) \(([0-9.,]+) ms\)")
-
-
-def tree(edges: int) -> str:
-    """A scenario text: the first ``edges`` edge paths of a full binary tree, breadth first."""
-    paths = ["L", "R"]
-    i = 0
-    while len(paths) < edges:
-        paths += [paths[i] + "L", paths[i] + "R"]
-        i += 1
-    paths = paths[:edges]
-    inner = {p[:-1] for p in paths}
-    leaves = sum(p not in inner for p in paths)
-    lines = ["1000", "1000", "500 500"] + ["500 600"] * leaves + [f"{p} 1 -10 10" for p in paths]
-    return "\n".join(lines) + "\n"
 
 
 BIG = tree(4094)  # the issue's tree: inside the workbench's limits (4096 edges)
