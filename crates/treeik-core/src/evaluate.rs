@@ -130,6 +130,18 @@ impl Evaluator {
         }
     }
 
+    /// The same evaluator (objective, walls, obstacle index) for another
+    /// scenario with the same board and obstacles (a relaxed problem).
+    pub fn with_scenario(&self, scenario: Scenario) -> Evaluator {
+        debug_assert_eq!(scenario.obstacles, self.scenario.obstacles);
+        Evaluator {
+            scenario: Arc::new(scenario),
+            objective: self.objective,
+            walls: self.walls,
+            index: self.index.clone(),
+        }
+    }
+
     /// The scenario evaluated.
     pub fn scenario(&self) -> &Arc<Scenario> {
         &self.scenario

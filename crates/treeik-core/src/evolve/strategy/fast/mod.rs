@@ -9,6 +9,7 @@
 
 pub mod construct;
 pub mod refine;
+pub mod relax;
 
 use super::{Flow, Strategy};
 use crate::error::{Error, Result};
@@ -38,6 +39,17 @@ pub const REFINE_ITERATIONS: usize = 25;
 pub const EXACT: f64 = 1e-9;
 /// Generations without improvement before a restart.
 pub const STAGNATION_LIMIT: u32 = 12;
+/// Margins of the relaxed targets constructed when the real ones give no
+/// complete pose (`relax.rs`), tightest first.
+pub const RELAX_MARGINS: [f64; 4] = [1e-3, 1e-2, 0.1, 0.3];
+/// Shares of the way from the best pose's leaf ends to the targets that a
+/// restart constructs for, in turn.
+pub const BLENDS: [f64; 4] = [0.5, 0.8, 0.95, 0.3];
+/// Directions of a root edge tried when its subtree is split (`relax::Split`).
+pub const SPLIT_DIRECTIONS: usize = 16;
+/// Most edges for which root subtrees are split (each direction costs a few
+/// constructions of the subtree).
+pub const SPLIT_MAX_EDGES: usize = 1024;
 
 /// What the `fast` strategy remembers between steps (its part of a checkpoint).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -110,11 +122,12 @@ impl Fast {
         fast.candidates = outcome.candidates;
         fast.constructed_subtrees = outcome.solved_roots.clone();
         if outcome.solved_roots.is_empty() && outcome.approximate_roots.is_empty() {
-            return (false, Flow::Done);
+            let flow = relaxed_constructions(problem, state, &outcome.angles, cancel);
+            return (false, flow);
         }
         let mut flow = Flow::Done;
         let mut buf = problem.buffer();
-        let built = problem.individual(outcome.angles, &mut buf);
+        let built = problem.individual(outcome.angles.clone(), &mut buf);
         let mut polished = polish(problem, &built, CONSTRUCT_ITERATIONS, &mut buf, cancel);
         // An approximate construction that the refinement did not close: polish the
         // other approximate matches too and keep them all (in order, deterministic).
@@ -153,6 +166,9 @@ impl Fast {
             && outcome.solved_roots.len() + outcome.approximate_roots.len()
                 == problem.tree().roots().len();
         insert(state, polished);
+        if !complete && flow == Flow::Done {
+            flow = relaxed_constructions(problem, state, &outcome.angles, cancel);
+        }
         (complete, flow)
     }
 }
@@ -219,6 +235,9 @@ impl Strategy for Fast {
         }
         if fast.stagnant >= STAGNATION_LIMIT && !state.solved(EXACT) {
             restart(problem, self.seed, state, fast.restarts);
+            if flow == Flow::Done {
+                flow = blended_construction(problem, state, fast.restarts, cancel);
+            }
             fast.restarts = fast.restarts.wrapping_add(1);
             fast.stagnant = 0;
         }
@@ -247,6 +266,277 @@ impl Strategy for Fast {
     fn memory_bound(&self, tree: &crate::tree::Tree) -> u64 {
         construct::memory_bound(tree)
     }
+}
+
+/// Where some target cannot be touched: construct poses for relaxed targets
+/// (`relax.rs`, one per margin of [`RELAX_MARGINS`]), polish each against the
+/// real targets and insert it. Stops at the first margin that moves nothing
+/// (every condition holds) and at a cancel request.
+fn relaxed_constructions(
+    problem: &Problem,
+    state: &mut State,
+    fallback: &[f64],
+    cancel: &Cancel,
+) -> Flow {
+    let sc = problem.evaluator().scenario().clone();
+    let mut starts: Vec<Vec<f64>> = Vec::new();
+    // Leaves out of reach dropped (one problem), then pulled in with each margin.
+    let variants = [true, false]
+        .into_iter()
+        .flat_map(|drop| RELAX_MARGINS.iter().map(move |&m| (m, drop)));
+    for (margin, drop) in variants {
+        if cancel.is_cancelled() {
+            return Flow::Interrupted;
+        }
+        let Some(relaxed) = relax::relaxed(&sc, margin, drop) else {
+            // Every condition holds: nothing to relax.
+            break;
+        };
+        if (drop && relaxed.dropped.is_empty())
+            || (relaxed.moved == 0 && margin != RELAX_MARGINS[0])
+        {
+            // The same problem as another variant.
+            continue;
+        }
+        let ev = problem.evaluator().with_scenario(relaxed.scenario.clone());
+        let out = construct::construct(&ev, &relaxed.relaxed_pose(fallback), &|| {
+            cancel.is_cancelled()
+        });
+        if out.cancelled {
+            return Flow::Interrupted;
+        }
+        if !out.solved_roots.is_empty() || !out.approximate_roots.is_empty() {
+            starts.push(relaxed.full_pose(&out.angles, fallback));
+        }
+    }
+    if problem.tree().len() <= SPLIT_MAX_EDGES {
+        match split_constructions(problem, fallback, cancel) {
+            Some(more) => starts.extend(more),
+            None => return Flow::Interrupted,
+        }
+    }
+    polish_starts(problem, state, starts, cancel)
+}
+
+/// At a restart: construct a pose for targets a share ([`BLENDS`], in turn) of
+/// the way from the best feasible pose's leaf ends to the real ones (relaxed
+/// as in [`relaxed_constructions`] where they still break a condition), with
+/// the best feasible pose for the subtrees it does not build; polish it and
+/// insert it. The construction searches the whole plane, so it can leave the
+/// best pose's basin where the evolution's small steps cannot.
+fn blended_construction(
+    problem: &Problem,
+    state: &mut State,
+    restarts: u32,
+    cancel: &Cancel,
+) -> Flow {
+    let Some(best) = state.best_feasible().cloned() else {
+        return Flow::Done;
+    };
+    let ev = problem.evaluator();
+    let sc = ev.scenario();
+    let mut buf = problem.buffer();
+    ev.evaluate(&best.angles, &mut buf);
+    let ends: Vec<crate::geometry::Point> = problem
+        .tree()
+        .leaves()
+        .iter()
+        .map(|&l| buf.ends[l as usize])
+        .collect();
+    let alpha = BLENDS[restarts as usize % BLENDS.len()];
+    let mut blended = (**sc).clone();
+    blended.targets = sc
+        .targets
+        .iter()
+        .zip(&ends)
+        .map(|(t, q)| {
+            crate::geometry::Point::new(q.x + alpha * (t.x - q.x), q.y + alpha * (t.y - q.y))
+        })
+        .collect();
+    let start = match relax::relaxed(&blended, RELAX_MARGINS[0], false) {
+        Some(relaxed) => {
+            let ev2 = ev.with_scenario(relaxed.scenario.clone());
+            let out = construct::construct(&ev2, &relaxed.relaxed_pose(&best.angles), &|| {
+                cancel.is_cancelled()
+            });
+            if out.cancelled {
+                return Flow::Interrupted;
+            }
+            relaxed.full_pose(&out.angles, &best.angles)
+        }
+        None => {
+            let ev2 = ev.with_scenario(blended);
+            let out = construct::construct(&ev2, &best.angles, &|| cancel.is_cancelled());
+            if out.cancelled {
+                return Flow::Interrupted;
+            }
+            out.angles
+        }
+    };
+    if start == best.angles {
+        return Flow::Done;
+    }
+    polish_starts(problem, state, vec![start, best.angles.clone()], cancel)
+}
+
+/// Construct every root subtree in pieces: for each of [`SPLIT_DIRECTIONS`]
+/// directions of the root edge, the subtrees below its end are constructed on
+/// their own (`relax::Split`; exact, then relaxed where that fails); the best
+/// direction of each root is kept. Returns full poses (the best and the second
+/// best per root, with `fallback` elsewhere), or `None` when cancelled.
+fn split_constructions(
+    problem: &Problem,
+    fallback: &[f64],
+    cancel: &Cancel,
+) -> Option<Vec<Vec<f64>>> {
+    let ev = problem.evaluator();
+    let sc = ev.scenario().clone();
+    let tree = problem.tree();
+    let edges = tree.edges();
+    let mut buf = problem.buffer();
+    let mut firsts = fallback.to_vec();
+    let mut seconds = fallback.to_vec();
+    let mut any = false;
+    for &r in tree.roots() {
+        let r = r as usize;
+        let e = &edges[r];
+        let mut ranked: Vec<((u32, f64), Vec<f64>)> = Vec::new();
+        for k in 0..SPLIT_DIRECTIONS {
+            let span = if e.is_free() { 360.0 } else { e.max - e.min };
+            let step = if e.is_free() {
+                span / SPLIT_DIRECTIONS as f64
+            } else {
+                span / (SPLIT_DIRECTIONS - 1) as f64
+            };
+            let dir = e.clamp_angle(e.min + step * k as f64);
+            let Some(split) = relax::Split::new(&sc, r, dir) else {
+                break;
+            };
+            let sub_ev = ev.with_scenario(split.scenario.clone());
+            let sub_fallback = split.sub_pose(fallback);
+            let mut subs: Vec<Vec<f64>> = Vec::new();
+            let out = construct::construct(&sub_ev, &sub_fallback, &|| cancel.is_cancelled());
+            if out.cancelled {
+                return None;
+            }
+            let exact = out.solved_roots.len() == split.scenario.tree.roots().len();
+            subs.push(out.angles);
+            if !exact {
+                for (margin, drop) in [(1e-2, true), (1e-2, false)] {
+                    let Some(relaxed) = relax::relaxed(&split.scenario, margin, drop) else {
+                        break;
+                    };
+                    if drop && relaxed.dropped.is_empty() {
+                        continue;
+                    }
+                    let rev = ev.with_scenario(relaxed.scenario.clone());
+                    let out =
+                        construct::construct(&rev, &relaxed.relaxed_pose(&sub_fallback), &|| {
+                            cancel.is_cancelled()
+                        });
+                    if out.cancelled {
+                        return None;
+                    }
+                    subs.push(relaxed.full_pose(&out.angles, &sub_fallback));
+                }
+            }
+            for sub in subs {
+                let mut full = split.full_pose(&sub, fallback);
+                for (a, e) in full.iter_mut().zip(edges) {
+                    *a = e.clamp_angle(*a);
+                }
+                ev.evaluate(&full, &mut buf);
+                ranked.push(((buf.subtree_violations[r], buf.subtree_score[r]), full));
+            }
+        }
+        if ranked.is_empty() {
+            continue;
+        }
+        ranked.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+        let range = tree.subtree(r);
+        firsts[range.clone()].copy_from_slice(&ranked[0].1[range.clone()]);
+        let second = ranked.get(1).unwrap_or(&ranked[0]);
+        seconds[range.clone()].copy_from_slice(&second.1[range]);
+        any = true;
+    }
+    Some(if any {
+        vec![firsts, seconds]
+    } else {
+        Vec::new()
+    })
+}
+
+/// Evaluate and polish each of `starts` (as many at once as there are threads),
+/// and insert the results in order.
+fn polish_starts(
+    problem: &Problem,
+    state: &mut State,
+    starts: Vec<Vec<f64>>,
+    cancel: &Cancel,
+) -> Flow {
+    let chunk = problem.threads().max(1);
+    let mut flow = Flow::Done;
+    let mut done: Vec<Individual> = Vec::with_capacity(starts.len());
+    for part in starts.chunks(chunk) {
+        if cancel.is_cancelled() {
+            flow = Flow::Interrupted;
+            break;
+        }
+        done.extend(problem.install(|| {
+            part.par_iter()
+                .map_init(
+                    || problem.buffer(),
+                    |buf, a| {
+                        let start = problem.individual(a.clone(), buf);
+                        polish(problem, &start, CONSTRUCT_ITERATIONS, buf, cancel)
+                    },
+                )
+                .collect::<Vec<_>>()
+        }));
+    }
+    if flow == Flow::Done && done.len() > 1 {
+        // The root subtrees do not interact: the best of each, put together.
+        if let Some(angles) = best_roots(problem.tree(), &done) {
+            let mut buf = problem.buffer();
+            let start = problem.individual(angles, &mut buf);
+            done.push(polish(
+                problem,
+                &start,
+                CONSTRUCT_ITERATIONS,
+                &mut buf,
+                cancel,
+            ));
+        }
+    }
+    for ind in done {
+        insert(state, ind);
+    }
+    flow
+}
+
+/// The pose made of each root subtree's best version among `poses` (fewest
+/// violations, then lowest score; the first on ties), or `None` if one pose
+/// already holds every best.
+fn best_roots(tree: &crate::tree::Tree, poses: &[Individual]) -> Option<Vec<f64>> {
+    let mut angles = poses[0].angles.clone();
+    let mut mixed = false;
+    for &r in tree.roots() {
+        let r = r as usize;
+        let key = |p: &Individual| (p.subtree_violations[r], p.subtree_score[r]);
+        let best = (1..poses.len()).fold(0, |b, i| {
+            if key(&poses[i]) < key(&poses[b]) {
+                i
+            } else {
+                b
+            }
+        });
+        if best != 0 {
+            let range = tree.subtree(r);
+            angles[range.clone()].copy_from_slice(&poses[best].angles[range]);
+            mixed = true;
+        }
+    }
+    mixed.then_some(angles)
 }
 
 /// Replace the worst individual with `ind`, keeping the population sorted.

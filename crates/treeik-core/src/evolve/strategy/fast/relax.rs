@@ -1,0 +1,329 @@
+//! Relaxed problems for scenarios with no exact pose.
+//!
+//! The construction builds exact poses; where a target cannot be touched it
+//! builds nothing for that root's subtree, and the evolution is left to find a
+//! whole subtree's pose on its own. Two cheap necessary conditions catch the
+//! usual reasons a target cannot be touched:
+//!
+//! * a leaf's target lies within the reach of its path from the start point:
+//!   `lo ≤ |t − start| ≤ hi`, with `hi` the sum of the path's lengths and
+//!   `lo = max(0, 2·longest − hi)`;
+//! * two leaves below one joint `c` have targets at most `len(c→a) + len(c→b)`
+//!   apart (the joint must reach both), and two sibling leaves at least
+//!   `|len(a) − len(b)|` apart.
+//!
+//! [`relaxed`] builds a scenario that meets them: a leaf out of its reach is
+//! either *dropped* (its parent keeps its other child, so the construction
+//! samples that joint) or has its target pulled in along the ray from the
+//! start, and targets that break a pairwise condition are moved symmetrically
+//! until it holds with a relative margin (bounds times `1 − margin`), swept
+//! until nothing moves. The pose constructed for it,
+//! completed with the dropped leaves and polished against the real targets, is
+//! a start near the best pose: every other leaf exact, the others as close as
+//! the limb allows.
+
+use crate::geometry::Point;
+use crate::scenario::Scenario;
+use crate::tree::Tree;
+
+/// Most leaves for which every pair under a common joint is checked (the pairs
+/// grow with the square of the leaves); larger trees check sibling leaves only.
+pub const MAX_PAIR_LEAVES: usize = 512;
+/// Most projection sweeps.
+const SWEEPS: usize = 100;
+/// Relative slack below which a condition counts as met.
+const TOLERANCE: f64 = 1e-12;
+
+/// A scenario that meets the necessary conditions, and where its edges come from.
+#[derive(Debug, Clone)]
+pub struct Relaxed {
+    /// The relaxed scenario: the same board, start and obstacles; some leaves
+    /// dropped, some targets moved.
+    pub scenario: Scenario,
+    /// For each edge of the relaxed tree, its index in the real tree.
+    pub kept: Vec<usize>,
+    /// Leaves dropped (real edge indices).
+    pub dropped: Vec<usize>,
+    /// Targets moved.
+    pub moved: usize,
+}
+
+impl Relaxed {
+    /// A full pose of the real tree: `relaxed` on the kept edges, `fallback` on the dropped ones.
+    pub fn full_pose(&self, relaxed: &[f64], fallback: &[f64]) -> Vec<f64> {
+        let mut out = fallback.to_vec();
+        for (r, &i) in self.kept.iter().enumerate() {
+            out[i] = relaxed[r];
+        }
+        out
+    }
+
+    /// The kept edges' angles of a full pose.
+    pub fn relaxed_pose(&self, full: &[f64]) -> Vec<f64> {
+        self.kept.iter().map(|&i| full[i]).collect()
+    }
+}
+
+/// One pairwise condition: targets of leaves `a` and `b` (leaf numbers) at most
+/// `far` apart and at least `near`.
+struct Pair {
+    a: usize,
+    b: usize,
+    far: f64,
+    near: f64,
+}
+
+/// The relaxed scenario for `sc` with the given `margin` (see the module), or
+/// `None` if every target meets the conditions (nothing to relax). Leaves out
+/// of reach are dropped if `drop_out_of_reach`, else their targets are pulled
+/// within reach like the others.
+pub fn relaxed(sc: &Scenario, margin: f64, drop_out_of_reach: bool) -> Option<Relaxed> {
+    let tree = &sc.tree;
+    let n = tree.len();
+    let mut reach = vec![0.0; n];
+    let mut longest = vec![0.0f64; n];
+    for i in 0..n {
+        let l = tree.edges()[i].length;
+        let (r, m) = match tree.parent(i) {
+            Some(p) => (reach[p] + l, longest[p].max(l)),
+            None => (l, l),
+        };
+        reach[i] = r;
+        longest[i] = m;
+    }
+    let leaves = tree.leaves();
+    let s = sc.start;
+    // Leaves out of reach: dropped where the parent keeps another child.
+    let mut drop = vec![false; n];
+    for (li, &e) in leaves.iter().enumerate() {
+        let e = e as usize;
+        let (hi, lo) = (reach[e], (2.0 * longest[e] - reach[e]).max(0.0));
+        let t = sc.targets[li];
+        let d = (t.x - s.x).hypot(t.y - s.y);
+        if !drop_out_of_reach || (d <= hi * (1.0 + TOLERANCE) && d >= lo * (1.0 - TOLERANCE)) {
+            continue;
+        }
+        let Some(p) = tree.parent(e) else { continue };
+        let [Some(c1), Some(c2)] = tree.children(p) else {
+            continue;
+        };
+        let sibling = if c1 == e { c2 } else { c1 };
+        if !drop[sibling] {
+            drop[e] = true;
+        }
+    }
+    let leaf_of = |e: usize| tree.leaf_index(e).expect("a leaf edge");
+    let is_kept_leaf = |e: usize| tree.leaf_index(e).is_some() && !drop[e];
+    let mut pairs: Vec<Pair> = Vec::new();
+    let all_pairs = leaves.len() <= MAX_PAIR_LEAVES;
+    for j in 0..n {
+        let [Some(c1), Some(c2)] = tree.children(j) else {
+            continue;
+        };
+        if all_pairs {
+            for a in tree.subtree(c1).filter(|&e| is_kept_leaf(e)) {
+                for b in tree.subtree(c2).filter(|&e| is_kept_leaf(e)) {
+                    let (la, lb) = (reach[a] - reach[j], reach[b] - reach[j]);
+                    let sibling = a == c1 && b == c2;
+                    pairs.push(Pair {
+                        a: leaf_of(a),
+                        b: leaf_of(b),
+                        far: la + lb,
+                        near: if sibling { (la - lb).abs() } else { 0.0 },
+                    });
+                }
+            }
+        } else if is_kept_leaf(c1) && is_kept_leaf(c2) {
+            let (la, lb) = (tree.edges()[c1].length, tree.edges()[c2].length);
+            pairs.push(Pair {
+                a: leaf_of(c1),
+                b: leaf_of(c2),
+                far: la + lb,
+                near: (la - lb).abs(),
+            });
+        }
+    }
+    let mut t = sc.targets.clone();
+    let mut moved = vec![false; leaves.len()];
+    let unit = |v: Point, d: f64| {
+        if d > 1e-300 {
+            Point::new(v.x / d, v.y / d)
+        } else {
+            Point::new(1.0, 0.0)
+        }
+    };
+    for _ in 0..SWEEPS {
+        let mut any = false;
+        for (li, &e) in leaves.iter().enumerate() {
+            let e = e as usize;
+            if drop[e] {
+                continue;
+            }
+            let (hi, lo) = (reach[e], (2.0 * longest[e] - reach[e]).max(0.0));
+            let v = Point::new(t[li].x - s.x, t[li].y - s.y);
+            let d = v.x.hypot(v.y);
+            let to = if d > hi * (1.0 + TOLERANCE) {
+                hi * (1.0 - margin)
+            } else if d < lo * (1.0 - TOLERANCE) {
+                lo * (1.0 + margin)
+            } else {
+                continue;
+            };
+            let u = unit(v, d);
+            t[li] = Point::new(s.x + u.x * to, s.y + u.y * to);
+            moved[li] = true;
+            any = true;
+        }
+        for p in &pairs {
+            let (ta, tb) = (t[p.a], t[p.b]);
+            let v = Point::new(tb.x - ta.x, tb.y - ta.y);
+            let d = v.x.hypot(v.y);
+            let to = if d > p.far * (1.0 + TOLERANCE) {
+                p.far * (1.0 - margin)
+            } else if d < p.near * (1.0 - TOLERANCE) {
+                p.near * (1.0 + margin)
+            } else {
+                continue;
+            };
+            let u = unit(v, d);
+            let m = Point::new((ta.x + tb.x) / 2.0, (ta.y + tb.y) / 2.0);
+            t[p.a] = Point::new(m.x - u.x * to / 2.0, m.y - u.y * to / 2.0);
+            t[p.b] = Point::new(m.x + u.x * to / 2.0, m.y + u.y * to / 2.0);
+            moved[p.a] = true;
+            moved[p.b] = true;
+            any = true;
+        }
+        if !any {
+            break;
+        }
+    }
+    let dropped: Vec<usize> = (0..n).filter(|&e| drop[e]).collect();
+    let moved = moved.iter().filter(|&&m| m).count();
+    if dropped.is_empty() && moved == 0 {
+        return None;
+    }
+    let kept: Vec<usize> = (0..n).filter(|&e| !drop[e]).collect();
+    let edges = kept.iter().map(|&e| tree.edges()[e].clone()).collect();
+    let targets = leaves
+        .iter()
+        .enumerate()
+        .filter(|&(_, &e)| !drop[e as usize])
+        .map(|(li, _)| t[li])
+        .collect();
+    let scenario = Scenario {
+        name: sc.name.clone(),
+        width: sc.width,
+        height: sc.height,
+        start: sc.start,
+        targets,
+        tree: Tree::from_edges(edges),
+        obstacles: sc.obstacles.clone(),
+    };
+    Some(Relaxed {
+        scenario,
+        kept,
+        dropped,
+        moved,
+    })
+}
+
+/// The subtree below root edge `root` as a scenario of its own, with the root
+/// edge held at direction `dir` (degrees): the start point moves to the root
+/// edge's end, the root's children become root edges (their limits turned by
+/// `dir`, since a root edge's angle is its absolute direction), and only that
+/// subtree's targets remain. Given the root joint's position, the subtrees
+/// below it do not interact, so the construction solves the pieces where it
+/// could not solve the whole.
+#[derive(Debug, Clone)]
+pub struct Split {
+    /// The sub-scenario.
+    pub scenario: Scenario,
+    /// The root edge split off (its real index).
+    pub root: usize,
+    /// The root edge's direction (degrees).
+    pub dir: f64,
+    /// For each edge of the sub-scenario, its index in the real tree.
+    pub kept: Vec<usize>,
+}
+
+impl Split {
+    /// The sub-scenario of `sc` below root edge `root` held at direction `dir`,
+    /// or `None` if the root edge is a leaf.
+    pub fn new(sc: &Scenario, root: usize, dir: f64) -> Option<Split> {
+        let tree = &sc.tree;
+        let range = tree.subtree(root);
+        if range.len() < 2 {
+            return None;
+        }
+        let edge = &tree.edges()[root];
+        let prefix = edge.path.len();
+        let (s, c) = crate::angle::sin_cos_deg(dir);
+        let start = Point::new(sc.start.x + edge.length * s, sc.start.y + edge.length * c);
+        let kept: Vec<usize> = range.clone().skip(1).collect();
+        let edges = kept
+            .iter()
+            .map(|&i| {
+                let mut e = tree.edges()[i].clone();
+                if tree.parent(i) == Some(root) {
+                    e.min += dir;
+                    e.max += dir;
+                }
+                e.path = e.path[prefix..].to_string();
+                e
+            })
+            .collect();
+        let targets = tree
+            .leaves()
+            .iter()
+            .enumerate()
+            .filter(|&(_, &l)| range.contains(&(l as usize)))
+            .map(|(li, _)| sc.targets[li])
+            .collect();
+        let scenario = Scenario {
+            name: sc.name.clone(),
+            width: sc.width,
+            height: sc.height,
+            start,
+            targets,
+            tree: Tree::from_edges(edges),
+            obstacles: sc.obstacles.clone(),
+        };
+        Some(Split {
+            scenario,
+            root,
+            dir,
+            kept,
+        })
+    }
+
+    /// A full pose: `base` with the root edge at `dir` and the subtree from `sub`.
+    pub fn full_pose(&self, sub: &[f64], base: &[f64]) -> Vec<f64> {
+        let mut out = base.to_vec();
+        out[self.root] = self.dir;
+        let tree = &self.scenario.tree;
+        for (k, &i) in self.kept.iter().enumerate() {
+            out[i] = if tree.parent(k).is_none() {
+                sub[k] - self.dir
+            } else {
+                sub[k]
+            };
+        }
+        out
+    }
+
+    /// The sub-scenario's angles of a full pose.
+    pub fn sub_pose(&self, full: &[f64]) -> Vec<f64> {
+        let tree = &self.scenario.tree;
+        self.kept
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| {
+                if tree.parent(k).is_none() {
+                    full[i] + self.dir
+                } else {
+                    full[i]
+                }
+            })
+            .collect()
+    }
+}
