@@ -39,6 +39,9 @@ pub const REFINE_ITERATIONS: usize = 25;
 pub const EXACT: f64 = 1e-9;
 /// Generations without improvement before a restart.
 pub const STAGNATION_LIMIT: u32 = 12;
+/// Relative improvement of the best feasible score that counts as progress
+/// (smaller gains, the polish creeping along one basin, do not put off a restart).
+pub const PROGRESS: f64 = 1e-4;
 /// Margins of the relaxed targets constructed when the real ones give no
 /// complete pose (`relax.rs`), tightest first.
 pub const RELAX_MARGINS: [f64; 4] = [1e-3, 1e-2, 0.1, 0.3];
@@ -227,7 +230,7 @@ impl Strategy for Fast {
             flow = polish_population(problem, self.seed, state, cancel);
         }
         let best = state.best_feasible().map_or(f64::MAX, |i| i.score);
-        if best < fast.best_score - 1e-12 * fast.best_score.abs().max(1e-300) {
+        if best < fast.best_score - PROGRESS * fast.best_score.abs().max(1e-300) {
             fast.best_score = best;
             fast.stagnant = 0;
         } else {
@@ -236,7 +239,17 @@ impl Strategy for Fast {
         if fast.stagnant >= STAGNATION_LIMIT && !state.solved(EXACT) {
             restart(problem, self.seed, state, fast.restarts);
             if flow == Flow::Done {
-                flow = blended_construction(problem, state, fast.restarts, cancel);
+                flow = if fast.restarts % 2 == 1 && problem.tree().len() <= SPLIT_MAX_EDGES {
+                    // Other root directions each time (a golden-ratio offset).
+                    let phase = (f64::from(fast.restarts / 2) * 0.618_033_988_749_895).fract();
+                    let best = state.best().angles.clone();
+                    match split_constructions(problem, &best, phase, cancel) {
+                        Some(starts) => polish_starts(problem, state, starts, cancel),
+                        None => Flow::Interrupted,
+                    }
+                } else {
+                    blended_construction(problem, state, fast.restarts, cancel)
+                };
             }
             fast.restarts = fast.restarts.wrapping_add(1);
             fast.stagnant = 0;
@@ -310,7 +323,7 @@ fn relaxed_constructions(
         }
     }
     if problem.tree().len() <= SPLIT_MAX_EDGES {
-        match split_constructions(problem, fallback, cancel) {
+        match split_constructions(problem, fallback, 0.0, cancel) {
             Some(more) => starts.extend(more),
             None => return Flow::Interrupted,
         }
@@ -387,6 +400,7 @@ fn blended_construction(
 fn split_constructions(
     problem: &Problem,
     fallback: &[f64],
+    phase: f64,
     cancel: &Cancel,
 ) -> Option<Vec<Vec<f64>>> {
     let ev = problem.evaluator();
@@ -408,7 +422,7 @@ fn split_constructions(
             } else {
                 span / (SPLIT_DIRECTIONS - 1) as f64
             };
-            let dir = e.clamp_angle(e.min + step * k as f64);
+            let dir = e.clamp_angle(e.min + step * (k as f64 + phase));
             let Some(split) = relax::Split::new(&sc, r, dir) else {
                 break;
             };
