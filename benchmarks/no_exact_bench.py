@@ -152,7 +152,7 @@ def report(args: argparse.Namespace) -> int:
     print("\n".join(lines))
     if args.detail:
         print()
-        print("| depth | tree | reference | " + " | ".join(f"seed {s}" for s in sorted({r['seed'] for r in after})) + " |")
+        print("| depth | tree | reference | " + " | ".join(f"seed {s}" for s in sorted({r["seed"] for r in after})) + " |")
         print("|---:|---:|---:|" + "---:|" * len({r["seed"] for r in after}))
         for key in sorted(reference):
             rs = sorted((r for r in after if (r["depth"], r["tree"]) == key), key=lambda r: r["seed"])
@@ -179,8 +179,8 @@ def plot(after: list[dict], before: list[dict], reference: dict, path: str) -> N
 
     depths = sorted({r["depth"] for r in after})
     fig, axes = plt.subplots(1, len(depths), figsize=(4 * len(depths), 3.6), sharey=True, squeeze=False)
-    for ax, d in zip(axes[0], depths):
-        for rows, style, label in ((before, ":", "before"), (after, "-", "now")):
+    for ax, d in zip(axes[0], depths, strict=True):
+        for rows, style in ((before, ":"), (after, "-")):
             for r in (r for r in rows if r["depth"] == d):
                 ts, gs = [], []
                 ref = reference[(r["depth"], r["tree"])]
