@@ -145,6 +145,7 @@ pub fn relaxed(sc: &Scenario, margin: f64, drop_out_of_reach: bool) -> Option<Re
     }
     let mut t = sc.targets.clone();
     let mut moved = vec![false; leaves.len()];
+    let mut far = vec![false; leaves.len()];
     let unit = |v: Point, d: f64| {
         if d > 1e-300 {
             Point::new(v.x / d, v.y / d)
@@ -172,6 +173,7 @@ pub fn relaxed(sc: &Scenario, margin: f64, drop_out_of_reach: bool) -> Option<Re
             let u = unit(v, d);
             t[li] = Point::new(s.x + u.x * to, s.y + u.y * to);
             moved[li] = true;
+            far[li] = true;
             any = true;
         }
         for p in &pairs {
@@ -186,11 +188,18 @@ pub fn relaxed(sc: &Scenario, margin: f64, drop_out_of_reach: bool) -> Option<Re
                 continue;
             };
             let u = unit(v, d);
-            let m = Point::new((ta.x + tb.x) / 2.0, (ta.y + tb.y) / 2.0);
-            t[p.a] = Point::new(m.x - u.x * to / 2.0, m.y - u.y * to / 2.0);
-            t[p.b] = Point::new(m.x + u.x * to / 2.0, m.y + u.y * to / 2.0);
-            moved[p.a] = true;
-            moved[p.b] = true;
+            // A target pulled in from beyond its reach gives way alone (the other
+            // leaf may well be touched exactly); otherwise both move, about their middle.
+            let share_a = match (far[p.a], far[p.b]) {
+                (true, false) => 1.0,
+                (false, true) => 0.0,
+                _ => 0.5,
+            };
+            let (gap_a, gap_b) = ((d - to) * share_a, (d - to) * (1.0 - share_a));
+            t[p.a] = Point::new(ta.x + u.x * gap_a, ta.y + u.y * gap_a);
+            t[p.b] = Point::new(tb.x - u.x * gap_b, tb.y - u.y * gap_b);
+            moved[p.a] |= gap_a != 0.0;
+            moved[p.b] |= gap_b != 0.0;
             any = true;
         }
         if !any {
@@ -325,5 +334,87 @@ impl Split {
                 }
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evaluate::{Evaluator, Objective};
+    use std::sync::Arc;
+
+    const UNREACHABLE: &str = include_str!("../../../../../../scenarios/unreachable.txt");
+    const REPORT: &str = include_str!("../../../../../../scenarios/report-example.txt");
+
+    fn dist(a: Point, b: Point) -> f64 {
+        (a.x - b.x).hypot(a.y - b.y)
+    }
+
+    #[test]
+    fn reachable_targets_give_no_relaxed_problem() {
+        let sc = Scenario::parse(REPORT, "report").unwrap();
+        assert!(relaxed(&sc, 1e-3, true).is_none());
+        assert!(relaxed(&sc, 1e-3, false).is_none());
+    }
+
+    #[test]
+    fn targets_out_of_reach_are_pulled_in_and_far_siblings_together() {
+        let sc = Scenario::parse(UNREACHABLE, "unreachable").unwrap();
+        let r = relaxed(&sc, 0.01, false).unwrap();
+        assert!(r.dropped.is_empty());
+        assert_eq!(r.kept.len(), sc.tree.len());
+        let t = &r.scenario.targets;
+        // LL: path L, LL is 3 long; pulled within reach, and within the 2 that
+        // LL and LR can be apart; LR, reachable, is untouched.
+        assert!(dist(t[0], sc.start) <= 3.0);
+        assert!(dist(t[0], t[1]) <= 2.0);
+        assert!(dist(t[0], sc.targets[0]) > 3.020797, "at least the bound");
+        assert_eq!(t[1], sc.targets[1]);
+        // RL, RR: 2.5495 apart, edges of 1 each: moved symmetrically to 2 * 0.99 apart.
+        assert!((dist(t[2], t[3]) - 1.98).abs() < 1e-9);
+        let mid = |a: Point, b: Point| Point::new((a.x + b.x) / 2.0, (a.y + b.y) / 2.0);
+        assert!(dist(mid(t[2], t[3]), mid(sc.targets[2], sc.targets[3])) < 1e-12);
+        assert_eq!(r.moved, 3);
+    }
+
+    #[test]
+    fn a_leaf_out_of_reach_is_dropped_and_the_pose_maps_back() {
+        let sc = Scenario::parse(UNREACHABLE, "unreachable").unwrap();
+        let r = relaxed(&sc, 0.01, true).unwrap();
+        let ll = sc.tree.find("LL").unwrap();
+        assert_eq!(r.dropped, vec![ll]);
+        assert_eq!(r.scenario.tree.len(), sc.tree.len() - 1);
+        assert_eq!(r.scenario.targets.len(), sc.targets.len() - 1);
+        assert_eq!(r.scenario.targets[0], sc.targets[1], "LR keeps its target");
+        let full: Vec<f64> = (0..sc.tree.len()).map(|i| 10.0 * i as f64).collect();
+        let back = r.full_pose(&r.relaxed_pose(&full), &full);
+        assert_eq!(back, full);
+    }
+
+    #[test]
+    fn a_split_subtree_moves_like_the_whole_tree() {
+        let sc = Scenario::parse(REPORT, "report").unwrap();
+        let ev = Evaluator::new(Arc::new(sc.clone()), Objective::Linear, false);
+        let angles: Vec<f64> = (0..sc.tree.len())
+            .map(|i| (37.0 * i as f64 + 11.0) % 360.0)
+            .collect();
+        let mut whole = ev.buffer();
+        ev.evaluate(&angles, &mut whole);
+        for &root in sc.tree.roots() {
+            let root = root as usize;
+            let split = Split::new(&sc, root, angles[root]).unwrap();
+            let sub_ev = ev.with_scenario(split.scenario.clone());
+            let sub = split.sub_pose(&angles);
+            let mut part = sub_ev.buffer();
+            sub_ev.evaluate(&sub, &mut part);
+            for (k, &i) in split.kept.iter().enumerate() {
+                assert!(dist(part.ends[k], whole.ends[i]) < 1e-12, "edge {i}");
+            }
+            assert!((part.score - whole.subtree_score[root]).abs() < 1e-12);
+            let back = split.full_pose(&sub, &angles);
+            for (a, b) in back.iter().zip(&angles) {
+                assert!((a - b).abs() < 1e-9);
+            }
+        }
     }
 }
