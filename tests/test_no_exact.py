@@ -12,7 +12,6 @@ from __future__ import annotations
 import re
 
 import pytest
-
 import treeik
 from treeik.generate import generate
 
