@@ -294,9 +294,16 @@ fn relaxed_constructions(
     let sc = problem.evaluator().scenario().clone();
     let mut starts: Vec<Vec<f64>> = Vec::new();
     // Leaves out of reach dropped (one problem), then pulled in with each margin.
+    // On trees too large to split, one margin per family (a construction there
+    // costs about as much as a generation).
+    let margins: &[f64] = if problem.tree().len() <= SPLIT_MAX_EDGES {
+        &RELAX_MARGINS
+    } else {
+        &RELAX_MARGINS[1..2]
+    };
     let variants = [true, false]
         .into_iter()
-        .flat_map(|drop| RELAX_MARGINS.iter().map(move |&m| (m, drop)));
+        .flat_map(|drop| margins.iter().map(move |&m| (m, drop)));
     for (margin, drop) in variants {
         if cancel.is_cancelled() {
             return Flow::Interrupted;
@@ -305,9 +312,7 @@ fn relaxed_constructions(
             // Every condition holds: nothing to relax.
             break;
         };
-        if (drop && relaxed.dropped.is_empty())
-            || (relaxed.moved == 0 && margin != RELAX_MARGINS[0])
-        {
+        if (drop && relaxed.dropped.is_empty()) || (relaxed.moved == 0 && margin != margins[0]) {
             // The same problem as another variant.
             continue;
         }
