@@ -208,7 +208,7 @@ def _preset_in(argv: Sequence[str]) -> str:
 
 def _summary_line(engine: Any, target_distance: float | None = None) -> str:
     e = engine
-    st = e.statistics()
+    st = e.history[-1]  # the current population's (a cancel may have left its originality NaN: unused here)
     bf = "none" if st.best_feasible_score is None else f"{st.best_feasible_score:.6g}"
     tail = ""
     if target_distance is not None:
@@ -235,11 +235,25 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise_input("run: --generations G is required")
     if args.stats:
         driver.StatisticsFile(args.stats)  # a bad extension is refused before the checkpoint is read
+    import time
+
+    t0 = time.perf_counter()  # the time limit counts the construction too
+    interrupted: driver.Interrupted | None = None
     if args.resume:
         engine = Engine.load(args.resume, Scenario.load(args.file)) if args.file else Engine.load(args.resume)
         _resume_outputs(args, engine)
     else:
-        engine = Engine(Scenario.load(args.file), preset=args.preset, seed=args.seed, **engine_params(args))
+        sc = Scenario.load(args.file)
+        if args.checkpoint or args.stats:
+            check_outputs([args.checkpoint, args.stats], inputs=[args.file])  # before a long construction
+        try:
+            engine = driver.build(
+                lambda cancel: Engine(sc, preset=args.preset, seed=args.seed, cancel=cancel, **engine_params(args)),
+                time_limit=args.time_limit,
+                started=t0,
+            )
+        except driver.Interrupted as e:  # Ctrl+C during the construction: the checkpoint still holds what was drawn
+            engine, interrupted = e.engine, e
     _run_outputs(args, engine)
     observers: list[Any] = []
     if args.checkpoint:
@@ -247,7 +261,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.stats:
         observers.append(driver.StatisticsFile(args.stats, args.checkpoint_every if args.checkpoint else None))
     total = engine.generation + args.generations
-    driver.run(engine, driver.Stop(max_generations=total), [driver.Progress("run", total), *observers])
+    stop = driver.Stop(max_generations=total, time_limit=args.time_limit)
+    observers = [driver.Progress("run", total), *observers]
+    if interrupted is not None:
+        driver.run(engine, stop, observers, interrupted.token)  # ends at once: the observers write their files
+        raise KeyboardInterrupt
+    driver.run(engine, stop, observers, started=t0)
     print(_summary_line(engine))
     return EXIT_OK
 
@@ -288,12 +307,13 @@ def _run_outputs(args: argparse.Namespace, engine: Any) -> None:
         }
 
 
-def _solve_engine(args: argparse.Namespace, sc: Scenario) -> Any:
-    """The engine ``treeik solve`` runs: the preset's (treeik.Engine), or a Python strategy's."""
+def _solve_engine(args: argparse.Namespace, sc: Scenario, cancel: Any = None) -> Any:
+    """The engine ``treeik solve`` runs: the preset's (treeik.Engine, looking at ``cancel`` while it
+    draws its initial population), or a Python strategy's."""
     from treeik.engine import Engine
 
     if not args.strategy:
-        return Engine(sc, preset=args.preset, seed=args.seed, **engine_params(args))
+        return Engine(sc, preset=args.preset, seed=args.seed, cancel=cancel, **engine_params(args))
     from treeik.strategy import PythonEngine, load_strategy
 
     kept = {"objective", "walls"}
@@ -310,35 +330,45 @@ def _solve_engine(args: argparse.Namespace, sc: Scenario) -> Any:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    import json
+    import time
 
     from treeik._atomic import write_atomic
     from treeik.bundled import DEFAULT_SCENARIO, load_scenario
+    from treeik.solution import solution_text
 
     observers: list[Any] = [driver.Progress("solve", args.max_generations)]
     if args.stats:
         observers.append(driver.StatisticsFile(args.stats))
     check_outputs([args.output, args.stats], inputs=[args.file])
     sc = Scenario.load(args.file) if args.file else load_scenario(DEFAULT_SCENARIO)
-    engine = _solve_engine(args, sc)
     stop = driver.Stop(
         max_generations=args.max_generations,
         max_evaluations=args.max_evaluations,
         time_limit=args.time_limit,
         target_distance=args.target_distance,
     )
+    t0 = time.perf_counter()  # the time limit counts the construction (the initial population) too
     outcome = None
+    engine: Any = None
     try:
-        outcome = driver.run(engine, stop, observers)
+        try:
+            engine = driver.build(lambda cancel: _solve_engine(args, sc, cancel), time_limit=args.time_limit, started=t0)
+        except driver.Interrupted as e:  # Ctrl+C while the initial population was drawn: keep what was drawn
+            engine = e.engine
+            driver.run(engine, stop, observers, e.token)  # ends at once (cancelled): the observers write their files
+            raise
+        outcome = driver.run(engine, stop, observers, started=t0)
     except KeyboardInterrupt:  # Ctrl+C: the best pose so far is still written, then exit 130
-        pass
+        if engine is None:
+            raise
+    if outcome is None and not args.output:
+        raise KeyboardInterrupt
     doc = engine.solution()
-    text = json.dumps(doc, indent=2, allow_nan=False) + "\n"
+    text = solution_text(doc)
     if args.output:
         write_atomic(args.output, text)
     if outcome is None:
-        if args.output:
-            print(f"wrote {args.output}", file=sys.stderr)
+        print(f"wrote {args.output}", file=sys.stderr)
         raise KeyboardInterrupt
     if args.json:
         sys.stdout.write(text)
@@ -402,6 +432,13 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
     run.add_argument("--resume", metavar="CHECKPOINT", help="continue a checkpointed run (writing its files again)")
     run.add_argument("--no-checkpoint", action="store_true", help="with --resume: do not write the checkpoint")
     run.add_argument("--no-stats", action="store_true", help="with --resume: do not write the statistics file")
+    run.add_argument(
+        "--time-limit",
+        type=_positive_float,
+        default=None,
+        metavar="S",
+        help="stop after S seconds (the checkpoint then resumes from the generation reached)",
+    )
     add_engine_options(run, preset)
     run.set_defaults(func=cmd_run)
 

@@ -164,6 +164,49 @@ def run(
     return _end(engine, observers, reason, stop, t0, steps)
 
 
+class Interrupted(KeyboardInterrupt):
+    """Ctrl+C while :func:`build` made an engine. ``engine`` is the engine as the interrupt left it
+    (for the core's engine: the initial population drawn so far, best first, at least one individual;
+    its next step draws the rest), ``token`` the cancel token that fired."""
+
+    def __init__(self, engine: Any, token: Any) -> None:
+        super().__init__()
+        self.engine = engine
+        self.token = token
+
+
+def build(make: Callable[[Any], Any], *, time_limit: float | None = None, started: float | None = None) -> Any:
+    """``make(token)``, the engine built while a watchdog fires ``token`` (a ``CancelToken``, or None
+    when there is nothing to watch) on Ctrl+C and at ``time_limit`` seconds after ``started`` (a
+    ``time.perf_counter()`` value; by default now), so that a long construction stops within a slice.
+
+    Cut short by the time limit, the engine is returned as it is (a run driven with the same limit
+    then ends at once, reason ``time-limit``); by Ctrl+C, :class:`Interrupted` is raised carrying it.
+    Either way the engine keeps its best pose so far. Afterwards the engine looks at no token (as
+    after ``set_cancel(None)``); :func:`run` gives it its own."""
+    t0 = time.perf_counter() if started is None else started
+    watch = _Watchdog(None, None if time_limit is None else t0 + time_limit)
+    hits: list[int] = []
+    old: Any = None
+    main = threading.current_thread() is threading.main_thread()
+    if main and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        # Ctrl+C must not raise inside the construction's call (wherever it lands, the engine
+        # would be lost): note it, the watchdog fires the token, and it is raised here after.
+        old = signal.signal(signal.SIGINT, lambda signum, frame: hits.append(signum))
+    try:
+        engine = make(watch.token)
+    finally:
+        watch.close()
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    set_cancel = getattr(engine, "set_cancel", None)
+    if set_cancel is not None and watch.token is not None:
+        set_cancel(None)
+    if hits:
+        raise Interrupted(engine, watch.token)
+    return engine
+
+
 class _Watchdog:
     """Fires a cancel token while the core is inside a long step: at the time limit, on Ctrl+C
     (SIGINT reaches Python only between steps, so its wake-up byte is read here), or when the

@@ -9,6 +9,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from treeik._core import DocumentError, Scenario
 from treeik._files import cut, finite_json, json_int, read_input
 
@@ -31,8 +33,26 @@ def solution_document(
 ) -> dict[str, Any]:
     """The solution JSON document (a dict) for ``angles`` in ``scenario``."""
     ev = scenario.evaluate(list(angles), objective=objective, walls=walls)
-    segs = ev.segments
-    return finite_json(
+    # Plain lists at once, much faster than one float() per number on a huge tree; any
+    # non-finite number still becomes None.
+    seg_array = np.asarray(ev.segments, dtype=np.float64)
+    angle_array = np.asarray(angles, dtype=np.float64)
+    segs, angle_list = seg_array.tolist(), angle_array.tolist()
+    edges = [
+        {"path": p, "angle": a, "start": [s[0], s[1]], "end": [s[2], s[3]]}
+        for p, a, s in zip(scenario.paths, angle_list, segs, strict=True)
+    ]
+    if not (np.isfinite(seg_array).all() and np.isfinite(angle_array).all()):
+        edges = finite_json(edges)
+    target_array = np.asarray(scenario.targets, dtype=np.float64).reshape(-1, 2)
+    distance_array = np.asarray(ev.leaf_distances, dtype=np.float64)
+    leaves = [
+        {"path": p, "target": t, "distance": d}
+        for p, t, d in zip(ev.leaves, target_array.tolist(), distance_array.tolist(), strict=True)
+    ]
+    if not (np.isfinite(target_array).all() and np.isfinite(distance_array).all()):
+        leaves = finite_json(leaves)
+    doc = finite_json(
         {
             "scenario": scenario_name if scenario_name is not None else scenario.name,
             "seed": int(seed),
@@ -45,21 +65,40 @@ def solution_document(
             "generations": int(generations),
             "evaluations": int(evaluations),
             "seconds": float(seconds),
-            "edges": [
-                {
-                    "path": p,
-                    "angle": float(a),
-                    "start": [float(segs[i][0]), float(segs[i][1])],
-                    "end": [float(segs[i][2]), float(segs[i][3])],
-                }
-                for i, (p, a) in enumerate(zip(scenario.paths, angles, strict=True))
-            ],
-            "leaves": [
-                {"path": p, "target": [float(t[0]), float(t[1])], "distance": float(d)}
-                for p, t, d in zip(ev.leaves, scenario.targets, ev.leaf_distances, strict=True)
-            ],
         }
     )
+    # checked above: finite_json need not walk their numbers (262,136 coordinates at 65,534 edges)
+    doc["edges"], doc["leaves"] = edges, leaves
+    return doc
+
+
+_EDGE = (
+    '    {\n      "path": %s,\n      "angle": %r,\n      "start": [\n        %r,\n        %r\n      ],\n'
+    '      "end": [\n        %r,\n        %r\n      ]\n    }'
+)
+_LEAF = '    {\n      "path": %s,\n      "target": [\n        %r,\n        %r\n      ],\n      "distance": %r\n    }'
+
+
+def solution_text(doc: dict[str, Any]) -> str:
+    """``json.dumps(doc, indent=2, allow_nan=False) + "\n"`` for a :func:`solution_document`, the
+    same text several times faster: json's indenting encoder is pure Python and takes seconds on
+    a 65,534-edge solution. Its edges and leaves are written here (numbers as ``repr`` writes
+    them, as json does), everything else by json."""
+    from json.encoder import encode_basestring_ascii as quote
+
+    head = {k: v for k, v in doc.items() if k not in ("edges", "leaves")}
+    edges = ",\n".join(_EDGE % (quote(e["path"]), e["angle"], *e["start"], *e["end"]) for e in doc["edges"])
+    leaves = ",\n".join(_LEAF % (quote(e["path"]), *e["target"], e["distance"]) for e in doc["leaves"])
+    body = []
+    for name, items in (("edges", edges), ("leaves", leaves)):
+        # the only words in these lists are their keys and the paths (L and R): a bare None is a
+        # number finite_json replaced, a nan or inf one json would refuse
+        if "nan" in items or "inf" in items:
+            raise ValueError(f"solution {name}: a number is not finite")
+        items = items.replace("None", "null")
+        body.append(f'  "{name}": ' + ("[]" if not items else "[\n" + items + "\n  ]"))
+    text = json.dumps(head, indent=2, allow_nan=False)
+    return (text[:-2] + ",\n" if head else "{\n") + ",\n".join(body) + "\n}\n"
 
 
 def _finite(x: int | float) -> bool:

@@ -283,10 +283,13 @@ impl Engine {
         let c = crate::params::config_from(preset, &overrides)?;
         let seed = seed.unwrap_or_else(random_seed);
         let sc = scenario.get().inner.clone();
-        let mut inner = guard(|| py.detach(|| core::Engine::new(sc, c, seed)).py_err())?;
-        if let Some(t) = cancel {
-            inner.set_cancel(t.inner.clone());
-        }
+        // The token is looked at from the start: a cancel while the initial
+        // population is drawn returns the engine with what was drawn so far.
+        let token = cancel.map_or_else(core::Cancel::new, |t| t.inner.clone());
+        let inner = guard(|| {
+            py.detach(|| core::Engine::with_cancel(sc, c, seed, token))
+                .py_err()
+        })?;
         Ok(Engine { inner, scenario })
     }
 

@@ -39,6 +39,36 @@ pub fn draw_initial(problem: &Problem, seed: u64, range: Range<usize>) -> Vec<In
     })
 }
 
+/// Complete the initial population of `size` individuals: draw individuals
+/// `state.population.len()..size` (as [`draw_initial`]) in slices of
+/// [`Problem::slice`], looking at `cancel` after each, then sort best first.
+/// Interrupted (after the first slice at the latest), it keeps what it drew and
+/// a later call carries on; since every individual has its own stream and the
+/// sort is stable, the completed population is the one a single draw gives.
+pub fn draw_initial_sliced(
+    problem: &Problem,
+    seed: u64,
+    state: &mut State,
+    size: usize,
+    cancel: &Cancel,
+) -> Flow {
+    let mut flow = Flow::Done;
+    let mut drew = false;
+    while state.population.len() < size {
+        if drew && cancel.is_cancelled() {
+            flow = Flow::Interrupted;
+            break;
+        }
+        let have = state.population.len();
+        let end = (have + problem.slice()).min(size);
+        let more = draw_initial(problem, seed, have..end);
+        state.population.extend(more);
+        drew = true;
+    }
+    state.sort();
+    flow
+}
+
 /// The subtrees crossover rebuilds: the edges named by `crossover_paths`, or by
 /// default the root edges (the first branching level, `L` and `R`).
 pub fn crossover_subtrees(problem: &Problem, config: &Config) -> Result<Vec<usize>> {

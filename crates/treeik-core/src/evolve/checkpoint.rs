@@ -51,6 +51,15 @@ pub struct Checkpoint {
     pub strategy: String,
     /// The strategy's own state (what [`super::Strategy::save`] returned).
     pub state: Value,
+    /// A cancel cut the drawing of the initial population short: `population`
+    /// holds the individuals drawn so far (generation 0) and the next step draws
+    /// the rest. Written only when true.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub initial_incomplete: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 /// A stable fingerprint of a scenario and the walls setting: FNV-1a of the

@@ -28,6 +28,8 @@ pub struct Engine {
     strategy: Box<dyn Strategy>,
     cancel: Cancel,
     interrupted: bool,
+    /// The initial population is complete (a cancel during the construction leaves it short).
+    initialised: bool,
 }
 
 impl std::fmt::Debug for Engine {
@@ -46,8 +48,18 @@ impl Engine {
     /// A new run on `scenario` with `config` and `seed`, with the strategy of
     /// `config.preset`; draws and evaluates the initial population (generation 0).
     pub fn new(scenario: Arc<Scenario>, config: Config, seed: u64) -> Result<Engine> {
+        Self::with_cancel(scenario, config, seed, Cancel::new())
+    }
+
+    /// As [`Engine::new`], looking at `cancel` from the start (see [`Engine::create`]).
+    pub fn with_cancel(
+        scenario: Arc<Scenario>,
+        config: Config,
+        seed: u64,
+        cancel: Cancel,
+    ) -> Result<Engine> {
         let strategy = preset::strategy(&config.preset)?;
-        Self::with_strategy(scenario, config, strategy, seed)
+        Self::create(scenario, config, strategy, seed, cancel, None)
     }
 
     /// A new run with an explicit strategy.
@@ -57,12 +69,64 @@ impl Engine {
         strategy: Box<dyn Strategy>,
         seed: u64,
     ) -> Result<Engine> {
+        Self::create(scenario, config, strategy, seed, Cancel::new(), None)
+    }
+
+    /// A new run that looks at `cancel` from the start: the initial population is
+    /// drawn and evaluated in slices, and if `cancel` fires meanwhile the engine is
+    /// returned at the next slice boundary (after the first slice at the latest)
+    /// with what was drawn so far, best first, and [`Engine::interrupted`] true.
+    /// The next [`Engine::step`] completes the initial population (the same
+    /// individuals, from the same streams) before it makes generation 1, so the
+    /// run goes on exactly as if it had not been interrupted. `slice` sets
+    /// [`Engine::set_slice`] before the drawing (None: the default for the tree).
+    pub fn create(
+        scenario: Arc<Scenario>,
+        config: Config,
+        strategy: Box<dyn Strategy>,
+        seed: u64,
+        cancel: Cancel,
+        slice: Option<usize>,
+    ) -> Result<Engine> {
         let mut engine = Self::prepare(scenario, config, strategy, seed)?;
-        engine.strategy.init(&engine.problem, &mut engine.state);
-        engine.state.evaluations = engine.problem.evaluations();
-        let st = engine.statistics();
+        engine.cancel = cancel;
+        if let Some(s) = slice {
+            engine.set_slice(s);
+        }
+        engine.initialise();
+        let st = engine.stepped_statistics();
         engine.state.history.push(st);
         Ok(engine)
+    }
+
+    /// Draw (the rest of) the initial population; sets `initialised`, and
+    /// `interrupted` if the cancel token cut it short.
+    fn initialise(&mut self) {
+        let flow = self
+            .strategy
+            .init(&self.problem, &mut self.state, &self.cancel);
+        self.state.evaluations = self.problem.evaluations();
+        self.initialised = flow == Flow::Done;
+        self.interrupted = !self.initialised;
+    }
+
+    /// Whether the initial population is complete (false after a cancel during
+    /// the construction, until the next step completes it).
+    pub fn initialised(&self) -> bool {
+        self.initialised
+    }
+
+    /// Statistics of the current population at the end of a step, cut short
+    /// (originality and diversity NaN) if the cancel token fires on a huge population.
+    fn stepped_statistics(&self) -> Statistics {
+        Statistics::of_cancellable(
+            &self.state.population,
+            self.problem.tree(),
+            self.state.generation,
+            self.state.evaluations,
+            self.state.seconds,
+            &self.cancel,
+        )
     }
 
     fn prepare(
@@ -85,6 +149,7 @@ impl Engine {
             strategy,
             cancel: Cancel::new(),
             interrupted: false,
+            initialised: true,
         })
     }
 
@@ -92,7 +157,22 @@ impl Engine {
     /// fired (before or during the step), the step ends at its next slice
     /// boundary (after its first slice at the latest) with the best of what it
     /// made, and [`Engine::interrupted`] says so.
+    ///
+    /// If a cancel cut the construction short, the step first completes the
+    /// initial population (and replaces `history[0]` by its statistics); if the
+    /// token cuts that short again, the step ends there: the generation does not
+    /// advance and the statistics returned (and in `history[0]`) are those of the
+    /// initial population drawn so far.
     pub fn step(&mut self) -> Statistics {
+        if !self.initialised {
+            // not counted in `seconds`, as the construction's draw is not
+            self.initialise();
+            let st = self.stepped_statistics();
+            self.state.history[0] = st.clone();
+            if !self.initialised {
+                return st;
+            }
+        }
         let t0 = Instant::now();
         let flow = self
             .strategy
@@ -102,7 +182,7 @@ impl Engine {
         self.state.generation += 1;
         self.state.seconds += t0.elapsed().as_secs_f64();
         self.state.evaluations = self.problem.evaluations();
-        let st = self.statistics();
+        let st = self.stepped_statistics();
         self.state.history.push(st.clone());
         st
     }
@@ -245,6 +325,7 @@ impl Engine {
             history: self.state.history.clone(),
             strategy: self.strategy.name().into(),
             state: self.strategy.save(),
+            initial_incomplete: !self.initialised,
         }
     }
 
@@ -286,7 +367,16 @@ impl Engine {
         let strategy = strategy::by_name(&cp.strategy).map_err(|e| bad(e.to_string()))?;
         let mut engine = Self::prepare(scenario, cp.config, strategy, cp.seed)?;
         let n = engine.config.population;
-        if !engine.strategy.accepts_population(cp.population.len(), n) {
+        if cp.initial_incomplete {
+            if cp.generation != 0 || cp.population.is_empty() || cp.population.len() > n {
+                return Err(bad(format!(
+                    "an incomplete initial population must be generation 0 with 1 to {n} individuals, \
+                     got generation {} with {}",
+                    cp.generation,
+                    cp.population.len()
+                )));
+            }
+        } else if !engine.strategy.accepts_population(cp.population.len(), n) {
             return Err(bad(format!(
                 "holds {} individuals, the population size is {n}",
                 cp.population.len()
@@ -345,6 +435,7 @@ impl Engine {
             history: cp.history,
         };
         engine.problem.set_evaluations(cp.evaluations);
+        engine.initialised = !cp.initial_incomplete;
         Ok(engine)
     }
 }

@@ -1,10 +1,10 @@
 //! Per-generation statistics: the report's list and more.
 
 use super::individual::Individual;
+use super::problem::Cancel;
 use crate::tree::Tree;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
-use std::collections::HashSet;
+use serde::{Deserialize, Deserializer, Serialize};
 
 /// Statistics of one generation's population.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -31,14 +31,131 @@ pub struct Statistics {
     pub var_score: f64,
     /// Variance of the violation counts.
     pub var_violations: f64,
-    /// Share of distinct individuals (angles equal to 1e-9 degrees count as one).
+    /// Share of distinct individuals (angles equal to 1e-9 degrees count as one);
+    /// NaN if a cancel cut the statistics short (null in JSON).
+    #[serde(deserialize_with = "nan_if_null")]
     pub originality: f64,
-    /// Mean circular spread (1 - mean resultant length) of each joint's angles, 0..1.
+    /// Mean circular spread (1 - mean resultant length) of each joint's angles, 0..1;
+    /// NaN if a cancel cut the statistics short (null in JSON).
+    #[serde(deserialize_with = "nan_if_null")]
     pub diversity: f64,
+}
+
+/// A number, or null (which JSON writes for NaN) read back as NaN.
+fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// Angles are compared after rounding to this many degrees when deciding originality.
 pub const ORIGINALITY_RESOLUTION: f64 = 1e-9;
+
+/// Angles read (population size x edges) above which originality and diversity
+/// are computed in blocks that look at the cancel token: about 20 ms of work.
+/// Below it they are always computed in full.
+pub const CANCELLABLE_WORK: usize = 1 << 20;
+
+/// Joints per block of the diversity sums (one look at the cancel token each).
+const BLOCK: usize = 1024;
+
+/// The key originality compares an angle by.
+#[inline]
+fn key(a: f64) -> i64 {
+    (a / ORIGINALITY_RESOLUTION).round() as i64
+}
+
+/// A hash of an individual's keys (equal keys, equal hashes).
+fn key_hash(angles: &[f64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &a in angles {
+        h = (h.rotate_left(5) ^ key(a) as u64).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+    h
+}
+
+/// Whether two individuals have the same keys.
+fn same_keys(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(&x, &y)| key(x) == key(y))
+}
+
+/// The number of distinct individuals (equal keys count once), or None if `stop`
+/// said so. The keys are never stored: individuals are grouped by a hash of
+/// them and compared key by key only within a group, so the count is exact.
+fn distinct(population: &[Individual], stop: &(dyn Fn() -> bool + Sync)) -> Option<usize> {
+    let hashes: Vec<Option<u64>> = population
+        .par_iter()
+        .map(|ind| (!stop()).then(|| key_hash(&ind.angles)))
+        .collect();
+    let mut order: Vec<(u64, usize)> = Vec::with_capacity(population.len());
+    for (i, h) in hashes.into_iter().enumerate() {
+        order.push((h?, i));
+    }
+    order.sort_unstable();
+    let mut count = 0;
+    let mut group: Vec<usize> = Vec::new();
+    for (k, &(h, i)) in order.iter().enumerate() {
+        if k > 0 && order[k - 1].0 != h {
+            group.clear();
+        }
+        let angles = &population[i].angles;
+        let mut seen = false;
+        for &r in &group {
+            if stop() {
+                return None;
+            }
+            if same_keys(&population[r].angles, angles) {
+                seen = true;
+                break;
+            }
+        }
+        if !seen {
+            group.push(i);
+            count += 1;
+        }
+    }
+    Some(count)
+}
+
+/// The diversity (mean over joints of 1 - mean resultant length), or None if
+/// `stop` said so. Blocks of joints in parallel, each summed over the population
+/// in order and added up in joint order, so the figure never depends on threads.
+fn diversity(
+    population: &[Individual],
+    dof: usize,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Option<f64> {
+    let n = population.len().max(1) as f64;
+    let blocks: Vec<Option<Vec<f64>>> = (0..dof.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            if stop() {
+                return None;
+            }
+            let js = b * BLOCK..((b + 1) * BLOCK).min(dof);
+            let mut s = vec![0.0; js.len()];
+            let mut c = vec![0.0; js.len()];
+            for ind in population {
+                for (k, j) in js.clone().enumerate() {
+                    let (sj, cj) = crate::angle::sin_cos_deg(ind.angles[j]);
+                    s[k] += sj;
+                    c[k] += cj;
+                }
+            }
+            Some(
+                s.into_iter()
+                    .zip(c)
+                    .map(|(s, c)| 1.0 - (s.hypot(c) / n).min(1.0))
+                    .collect(),
+            )
+        })
+        .collect();
+    let mut spread = 0.0;
+    for block in blocks {
+        for v in block? {
+            spread += v;
+        }
+    }
+    Some(if dof > 0 { spread / dof as f64 } else { 0.0 })
+}
 
 impl Statistics {
     /// Statistics of `population` (sorted best first).
@@ -48,6 +165,30 @@ impl Statistics {
         generation: u64,
         evaluations: u64,
         seconds: f64,
+    ) -> Statistics {
+        Self::of_cancellable(
+            population,
+            tree,
+            generation,
+            evaluations,
+            seconds,
+            &Cancel::new(),
+        )
+    }
+
+    /// As [`Statistics::of`], but on a population of more than [`CANCELLABLE_WORK`]
+    /// angles originality and diversity look at `cancel` between blocks of work:
+    /// once it has fired, whichever of the two is not finished is NaN (not
+    /// computed; an empty cell in a statistics file, null in JSON). Every other
+    /// field costs O(population) and is always computed; when `cancel` does not
+    /// fire, every figure is the one [`Statistics::of`] gives.
+    pub fn of_cancellable(
+        population: &[Individual],
+        tree: &Tree,
+        generation: u64,
+        evaluations: u64,
+        seconds: f64,
+        cancel: &Cancel,
     ) -> Statistics {
         let n = population.len().max(1) as f64;
         let best = &population[0];
@@ -64,48 +205,11 @@ impl Statistics {
             .map(|i| (i.violations as f64 - mean_violations).powi(2))
             .sum::<f64>()
             / n;
-        // Per individual (keys) and per block of joints (sums), in parallel: on a huge
-        // tree these loops are the slowest part of a step after a cancel. The sums
-        // over the population keep their order, so the figures do not change.
-        let keys: Vec<Vec<i64>> = population
-            .par_iter()
-            .map(|ind| {
-                ind.angles
-                    .iter()
-                    .map(|a| (a / ORIGINALITY_RESOLUTION).round() as i64)
-                    .collect()
-            })
-            .collect();
-        let mut distinct: HashSet<&[i64]> = HashSet::with_capacity(population.len());
-        for k in &keys {
-            distinct.insert(k);
-        }
-        let originality = distinct.len() as f64 / n;
         let dof = tree.len();
-        const BLOCK: usize = 1024;
-        let spreads: Vec<f64> = (0..dof.div_ceil(BLOCK))
-            .into_par_iter()
-            .flat_map_iter(|b| {
-                let js = b * BLOCK..((b + 1) * BLOCK).min(dof);
-                let mut s = vec![0.0; js.len()];
-                let mut c = vec![0.0; js.len()];
-                for ind in population {
-                    for (k, j) in js.clone().enumerate() {
-                        let (sj, cj) = crate::angle::sin_cos_deg(ind.angles[j]);
-                        s[k] += sj;
-                        c[k] += cj;
-                    }
-                }
-                s.into_iter()
-                    .zip(c)
-                    .map(|(s, c)| 1.0 - (s.hypot(c) / n).min(1.0))
-            })
-            .collect();
-        let mut spread = 0.0;
-        for v in spreads {
-            spread += v;
-        }
-        let diversity = if dof > 0 { spread / dof as f64 } else { 0.0 };
+        let cancellable = population.len().saturating_mul(dof) > CANCELLABLE_WORK;
+        let stop = || cancellable && cancel.is_cancelled();
+        let originality = distinct(population, &stop).map_or(f64::NAN, |d| d as f64 / n);
+        let diversity = diversity(population, dof, &stop).unwrap_or(f64::NAN);
         Statistics {
             generation,
             evaluations,
@@ -121,6 +225,12 @@ impl Statistics {
             originality,
             diversity,
         }
+    }
+
+    /// Whether originality and diversity were computed (a step cut short by the
+    /// cancel token during its statistics leaves them NaN).
+    pub fn complete(&self) -> bool {
+        !(self.originality.is_nan() || self.diversity.is_nan())
     }
 }
 

@@ -87,7 +87,7 @@ impl Search<'_> {
             POLISH_ITERATIONS,
             most,
             &mut buf,
-            &|| false,
+            &|| self.cancel.is_cancelled(),
         );
         self.problem.record(evaluations);
         Some(out)
@@ -107,7 +107,13 @@ impl Search<'_> {
             }
         }
         let t0 = Instant::now();
-        let outcome = construct::construct(self.problem.evaluator(), fallback, &|| false);
+        let outcome = construct::construct(self.problem.evaluator(), fallback, &|| {
+            self.cancel.is_cancelled()
+        });
+        if outcome.cancelled {
+            // Cut short: neither its pose nor its time says anything.
+            return Vec::new();
+        }
         // The shortest so far: one slow run (a busy machine) does not rule it out for good.
         let took = t0.elapsed();
         self.construct_time.set(Some(

@@ -156,7 +156,7 @@ impl Strategy for Track {
         Ok(())
     }
 
-    fn init(&mut self, problem: &Problem, state: &mut State) {
+    fn init(&mut self, problem: &Problem, state: &mut State, _cancel: &Cancel) -> Flow {
         // One pose, so that an engine stepping this strategy has a population;
         // the tracker starts from an empty state instead.
         let mut rng = Rng::derive(self.seed, 0, 0);
@@ -168,6 +168,7 @@ impl Strategy for Track {
             .collect();
         let mut buf = problem.buffer();
         state.population = vec![problem.individual(pose, &mut buf)];
+        Flow::Done
     }
 
     fn next(&mut self, problem: &Problem, state: &mut State, cancel: &Cancel) -> Flow {

@@ -21,8 +21,13 @@ pub trait Strategy: Send + Sync {
     /// depends on the scenario (e.g. `crossover_paths`).
     fn start(&mut self, problem: &Problem, config: &Config, seed: u64) -> Result<()>;
 
-    /// Draw and evaluate the initial population (generation 0) into `state`.
-    fn init(&mut self, problem: &Problem, state: &mut State);
+    /// Draw and evaluate the initial population (generation 0) into `state`,
+    /// looking at `cancel` between slices. Cut short, it returns
+    /// [`Flow::Interrupted`] with at least one individual drawn (best first);
+    /// the engine then calls it again, and it carries on from the individuals
+    /// already in `state`, ending with the population an uninterrupted call makes
+    /// (see [`crate::evolve::breed::draw_initial_sliced`]).
+    fn init(&mut self, problem: &Problem, state: &mut State, cancel: &Cancel) -> Flow;
 
     /// Make the next generation from `state` (the engine then advances the
     /// generation counter and records the statistics). Long work is cut into

@@ -13,7 +13,7 @@ pub mod refine;
 use super::{Flow, Strategy};
 use crate::error::{Error, Result};
 use crate::evaluate::Evaluation;
-use crate::evolve::breed::{draw_initial, Breeding};
+use crate::evolve::breed::{draw_initial, draw_initial_sliced, Breeding};
 use crate::evolve::config::Config;
 use crate::evolve::individual::Individual;
 use crate::evolve::mutation::uniform_draw;
@@ -168,12 +168,11 @@ impl Strategy for Fast {
         Ok(())
     }
 
-    fn init(&mut self, problem: &Problem, state: &mut State) {
+    fn init(&mut self, problem: &Problem, state: &mut State, cancel: &Cancel) -> Flow {
         // Only a few individuals before the construction (which needs none); the
         // rest are drawn if the construction falls short.
         let first = self.breeding().size().min(INITIAL);
-        state.population = draw_initial(problem, self.seed, 0..first);
-        state.sort();
+        let flow = draw_initial_sliced(problem, self.seed, state, first, cancel);
         self.state = Some(FastState {
             constructed: false,
             constructed_subtrees: Vec::new(),
@@ -182,6 +181,7 @@ impl Strategy for Fast {
             stagnant: 0,
             restarts: 0,
         });
+        flow
     }
 
     fn next(&mut self, problem: &Problem, state: &mut State, cancel: &Cancel) -> Flow {

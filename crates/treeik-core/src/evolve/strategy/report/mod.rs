@@ -5,7 +5,7 @@
 
 use super::{Flow, Strategy};
 use crate::error::{Error, Result};
-use crate::evolve::breed::{draw_initial, Breeding};
+use crate::evolve::breed::{draw_initial_sliced, Breeding};
 use crate::evolve::config::Config;
 use crate::evolve::problem::{Cancel, Problem};
 use crate::evolve::state::State;
@@ -36,9 +36,9 @@ impl Strategy for Report {
         Ok(())
     }
 
-    fn init(&mut self, problem: &Problem, state: &mut State) {
-        state.population = draw_initial(problem, self.seed, 0..self.breeding().size());
-        state.sort();
+    fn init(&mut self, problem: &Problem, state: &mut State, cancel: &Cancel) -> Flow {
+        let size = self.breeding().size();
+        draw_initial_sliced(problem, self.seed, state, size, cancel)
     }
 
     fn next(&mut self, problem: &Problem, state: &mut State, cancel: &Cancel) -> Flow {
