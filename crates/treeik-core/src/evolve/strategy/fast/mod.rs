@@ -13,7 +13,7 @@ pub mod refine;
 use super::{Flow, Strategy};
 use crate::error::{Error, Result};
 use crate::evaluate::Evaluation;
-use crate::evolve::breed::{draw_initial, draw_initial_sliced, Breeding};
+use crate::evolve::breed::{draw_initial_sliced, Breeding};
 use crate::evolve::config::Config;
 use crate::evolve::individual::Individual;
 use crate::evolve::mutation::uniform_draw;
@@ -200,11 +200,10 @@ impl Strategy for Fast {
             self.state = Some(fast);
             return flow;
         }
-        if !fully_constructed && state.population.len() < size {
-            // The construction fell short: complete the initial population.
-            let more = draw_initial(problem, self.seed, state.population.len()..size);
-            state.population.extend(more);
-            state.sort();
+        if !fully_constructed && state.population.len() < size && flow == Flow::Done {
+            // The construction fell short: complete the initial population (in slices; cut
+            // short, the next generation breeds from what is there, as after an exact construction).
+            flow = draw_initial_sliced(problem, self.seed, state, size, cancel);
         }
         // A constructed (and polished) or exact pose needs no further polishing this generation.
         if !fully_constructed && !state.solved(EXACT) && flow == Flow::Done {
@@ -217,8 +216,11 @@ impl Strategy for Fast {
         } else {
             fast.stagnant = fast.stagnant.saturating_add(1);
         }
-        if fast.stagnant >= STAGNATION_LIMIT && !state.solved(EXACT) {
-            restart(problem, self.seed, state, fast.restarts);
+        // A cancelled restart leaves the population as it is, and the next step restarts.
+        if fast.stagnant >= STAGNATION_LIMIT
+            && !state.solved(EXACT)
+            && restart(problem, self.seed, state, fast.restarts, cancel)
+        {
             fast.restarts = fast.restarts.wrapping_add(1);
             fast.stagnant = 0;
         }
@@ -305,25 +307,37 @@ fn polish_population(problem: &Problem, seed: u64, state: &mut State, cancel: &C
     flow
 }
 
-/// Keep the best individual and the best feasible one; redraw everyone else.
-fn restart(problem: &Problem, seed: u64, state: &mut State, restarts: u32) {
+/// Keep the best individual and the best feasible one; redraw everyone else
+/// (in slices; false, with the population unchanged, if `cancel` fired).
+fn restart(
+    problem: &Problem,
+    seed: u64,
+    state: &mut State,
+    restarts: u32,
+    cancel: &Cancel,
+) -> bool {
     let tag = state.generation;
     let edges = problem.tree().edges();
     let n = state.population.len();
-    let mut fresh: Vec<Individual> = problem.install(|| {
-        (1..n)
-            .into_par_iter()
-            .map_init(
-                || problem.buffer(),
-                |buf, i| {
-                    let mut rng =
-                        Rng::derive(seed ^ 0x5EED_0000_0000 ^ restarts as u64, tag, i as u64);
-                    let angles = edges.iter().map(|e| uniform_draw(e, &mut rng)).collect();
-                    problem.individual(angles, buf)
-                },
-            )
-            .collect()
-    });
+    let mut fresh: Vec<Individual> = Vec::with_capacity(n);
+    for part in (1..n).collect::<Vec<_>>().chunks(problem.slice()) {
+        if cancel.is_cancelled() {
+            return false;
+        }
+        fresh.extend(problem.install(|| {
+            part.par_iter()
+                .map_init(
+                    || problem.buffer(),
+                    |buf, &i| {
+                        let mut rng =
+                            Rng::derive(seed ^ 0x5EED_0000_0000 ^ restarts as u64, tag, i as u64);
+                        let angles = edges.iter().map(|e| uniform_draw(e, &mut rng)).collect();
+                        problem.individual(angles, buf)
+                    },
+                )
+                .collect::<Vec<_>>()
+        }));
+    }
     let best_feasible = state.best_feasible().cloned();
     state.population.truncate(1);
     if let Some(bf) = best_feasible {
@@ -335,4 +349,5 @@ fn restart(problem: &Problem, seed: u64, state: &mut State, restarts: u32) {
     }
     state.population.extend(fresh);
     state.sort();
+    true
 }
