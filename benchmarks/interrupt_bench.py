@@ -3,26 +3,41 @@ at any size, the best pose so far kept and written).
 
     python benchmarks/interrupt_bench.py            # the full 65,534-edge tree (exact and --unreachable) and a 1,000-edge chain
     python benchmarks/interrupt_bench.py --quick    # a depth-10 tree and a 200-edge chain, seconds
+    python benchmarks/interrupt_bench.py --gui-only # only the workbench's Stop and closed tab
 
 For every scenario and preset (population default) it measures
-  (a) ``treeik solve FILE --time-limit 1``: the wall time beyond 1 s, less the wall time of the same
-      command with ``--max-generations 0`` (start-up, loading, construction, writing);
-  (b) SIGINT sent 1.5 s after ``treeik solve FILE --max-generations 1000000 -o out.json`` started:
-      the time from the signal to the exit, the exit status and whether out.json was written;
+  (a) ``treeik solve FILE --time-limit 1 -o out.json``: the wall time beyond 1 s (the limit counts the
+      construction), less the wall time of ``solve FILE --preset fast --population 4 --max-generations 0
+      -o out.json`` (start-up, loading, a construction of 4 individuals, writing the solution);
+  (b) SIGINT sent 1.5 s after ``treeik solve FILE --max-generations 1000000 [-o out.json]`` started
+      (on the 65,534-edge tree, while the report preset draws its initial population): the time from
+      the signal to the exit, with -o (the solution is written: 20 MB at 65,534 edges) and without,
+      the exit status and whether out.json was written;
   (c) in Python, ``Engine.step(1000000)`` in a thread and ``CancelToken.cancel()`` from the main
-      thread at 0.3, 1 and 2 s: the longest time from cancel() to step() returning.
+      thread at 0.3, 1 and 2 s: the longest time from cancel() to step() returning;
+  (d) ``Engine(..., cancel=token)`` in a thread and ``token.cancel()`` 0.3 s later: the time to the
+      engine's return ("built before" when the construction took less).
+Then the workbench (an in-process server, the report example's heavy cousins): a tab loads a full tree,
+evolves, and after 1 s sends ``stop`` (time to the interrupted frame) or closes (time until no
+generation runs); and a tab closed 0.3 s into its load (time until the construction's thread is free).
+The workbench takes trees of at most 4,096 edges; the 65,534-edge rows lift its size limits in this
+process (``protocol.MAX_*``) and load the file as the command line's scenario.
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
+import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
 import threading
 import time
+from typing import Any
 
 CLI = [sys.executable, "-m", "treeik.cli"]
 
@@ -37,17 +52,18 @@ def _wall(args: list[str]) -> float:
     return time.perf_counter() - t
 
 
-def time_limit_overshoot(path: str, preset: str) -> float:
-    base = _wall(["solve", path, "--preset", preset, "--max-generations", "0"])
-    return _wall(["solve", path, "--preset", preset, "--time-limit", "1"]) - 1.0 - base
+def time_limit_overshoot(path: str, preset: str, tmp: str) -> float:
+    out = os.path.join(tmp, "limit.json")
+    base = _wall(["solve", path, "--preset", "fast", "--population", "4", "--max-generations", "0", "-o", out])
+    return _wall(["solve", path, "--preset", preset, "--time-limit", "1", "-o", out]) - 1.0 - base
 
 
-def sigint(path: str, preset: str, tmp: str, after: float = 1.5) -> tuple[float, int, bool]:
+def sigint(path: str, preset: str, tmp: str, write: bool, after: float = 1.5) -> tuple[float, int, bool]:
     out = os.path.join(tmp, "out.json")
     if os.path.exists(out):
         os.remove(out)
     p = subprocess.Popen(
-        [*CLI, "solve", path, "--preset", preset, "--max-generations", "1000000", "-o", out],
+        [*CLI, "solve", path, "--preset", preset, "--max-generations", "1000000", *(["-o", out] if write else [])],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # a background job may inherit SIG_IGN
@@ -78,11 +94,127 @@ def cancel_latency(path: str, preset: str, at: tuple[float, ...] = (0.3, 1.0, 2.
     return worst
 
 
+def construction_latency(path: str, preset: str, after: float = 0.3) -> float | None:
+    from treeik import Engine, Scenario
+    from treeik._core import CancelToken
+
+    sc = Scenario.load(path)
+    token = CancelToken()
+    done: list[float] = []
+    th = threading.Thread(target=lambda: (Engine(sc, preset=preset, seed=1, cancel=token), done.append(time.perf_counter())))
+    th.start()
+    time.sleep(after)
+    if done:
+        th.join()
+        return None
+    t = time.perf_counter()
+    token.cancel()
+    th.join()
+    return done[0] - t
+
+
+# ---------------------------------------------------------------- the workbench
+class _Server:
+    """The workbench on a free loopback port, served by uvicorn in a thread of this process."""
+
+    def __init__(self, cli_file: str | None) -> None:
+        import uvicorn
+        from treeik.gui.server import create_app
+
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(16)
+        self.port = self.sock.getsockname()[1]
+        self.app = create_app(cli_file, host="127.0.0.1", port=self.port)
+        config = uvicorn.Config(self.app, log_level="warning", lifespan="off", ws="websockets-sansio")
+        self.server = uvicorn.Server(config)
+        self.thread = threading.Thread(target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True)
+
+    def __enter__(self) -> _Server:
+        self.thread.start()
+        while not self.server.started:
+            time.sleep(0.02)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.app.state.bench.shutdown()
+        self.server.should_exit = True
+        self.thread.join(timeout=60)
+        self.sock.close()
+
+
+async def _until(ws: Any, test: Any) -> dict[str, Any]:
+    while True:
+        msg = json.loads(await ws.recv())
+        if msg["type"] == "error":
+            raise RuntimeError(msg["message"])
+        if test(msg):
+            return msg
+
+
+async def _tab(srv: _Server, scenario: dict[str, Any], params: dict[str, Any], what: str) -> float:
+    import websockets
+
+    bench = srv.app.state.bench
+    origin = f"http://127.0.0.1:{srv.port}"
+    ws = await websockets.connect(f"ws://127.0.0.1:{srv.port}/ws", origin=origin, max_size=2**28)
+    await _until(ws, lambda m: m["type"] == "hello")
+    load = {"type": "load", "scenario": scenario, "params": params, "visible": 1, "seed": 1}
+    await ws.send(json.dumps(load))
+    if what == "close-load":
+        await asyncio.sleep(0.3)
+        t = time.perf_counter()
+        closing = asyncio.create_task(ws.close())  # the close frame goes out at once; the handshake may wait
+        while bench.executor.running:
+            await asyncio.sleep(0.002)
+        took = time.perf_counter() - t
+        await closing
+        return took
+    await _until(ws, lambda m: m["type"] == "frame")
+    await ws.send(json.dumps({"type": "evolve", "generations": 1000, "continue_after_exact": True}))
+    await asyncio.sleep(1.0)
+    t = time.perf_counter()
+    if what == "stop":
+        await ws.send(json.dumps({"type": "stop"}))
+        await _until(ws, lambda m: m["type"] == "frame" and m["interrupted"] or m["type"] == "state" and m.get("reason"))
+        took = time.perf_counter() - t
+        await ws.close()
+    else:
+        closing = asyncio.create_task(ws.close())
+        while bench.steps.running:
+            await asyncio.sleep(0.002)
+        took = time.perf_counter() - t
+        await closing
+    while bench.runs or bench.steps.running or bench.executor.running:
+        await asyncio.sleep(0.02)
+    return took
+
+
+def workbench(path: str, edges: int, preset: str) -> tuple[float, float, float]:
+    from treeik.gui import protocol as P
+
+    if edges > P.MAX_EDGES:  # beyond the workbench's limits: lifted in this process only
+        P.MAX_EDGES, P.MAX_GENES, P.MAX_FRAME_SEGMENTS = edges, 10**9, 10**9
+    params: dict[str, Any] = {"preset": preset}
+    if preset == "report" and edges <= 4096:
+        params["population"] = 900  # issue 12's heavy tab (3.7 million genes, inside the limits)
+    with _Server(path) as srv:
+        sc = {"source": "cli"}
+        return (
+            asyncio.run(_tab(srv, sc, params, "stop")),
+            asyncio.run(_tab(srv, sc, params, "close")),
+            asyncio.run(_tab(srv, sc, params, "close-load")),
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="small scenarios only")
+    ap.add_argument("--gui-only", action="store_true", help="only the workbench's Stop and closed tab")
     ap.add_argument("--presets", default="fast,report", help="comma-separated presets (default fast,report)")
     args = ap.parse_args(argv)
+    presets = args.presets.split(",")
+    ms = lambda v: f"{v * 1e3:.0f}"  # noqa: E731
     with tempfile.TemporaryDirectory() as tmp:
         depth, chain = (10, 200) if args.quick else (15, 1000)
         files = {
@@ -90,20 +222,41 @@ def main(argv: list[str] | None = None) -> int:
             f"depth {depth} unreachable": ["--depth", str(depth), "--unreachable", "0.2"],
             f"chain {chain}": ["--chain", str(chain)],
         }
-        head = ("(a) overshoot ms", "(b) SIGINT ms", "rc", "written", "(c) cancel ms")
-        print(f"{'scenario':<22} {'preset':<7} {head[0]:>17} {head[1]:>14} {head[2]:>4} {head[3]:>8} {head[4]:>14}")
+        paths = {}
         for name, shape in files.items():
-            path = os.path.join(tmp, name.replace(" ", "_") + ".txt")
-            _treeik("generate", *shape, "--seed", "1", "-o", path)
-            for preset in args.presets.split(","):
-                a = time_limit_overshoot(path, preset)
-                b, rc, written = sigint(path, preset, tmp)
-                c = cancel_latency(path, preset)
-                ra = f"{a * 1e3:.0f}" if a > -0.05 else "ended before"  # solved (or stalled) before the limit
-                print(
-                    f"{name:<22} {preset:<7} {ra:>17} {b * 1e3:>14.0f} {rc:>4} {'yes' if written else 'no':>8} {c * 1e3:>14.0f}",
-                    flush=True,
-                )
+            paths[name] = os.path.join(tmp, name.replace(" ", "_") + ".txt")
+            _treeik("generate", *shape, "--seed", "1", "-o", paths[name])
+        if not args.gui_only:
+            head = ("(a) limit", "(b) -o", "rc", "written", "(b) no -o", "(c) cancel", "(d) build")
+            print(f"{'scenario':<22} {'preset':<7} " + " ".join(f"{h:>11}" for h in head))
+            for name, path in paths.items():
+                for preset in presets:
+                    a = time_limit_overshoot(path, preset, tmp)
+                    b, rc, written = sigint(path, preset, tmp, write=True)
+                    b2, _, _ = sigint(path, preset, tmp, write=False)
+                    c = cancel_latency(path, preset)
+                    d = construction_latency(path, preset)
+                    row = [
+                        ms(a) if a > -0.05 else "ended before",  # solved (or stalled) before the limit
+                        ms(b),
+                        str(rc),
+                        "yes" if written else "no",
+                        ms(b2),
+                        ms(c),
+                        "built before" if d is None else ms(d),
+                    ]
+                    print(f"{name:<22} {preset:<7} " + " ".join(f"{v:>11}" for v in row), flush=True)
+        gdepth = 8 if args.quick else 11
+        gui = {f"depth {gdepth}": os.path.join(tmp, "gui.txt")}
+        _treeik("generate", "--depth", str(gdepth), "--seed", "1", "-o", gui[f"depth {gdepth}"])
+        if not args.quick:
+            gui["depth 15"] = paths["depth 15"]
+        print(f"\n{'workbench tab':<22} {'preset':<7} {'stop ms':>11} {'close ms':>11} {'close load':>11}")
+        for name, path in gui.items():
+            edges = 2 ** (int(name.split()[1]) + 1) - 2
+            for preset in presets:
+                stop, close, close_load = workbench(path, edges, preset)
+                print(f"{name:<22} {preset:<7} {ms(stop):>11} {ms(close):>11} {ms(close_load):>11}", flush=True)
     return 0
 
 

@@ -363,12 +363,13 @@ def cmd_solve(args: argparse.Namespace) -> int:
             raise
     if outcome is None and not args.output:
         raise KeyboardInterrupt
-    doc = engine.solution()
-    text = solution_text(doc)
-    if args.output:
-        write_atomic(args.output, text)
+    with driver.deferred_interrupt():  # a Ctrl+C now waits until the solution is written
+        doc = engine.solution()
+        text = solution_text(doc)
+        if args.output:
+            write_atomic(args.output, text)
+            print(f"wrote {args.output}", file=sys.stderr)
     if outcome is None:
-        print(f"wrote {args.output}", file=sys.stderr)
         raise KeyboardInterrupt
     if args.json:
         sys.stdout.write(text)
@@ -376,8 +377,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(_summary_line(engine, args.target_distance))
         for e in doc["edges"]:
             print(f"  {e['path']:<8} angle {e['angle']:12.6f}   end ({e['end'][0]:.6f}, {e['end'][1]:.6f})")
-        if args.output:
-            print(f"wrote {args.output}", file=sys.stderr)
     return EXIT_OK if outcome.solved else EXIT_UNSOLVED
 
 

@@ -8,6 +8,7 @@ workers and the workbench. The engine steps, this loop decides when to stop (doc
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import select
@@ -16,7 +17,7 @@ import socket
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, TextIO
 
@@ -205,6 +206,24 @@ def build(make: Callable[[Any], Any], *, time_limit: float | None = None, starte
     if hits:
         raise Interrupted(engine, watch.token)
     return engine
+
+
+@contextlib.contextmanager
+def deferred_interrupt() -> Iterator[None]:
+    """Ctrl+C inside the block is held back until its end (then ``KeyboardInterrupt`` is raised), so
+    that writing a result is never cut in the middle (writing a 65,534-edge solution takes a second).
+    Only in the main thread with Python's default handler; elsewhere the block runs as it is."""
+    hits: list[int] = []
+    old: Any = None
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        old = signal.signal(signal.SIGINT, lambda signum, frame: hits.append(signum))
+    try:
+        yield
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    if hits:
+        raise KeyboardInterrupt
 
 
 class _Watchdog:

@@ -242,7 +242,10 @@ Engine.__doc__ = f"""A seeded evolutionary run on one scenario; ``step()`` advan
 Parameters not given (or None) take the preset's values; invalid or unknown
 ones raise ``ConfigError`` naming the parameter (``.field``). ``cancel`` is a
 ``CancelToken``: when it fires, the running step returns at its next slice
-boundary and ``interrupted`` is true.
+boundary and ``interrupted`` is true. It is looked at from the start: fired
+while the initial population is drawn, the engine is returned with the
+individuals drawn so far (best first) and ``interrupted`` true, and the next
+step draws the rest before generation 1 (the run is the uninterrupted one).
 
 Presets:
 {_preset_doc()}

@@ -65,6 +65,7 @@ class Workbench:
         for run in list(self.runs):
             run.remaining = 0
             run.cancel.cancel()
+            run.closing.cancel()
         self.steps.shutdown(wait=False)
         self.executor.shutdown(wait=False)
 

@@ -83,6 +83,8 @@ class Run:
         self.engine_lock = asyncio.Lock()  # one engine call at a time
         self.send_lock = asyncio.Lock()
         self.cancel = schema.core().CancelToken()
+        # fired only when the tab goes away (or the server stops): cuts an engine's construction short
+        self.closing = schema.core().CancelToken()
         self.scenario: Scenario | None = None
         self.ref: P.ScenarioRef | None = None
         self.engine: Any = None
@@ -128,7 +130,10 @@ class Run:
     # ------------------------------------------------------------ transport
     async def send(self, msg: dict[str, Any]) -> None:
         """Send one JSON message (never NaN: ``allow_nan=False``)."""
-        text = json.dumps(msg, allow_nan=False, separators=(",", ":"))
+        await self.send_text(json.dumps(msg, allow_nan=False, separators=(",", ":")))
+
+    async def send_text(self, text: str) -> None:
+        """Send one message already encoded as JSON text."""
         async with self.send_lock:
             if self.ws.client_state == WebSocketState.CONNECTED:
                 await self.ws.send_text(text)
@@ -239,6 +244,7 @@ class Run:
         """Free the run: stop its work (at the next generation, or the next slice inside one) and drop the engine."""
         self.remaining = 0
         self.cancel.cancel()
+        self.closing.cancel()
         self.resume_event.set()
         if self.task is not None:
             self.task.cancel()
@@ -294,20 +300,21 @@ class Run:
     async def send_frame(self, stats: list[Any], snap: worker.Snapshot) -> None:
         """Stream the statistics since the last frame and the top individuals."""
         self.generation = snap.generation
-        await self.send(
-            {
-                "type": "frame",
-                "generation": snap.generation,
-                "evaluations": snap.evaluations,
-                "stats": [worker.stats_dict(s) for s in stats],
-                "individuals": snap.individuals(),
-                "kept": self.replay.kept(),
-                "state": self.state,
-                "remaining": self.remaining,
-                "interrupted": self.interrupted,
-                "exact": self.exact,
-            }
-        )
+        head = {
+            "type": "frame",
+            "generation": snap.generation,
+            "evaluations": snap.evaluations,
+            "stats": [worker.stats_dict(s) for s in stats],
+            "kept": self.replay.kept(),
+            "state": self.state,
+            "remaining": self.remaining,
+            "interrupted": self.interrupted,
+            "exact": self.exact,
+        }
+        if snap.json_text is None:  # encoded off the event loop where it can be (worker.advance)
+            await self.loop.run_in_executor(self.bench.executor, snap.encoded)
+        text = json.dumps(head, allow_nan=False, separators=(",", ":"))
+        await self.send_text(text[:-1] + ',"individuals":' + snap.encoded() + "}")
 
     # ------------------------------------------------------------ handlers
     def _check_sizes(self, sc: Scenario, params: dict[str, Any], visible: int) -> None:
@@ -337,7 +344,7 @@ class Run:
     ) -> None:
         self._check_sizes(scenario, params, visible)
         await self.halt()
-        engine = await self.in_worker(worker.build, scenario, params, seed)
+        engine = await self.in_worker(worker.build, scenario, params, seed, self.closing)
         per_gen = max(1, min(visible, int(engine.config["population"])) * scenario.dof * 4)
         keep = max(1, min(P.MAX_REPLAY_GENERATIONS, P.MAX_REPLAY_FLOATS // per_gen))
         self.scenario, self.ref, self.engine, self.params, self.visible = scenario, ref, engine, params, visible

@@ -5,6 +5,7 @@ record of statistics kept for export, and where a run first reached an exact pos
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 from collections import deque
@@ -40,6 +41,14 @@ class Snapshot:
     segments: np.ndarray  # (k, E, 4) float32
     scores: np.ndarray  # (k,)
     violations: np.ndarray  # (k,)
+    json_text: str | None = None  # the individuals as JSON, once encoded
+
+    def encoded(self) -> str:
+        """The ``individuals`` list as JSON text, made once (in a worker thread, not the event loop:
+        at 65,534 edges it takes over 100 ms)."""
+        if self.json_text is None:
+            self.json_text = json.dumps(self.individuals(), allow_nan=False, separators=(",", ":"))
+        return self.json_text
 
     def individuals(self) -> list[dict[str, Any]]:
         """The snapshot as the ``individuals`` list of a frame."""
@@ -117,10 +126,11 @@ class Frames(driver.Watcher):
         self.replay.add(self.last)
 
 
-def build(scenario: Scenario, params: dict[str, Any], seed: int | None) -> Any:
+def build(scenario: Scenario, params: dict[str, Any], seed: int | None, cancel: Any = None) -> Any:
     """A new engine for a run (``params`` may name the preset), on threads of its own: engines
-    sharing rayon's global pool would queue behind one tab's long generation."""
-    return treeik.Engine(scenario, seed=seed, threads=ENGINE_THREADS, **params)
+    sharing rayon's global pool would queue behind one tab's long generation. ``cancel`` (the
+    tab's closing token) cuts the drawing of its initial population short when the tab goes away."""
+    return treeik.Engine(scenario, seed=seed, threads=ENGINE_THREADS, cancel=cancel, **params)
 
 
 #: Worker threads of each run's engine (its own pool); results do not depend on it.
@@ -138,7 +148,9 @@ def advance(
     frames = Frames(visible, replay)
     stop = driver.Stop(max_generations=engine.generation + n, target_distance=EXACT_DISTANCE if until_exact else None)
     outcome = driver.run(engine, stop, [frames], cancel)
-    return frames.stats, frames.last or snapshot(engine, visible), outcome.reason == "cancelled"
+    snap = frames.last or snapshot(engine, visible)
+    snap.encoded()  # here, in the worker thread
+    return frames.stats, snap, outcome.reason == "cancelled"
 
 
 def is_exact(stats: Any) -> bool:

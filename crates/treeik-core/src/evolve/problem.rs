@@ -16,11 +16,11 @@ use std::sync::Arc;
 /// Results do not depend on it: every child has its own random stream.
 pub const DEFAULT_SLICE: usize = 256;
 
-/// Edges per slice at most (a child costs one or two evaluations: about 40 ms of one core's
-/// work per slice): a tree with more than `SLICE_EDGES / DEFAULT_SLICE` edges (1,024) gets a
-/// smaller default slice (64 children at 4,094 edges, 4 on the full 65,534-edge tree), so that
+/// Edges per slice at most (a child costs one or two evaluations: about 20 ms of one core's
+/// work per slice): a tree with more than `SLICE_EDGES / DEFAULT_SLICE` edges (512) gets a
+/// smaller default slice (32 children at 4,094 edges, 2 on the full 65,534-edge tree), so that
 /// a cancel takes effect as fast on huge trees.
-pub const SLICE_EDGES: usize = 1 << 18;
+pub const SLICE_EDGES: usize = 1 << 17;
 
 /// The default slice for a tree of `edges` edges.
 pub fn default_slice(edges: usize) -> usize {

@@ -1,0 +1,228 @@
+"""Interrupting a run anywhere (issue 11, docs/performance.md "Interrupting"): a cancel or Ctrl+C while
+the engine draws its initial population keeps what was drawn (``solve -o`` writes it, ``run`` checkpoints
+it, and the run then goes on as if nothing had happened); a step cut short on a huge population leaves
+originality and diversity empty instead of a wrong figure; a checkpoint written after an interrupted
+step resumes the same way every time; the workbench builds a tab's engine with the tab's closing token.
+No test looks at a clock: tokens fire before the work, or Ctrl+C is raised before the construction."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import signal
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import treeik
+from test_gui_api import tree
+from treeik import cli, driver
+from treeik._core import CancelToken, Scenario
+from treeik.solution import read_solution, solution_document, solution_text
+
+ROOT = Path(__file__).resolve().parents[1]
+BIG = tree(2046)  # a full tree of depth 10: slices of 64 children (2^17 edges each)
+SLICE = 64
+
+
+@pytest.fixture(scope="module")
+def big() -> Scenario:
+    return Scenario.parse(BIG, "big.txt")
+
+
+def fired() -> CancelToken:
+    t = CancelToken()
+    t.cancel()
+    return t
+
+
+def same_run(a: Any, b: Any) -> None:
+    assert a.generation == b.generation and a.evaluations == b.evaluations
+    assert a.history == b.history  # Statistics compare every figure but the seconds, bit for bit
+    assert np.array_equal(a.population.angles, b.population.angles)
+
+
+def test_a_cancel_while_the_engine_is_built_keeps_what_was_drawn_and_the_run_goes_on_the_same(big: Scenario) -> None:
+    for preset, n in (("report", 300), ("fast", 4)):
+        params: dict[str, Any] = {"preset": preset, "seed": 3, "population": 300}
+        e = treeik.Engine(big, cancel=fired(), **params)
+        if preset == "report":
+            assert e.interrupted and len(e.population) == SLICE, "one slice drawn, then the token was seen"
+            assert e.evaluations == SLICE and e.history[0].evaluations == SLICE
+        else:
+            assert len(e.population) == n  # the fast preset draws only 4 before its construction
+        assert e.generation == 0
+        scores = e.population.scores
+        assert list(scores) == sorted(scores) and e.best.score == scores[0], "best first"
+        e.set_cancel(None)
+        e.step(2)
+        whole = treeik.Engine(big, **params)
+        whole.step(2)
+        same_run(whole, e)
+
+
+def test_a_step_cut_short_on_a_huge_population_leaves_originality_and_diversity_empty(big: Scenario, tmp_path: Path) -> None:
+    # 600 x 2,046 angles: beyond 2^20, so the statistics look at the token too
+    e = treeik.Engine(big, preset="report", population=600, seed=5)
+    e.step(1)
+    assert not np.isnan(e.history[-1].originality)
+    e.set_cancel(fired())
+    st = e.step(1)[-1]
+    assert e.interrupted and e.generation == 2
+    assert np.isnan(st.originality) and np.isnan(st.diversity), "not computed, and said so"
+    assert np.isfinite(st.best_score) and np.isfinite(st.mean_score), "the cheap figures are always there"
+    stats = tmp_path / "stats.csv"
+    driver.StatisticsFile(stats).write(e)
+    with stats.open() as f:
+        rows = list(csv.DictReader(f))
+    assert rows[-1]["originality"] == "" and rows[-1]["diversity"] == "", "an empty cell, as for no feasible pose"
+    assert rows[-1]["best_score"] != ""
+    # The checkpoint after the cut step holds null there and resumes as the run goes on in memory.
+    cp = tmp_path / "cp.json"
+    e.save(cp)
+    assert json.loads(cp.read_text())["history"][-1]["originality"] is None
+    e.set_cancel(None)
+    e.step(2)
+    for _ in range(2):  # and the same every time it is resumed
+        resumed = treeik.Engine.load(cp)
+        assert np.isnan(resumed.history[-1].originality)
+        resumed.step(2)
+        same_run(e, resumed)
+
+
+def test_build_raises_interrupted_with_the_engine_when_ctrl_c_comes_during_the_construction(big: Scenario) -> None:
+    def make(token: Any) -> Any:
+        signal.raise_signal(signal.SIGINT)  # Ctrl+C as the construction starts
+        return treeik.Engine(big, preset="report", population=600, seed=1, cancel=token)
+
+    with pytest.raises(driver.Interrupted) as caught:
+        driver.build(make)
+    e = caught.value.engine
+    assert caught.value.token.cancelled
+    assert e.interrupted and 1 <= len(e.population) < 600, "the construction stopped at a slice"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler, "Ctrl+C raises again afterwards"
+    e.step(1)  # the engine no longer looks at the spent token: it completes and steps
+    assert e.generation == 1 and len(e.population) == 600 and not e.interrupted
+
+
+def test_build_cut_by_the_time_limit_returns_the_engine_and_the_run_ends_at_once(big: Scenario) -> None:
+    e = driver.build(lambda token: treeik.Engine(big, preset="report", population=600, cancel=token), time_limit=0.0)
+    assert e.interrupted and len(e.population) < 600
+    outcome = driver.run(e, driver.Stop(time_limit=0.0))
+    assert outcome.reason == "time-limit" and outcome.steps == 0
+
+
+@pytest.fixture
+def ctrl_c_in_construction(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl+C arrives just as the core engine starts drawing its initial population."""
+    real = treeik.Engine.__init__
+
+    def init(self: Any, *args: Any, **kw: Any) -> None:
+        signal.raise_signal(signal.SIGINT)
+        real(self, *args, **kw)
+
+    monkeypatch.setattr(treeik.Engine, "__init__", init)
+
+
+def test_solve_writes_the_best_pose_when_ctrl_c_comes_during_the_construction(
+    tmp_path: Path, ctrl_c_in_construction: None, capsys: pytest.CaptureFixture[str]
+) -> None:
+    f = tmp_path / "big.txt"
+    f.write_text(BIG)
+    out, stats = tmp_path / "out.json", tmp_path / "stats.csv"
+    rc = cli.main(["solve", str(f), "--preset", "report", "--population", "600", "-o", str(out), "--stats", str(stats)])
+    assert rc == 130
+    assert f"wrote {out}" in capsys.readouterr().err
+    assert len(read_solution(out, Scenario.load(f))) == 2046, "a complete pose of the tree"
+    assert json.loads(out.read_text())["generations"] == 0
+    with stats.open() as fh:
+        assert len(list(csv.DictReader(fh))) == 1, "the statistics file is written too (generation 0)"
+
+
+def test_run_checkpoints_an_interrupted_construction_and_resumes_the_uninterrupted_run(
+    tmp_path: Path, ctrl_c_in_construction: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    f = tmp_path / "big.txt"
+    f.write_text(BIG)
+    cp, whole = tmp_path / "cp.json", tmp_path / "whole.json"
+    common = ["--preset", "report", "--population", "600", "--seed", "2"]
+    assert cli.main(["run", str(f), *common, "--generations", "3", "--checkpoint", str(cp)]) == 130
+    assert json.loads(cp.read_text())["initial_incomplete"] is True
+    monkeypatch.undo()
+    assert cli.main(["run", "--resume", str(cp), "--generations", "3"]) == 0
+    assert cli.main(["run", str(f), *common, "--generations", "3", "--checkpoint", str(whole)]) == 0
+    same_run(treeik.Engine.load(whole), treeik.Engine.load(cp))
+
+
+def _timeless(path: Path) -> dict[str, Any]:
+    doc = json.loads(path.read_text())
+    doc.pop("seconds")
+    for row in doc["history"]:
+        row.pop("seconds")
+    return doc
+
+
+def test_a_checkpoint_after_a_time_limit_resumes_the_same_way_every_time(tmp_path: Path) -> None:
+    f = tmp_path / "big.txt"
+    f.write_text(BIG)
+    cp = tmp_path / "cp.json"
+    # 600 x 2,046 angles per generation: the limit ends the run inside the construction or a generation
+    rc = cli.main(
+        ["run", str(f), "--preset", "report", "--population", "600", "--generations", "1000", "--checkpoint", str(cp)]
+        + ["--time-limit", "0.5"]
+    )
+    assert rc == 0
+    doc = json.loads(cp.read_text())
+    assert doc["generation"] < 1000 and len(doc["history"]) == doc["generation"] + 1
+    copies = [tmp_path / "a.json", tmp_path / "b.json"]
+    for c in copies:
+        shutil.copy(cp, c)
+        assert cli.main(["run", "--resume", str(c), "--generations", "2"]) == 0
+    a, b = (_timeless(c) for c in copies)
+    assert a == b, "the same checkpoint gives the same continuation"
+    assert a["generation"] == doc["generation"] + 2
+
+
+def test_solution_text_is_what_json_writes() -> None:
+    for name in ("report-example", "unreachable", "deep-tree"):
+        sc = Scenario.load(ROOT / "python" / "treeik" / "scenarios" / f"{name}.txt")
+        doc = solution_document(sc, np.linspace(-40, 40, sc.dof), scenario_name='ü "quoted"\n')
+        assert solution_text(doc) == json.dumps(doc, indent=2, allow_nan=False) + "\n"
+    doc["leaves"][0]["distance"] = None  # what solution_document makes of a non-finite number
+    assert solution_text(doc) == json.dumps(doc, indent=2, allow_nan=False) + "\n"
+    doc["edges"][0]["angle"] = float("nan")
+    with pytest.raises(ValueError):
+        solution_text(doc)
+
+
+def test_a_tab_builds_its_engine_with_its_closing_token(monkeypatch: pytest.MonkeyPatch, big: Scenario) -> None:
+    from fastapi.testclient import TestClient
+    from treeik.gui import worker
+    from treeik.gui.server import create_app
+
+    seen: list[Any] = []
+    real = worker.build
+
+    def build(scenario: Any, params: Any, seed: Any, cancel: Any = None) -> Any:
+        seen.append(cancel)
+        return real(scenario, params, seed, cancel)
+
+    monkeypatch.setattr(worker, "build", build)
+    with TestClient(create_app(host="127.0.0.1", port=8000), base_url="http://127.0.0.1:8000") as c:
+        bench = c.app.state.bench  # type: ignore[attr-defined]
+        with c.websocket_connect("ws://127.0.0.1:8000/ws", headers={"origin": "http://127.0.0.1:8000"}) as ws:
+            assert ws.receive_json()["type"] == "hello"
+            ws.send_json({"type": "load", "scenario": {"source": "bundled", "name": "report-example"}})
+            while ws.receive_json()["type"] != "frame":
+                pass
+            run = next(iter(bench.runs))
+            assert seen == [run.closing] and not run.closing.cancelled
+            ws.send_json({"type": "stop"})  # a stop is not a closed tab
+            assert ws.receive_json()["type"] == "state"
+            assert not run.closing.cancelled
+    assert run.closing.cancelled, "a closed tab cuts its engine's construction short"
+    # what such a construction leaves: the engine with the individuals drawn so far
+    e = real(big, {"preset": "report", "population": 300}, 1, fired())
+    assert e.interrupted and len(e.population) == SLICE
