@@ -6,9 +6,9 @@ at any size, the best pose so far kept and written).
     python benchmarks/interrupt_bench.py --gui-only # only the workbench's Stop and closed tab
 
 For every scenario and preset (population default) it measures
-  (a) ``treeik solve FILE --time-limit 1 -o out.json``: the wall time beyond 1 s (the limit counts the
-      construction), less the wall time of ``solve FILE --preset fast --population 4 --max-generations 0
-      -o out.json`` (start-up, loading, a construction of 4 individuals, writing the solution);
+  (a) what ``treeik solve FILE --time-limit 1`` runs (``driver.build`` and ``driver.run``, the limit
+      counted from before the engine's construction), in this process: the time from the limit to the
+      run's end ("solved": the run met its target distance before);
   (b) SIGINT sent 1.5 s after ``treeik solve FILE --max-generations 1000000 [-o out.json]`` started
       (on the 65,534-edge tree, while the report preset draws its initial population): the time from
       the signal to the exit, with -o (the solution is written: 20 MB at 65,534 edges) and without,
@@ -46,16 +46,18 @@ def _treeik(*args: str) -> None:
     subprocess.run([*CLI, *args], check=True, stdout=subprocess.DEVNULL)
 
 
-def _wall(args: list[str]) -> float:
-    t = time.perf_counter()
-    subprocess.run([*CLI, *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t
+def time_limit_overshoot(path: str, preset: str) -> float | None:
+    """What ``treeik solve FILE --time-limit 1`` does, in this process: the engine built under the
+    driver's watchdog and run, the limit counted from before the construction; the time from the
+    limit to the run's end (None: solved before the limit)."""
+    from treeik import Engine, Scenario, driver
 
-
-def time_limit_overshoot(path: str, preset: str, tmp: str) -> float:
-    out = os.path.join(tmp, "limit.json")
-    base = _wall(["solve", path, "--preset", "fast", "--population", "4", "--max-generations", "0", "-o", out])
-    return _wall(["solve", path, "--preset", preset, "--time-limit", "1", "-o", out]) - 1.0 - base
+    sc = Scenario.load(path)
+    t0 = time.perf_counter()
+    engine = driver.build(lambda cancel: Engine(sc, preset=preset, seed=1, cancel=cancel), time_limit=1.0, started=t0)
+    outcome = driver.run(engine, driver.Stop(time_limit=1.0, target_distance=1e-6), started=t0)
+    took = time.perf_counter() - t0
+    return None if outcome.reason == "target-distance" else took - 1.0
 
 
 def sigint(path: str, preset: str, tmp: str, write: bool, after: float = 1.5) -> tuple[float, int, bool]:
@@ -231,13 +233,13 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{'scenario':<22} {'preset':<7} " + " ".join(f"{h:>11}" for h in head))
             for name, path in paths.items():
                 for preset in presets:
-                    a = time_limit_overshoot(path, preset, tmp)
+                    a = time_limit_overshoot(path, preset)
                     b, rc, written = sigint(path, preset, tmp, write=True)
                     b2, _, _ = sigint(path, preset, tmp, write=False)
                     c = cancel_latency(path, preset)
                     d = construction_latency(path, preset)
                     row = [
-                        ms(a) if a > -0.05 else "ended before",  # solved (or stalled) before the limit
+                        "solved" if a is None else ms(a),  # solved before the limit: nothing to stop
                         ms(b),
                         str(rc),
                         "yes" if written else "no",

@@ -56,6 +56,9 @@ def test_a_cancel_while_the_engine_is_built_keeps_what_was_drawn_and_the_run_goe
         assert e.generation == 0
         scores = e.population.scores
         assert list(scores) == sorted(scores) and e.best.score == scores[0], "best first"
+        top = e.top(2)  # what the workbench draws, without copying the rest of the population
+        assert np.array_equal(top.angles, e.population.angles[:2]) and list(top.scores) == list(scores[:2])
+        assert len(e.top(10**6)) == len(e.population)
         e.set_cancel(None)
         e.step(2)
         whole = treeik.Engine(big, **params)

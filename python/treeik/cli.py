@@ -330,6 +330,7 @@ def _solve_engine(args: argparse.Namespace, sc: Scenario, cancel: Any = None) ->
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
+    import contextlib
     import time
 
     from treeik._atomic import write_atomic
@@ -363,7 +364,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             raise
     if outcome is None and not args.output:
         raise KeyboardInterrupt
-    with driver.deferred_interrupt():  # a Ctrl+C now waits until the solution is written
+    with driver.deferred_interrupt() if args.output else contextlib.nullcontext():  # a Ctrl+C waits until -o is written
         doc = engine.solution()
         text = solution_text(doc)
         if args.output:

@@ -179,6 +179,13 @@ class Engine:
         """The population, best first: ``.angles`` (N, edges), ``.scores``, ``.violations``."""
         return self._core.population
 
+    def top(self, k: int) -> Population:
+        """The ``k`` best individuals (fewer if the population is smaller), as ``population`` gives them,
+        without copying the others' angles (on a huge population that copy takes a while)."""
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise _core.ConfigError(f"k: must be a non-negative integer, got {k!r}")
+        return self._core.top(k)
+
     @property
     def best(self) -> Individual:
         """The individual with the lowest score, feasible or not."""

@@ -376,7 +376,13 @@ impl Engine {
     /// The population, best first.
     #[getter]
     fn population(&self) -> Population {
-        let pop = self.inner.population();
+        self.top(self.inner.population().len())
+    }
+    /// The `k` best individuals (fewer if the population is smaller), as `population`
+    /// gives them, without copying the others (a huge population's angles take a while).
+    fn top(&self, k: usize) -> Population {
+        let all = self.inner.population();
+        let pop = &all[..k.min(all.len())];
         let cols = self.inner.scenario().dof();
         Population {
             angles: pop.iter().flat_map(|i| i.angles.iter().copied()).collect(),

@@ -67,7 +67,7 @@ class Snapshot:
 
 def snapshot(engine: Any, visible: int) -> Snapshot:
     """The ``visible`` best individuals of the engine's population, now."""
-    pop = engine.population
+    pop = engine.top(visible)  # not the whole population: at 65,534 edges its angles are hundreds of MB
     k = min(visible, int(engine.config["population"]), len(pop))
     return Snapshot(
         int(engine.generation),
