@@ -17,8 +17,9 @@ For every scenario and preset (population default) it measures
       thread at 0.3, 1 and 2 s: the longest time from cancel() to step() returning;
   (d) ``Engine(..., cancel=token)`` in a thread and ``token.cancel()`` 0.3 s later: the time to the
       engine's return ("built before" when the construction took less).
-Then the workbench (an in-process server, the report example's heavy cousins): a tab loads a full tree,
-evolves, and after 1 s sends ``stop`` (time to the interrupted frame) or closes (time until no
+Then the workbench (an in-process server; the client runs in this process too): a tab loads a full tree,
+evolves, and after 1 s sends ``stop`` (time until no generation runs, and time until the interrupted
+frame has arrived: it carries the best pose's segments, 2 MB at 65,534 edges) or closes (time until no
 generation runs); and a tab closed 0.3 s into its load (time until the construction's thread is free).
 The workbench takes trees of at most 4,096 edges; the 65,534-edge rows lift its size limits in this
 process (``protocol.MAX_*``) and load the file as the command line's scenario.
@@ -176,9 +177,13 @@ async def _tab(srv: _Server, scenario: dict[str, Any], params: dict[str, Any], w
     await ws.send(json.dumps({"type": "evolve", "generations": 1000, "continue_after_exact": True}))
     await asyncio.sleep(1.0)
     t = time.perf_counter()
-    if what == "stop":
+    if what in ("stop", "stop-work"):
         await ws.send(json.dumps({"type": "stop"}))
-        await _until(ws, lambda m: m["type"] == "frame" and m["interrupted"] or m["type"] == "state" and m.get("reason"))
+        if what == "stop-work":  # until the generation (and its snapshot) is over
+            while bench.steps.running:
+                await asyncio.sleep(0.002)
+        else:  # until the interrupted frame has arrived here
+            await _until(ws, lambda m: m["type"] == "frame" and m["interrupted"] or m["type"] == "state" and m.get("reason"))
         took = time.perf_counter() - t
         await ws.close()
     else:
@@ -192,7 +197,7 @@ async def _tab(srv: _Server, scenario: dict[str, Any], params: dict[str, Any], w
     return took
 
 
-def workbench(path: str, edges: int, preset: str) -> tuple[float, float, float]:
+def workbench(path: str, edges: int, preset: str) -> tuple[float, float, float, float]:
     from treeik.gui import protocol as P
 
     if edges > P.MAX_EDGES:  # beyond the workbench's limits: lifted in this process only
@@ -203,6 +208,7 @@ def workbench(path: str, edges: int, preset: str) -> tuple[float, float, float]:
     with _Server(path) as srv:
         sc = {"source": "cli"}
         return (
+            asyncio.run(_tab(srv, sc, params, "stop-work")),
             asyncio.run(_tab(srv, sc, params, "stop")),
             asyncio.run(_tab(srv, sc, params, "close")),
             asyncio.run(_tab(srv, sc, params, "close-load")),
@@ -253,12 +259,12 @@ def main(argv: list[str] | None = None) -> int:
         _treeik("generate", "--depth", str(gdepth), "--seed", "1", "-o", gui[f"depth {gdepth}"])
         if not args.quick:
             gui["depth 15"] = paths["depth 15"]
-        print(f"\n{'workbench tab':<22} {'preset':<7} {'stop ms':>11} {'close ms':>11} {'close load':>11}")
+        print(f"\n{'workbench tab':<22} {'preset':<7} {'stop: work':>11} {'stop: frame':>11} {'close ms':>11} {'close load':>11}")
         for name, path in gui.items():
             edges = 2 ** (int(name.split()[1]) + 1) - 2
             for preset in presets:
-                stop, close, close_load = workbench(path, edges, preset)
-                print(f"{name:<22} {preset:<7} {ms(stop):>11} {ms(close):>11} {ms(close_load):>11}", flush=True)
+                work, stop, close, close_load = workbench(path, edges, preset)
+                print(f"{name:<22} {preset:<7} {ms(work):>11} {ms(stop):>11} {ms(close):>11} {ms(close_load):>11}", flush=True)
     return 0
 
 

@@ -229,3 +229,16 @@ def test_a_tab_builds_its_engine_with_its_closing_token(monkeypatch: pytest.Monk
     # what such a construction leaves: the engine with the individuals drawn so far
     e = real(big, {"preset": "report", "population": 300}, 1, fired())
     assert e.interrupted and len(e.population) == SLICE
+
+
+def test_a_closed_tab_makes_no_snapshot_of_its_last_generation() -> None:
+    from treeik.gui import worker
+
+    sc = Scenario.load(ROOT / "python" / "treeik" / "scenarios" / "report-example.txt")
+    e = treeik.Engine(sc, preset="report", seed=1)
+    replay = worker.Replay(10)
+    replay.add(worker.snapshot(e, 1))
+    stats, snap, cut = worker.advance(e, 3, 1, replay, fired(), closing=fired())
+    assert cut and snap is replay.last() and replay.kept() == [0, 0], "nothing drawn for a tab that is gone"
+    stats, snap, cut = worker.advance(e, 2, 1, replay, None)
+    assert not cut and snap.generation == e.generation and snap.json_text is not None, "encoded in the worker"

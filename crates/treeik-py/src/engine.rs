@@ -477,19 +477,24 @@ impl Engine {
 impl Engine {
     /// Edge segments `(k, edges, 4)` of the `k` best individuals.
     fn segments_of<'py>(&self, py: Python<'py>, k: usize) -> Bound<'py, PyArray3<f64>> {
-        let ev = self.inner.evaluator();
-        let pop = self.inner.population();
-        let k = k.min(pop.len());
-        let n = self.inner.scenario().dof();
-        let mut buf = ev.buffer();
-        let mut flat = Vec::with_capacity(k * n * 4);
-        for ind in &pop[..k] {
-            ev.evaluate(&ind.angles, &mut buf);
-            for i in 0..n {
-                let s = ev.edge_segment(&buf, i);
-                flat.extend_from_slice(&[s.a.x, s.a.y, s.b.x, s.b.y]);
+        let inner = &self.inner;
+        let k = k.min(inner.population().len());
+        let n = inner.scenario().dof();
+        // Without the GIL: on a huge tree this takes milliseconds per individual, and the
+        // workbench's event loop must go on reading (a stop, a closed tab) meanwhile.
+        let flat = py.detach(|| {
+            let ev = inner.evaluator();
+            let mut buf = ev.buffer();
+            let mut flat = Vec::with_capacity(k * n * 4);
+            for ind in &inner.population()[..k] {
+                ev.evaluate(&ind.angles, &mut buf);
+                for i in 0..n {
+                    let s = ev.edge_segment(&buf, i);
+                    flat.extend_from_slice(&[s.a.x, s.a.y, s.b.x, s.b.y]);
+                }
             }
-        }
+            flat
+        });
         PyArray1::from_vec(py, flat)
             .reshape([k, n, 4])
             .expect("shape fits")

@@ -274,7 +274,15 @@ class Run:
                 )
         async with self.engine_lock:
             stats, snap, interrupted = await self.loop.run_in_executor(
-                self.bench.steps, worker.advance, engine, n, self.visible, self.replay, self.cancel, until_exact
+                self.bench.steps,
+                worker.advance,
+                engine,
+                n,
+                self.visible,
+                self.replay,
+                self.cancel,
+                until_exact,
+                self.closing,
             )
         self.interrupted = interrupted
         self.record.extend(stats)

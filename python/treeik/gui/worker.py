@@ -114,14 +114,21 @@ class Replay:
 class Frames(driver.Watcher):
     """Collects each generation's statistics and snapshot while the driver runs."""
 
-    def __init__(self, visible: int, replay: Replay) -> None:
+    def __init__(self, visible: int, replay: Replay, closing: Any = None) -> None:
         self.visible = visible
         self.replay = replay
+        self.closing = closing
         self.stats: list[Any] = []
         self.last: Snapshot | None = None
 
+    def gone(self) -> bool:
+        """Whether the tab went away (nothing will be drawn: no snapshot is worth making)."""
+        return self.closing is not None and self.closing.cancelled
+
     def on_step(self, engine: Any, stats: Any) -> None:
         self.stats.append(stats)
+        if self.gone():
+            return
         self.last = snapshot(engine, self.visible)
         self.replay.add(self.last)
 
@@ -140,17 +147,29 @@ EXACT_DISTANCE = 1e-6
 
 
 def advance(
-    engine: Any, n: int, visible: int, replay: Replay, cancel: Any, until_exact: bool = False
+    engine: Any,
+    n: int,
+    visible: int,
+    replay: Replay,
+    cancel: Any,
+    until_exact: bool = False,
+    closing: Any = None,
 ) -> tuple[list[Any], Snapshot, bool]:
     """Run ``n`` generations through the driver (fewer when ``cancel`` fires, or with ``until_exact``
     when the best feasible pose is exact); their statistics, the last snapshot, and whether the
-    token cut the work short (inside a generation, or before it began)."""
-    frames = Frames(visible, replay)
+    token cut the work short (inside a generation, or before it began). Once ``closing`` (the tab's
+    closing token) has fired no snapshot is made (a huge tree's takes a while): the last one kept
+    is returned, for nobody to draw."""
+    frames = Frames(visible, replay, closing)
     stop = driver.Stop(max_generations=engine.generation + n, target_distance=EXACT_DISTANCE if until_exact else None)
     outcome = driver.run(engine, stop, [frames], cancel)
+    if frames.gone():
+        return frames.stats, frames.last or replay.last(), True
     snap = frames.last or snapshot(engine, visible)
-    snap.encoded()  # here, in the worker thread
-    return frames.stats, snap, outcome.reason == "cancelled"
+    cancelled = outcome.reason == "cancelled"
+    if not cancelled:  # here, in the worker thread (a stopped run's frame is encoded when it is sent, a closed tab's never)
+        snap.encoded()
+    return frames.stats, snap, cancelled
 
 
 def is_exact(stats: Any) -> bool:
