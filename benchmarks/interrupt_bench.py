@@ -62,6 +62,17 @@ def time_limit_overshoot(path: str, preset: str) -> float | None:
 
 
 def sigint(path: str, preset: str, tmp: str, write: bool, after: float = 1.5) -> tuple[float, int, bool]:
+    """As :func:`_sigint`, again 1 s later (up to twice) when the signal came while Python was still
+    starting (exit status -2: before treeik ran at all; a busy machine can take that long)."""
+    for _ in range(3):
+        took, rc, written = _sigint(path, preset, tmp, write, after)
+        if rc != -signal.SIGINT:
+            break
+        after += 1.0
+    return took, rc, written
+
+
+def _sigint(path: str, preset: str, tmp: str, write: bool, after: float) -> tuple[float, int, bool]:
     out = os.path.join(tmp, "out.json")
     if os.path.exists(out):
         os.remove(out)
