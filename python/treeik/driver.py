@@ -8,6 +8,7 @@ workers and the workbench. The engine steps, this loop decides when to stop (doc
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import select
@@ -16,7 +17,7 @@ import socket
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, TextIO
 
@@ -162,6 +163,67 @@ def run(
             if watch.token is not None and set_cancel is not None:
                 set_cancel(cancel)  # later steps look at the caller's token again, not the spent watchdog's
     return _end(engine, observers, reason, stop, t0, steps)
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl+C while :func:`build` made an engine. ``engine`` is the engine as the interrupt left it
+    (for the core's engine: the initial population drawn so far, best first, at least one individual;
+    its next step draws the rest), ``token`` the cancel token that fired."""
+
+    def __init__(self, engine: Any, token: Any) -> None:
+        super().__init__()
+        self.engine = engine
+        self.token = token
+
+
+def build(make: Callable[[Any], Any], *, time_limit: float | None = None, started: float | None = None) -> Any:
+    """``make(token)``, the engine built while a watchdog fires ``token`` (a ``CancelToken``, or None
+    when there is nothing to watch) on Ctrl+C and at ``time_limit`` seconds after ``started`` (a
+    ``time.perf_counter()`` value; by default now), so that a long construction stops within a slice.
+
+    Cut short by the time limit, the engine is returned as it is (a run driven with the same limit
+    then ends at once, reason ``time-limit``); by Ctrl+C, :class:`Interrupted` is raised carrying it.
+    Either way the engine keeps its best pose so far. Afterwards the engine looks at no token (as
+    after ``set_cancel(None)``); :func:`run` gives it its own."""
+    t0 = time.perf_counter() if started is None else started
+    watch = _Watchdog(None, None if time_limit is None else t0 + time_limit)
+    hits: list[int] = []
+    old: Any = None
+    main = threading.current_thread() is threading.main_thread()
+    if main and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        # Ctrl+C must not raise inside the construction's call (wherever it lands, the engine
+        # would be lost): note it, the watchdog fires the token, and it is raised here after.
+        old = signal.signal(signal.SIGINT, lambda signum, frame: hits.append(signum))
+    try:
+        engine = make(watch.token)
+    finally:
+        watch.close()
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    set_cancel = getattr(engine, "set_cancel", None)
+    if set_cancel is not None and watch.token is not None:
+        set_cancel(None)
+    if hits:
+        raise Interrupted(engine, watch.token)
+    return engine
+
+
+@contextlib.contextmanager
+def deferred_interrupt() -> Iterator[None]:
+    """Ctrl+C inside the block is held back until its end (then ``KeyboardInterrupt`` is raised), so
+    that writing a result is never cut in the middle (writing a 65,534-edge solution takes a second).
+    Only in the main thread with Python's default handler; elsewhere the block runs as it is."""
+    hits: list[int] = []
+    old: Any = None
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        old = signal.signal(signal.SIGINT, lambda signum, frame: hits.append(signum))
+    try:
+        yield
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+    if hits:
+        raise KeyboardInterrupt
 
 
 class _Watchdog:

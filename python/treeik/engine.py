@@ -179,6 +179,13 @@ class Engine:
         """The population, best first: ``.angles`` (N, edges), ``.scores``, ``.violations``."""
         return self._core.population
 
+    def top(self, k: int) -> Population:
+        """The ``k`` best individuals (fewer if the population is smaller), as ``population`` gives them,
+        without copying the others' angles (on a huge population that copy takes a while)."""
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise _core.ConfigError(f"k: must be a non-negative integer, got {k!r}")
+        return self._core.top(k)
+
     @property
     def best(self) -> Individual:
         """The individual with the lowest score, feasible or not."""
@@ -242,7 +249,10 @@ Engine.__doc__ = f"""A seeded evolutionary run on one scenario; ``step()`` advan
 Parameters not given (or None) take the preset's values; invalid or unknown
 ones raise ``ConfigError`` naming the parameter (``.field``). ``cancel`` is a
 ``CancelToken``: when it fires, the running step returns at its next slice
-boundary and ``interrupted`` is true.
+boundary and ``interrupted`` is true. It is looked at from the start: fired
+while the initial population is drawn, the engine is returned with the
+individuals drawn so far (best first) and ``interrupted`` true, and the next
+step draws the rest before generation 1 (the run is the uninterrupted one).
 
 Presets:
 {_preset_doc()}

@@ -283,10 +283,13 @@ impl Engine {
         let c = crate::params::config_from(preset, &overrides)?;
         let seed = seed.unwrap_or_else(random_seed);
         let sc = scenario.get().inner.clone();
-        let mut inner = guard(|| py.detach(|| core::Engine::new(sc, c, seed)).py_err())?;
-        if let Some(t) = cancel {
-            inner.set_cancel(t.inner.clone());
-        }
+        // The token is looked at from the start: a cancel while the initial
+        // population is drawn returns the engine with what was drawn so far.
+        let token = cancel.map_or_else(core::Cancel::new, |t| t.inner.clone());
+        let inner = guard(|| {
+            py.detach(|| core::Engine::with_cancel(sc, c, seed, token))
+                .py_err()
+        })?;
         Ok(Engine { inner, scenario })
     }
 
@@ -373,7 +376,13 @@ impl Engine {
     /// The population, best first.
     #[getter]
     fn population(&self) -> Population {
-        let pop = self.inner.population();
+        self.top(self.inner.population().len())
+    }
+    /// The `k` best individuals (fewer if the population is smaller), as `population`
+    /// gives them, without copying the others (a huge population's angles take a while).
+    fn top(&self, k: usize) -> Population {
+        let all = self.inner.population();
+        let pop = &all[..k.min(all.len())];
         let cols = self.inner.scenario().dof();
         Population {
             angles: pop.iter().flat_map(|i| i.angles.iter().copied()).collect(),
@@ -468,19 +477,24 @@ impl Engine {
 impl Engine {
     /// Edge segments `(k, edges, 4)` of the `k` best individuals.
     fn segments_of<'py>(&self, py: Python<'py>, k: usize) -> Bound<'py, PyArray3<f64>> {
-        let ev = self.inner.evaluator();
-        let pop = self.inner.population();
-        let k = k.min(pop.len());
-        let n = self.inner.scenario().dof();
-        let mut buf = ev.buffer();
-        let mut flat = Vec::with_capacity(k * n * 4);
-        for ind in &pop[..k] {
-            ev.evaluate(&ind.angles, &mut buf);
-            for i in 0..n {
-                let s = ev.edge_segment(&buf, i);
-                flat.extend_from_slice(&[s.a.x, s.a.y, s.b.x, s.b.y]);
+        let inner = &self.inner;
+        let k = k.min(inner.population().len());
+        let n = inner.scenario().dof();
+        // Without the GIL: on a huge tree this takes milliseconds per individual, and the
+        // workbench's event loop must go on reading (a stop, a closed tab) meanwhile.
+        let flat = py.detach(|| {
+            let ev = inner.evaluator();
+            let mut buf = ev.buffer();
+            let mut flat = Vec::with_capacity(k * n * 4);
+            for ind in &inner.population()[..k] {
+                ev.evaluate(&ind.angles, &mut buf);
+                for i in 0..n {
+                    let s = ev.edge_segment(&buf, i);
+                    flat.extend_from_slice(&[s.a.x, s.a.y, s.b.x, s.b.y]);
+                }
             }
-        }
+            flat
+        });
         PyArray1::from_vec(py, flat)
             .reshape([k, n, 4])
             .expect("shape fits")

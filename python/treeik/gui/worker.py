@@ -5,6 +5,7 @@ record of statistics kept for export, and where a run first reached an exact pos
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 from collections import deque
@@ -40,6 +41,14 @@ class Snapshot:
     segments: np.ndarray  # (k, E, 4) float32
     scores: np.ndarray  # (k,)
     violations: np.ndarray  # (k,)
+    json_text: str | None = None  # the individuals as JSON, once encoded
+
+    def encoded(self) -> str:
+        """The ``individuals`` list as JSON text, made once (in a worker thread, not the event loop:
+        at 65,534 edges it takes over 100 ms)."""
+        if self.json_text is None:
+            self.json_text = json.dumps(self.individuals(), allow_nan=False, separators=(",", ":"))
+        return self.json_text
 
     def individuals(self) -> list[dict[str, Any]]:
         """The snapshot as the ``individuals`` list of a frame."""
@@ -58,7 +67,7 @@ class Snapshot:
 
 def snapshot(engine: Any, visible: int) -> Snapshot:
     """The ``visible`` best individuals of the engine's population, now."""
-    pop = engine.population
+    pop = engine.top(visible)  # not the whole population: at 65,534 edges its angles are hundreds of MB
     k = min(visible, int(engine.config["population"]), len(pop))
     return Snapshot(
         int(engine.generation),
@@ -105,22 +114,30 @@ class Replay:
 class Frames(driver.Watcher):
     """Collects each generation's statistics and snapshot while the driver runs."""
 
-    def __init__(self, visible: int, replay: Replay) -> None:
+    def __init__(self, visible: int, replay: Replay, closing: Any = None) -> None:
         self.visible = visible
         self.replay = replay
+        self.closing = closing
         self.stats: list[Any] = []
         self.last: Snapshot | None = None
 
+    def gone(self) -> bool:
+        """Whether the tab went away (nothing will be drawn: no snapshot is worth making)."""
+        return self.closing is not None and self.closing.cancelled
+
     def on_step(self, engine: Any, stats: Any) -> None:
         self.stats.append(stats)
+        if self.gone():
+            return
         self.last = snapshot(engine, self.visible)
         self.replay.add(self.last)
 
 
-def build(scenario: Scenario, params: dict[str, Any], seed: int | None) -> Any:
+def build(scenario: Scenario, params: dict[str, Any], seed: int | None, cancel: Any = None) -> Any:
     """A new engine for a run (``params`` may name the preset), on threads of its own: engines
-    sharing rayon's global pool would queue behind one tab's long generation."""
-    return treeik.Engine(scenario, seed=seed, threads=ENGINE_THREADS, **params)
+    sharing rayon's global pool would queue behind one tab's long generation. ``cancel`` (the
+    tab's closing token) cuts the drawing of its initial population short when the tab goes away."""
+    return treeik.Engine(scenario, seed=seed, threads=ENGINE_THREADS, cancel=cancel, **params)
 
 
 #: Worker threads of each run's engine (its own pool); results do not depend on it.
@@ -130,15 +147,29 @@ EXACT_DISTANCE = 1e-6
 
 
 def advance(
-    engine: Any, n: int, visible: int, replay: Replay, cancel: Any, until_exact: bool = False
+    engine: Any,
+    n: int,
+    visible: int,
+    replay: Replay,
+    cancel: Any,
+    until_exact: bool = False,
+    closing: Any = None,
 ) -> tuple[list[Any], Snapshot, bool]:
     """Run ``n`` generations through the driver (fewer when ``cancel`` fires, or with ``until_exact``
     when the best feasible pose is exact); their statistics, the last snapshot, and whether the
-    token cut the work short (inside a generation, or before it began)."""
-    frames = Frames(visible, replay)
+    token cut the work short (inside a generation, or before it began). Once ``closing`` (the tab's
+    closing token) has fired no snapshot is made (a huge tree's takes a while): the last one kept
+    is returned, for nobody to draw."""
+    frames = Frames(visible, replay, closing)
     stop = driver.Stop(max_generations=engine.generation + n, target_distance=EXACT_DISTANCE if until_exact else None)
     outcome = driver.run(engine, stop, [frames], cancel)
-    return frames.stats, frames.last or snapshot(engine, visible), outcome.reason == "cancelled"
+    if frames.gone():
+        return frames.stats, frames.last or replay.last(), True
+    snap = frames.last or snapshot(engine, visible)
+    cancelled = outcome.reason == "cancelled"
+    if not cancelled:  # here, in the worker thread (a stopped run's frame is encoded when it is sent, a closed tab's never)
+        snap.encoded()
+    return frames.stats, snap, cancelled
 
 
 def is_exact(stats: Any) -> bool:

@@ -14,7 +14,7 @@ pub mod relax;
 use super::{Flow, Strategy};
 use crate::error::{Error, Result};
 use crate::evaluate::Evaluation;
-use crate::evolve::breed::{draw_initial, Breeding};
+use crate::evolve::breed::{draw_initial_sliced, Breeding};
 use crate::evolve::config::Config;
 use crate::evolve::individual::Individual;
 use crate::evolve::mutation::uniform_draw;
@@ -187,12 +187,11 @@ impl Strategy for Fast {
         Ok(())
     }
 
-    fn init(&mut self, problem: &Problem, state: &mut State) {
+    fn init(&mut self, problem: &Problem, state: &mut State, cancel: &Cancel) -> Flow {
         // Only a few individuals before the construction (which needs none); the
         // rest are drawn if the construction falls short.
         let first = self.breeding().size().min(INITIAL);
-        state.population = draw_initial(problem, self.seed, 0..first);
-        state.sort();
+        let flow = draw_initial_sliced(problem, self.seed, state, first, cancel);
         self.state = Some(FastState {
             constructed: false,
             constructed_subtrees: Vec::new(),
@@ -201,6 +200,7 @@ impl Strategy for Fast {
             stagnant: 0,
             restarts: 0,
         });
+        flow
     }
 
     fn next(&mut self, problem: &Problem, state: &mut State, cancel: &Cancel) -> Flow {
@@ -219,11 +219,10 @@ impl Strategy for Fast {
             self.state = Some(fast);
             return flow;
         }
-        if !fully_constructed && state.population.len() < size {
-            // The construction fell short: complete the initial population.
-            let more = draw_initial(problem, self.seed, state.population.len()..size);
-            state.population.extend(more);
-            state.sort();
+        if !fully_constructed && state.population.len() < size && flow == Flow::Done {
+            // The construction fell short: complete the initial population (in slices; cut
+            // short, the next generation breeds from what is there, as after an exact construction).
+            flow = draw_initial_sliced(problem, self.seed, state, size, cancel);
         }
         // A constructed (and polished) or exact pose needs no further polishing this generation.
         if !fully_constructed && !state.solved(EXACT) && flow == Flow::Done {
@@ -236,8 +235,11 @@ impl Strategy for Fast {
         } else {
             fast.stagnant = fast.stagnant.saturating_add(1);
         }
-        if fast.stagnant >= STAGNATION_LIMIT && !state.solved(EXACT) {
-            restart(problem, self.seed, state, fast.restarts);
+        // A cancelled restart leaves the population as it is, and the next step restarts.
+        if fast.stagnant >= STAGNATION_LIMIT
+            && !state.solved(EXACT)
+            && restart(problem, self.seed, state, fast.restarts, cancel)
+        {
             if flow == Flow::Done {
                 flow = if fast.restarts % 2 == 1 && problem.tree().len() <= SPLIT_MAX_EDGES {
                     // Other root directions each time (a golden-ratio offset).
@@ -614,25 +616,37 @@ fn polish_population(problem: &Problem, seed: u64, state: &mut State, cancel: &C
     flow
 }
 
-/// Keep the best individual and the best feasible one; redraw everyone else.
-fn restart(problem: &Problem, seed: u64, state: &mut State, restarts: u32) {
+/// Keep the best individual and the best feasible one; redraw everyone else
+/// (in slices; false, with the population unchanged, if `cancel` fired).
+fn restart(
+    problem: &Problem,
+    seed: u64,
+    state: &mut State,
+    restarts: u32,
+    cancel: &Cancel,
+) -> bool {
     let tag = state.generation;
     let edges = problem.tree().edges();
     let n = state.population.len();
-    let mut fresh: Vec<Individual> = problem.install(|| {
-        (1..n)
-            .into_par_iter()
-            .map_init(
-                || problem.buffer(),
-                |buf, i| {
-                    let mut rng =
-                        Rng::derive(seed ^ 0x5EED_0000_0000 ^ restarts as u64, tag, i as u64);
-                    let angles = edges.iter().map(|e| uniform_draw(e, &mut rng)).collect();
-                    problem.individual(angles, buf)
-                },
-            )
-            .collect()
-    });
+    let mut fresh: Vec<Individual> = Vec::with_capacity(n);
+    for part in (1..n).collect::<Vec<_>>().chunks(problem.slice()) {
+        if cancel.is_cancelled() {
+            return false;
+        }
+        fresh.extend(problem.install(|| {
+            part.par_iter()
+                .map_init(
+                    || problem.buffer(),
+                    |buf, &i| {
+                        let mut rng =
+                            Rng::derive(seed ^ 0x5EED_0000_0000 ^ restarts as u64, tag, i as u64);
+                        let angles = edges.iter().map(|e| uniform_draw(e, &mut rng)).collect();
+                        problem.individual(angles, buf)
+                    },
+                )
+                .collect::<Vec<_>>()
+        }));
+    }
     let best_feasible = state.best_feasible().cloned();
     state.population.truncate(1);
     if let Some(bf) = best_feasible {
@@ -644,4 +658,5 @@ fn restart(problem: &Problem, seed: u64, state: &mut State, restarts: u32) {
     }
     state.population.extend(fresh);
     state.sort();
+    true
 }
