@@ -201,7 +201,10 @@ def plot(after: list[dict], before: list[dict], reference: dict, path: str) -> N
         handles.append(plt.Line2D([], [], color="k", ls=":", label="before"))
     handles.append(plt.Line2D([], [], color="k", ls="--", lw=0.8, label="1%"))
     axes[0][-1].legend(handles=handles, loc="upper right", fontsize=8)
-    fig.suptitle("fast preset, linear score, no exact pose: one line per tree and seed (colour: tree)", fontsize=9)
+    fig.suptitle(
+        "fast preset, linear score, no exact pose: one line per tree and seed (colour: tree; gaps under 1e-6 drawn at 1e-6)",
+        fontsize=9,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
