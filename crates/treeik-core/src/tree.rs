@@ -229,6 +229,22 @@ impl Tree {
             .filter(move |(_, e)| e.path.len() == depth)
             .map(|(i, _)| i)
     }
+
+    /// Per edge, the path from the start point to its end: the sum of the
+    /// lengths (how far the end can reach) and the longest edge on it (the end
+    /// is at least `max(0, 2·longest − sum)` from the start).
+    pub fn path_reach(&self) -> (Vec<f64>, Vec<f64>) {
+        let n = self.len();
+        let (mut sum, mut longest) = (vec![0.0; n], vec![0.0f64; n]);
+        for i in 0..n {
+            let l = self.edges[i].length;
+            (sum[i], longest[i]) = match self.parent(i) {
+                Some(p) => (sum[p] + l, longest[p].max(l)),
+                None => (l, l),
+            };
+        }
+        (sum, longest)
+    }
 }
 
 #[cfg(test)]

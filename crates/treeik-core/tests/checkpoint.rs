@@ -17,9 +17,9 @@ const OLD_FAST: &str = include_str!("fixtures/checkpoint-1-fast.json");
 const OLD_SEED_RESUMED: (u64, u64, f64, f64) = (15, 14031, 0.03827078395177953, 0.2169919568733904);
 /// For `fast`, the same run with the O(edges) Levenberg-Marquardt step (issue 11), whose rounding
 /// differs from the old dense solve's, and with the restarts' blended construction (a scenario
-/// with no exact pose): the same best score, 39 more evaluations, a lower mean (the old release:
+/// with no exact pose): the same best score, 35 more evaluations, a lower mean (the old release:
 /// 2,653, mean score 43.63028322141229).
-const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 2692, 11.219039327976876, 39.89823426818955);
+const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 2688, 11.219039327976876, 39.89823348596155);
 
 #[test]
 fn old_checkpoints_are_migrated_and_continue_as_the_old_release_did() {

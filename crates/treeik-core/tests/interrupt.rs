@@ -8,25 +8,14 @@ mod common;
 
 use common::trace;
 use std::collections::HashSet;
-use std::sync::Arc;
 use treeik_core::evolve::stats::{Statistics, CANCELLABLE_WORK};
 use treeik_core::evolve::{preset, strategy};
-use treeik_core::{Cancel, Checkpoint, Config, Engine, Individual, Rng, Scenario};
+use treeik_core::{Cancel, Checkpoint, Engine, Individual, Rng, Scenario};
 
 const DEEP: &str = include_str!("../../../python/treeik/scenarios/deep-tree.txt");
 const UNREACHABLE: &str = include_str!("../../../python/treeik/scenarios/unreachable.txt");
 
-fn scenario(text: &str) -> Arc<Scenario> {
-    Arc::new(Scenario::parse(text, "test").unwrap())
-}
-
-fn small(preset: &str) -> Config {
-    Config {
-        population: 40,
-        tournament: 4,
-        ..Config::of_preset(preset).unwrap()
-    }
-}
+use common::{scenario, small};
 
 fn fired() -> Cancel {
     let c = Cancel::new();

@@ -5,30 +5,17 @@
 mod common;
 
 use common::trace;
-use std::sync::Arc;
 use treeik_core::evolve::{
     crossover, mutation, params, preset, selection, strategy, OperatorContext,
 };
-use treeik_core::{
-    Config, Engine, Error, Evaluator, Individual, Objective, Problem, Rng, Scenario,
-};
+use treeik_core::{Config, Engine, Error, Evaluator, Individual, Objective, Problem, Rng};
 
 const REPORT: &str = include_str!("../../../python/treeik/scenarios/report-example.txt");
 const DEEP: &str = include_str!("../../../python/treeik/scenarios/deep-tree.txt");
 const UNREACHABLE: &str = include_str!("../../../python/treeik/scenarios/unreachable.txt");
 const LIMITS: &str = include_str!("../../../python/treeik/scenarios/joint-limits.txt");
 
-fn scenario(text: &str) -> Arc<Scenario> {
-    Arc::new(Scenario::parse(text, "test").unwrap())
-}
-
-fn small(preset: &str) -> Config {
-    Config {
-        population: 40,
-        tournament: 4,
-        ..Config::of_preset(preset).unwrap()
-    }
-}
+use common::{scenario, small};
 
 #[test]
 fn every_preset_names_a_registered_strategy_and_a_valid_config() {

@@ -1012,19 +1012,12 @@ pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &(dyn Fn() -> bool + 
     let sc = ev.scenario();
     let tree = &sc.tree;
     let n = tree.len();
-    let mut reach_max = vec![0.0; n];
-    let mut reach_min = vec![0.0; n];
-    let mut longest = vec![0.0f64; n];
-    for i in 0..n {
-        let l = tree.edges()[i].length;
-        let (sum, mx) = match tree.parent(i) {
-            Some(p) => (reach_max[p] + l, longest[p].max(l)),
-            None => (l, l),
-        };
-        reach_max[i] = sum;
-        longest[i] = mx;
-        reach_min[i] = (2.0 * mx - sum).max(0.0);
-    }
+    let (reach_max, longest) = tree.path_reach();
+    let reach_min: Vec<f64> = reach_max
+        .iter()
+        .zip(&longest)
+        .map(|(&sum, &mx)| (2.0 * mx - sum).max(0.0))
+        .collect();
     let inner = (0..n).filter(|&i| tree.leaf_index(i).is_none()).count() as u64;
     let limited = |i: usize| !tree.edges()[i].is_free();
     let need_dirs: Vec<bool> = (0..n)

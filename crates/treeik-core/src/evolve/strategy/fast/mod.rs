@@ -135,25 +135,8 @@ impl Fast {
         // An approximate construction that the refinement did not close: polish the
         // other approximate matches too and keep them all (in order, deterministic).
         if polished.max_distance > EXACT && !outcome.alternatives.is_empty() {
-            let chunk = problem.threads().max(1);
-            let mut tried: Vec<Individual> = Vec::new();
-            for part in outcome.alternatives.chunks(chunk) {
-                if cancel.is_cancelled() {
-                    flow = Flow::Interrupted;
-                    break;
-                }
-                tried.extend(problem.install(|| {
-                    part.par_iter()
-                        .map_init(
-                            || problem.buffer(),
-                            |buf, a| {
-                                let start = problem.individual(a.clone(), buf);
-                                polish(problem, &start, CONSTRUCT_ITERATIONS, buf, cancel)
-                            },
-                        )
-                        .collect::<Vec<_>>()
-                }));
-            }
+            let (tried, f) = polish_all(problem, &outcome.alternatives, cancel);
+            flow = f;
             for ind in tried {
                 let better = (ind.violations, ind.score) < (polished.violations, polished.score);
                 if better {
@@ -487,21 +470,13 @@ fn split_constructions(
     })
 }
 
-/// Evaluate and polish each of `starts` (as many at once as there are threads),
-/// and insert the results in order.
-fn polish_starts(
-    problem: &Problem,
-    state: &mut State,
-    starts: Vec<Vec<f64>>,
-    cancel: &Cancel,
-) -> Flow {
-    let chunk = problem.threads().max(1);
-    let mut flow = Flow::Done;
+/// Evaluate and polish each of `starts` for `CONSTRUCT_ITERATIONS`, as many at
+/// once as there are threads, in order, with a look at `cancel` in between.
+fn polish_all(problem: &Problem, starts: &[Vec<f64>], cancel: &Cancel) -> (Vec<Individual>, Flow) {
     let mut done: Vec<Individual> = Vec::with_capacity(starts.len());
-    for part in starts.chunks(chunk) {
+    for part in starts.chunks(problem.threads().max(1)) {
         if cancel.is_cancelled() {
-            flow = Flow::Interrupted;
-            break;
+            return (done, Flow::Interrupted);
         }
         done.extend(problem.install(|| {
             part.par_iter()
@@ -515,6 +490,18 @@ fn polish_starts(
                 .collect::<Vec<_>>()
         }));
     }
+    (done, Flow::Done)
+}
+
+/// Evaluate and polish each of `starts` (as many at once as there are threads),
+/// and insert the results in order.
+fn polish_starts(
+    problem: &Problem,
+    state: &mut State,
+    starts: Vec<Vec<f64>>,
+    cancel: &Cancel,
+) -> Flow {
+    let (mut done, flow) = polish_all(problem, &starts, cancel);
     if flow == Flow::Done && done.len() > 1 {
         // The root subtrees do not interact: the best of each, put together.
         if let Some(angles) = best_roots(problem.tree(), &done) {

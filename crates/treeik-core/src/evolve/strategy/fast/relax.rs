@@ -80,17 +80,7 @@ struct Pair {
 pub fn relaxed(sc: &Scenario, margin: f64, drop_out_of_reach: bool) -> Option<Relaxed> {
     let tree = &sc.tree;
     let n = tree.len();
-    let mut reach = vec![0.0; n];
-    let mut longest = vec![0.0f64; n];
-    for i in 0..n {
-        let l = tree.edges()[i].length;
-        let (r, m) = match tree.parent(i) {
-            Some(p) => (reach[p] + l, longest[p].max(l)),
-            None => (l, l),
-        };
-        reach[i] = r;
-        longest[i] = m;
-    }
+    let (reach, longest) = tree.path_reach();
     let leaves = tree.leaves();
     let s = sc.start;
     // Leaves out of reach: dropped where the parent keeps another child.
