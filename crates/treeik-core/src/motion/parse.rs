@@ -7,7 +7,7 @@ use super::trajectory::{Interpolation, Key, Trajectory};
 use super::{End, Motion, MotionLimits, Moving, Part, MAX_COORDINATE, MAX_DURATION, MIN_PERIOD};
 use crate::error::{ParseError, ParseErrorKind as K};
 use crate::geometry::Point;
-use crate::scenario::{number, read_regular};
+use crate::scenario::{number, prologue, read_regular};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -65,16 +65,7 @@ pub fn parse_bytes(bytes: &[u8], name: &str, limits: &MotionLimits) -> Result<Mo
         line,
         kind,
     };
-    if bytes.len() as u64 > limits.max_file_bytes {
-        return Err(err(
-            1,
-            K::FileTooLarge {
-                bytes: bytes.len() as u64,
-                limit: limits.max_file_bytes,
-            },
-        ));
-    }
-    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let bytes = prologue(bytes, name, limits.max_file_bytes)?;
 
     let mut duration: Option<(f64, usize)> = None;
     let mut looping: Option<usize> = None;

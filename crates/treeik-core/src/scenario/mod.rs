@@ -4,7 +4,7 @@ mod parse;
 mod read;
 mod write;
 
-pub(crate) use parse::number;
+pub(crate) use parse::{number, prologue};
 pub use parse::{parse_bytes, parse_file};
 pub(crate) use read::read_regular;
 

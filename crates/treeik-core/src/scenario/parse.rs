@@ -77,6 +77,27 @@ fn within(token: &str, field: &'static str, limit: f64) -> Result<f64, K> {
     }
 }
 
+/// What every text format of the project checks first: the size bound (refused
+/// at line 1, naming the size and the bound), then a UTF-8 byte-order mark is
+/// dropped. Returns the bytes to parse.
+pub(crate) fn prologue<'a>(
+    bytes: &'a [u8],
+    name: &str,
+    max_bytes: u64,
+) -> Result<&'a [u8], ParseError> {
+    if bytes.len() as u64 > max_bytes {
+        return Err(ParseError {
+            file: name.to_string(),
+            line: 1,
+            kind: K::FileTooLarge {
+                bytes: bytes.len() as u64,
+                limit: max_bytes,
+            },
+        });
+    }
+    Ok(bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes))
+}
+
 /// Parse scenario bytes; `name` is used in error messages.
 pub fn parse_bytes(bytes: &[u8], name: &str, limits: &Limits) -> Result<Scenario, ParseError> {
     let err = |line: usize, kind: K| ParseError {
@@ -84,16 +105,7 @@ pub fn parse_bytes(bytes: &[u8], name: &str, limits: &Limits) -> Result<Scenario
         line,
         kind,
     };
-    if bytes.len() as u64 > limits.max_file_bytes {
-        return Err(err(
-            1,
-            K::FileTooLarge {
-                bytes: bytes.len() as u64,
-                limit: limits.max_file_bytes,
-            },
-        ));
-    }
-    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let bytes = prologue(bytes, name, limits.max_file_bytes)?;
 
     let mut stage = Stage::Width;
     let (mut width, mut height) = (0.0, 0.0);
