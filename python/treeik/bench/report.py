@@ -131,12 +131,7 @@ def markdown(
         "",
         f"Budgets: {budgets}.",
         "",
-        f"Command (took {wall_seconds / 60:.1f} min):",
-        "",
-        "```sh",
-        command,
-        "```",
-        "",
+        *command_block(command, wall_seconds),
         f"Machine: {environment}. Seeds per scenario and solver: {seeds}.",
         "",
     ]
@@ -238,6 +233,11 @@ def markdown(
 def _span(values: Sequence[int]) -> str:
     lo, hi = min(values), max(values)
     return str(lo) if lo == hi else f"{lo}–{hi}"
+
+
+def command_block(command: str, wall_seconds: float) -> list[str]:
+    """Markdown lines giving the command that measured a section and how long it took."""
+    return [f"Command (took {wall_seconds / 60:.1f} min):", "", "```sh", command, "```", ""]
 
 
 def write_section(path: str | Path, section: str, heading: str = HEADING) -> None:

@@ -26,6 +26,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from treeik.bench.report import command_block
+
 #: The heading of the section this module writes in docs/performance.md.
 HEADING = "## Scaling"
 
@@ -268,12 +270,7 @@ def markdown(runs: Sequence[Run], *, command: str, environment: str, wall_second
         "targets pulled apart and one pushed out of reach), so every generation breeds, selects and, for",
         "`fast`, polishes six individuals with Levenberg-Marquardt: 4 generations are timed.",
         "",
-        f"Command (took {wall_seconds / 60:.1f} min):",
-        "",
-        "```sh",
-        command,
-        "```",
-        "",
+        *command_block(command, wall_seconds),
         f"Machine: {environment}.",
         "",
         "| shape | edges | obstacles | preset | runs | exact | time to exact (median) | slowest exact run "
