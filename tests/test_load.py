@@ -20,6 +20,7 @@ from typing import Any
 import pytest
 import uvicorn
 import websockets
+from test_gui_api import tree
 from treeik.gui.server import create_app
 
 pytestmark = pytest.mark.timeout(240)
@@ -159,18 +160,6 @@ def test_fifty_concurrent_runs(server: Server) -> None:
 
 
 # ---------------------------------------------------------------- one heavy tab among light ones
-def _big_tree(edges: int) -> str:
-    paths = ["L", "R"]
-    i = 0
-    while len(paths) < edges:
-        paths += [paths[i] + "L", paths[i] + "R"]
-        i += 1
-    paths = paths[:edges]
-    inner = {p[:-1] for p in paths}
-    leaves = sum(p not in inner for p in paths)
-    return "\n".join(["1000", "1000", "500 500"] + ["500 600"] * leaves + [f"{p} 1 -10 10" for p in paths]) + "\n"
-
-
 LIGHT = 10
 
 
@@ -190,7 +179,7 @@ async def _heavy_and_light(port: int) -> dict[str, Any]:
             json.dumps(
                 {
                     "type": "load",
-                    "scenario": {"source": "upload", "name": "big.txt", "text": _big_tree(4094)},
+                    "scenario": {"source": "upload", "name": "big.txt", "text": tree(4094)},
                     "params": {"preset": "report", "population": 900},
                     "visible": 1,
                     "seed": "1",

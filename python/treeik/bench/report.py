@@ -302,6 +302,11 @@ def plot(records: Sequence[Any], path: str | Path) -> None:
         ax.legend(loc="upper left", fontsize="small")
     fig.suptitle("treeik bench: runs on solvable scenarios solved (max leaf distance <= 1e-6, no violations)")
     fig.tight_layout()
+    save_png(fig, path)
+
+
+def save_png(fig: Any, path: str | Path) -> None:
+    """Write a matplotlib figure as PNG, atomically (a reader never sees half a file)."""
     import io
 
     from treeik._atomic import write_atomic

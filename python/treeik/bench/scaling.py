@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from treeik.bench.report import command_block
+from treeik.bench.report import command_block, save_png
 
 #: The heading of the section this module writes in docs/performance.md.
 HEADING = "## Scaling"
@@ -290,14 +290,10 @@ def markdown(runs: Sequence[Run], *, command: str, environment: str, wall_second
 
 def plot(runs: Sequence[Run], path: str | Path) -> None:
     """A log-log PNG over the full trees: times against edges (left), peak memory against edges (right)."""
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
-
-    from treeik._atomic import write_atomic
 
     rows = [r for r in summary(runs) if r["shape"].startswith("full tree") and "no exact" not in r["shape"]]
     lost = [r for r in summary(runs) if r["shape"].startswith("full tree") and "no exact" in r["shape"]]
@@ -329,9 +325,7 @@ def plot(runs: Sequence[Run], path: str | Path) -> None:
         ax.legend(loc="upper left", fontsize="small")
     fig.suptitle("treeik bench --scaling: time and memory against the size of the tree")
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    write_atomic(path, buf.getvalue())
+    save_png(fig, path)
 
 
 def command(args: argparse.Namespace) -> str:
