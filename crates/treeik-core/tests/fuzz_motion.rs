@@ -5,6 +5,9 @@
 //! every position they give is finite.
 //! `TREEIK_FUZZ_CASES=20000 cargo test --release --test fuzz_motion` fuzzes longer.
 
+#[path = "common/mangle.rs"]
+mod mangle;
+
 use proptest::prelude::*;
 use treeik_core::motion::{parse_bytes, MotionLimits};
 use treeik_core::{Motion, Scenario};
@@ -47,113 +50,11 @@ const TOKENS: [&str; 26] = [
     "-1",
 ];
 
-#[derive(Debug, Clone)]
-enum Mutation {
-    FlipByte {
-        at: usize,
-        bit: u8,
-    },
-    DeleteLine {
-        at: usize,
-    },
-    DuplicateLine {
-        at: usize,
-    },
-    SwapLines {
-        a: usize,
-        b: usize,
-    },
-    InsertToken {
-        line: usize,
-        token: usize,
-    },
-    ReplaceToken {
-        line: usize,
-        field: usize,
-        token: usize,
-    },
-    Truncate {
-        at: usize,
-    },
-    CrLf,
-}
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    prop_oneof![
-        (any::<usize>(), 0u8..8).prop_map(|(at, bit)| Mutation::FlipByte { at, bit }),
-        any::<usize>().prop_map(|at| Mutation::DeleteLine { at }),
-        any::<usize>().prop_map(|at| Mutation::DuplicateLine { at }),
-        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Mutation::SwapLines { a, b }),
-        (any::<usize>(), 0..TOKENS.len())
-            .prop_map(|(line, token)| Mutation::InsertToken { line, token }),
-        (any::<usize>(), 0usize..8, 0..TOKENS.len())
-            .prop_map(|(line, field, token)| Mutation::ReplaceToken { line, field, token }),
-        any::<usize>().prop_map(|at| Mutation::Truncate { at }),
-        Just(Mutation::CrLf),
-    ]
-}
-
-fn apply(bytes: &mut Vec<u8>, m: &Mutation) {
-    let mut lines: Vec<Vec<u8>> = bytes.split(|&b| b == b'\n').map(<[u8]>::to_vec).collect();
-    let n = lines.len();
-    match *m {
-        Mutation::FlipByte { at, bit } => {
-            if !bytes.is_empty() {
-                let i = at % bytes.len();
-                bytes[i] ^= 1 << bit;
-            }
-            return;
-        }
-        Mutation::Truncate { at } => {
-            let len = bytes.len();
-            bytes.truncate(at % (len + 1));
-            return;
-        }
-        Mutation::CrLf => {
-            *bytes = lines.join(&b"\r\n"[..]);
-            return;
-        }
-        Mutation::DeleteLine { at } => {
-            lines.remove(at % n);
-        }
-        Mutation::DuplicateLine { at } => {
-            let l = lines[at % n].clone();
-            lines.insert(at % n, l);
-        }
-        Mutation::SwapLines { a, b } => lines.swap(a % n, b % n),
-        Mutation::InsertToken { line, token } => {
-            lines[line % n].push(b' ');
-            lines[line % n].extend_from_slice(TOKENS[token].as_bytes());
-        }
-        Mutation::ReplaceToken { line, field, token } => {
-            let text = String::from_utf8_lossy(&lines[line % n]).into_owned();
-            let mut fields: Vec<&str> = text.split(' ').collect();
-            let f = field % fields.len();
-            fields[f] = TOKENS[token];
-            lines[line % n] = fields.join(" ").into_bytes();
-        }
-    }
-    *bytes = lines.join(&b'\n');
-}
-
 /// Parse and check the outcome; an accepted motion is exercised.
 fn check(bytes: &[u8], sc: &Scenario) {
-    let lines = bytes.split(|&b| b == b'\n').count().max(1);
     match parse_bytes(bytes, "fuzz.txt", &MotionLimits::DEFAULT) {
         Ok(m) => exercise(&m, sc),
-        Err(e) => {
-            assert!(
-                (1..=lines).contains(&e.line),
-                "line {} outside 1..={lines}: {e}",
-                e.line
-            );
-            let msg = e.to_string();
-            let prefix = format!("fuzz.txt:{}: ", e.line);
-            assert!(
-                msg.starts_with(&prefix) && msg.len() > prefix.len(),
-                "{msg:?}"
-            );
-        }
+        Err(e) => mangle::assert_located(bytes, e.line, &e.to_string()),
     }
 }
 
@@ -183,26 +84,19 @@ fn exercise(m: &Motion, sc: &Scenario) {
     }
 }
 
-fn cases() -> u32 {
-    std::env::var("TREEIK_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(384)
-}
-
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), max_shrink_iters: 2000, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: mangle::fuzz_cases(), max_shrink_iters: 2000, .. ProptestConfig::default() })]
 
     /// Mutated bundled motions parse or are refused with a located message.
     #[test]
     fn mutated_bundled_motions(
         which in 0..BUNDLED.len(),
-        mutations in prop::collection::vec(mutation(), 1..6),
+        mutations in prop::collection::vec(mangle::mutation(TOKENS.len(), 8), 1..6),
     ) {
         let sc = Scenario::parse(REPORT, "report").unwrap();
         let mut bytes = BUNDLED[which].as_bytes().to_vec();
         for m in &mutations {
-            apply(&mut bytes, m);
+            mangle::apply(&mut bytes, m, &TOKENS);
         }
         check(&bytes, &sc);
     }

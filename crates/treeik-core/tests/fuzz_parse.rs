@@ -7,6 +7,9 @@
 //! The case counts keep the whole file to a few seconds in a debug build;
 //! `TREEIK_FUZZ_CASES=20000 cargo test --release --test fuzz_parse` fuzzes longer.
 
+#[path = "common/mangle.rs"]
+mod mangle;
+
 use proptest::prelude::*;
 use std::sync::Arc;
 use treeik_core::scenario::parse_bytes;
@@ -67,168 +70,12 @@ const TOKENS: [&str; 24] = [
     "0x10",
 ];
 
-/// One way of damaging a file.
-#[derive(Debug, Clone)]
-enum Mutation {
-    FlipByte {
-        at: usize,
-        bit: u8,
-    },
-    SetByte {
-        at: usize,
-        byte: u8,
-    },
-    DeleteLine {
-        at: usize,
-    },
-    DuplicateLine {
-        at: usize,
-    },
-    SwapLines {
-        a: usize,
-        b: usize,
-    },
-    InsertToken {
-        line: usize,
-        token: usize,
-    },
-    ReplaceToken {
-        line: usize,
-        field: usize,
-        token: usize,
-    },
-    LongPath {
-        line: usize,
-        len: usize,
-    },
-    CrLf,
-    Bom,
-    Tabs,
-    Truncate {
-        at: usize,
-    },
-}
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    prop_oneof![
-        (any::<usize>(), 0u8..8).prop_map(|(at, bit)| Mutation::FlipByte { at, bit }),
-        (any::<usize>(), any::<u8>()).prop_map(|(at, byte)| Mutation::SetByte { at, byte }),
-        any::<usize>().prop_map(|at| Mutation::DeleteLine { at }),
-        any::<usize>().prop_map(|at| Mutation::DuplicateLine { at }),
-        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Mutation::SwapLines { a, b }),
-        (any::<usize>(), 0..TOKENS.len())
-            .prop_map(|(line, token)| Mutation::InsertToken { line, token }),
-        (any::<usize>(), 0usize..5, 0..TOKENS.len())
-            .prop_map(|(line, field, token)| { Mutation::ReplaceToken { line, field, token } }),
-        (any::<usize>(), 1usize..5000).prop_map(|(line, len)| Mutation::LongPath { line, len }),
-        Just(Mutation::CrLf),
-        Just(Mutation::Bom),
-        Just(Mutation::Tabs),
-        any::<usize>().prop_map(|at| Mutation::Truncate { at }),
-    ]
-}
-
-fn lines_of(bytes: &[u8]) -> Vec<Vec<u8>> {
-    bytes.split(|&b| b == b'\n').map(<[u8]>::to_vec).collect()
-}
-
-fn join(lines: &[Vec<u8>]) -> Vec<u8> {
-    lines.join(&b'\n')
-}
-
-fn apply(bytes: &mut Vec<u8>, m: &Mutation) {
-    match *m {
-        Mutation::FlipByte { at, bit } if !bytes.is_empty() => {
-            let i = at % bytes.len();
-            bytes[i] ^= 1 << bit;
-        }
-        Mutation::SetByte { at, byte } if !bytes.is_empty() => {
-            let i = at % bytes.len();
-            bytes[i] = byte;
-        }
-        Mutation::DeleteLine { at } => {
-            let mut l = lines_of(bytes);
-            let i = at % l.len();
-            l.remove(i);
-            *bytes = join(&l);
-        }
-        Mutation::DuplicateLine { at } => {
-            let mut l = lines_of(bytes);
-            let i = at % l.len();
-            l.insert(i, l[i].clone());
-            *bytes = join(&l);
-        }
-        Mutation::SwapLines { a, b } => {
-            let mut l = lines_of(bytes);
-            let n = l.len();
-            l.swap(a % n, b % n);
-            *bytes = join(&l);
-        }
-        Mutation::InsertToken { line, token } => {
-            let mut l = lines_of(bytes);
-            let i = line % l.len();
-            l[i].push(b' ');
-            l[i].extend_from_slice(TOKENS[token].as_bytes());
-            *bytes = join(&l);
-        }
-        Mutation::ReplaceToken { line, field, token } => {
-            let mut l = lines_of(bytes);
-            let i = line % l.len();
-            let text = String::from_utf8_lossy(&l[i]).into_owned();
-            let mut fields: Vec<&str> = text.split(' ').collect();
-            let f = field % fields.len();
-            fields[f] = TOKENS[token];
-            l[i] = fields.join(" ").into_bytes();
-            *bytes = join(&l);
-        }
-        Mutation::LongPath { line, len } => {
-            let mut l = lines_of(bytes);
-            let i = line % l.len();
-            let path: String = (0..len)
-                .map(|k| if (k * 7 + line) % 3 == 0 { 'R' } else { 'L' })
-                .collect();
-            l[i] = format!("{path} 1 0 360").into_bytes();
-            *bytes = join(&l);
-        }
-        Mutation::CrLf => {
-            let l = lines_of(bytes);
-            *bytes = l.join(&b"\r\n"[..]);
-        }
-        Mutation::Bom => {
-            bytes.splice(0..0, b"\xEF\xBB\xBF".iter().copied());
-        }
-        Mutation::Tabs => {
-            for b in bytes.iter_mut() {
-                if *b == b' ' {
-                    *b = b'\t';
-                }
-            }
-        }
-        Mutation::Truncate { at } => {
-            let n = bytes.len();
-            bytes.truncate(at % (n + 1));
-        }
-        _ => {}
-    }
-}
-
 /// Parse `bytes` and check the outcome: Ok, or an error located within the file.
 fn check(bytes: &[u8]) -> Option<Scenario> {
-    let lines = bytes.split(|&b| b == b'\n').count().max(1);
     match parse_bytes(bytes, "fuzz.txt", &Limits::DEFAULT) {
         Ok(sc) => Some(sc),
         Err(e) => {
-            assert!(
-                (1..=lines).contains(&e.line),
-                "error line {} outside 1..={lines}: {e}",
-                e.line
-            );
-            let msg = e.to_string();
-            let prefix = format!("fuzz.txt:{}: ", e.line);
-            assert!(
-                msg.starts_with(&prefix) && msg.len() > prefix.len(),
-                "message not located or empty: {msg:?}"
-            );
+            mangle::assert_located(bytes, e.line, &e.to_string());
             None
         }
     }
@@ -271,17 +118,9 @@ fn exercise(sc: Scenario, seed: u64) {
     }
 }
 
-/// Cases per property: 384 in the normal suite, more with `TREEIK_FUZZ_CASES=N`.
-fn fuzz_cases() -> u32 {
-    std::env::var("TREEIK_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(384)
-}
-
 proptest! {
     #![proptest_config(ProptestConfig {
-        cases: fuzz_cases(),
+        cases: mangle::fuzz_cases(),
         max_shrink_iters: 2000,
         .. ProptestConfig::default()
     })]
@@ -290,12 +129,12 @@ proptest! {
     #[test]
     fn mutated_bundled_files(
         which in 0..BUNDLED.len(),
-        mutations in prop::collection::vec(mutation(), 1..6),
+        mutations in prop::collection::vec(mangle::mutation(TOKENS.len(), 5), 1..6),
         seed in any::<u64>(),
     ) {
         let mut bytes = BUNDLED[which].1.as_bytes().to_vec();
         for m in &mutations {
-            apply(&mut bytes, m);
+            mangle::apply(&mut bytes, m, &TOKENS);
         }
         if let Some(sc) = check(&bytes) {
             exercise(sc, seed);
