@@ -51,6 +51,27 @@ fn with_ctx<R>(
     (r, problem.evaluations())
 }
 
+/// Rebuild subtree `range` of `child` with crossover `op` from `sample` of
+/// `pop` (`best` its best for that subtree); returns the evaluations it made.
+#[allow(clippy::too_many_arguments)]
+fn cross(
+    op: &dyn crossover::Crossover,
+    ev: &Evaluator,
+    pop: &[Individual],
+    sample: &[usize],
+    best: usize,
+    range: std::ops::Range<usize>,
+    rng: &mut Rng,
+    child: &mut Vec<f64>,
+) -> u64 {
+    let parents = Parents {
+        population: pop,
+        sample,
+        best,
+    };
+    with_ctx(ev, 0, |ctx| op.subtree(child, &parents, range, rng, ctx)).1
+}
+
 #[test]
 fn uniform_changes_all_or_nothing_and_stays_in_limits() {
     let sc = scenario(LIMITS);
@@ -192,19 +213,16 @@ fn direct_inheritance_copies_the_best_subtree_exactly() {
             .min_by(|&&a, &&b| pop[a].cmp_subtree(&pop[b], r))
             .unwrap();
         let mut child = pop[sample[0]].angles.clone();
-        with_ctx(&ev, 0, |ctx| {
-            op.subtree(
-                &mut child,
-                &Parents {
-                    population: &pop,
-                    sample: &sample,
-                    best,
-                },
-                tree.subtree(r),
-                &mut rng,
-                ctx,
-            )
-        });
+        cross(
+            op.as_ref(),
+            &ev,
+            &pop,
+            &sample,
+            best,
+            tree.subtree(r),
+            &mut rng,
+            &mut child,
+        );
         assert_eq!(child[tree.subtree(r)], pop[best].angles[tree.subtree(r)]);
         assert_eq!(
             child[..r],
@@ -232,19 +250,16 @@ fn blends_lie_between_the_parents() {
     for s in 0..50 {
         let mut rng = Rng::new(s);
         let mut child = pop[1].angles.clone();
-        with_ctx(&ev, 0, |ctx| {
-            op.subtree(
-                &mut child,
-                &Parents {
-                    population: &pop,
-                    sample: &sample,
-                    best,
-                },
-                tree.subtree(r),
-                &mut rng,
-                ctx,
-            )
-        });
+        cross(
+            op.as_ref(),
+            &ev,
+            &pop,
+            &sample,
+            best,
+            tree.subtree(r),
+            &mut rng,
+            &mut child,
+        );
         for j in tree.subtree(r) {
             let (a, b) = (
                 pop[0].angles[j].min(pop[1].angles[j]),
@@ -281,20 +296,16 @@ fn best_child_keeps_the_better_blend() {
         let other = 1 - best;
         let mut rng = Rng::new(s);
         let mut child = pop[0].angles.clone();
-        let evals = with_ctx(&ev, 0, |ctx| {
-            op.subtree(
-                &mut child,
-                &Parents {
-                    population: &pop,
-                    sample: &sample,
-                    best,
-                },
-                tree.subtree(r),
-                &mut rng,
-                ctx,
-            );
-        })
-        .1;
+        let evals = cross(
+            op.as_ref(),
+            &ev,
+            &pop,
+            &sample,
+            best,
+            tree.subtree(r),
+            &mut rng,
+            &mut child,
+        );
         assert_eq!(evals, 2, "both children are evaluated");
         // Rebuild both blends with the same draws and compare.
         let mut rng2 = Rng::new(s);
