@@ -80,21 +80,24 @@ impl std::fmt::Debug for Problem {
     }
 }
 
+/// A pool of `threads` worker threads, or `None` for rayon's global pool (all
+/// cores); a pool that cannot start is a configuration error naming `threads`.
+pub(crate) fn thread_pool(threads: Option<usize>) -> Result<Option<rayon::ThreadPool>> {
+    threads
+        .map(|t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| config_error("threads", format!("cannot start {t} threads: {e}")))
+        })
+        .transpose()
+}
+
 impl Problem {
     /// A problem on `evaluator` run on `threads` worker threads (None: rayon's
     /// global pool, all cores).
     pub fn new(evaluator: Evaluator, threads: Option<usize>) -> Result<Problem> {
-        let pool = match threads {
-            Some(t) => Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .map_err(|e| {
-                        config_error("threads", format!("cannot start {t} threads: {e}"))
-                    })?,
-            ),
-            None => None,
-        };
+        let pool = thread_pool(threads)?;
         let slice = default_slice(evaluator.scenario().tree.len());
         Ok(Problem {
             evaluator,

@@ -244,17 +244,7 @@ impl Tracker {
         }
         config.validate()?;
         let breeding = config.breeding_config()?;
-        let pool = match config.threads {
-            Some(t) => Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .map_err(|e| {
-                        config_error("threads", format!("cannot start {t} threads: {e}"))
-                    })?,
-            ),
-            None => None,
-        };
+        let pool = crate::evolve::problem::thread_pool(config.threads)?;
         let mut strategy: Box<dyn Strategy> =
             Box::new(Track::new(&config.strategy, config.budget)?);
         let problem = Problem::new(
