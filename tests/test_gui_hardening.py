@@ -54,7 +54,7 @@ class Server:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.sock.bind(("127.0.0.1", 0))
-        self.sock.listen(64)
+        self.sock.listen(256)
         self.port = self.sock.getsockname()[1]
         self.app = create_app(host="127.0.0.1", port=self.port, **kwargs)
         config = uvicorn.Config(

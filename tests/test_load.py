@@ -9,19 +9,16 @@ from __future__ import annotations
 
 import asyncio
 import json
-import socket
 import statistics
-import threading
 import time
 import urllib.request
 from collections.abc import Iterator
 from typing import Any
 
 import pytest
-import uvicorn
 import websockets
 from test_gui_api import tree
-from treeik.gui.server import create_app
+from test_gui_hardening import Server
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -35,38 +32,6 @@ def _rss_mib() -> float:
             if line.startswith("VmRSS:"):
                 return int(line.split()[1]) / 1024
     return 0.0
-
-
-class Server:
-    """The workbench on a free loopback port, in a thread."""
-
-    def __init__(self, max_runs: int) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.listen(256)
-        self.port = self.sock.getsockname()[1]
-        self.app = create_app(host="127.0.0.1", port=self.port, max_runs=max_runs)
-        config = uvicorn.Config(self.app, log_level="warning", lifespan="off", ws="websockets-sansio")
-        self.server = uvicorn.Server(config)
-        self.thread = threading.Thread(target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True)
-
-    @property
-    def runs(self) -> set[Any]:
-        return self.app.state.bench.runs
-
-    def __enter__(self) -> Server:
-        self.thread.start()
-        deadline = time.monotonic() + 30
-        while not self.server.started:
-            assert time.monotonic() < deadline, "server did not start"
-            time.sleep(0.02)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.server.should_exit = True
-        self.thread.join(timeout=30)
-        self.sock.close()
 
 
 @pytest.fixture
@@ -118,7 +83,7 @@ async def _load(port: int, server: Server) -> tuple[list[list[float]], int]:
     release = asyncio.Event()
     tasks = [asyncio.create_task(_client(url, origin, opened, release)) for _ in range(RUNS)]
     await asyncio.wait_for(opened.wait(), timeout=120)
-    assert len(server.runs) == RUNS
+    assert len(server.bench.runs) == RUNS
     # One more tab while all 50 are open: refused with an error and close code 1013.
     async with websockets.connect(url, origin=origin) as extra:
         msg = json.loads(await extra.recv())
@@ -137,9 +102,9 @@ def test_fifty_concurrent_runs(server: Server) -> None:
     assert refused == 1013
     assert len(results) == RUNS and all(len(r) == STEPS for r in results)
     deadline = time.monotonic() + 30
-    while server.runs and time.monotonic() < deadline:  # closing sockets free their runs
+    while server.bench.runs and time.monotonic() < deadline:  # closing sockets free their runs
         time.sleep(0.05)
-    assert not server.runs
+    assert not server.bench.runs
     rss1 = _rss_mib()
     latencies = sorted(t for r in results for t in r)
     p50 = statistics.median(latencies)
@@ -217,9 +182,9 @@ def test_a_heavy_tab_leaves_other_clients_responsive(server: Server) -> None:
     assert len(out["load"]) == LIGHT and len(out["defaults"]) == LIGHT
     assert out["generation"] < 1000  # the stop ended the evolution
     deadline = time.monotonic() + 30
-    while server.runs and time.monotonic() < deadline:
+    while server.bench.runs and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not server.runs
+    assert not server.bench.runs
     load, defaults = sorted(out["load"]), sorted(out["defaults"])
     print(
         f"\nheavy tab (4094 edges, population 900): a second client's load p50 {statistics.median(load) * 1000:.0f} ms, "
