@@ -16,10 +16,10 @@ const OLD_FAST: &str = include_str!("fixtures/checkpoint-1-fast.json");
 /// with the previous release.
 const OLD_SEED_RESUMED: (u64, u64, f64, f64) = (15, 14031, 0.03827078395177953, 0.2169919568733904);
 /// For `fast`, the same run with the O(edges) Levenberg-Marquardt step (issue 11), whose rounding
-/// differs from the old dense solve's, and with the restarts' blended construction (a scenario
-/// with no exact pose): the same best score, 35 more evaluations, a lower mean (the old release:
+/// differs from the old dense solve's, and with the first restart's grid programme (a scenario
+/// with no exact pose): the same best score, 37 more evaluations, a lower mean (the old release:
 /// 2,653, mean score 43.63028322141229).
-const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 2688, 11.219039327976876, 39.89823348596155);
+const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 2690, 11.219039327976876, 39.89823353356089);
 
 #[test]
 fn old_checkpoints_are_migrated_and_continue_as_the_old_release_did() {

@@ -8,6 +8,7 @@
 //! refines. docs/algorithm.md explains each part.
 
 pub mod construct;
+pub mod grid;
 pub mod refine;
 pub mod relax;
 
@@ -50,6 +51,9 @@ pub const RELAX_MARGINS: [f64; 4] = [1e-3, 1e-2, 0.1, 0.3];
 pub const BLENDS: [f64; 4] = [0.5, 0.8, 0.95, 0.3];
 /// Directions of a root edge tried when its subtree is split (`relax::Split`).
 pub const SPLIT_DIRECTIONS: usize = 16;
+/// Most edges for which restarts run the grid programme (`grid.rs`; its work
+/// grows with the edges times the grid points times the directions).
+pub const GRID_MAX_EDGES: usize = 512;
 /// Most edges for which root subtrees are split (each direction costs a few
 /// constructions of the subtree).
 pub const SPLIT_MAX_EDGES: usize = 1024;
@@ -78,6 +82,10 @@ pub struct Fast {
     breeding: Option<Breeding>,
     seed: u64,
     state: Option<FastState>,
+    /// Whether the restarts run the grid programme: the tree is small enough
+    /// and a target breaks a necessary condition (`relax.rs`), so no exact
+    /// pose exists (where one may, the grid's approximate poses do not help).
+    grid: bool,
 }
 
 /// Polish `ind` with `iterations` Levenberg-Marquardt steps, asking `cancel`
@@ -167,6 +175,8 @@ impl Strategy for Fast {
     fn start(&mut self, problem: &Problem, config: &Config, seed: u64) -> Result<()> {
         self.breeding = Some(Breeding::new(problem, config)?);
         self.seed = seed;
+        self.grid = problem.tree().len() <= GRID_MAX_EDGES
+            && relax::relaxed(problem.evaluator().scenario(), RELAX_MARGINS[0], false).is_some();
         Ok(())
     }
 
@@ -224,7 +234,14 @@ impl Strategy for Fast {
             && restart(problem, self.seed, state, fast.restarts, cancel)
         {
             if flow == Flow::Done {
-                flow = if fast.restarts % 2 == 1 && problem.tree().len() <= SPLIT_MAX_EDGES {
+                flow = if self.grid && grid_restart(fast.restarts) {
+                    // Another grid and other directions each time (a golden-ratio offset).
+                    let phase =
+                        (f64::from(fast.restarts.count_ones() + fast.restarts.trailing_zeros())
+                            * 0.618_033_988_749_895)
+                            .fract();
+                    grid_construction(problem, state, phase, cancel)
+                } else if fast.restarts % 2 == 1 && problem.tree().len() <= SPLIT_MAX_EDGES {
                     // Other root directions each time (a golden-ratio offset).
                     let phase = (f64::from(fast.restarts / 2) * 0.618_033_988_749_895).fract();
                     let best = state.best().angles.clone();
@@ -380,6 +397,35 @@ fn blended_construction(
         return Flow::Done;
     }
     polish_starts(problem, state, vec![start, best.angles.clone()], cancel)
+}
+
+/// Whether restart number `restarts` runs the grid programme: the first, then
+/// the 8th, 16th, 32nd... (each costs about as much as many generations).
+fn grid_restart(restarts: u32) -> bool {
+    restarts == 0 || (restarts >= 8 && restarts.is_power_of_two())
+}
+
+/// At a restart: the best pose over a grid of joint positions (`grid.rs`,
+/// shifted by `phase`), with the best feasible pose where no direction is
+/// clear; polish it and the best pose (and their best root subtrees put
+/// together), and insert them. The grid ranks every way round the obstacles at
+/// once, so it can leave the best pose's basin for a far better one.
+fn grid_construction(problem: &Problem, state: &mut State, phase: f64, cancel: &Cancel) -> Flow {
+    let best = state
+        .best_feasible()
+        .unwrap_or_else(|| state.best())
+        .angles
+        .clone();
+    let spec = grid::Grid {
+        directions: grid::GRID_DIRECTIONS,
+        phase,
+    };
+    let stop = || cancel.is_cancelled();
+    match problem.install(|| grid::grid_pose(problem.evaluator(), &best, spec, &stop)) {
+        Some(pose) if pose != best => polish_starts(problem, state, vec![pose, best], cancel),
+        Some(_) => Flow::Done,
+        None => Flow::Interrupted,
+    }
 }
 
 /// Construct every root subtree in pieces: for each of [`SPLIT_DIRECTIONS`]
