@@ -3,7 +3,7 @@
 // the live pose, the selected edge's joint range as an arc, problems marked where they are, and
 // pan (drag with the Pan tool, the middle button or Space held) and zoom (wheel, buttons).
 
-import { COLOURS } from "./board.js";
+import { COLOURS, boardView, distToSegment, dot, drawGround, fitCanvas, obstacleWidth, strokeSegments } from "./board.js";
 import { isFree } from "./editor-tree.js";
 
 const PAD = 24;
@@ -48,24 +48,14 @@ export class EditorBoard {
   }
 
   resize() {
-    const dpr = window.devicePixelRatio || 1;
-    const r = this.canvas.getBoundingClientRect();
-    this.cssW = Math.max(1, r.width);
-    this.cssH = Math.max(1, r.height);
-    this.canvas.width = Math.round(this.cssW * dpr);
-    this.canvas.height = Math.round(this.cssH * dpr);
-    this.dpr = dpr;
+    Object.assign(this, fitCanvas(this.canvas));
     this.draw();
   }
 
   /** Board-to-CSS-pixel transform: the fitted view, zoomed and panned. */
   get view() {
     const m = this.hooks.model();
-    const fit = Math.min((this.cssW - 2 * PAD) / m.width, (this.cssH - 2 * PAD) / m.height);
-    const s = Math.max(fit, 1e-9) * this.zoom;
-    const ox = (this.cssW - s * m.width) / 2 + this.panX;
-    const oy = (this.cssH - s * m.height) / 2 + this.panY;
-    return { s, ox, oy, x: (v) => ox + v * s, y: (v) => oy + v * s, bx: (px) => (px - ox) / s, by: (py) => (py - oy) / s };
+    return boardView(this, m.width, m.height, PAD, this.zoom, this.panX, this.panY);
   }
 
   fit() {
@@ -232,28 +222,18 @@ export class EditorBoard {
 
   draw() {
     const { ctx } = this;
-    ctx.setTransform(this.dpr, 0, 0, this.dpr, 0, 0);
-    ctx.fillStyle = COLOURS.surround;
-    ctx.fillRect(0, 0, this.cssW, this.cssH);
     const st = this.hooks.state();
-    if (!st || !st.model) return;
-    const m = st.model;
-    if (!(m.width > 0 && m.height > 0)) return;
+    const m = st && st.model;
+    if (!m || !(m.width > 0 && m.height > 0)) {
+      drawGround(ctx, this, null);
+      return;
+    }
     const v = this.view;
     const flags = st.flags;
     const sel = st.selection;
 
-    ctx.fillStyle = COLOURS.board;
-    ctx.fillRect(v.x(0), v.y(0), m.width * v.s, m.height * v.s);
     const step = st.gridStep;
-    if (step > 0 && (m.width / step) * (m.height / step) <= 40000 && step * v.s >= 6) {
-      ctx.strokeStyle = COLOURS.grid;
-      ctx.lineWidth = 1;
-      ctx.beginPath();
-      for (let i = step; i < m.width - 1e-9; i += step) { ctx.moveTo(v.x(i), v.y(0)); ctx.lineTo(v.x(i), v.y(m.height)); }
-      for (let j = step; j < m.height - 1e-9; j += step) { ctx.moveTo(v.x(0), v.y(j)); ctx.lineTo(v.x(m.width), v.y(j)); }
-      ctx.stroke();
-    }
+    drawGround(ctx, this, v, m.width, m.height, step > 0 && (m.width / step) * (m.height / step) <= 40000 && step * v.s >= 6 ? step : 0);
     const boardFlag = flags.get("board");
     ctx.strokeStyle = boardFlag ? EDITOR[boardFlag] : st.walls ? COLOURS.wall : COLOURS.noWall;
     ctx.lineWidth = boardFlag ? 4 : 2;
@@ -311,7 +291,7 @@ export class EditorBoard {
     if (sel && sel.kind === "edge" && st.limb.has(sel.path)) this.drawJoint(m, st.limb.get(sel.path), sel.path, v);
 
     // obstacles
-    ctx.lineWidth = Math.max(2.5, Math.min(5, v.s * 0.05));
+    ctx.lineWidth = obstacleWidth(v.s);
     m.obstacles.forEach(([x1, y1, x2, y2], i) => {
       const f = flags.get(`obstacle:${i}`);
       const chosen = sel && sel.kind === "obstacle" && sel.index === i;
@@ -319,18 +299,18 @@ export class EditorBoard {
         ctx.strokeStyle = f ? EDITOR[f] : EDITOR.selected;
         ctx.globalAlpha = 0.35;
         ctx.lineWidth = Math.max(8, v.s * 0.12);
-        line(ctx, v, x1, y1, x2, y2);
+        strokeSegments(ctx, v, [[x1, y1, x2, y2]]);
         ctx.globalAlpha = 1;
-        ctx.lineWidth = Math.max(2.5, Math.min(5, v.s * 0.05));
+        ctx.lineWidth = obstacleWidth(v.s);
       }
       ctx.strokeStyle = COLOURS.obstacle;
-      line(ctx, v, x1, y1, x2, y2);
+      strokeSegments(ctx, v, [[x1, y1, x2, y2]]);
       if (chosen) for (const [hx, hy] of [[x1, y1], [x2, y2]]) square(ctx, v.x(hx), v.y(hy), 5);
     });
     if (this.drag && this.drag.kind === "draw" && this.drag.to) {
       ctx.strokeStyle = COLOURS.obstacle;
       ctx.globalAlpha = 0.6;
-      line(ctx, v, this.drag.x, this.drag.y, this.drag.to[0], this.drag.to[1]);
+      strokeSegments(ctx, v, [[this.drag.x, this.drag.y, ...this.drag.to]]);
       ctx.globalAlpha = 1;
     }
 
@@ -360,10 +340,7 @@ export class EditorBoard {
     }
     const sf = flags.get("start");
     if (sf || (sel && sel.kind === "start")) ring(ctx, v.x(m.start[0]), v.y(m.start[1]), r * 1.2 + 4, sf ? EDITOR[sf] : EDITOR.selected);
-    ctx.fillStyle = COLOURS.start;
-    ctx.beginPath();
-    ctx.arc(v.x(m.start[0]), v.y(m.start[1]), r * 1.2, 0, 2 * Math.PI);
-    ctx.fill();
+    dot(ctx, v, m.start[0], m.start[1], r * 1.2, COLOURS.start);
   }
 
   /** The joint of edge `path`: the allowed directions (parent direction + [min, max]) as a wedge. */
@@ -401,22 +378,9 @@ export class EditorBoard {
   }
 }
 
-function line(ctx, v, x1, y1, x2, y2) {
-  ctx.beginPath();
-  ctx.moveTo(v.x(x1), v.y(y1));
-  ctx.lineTo(v.x(x2), v.y(y2));
-  ctx.stroke();
-}
-
-/** Many segments ({x1, y1, x2, y2}) in one stroke. */
+/** Many limb segments ({x1, y1, x2, y2}) in one stroke. */
 function lines(ctx, v, segments) {
-  if (segments.length === 0) return;
-  ctx.beginPath();
-  for (const s of segments) {
-    ctx.moveTo(v.x(s.x1), v.y(s.y1));
-    ctx.lineTo(v.x(s.x2), v.y(s.y2));
-  }
-  ctx.stroke();
+  strokeSegments(ctx, v, segments.map((s) => [s.x1, s.y1, s.x2, s.y2]));
 }
 
 function ring(ctx, x, y, r, colour) {
@@ -433,12 +397,4 @@ function square(ctx, x, y, h) {
   ctx.lineWidth = 1.5;
   ctx.fillRect(x - h, y - h, 2 * h, 2 * h);
   ctx.strokeRect(x - h, y - h, 2 * h, 2 * h);
-}
-
-function distToSegment(px, py, ax, ay, bx, by) {
-  const dx = bx - ax, dy = by - ay;
-  const len2 = dx * dx + dy * dy;
-  let t = len2 > 0 ? ((px - ax) * dx + (py - ay) * dy) / len2 : 0;
-  t = Math.max(0, Math.min(1, t));
-  return Math.hypot(px - (ax + t * dx), py - (ay + t * dy));
 }

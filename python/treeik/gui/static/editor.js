@@ -199,21 +199,16 @@ export function mountEditor({ sock, app, runScenario }) {
     }
   }
 
-  function undo() {
-    if (st.undo.length === 0) return;
-    st.redo.push(st.model);
-    st.model = st.undo.pop();
+  /** Undo (`from` the undo stack `to` the redo stack) or redo (the other way round). */
+  function travel(from, to) {
+    if (from.length === 0) return;
+    to.push(st.model);
+    st.model = from.pop();
     fixSelection();
     changed();
   }
-
-  function redo() {
-    if (st.redo.length === 0) return;
-    st.undo.push(st.model);
-    st.model = st.redo.pop();
-    fixSelection();
-    changed();
-  }
+  const undo = () => travel(st.undo, st.redo);
+  const redo = () => travel(st.redo, st.undo);
 
   function changed() {
     st.seq += 1; // answers to earlier states no longer count (Save and Run wait for this one's)

@@ -89,29 +89,24 @@ const TIME = `
 <output id="track-time-label">–</output>
 <button id="track-live" class="link" disabled>live</button>`;
 
+/** A new `tag` element of class `className` holding `html`. */
+function part(tag, className, html = "") {
+  const el = document.createElement(tag);
+  el.className = className;
+  el.innerHTML = html;
+  return el;
+}
+
 export function mountTrack({ sock }) {
   // --------------------------------------------------------------- page structure
-  const left = document.createElement("div");
-  left.className = "track-only track-left";
-  left.innerHTML = LEFT;
-  document.querySelector(".controls").prepend(left);
-  const side = document.createElement("section");
-  side.className = "card track-only track-side";
-  side.innerHTML = SIDE;
-  document.querySelector(".top").appendChild(side);
-  const charts = document.createElement("div");
-  charts.className = "track-only track-charts";
-  charts.innerHTML = CHARTS;
-  document.querySelector(".main").appendChild(charts);
-  const canvas = document.createElement("canvas");
+  document.querySelector(".controls").prepend(part("div", "track-only track-left", LEFT));
+  document.querySelector(".top").appendChild(part("section", "card track-only track-side", SIDE));
+  document.querySelector(".main").appendChild(part("div", "track-only track-charts", CHARTS));
+  const canvas = part("canvas", "track-only");
   canvas.id = "track-board";
-  canvas.className = "track-only";
   canvas.setAttribute("aria-label", "Track board: drag a target or the start point");
   $("board-wrap").appendChild(canvas);
-  const time = document.createElement("div");
-  time.className = "track-only replay track-time";
-  time.innerHTML = TIME;
-  document.querySelector(".board-card").appendChild(time);
+  document.querySelector(".board-card").appendChild(part("div", "track-only replay track-time", TIME));
 
   const board = new Board(canvas);
   const chart = new TrackCharts($("track-chart-error"), $("track-chart-feasible"));
@@ -439,7 +434,7 @@ export function mountTrack({ sock }) {
   function toBoard(cx, cy) {
     const v = board.view, sc = st.loaded.scenario;
     const clamp = (a, lo, hi) => Math.min(hi, Math.max(lo, a));
-    return [clamp((cx - v.ox) / v.s, 0, sc.width), clamp((cy - v.oy) / v.s, 0, sc.height)];
+    return [clamp(v.bx(cx), 0, sc.width), clamp(v.by(cy), 0, sc.height)];
   }
 
   function sendDrag(what, point) {
