@@ -10,6 +10,7 @@ import re
 import subprocess
 import sys
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +79,29 @@ def browser() -> Iterator[Any]:
         b.close()
 
 
+@contextmanager
+def open_page(browser: Any, server: str, allowed: tuple[str, ...] = ()) -> Iterator[Any]:
+    """A new page (1440 x 1000 CSS pixels, downloads accepted) at the workbench. Leaving the block normally asserts
+    that the page threw no error and logged no console error (but those containing one of the ``allowed``
+    fragments); its browser context is closed either way."""
+    context = browser.new_context(viewport={"width": 1440, "height": 1000}, accept_downloads=True)
+    try:
+        page = context.new_page()
+        problems: list[str] = []
+        page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+
+        def on_console(m: Any) -> None:
+            if m.type == "error" and not any(a in m.text for a in allowed):
+                problems.append(f"console {m.type}: {m.text}")
+
+        page.on("console", on_console)
+        page.goto(server)
+        yield page
+        assert problems == []
+    finally:
+        context.close()
+
+
 def _count_colours(page: Any) -> dict[str, int]:
     """Pixels of the board canvas that have exactly each drawing colour."""
     return page.evaluate(
@@ -117,106 +141,93 @@ def _stats(page: Any) -> dict[str, str]:
 
 
 def test_workbench_in_chromium(server: str, browser: Any, tmp_path: Path) -> None:
-    context = browser.new_context(viewport={"width": 1440, "height": 1000}, accept_downloads=True)
-    page = context.new_page()
-    problems: list[str] = []
-    page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+    # the refused upload's 422 answer is logged by Chromium as a failed resource: expected
+    with open_page(browser, server, allowed=("status of 422",)) as page:
+        page.wait_for_function("document.getElementById('stat-generation').textContent === '0'")
 
-    def on_console(m: Any) -> None:
-        # the refused upload's 422 answer is logged by Chromium as a failed resource: expected
-        if m.type == "error" and "status of 422" not in m.text:
-            problems.append(f"console {m.type}: {m.text}")
+        # load a bundled scenario with a fixed seed (the run is then deterministic)
+        page.select_option("#scenario-select", "bundled:report-example")
+        page.fill("#seed", "20120")
+        page.click("#load-button")
+        page.wait_for_function("document.getElementById('seed-used').textContent === '20120'")
+        page.wait_for_function("document.getElementById('stat-generation').textContent === '0'")
+        at0 = _stats(page)
 
-    page.on("console", on_console)
-    page.goto(server)
-    page.wait_for_function("document.getElementById('stat-generation').textContent === '0'")
+        page.click("#step-button")
+        page.wait_for_function("document.getElementById('stat-generation').textContent === '1'")
+        at1 = _stats(page)
+        assert at1 != at0
 
-    # load a bundled scenario with a fixed seed (the run is then deterministic)
-    page.select_option("#scenario-select", "bundled:report-example")
-    page.fill("#seed", "20120")
-    page.click("#load-button")
-    page.wait_for_function("document.getElementById('seed-used').textContent === '20120'")
-    page.wait_for_function("document.getElementById('stat-generation').textContent === '0'")
-    at0 = _stats(page)
+        # the fast preset finds the report example's exact pose at once: Evolve stops there and says so
+        page.click("#evolve-button")
+        page.wait_for_selector("#run-note:not([hidden])")
+        assert re.fullmatch(r"exact pose at generation 1 \([0-9.,]+ ms\)", page.text_content("#run-note") or ""), (
+            page.text_content("#run-note")
+        )
+        page.wait_for_function("document.getElementById('run-state').textContent === 'idle'")
+        assert page.text_content("#stat-generation") == "1"
+        page.check("#continue-exact")  # then on past it
 
-    page.click("#step-button")
-    page.wait_for_function("document.getElementById('stat-generation').textContent === '1'")
-    at1 = _stats(page)
-    assert at1 != at0
+        page.fill("#generations", "20")
+        assert page.text_content("#evolve-button") == "Evolve 20"
+        page.click("#evolve-button")
+        page.wait_for_function("document.getElementById('stat-generation').textContent === '21'")
+        page.wait_for_function("document.getElementById('run-state').textContent === 'idle'")
+        at21 = _stats(page)
+        assert at21["generation"] == "21"
+        assert int(at21["evaluations"].replace(",", "")) > int(at1["evaluations"].replace(",", ""))
+        assert at21["mean_score"] != at1["mean_score"]
+        # each figure carries its trend colour class
+        assert page.get_attribute("#stat-best_score", "class") in ("better", "same", "worse")
 
-    # the fast preset finds the report example's exact pose at once: Evolve stops there and says so
-    page.click("#evolve-button")
-    page.wait_for_selector("#run-note:not([hidden])")
-    assert re.fullmatch(r"exact pose at generation 1 \([0-9.,]+ ms\)", page.text_content("#run-note") or ""), page.text_content(
-        "#run-note"
-    )
-    page.wait_for_function("document.getElementById('run-state').textContent === 'idle'")
-    assert page.text_content("#stat-generation") == "1"
-    page.check("#continue-exact")  # then on past it
+        # the canvas shows the drawing colours
+        counts = _count_colours(page)
+        assert counts["obstacle"] > 0 and counts["target"] > 0 and counts["start"] > 0
+        limb = _limb_point(page)
+        expected = COLOURS["feasible"] if limb["feasible"] else COLOURS["infeasible"]
+        assert tuple(limb["rgb"]) in (COLOURS["feasible"], COLOURS["infeasible"])
+        assert tuple(limb["rgb"]) == expected or not limb["feasible"]  # a feasible best is drawn on top
 
-    page.fill("#generations", "20")
-    assert page.text_content("#evolve-button") == "Evolve 20"
-    page.click("#evolve-button")
-    page.wait_for_function("document.getElementById('stat-generation').textContent === '21'")
-    page.wait_for_function("document.getElementById('run-state').textContent === 'idle'")
-    at21 = _stats(page)
-    assert at21["generation"] == "21"
-    assert int(at21["evaluations"].replace(",", "")) > int(at1["evaluations"].replace(",", ""))
-    assert at21["mean_score"] != at1["mean_score"]
-    # each figure carries its trend colour class
-    assert page.get_attribute("#stat-best_score", "class") in ("better", "same", "worse")
+        # hovering a limb shows its score and violations
+        box = page.locator("#board").bounding_box()
+        page.mouse.move(box["x"] + limb["x"], box["y"] + limb["y"])
+        page.wait_for_selector("#tooltip:not([hidden])")
+        assert re.search(r"score .* violation", page.text_content("#tooltip") or "")
 
-    # the canvas shows the drawing colours
-    counts = _count_colours(page)
-    assert counts["obstacle"] > 0 and counts["target"] > 0 and counts["start"] > 0
-    limb = _limb_point(page)
-    expected = COLOURS["feasible"] if limb["feasible"] else COLOURS["infeasible"]
-    assert tuple(limb["rgb"]) in (COLOURS["feasible"], COLOURS["infeasible"])
-    assert tuple(limb["rgb"]) == expected or not limb["feasible"]  # a feasible best is drawn on top
+        # the replay slider shows an earlier generation
+        page.evaluate(
+            """() => { const s = document.getElementById('replay'); s.value = '5';
+                       s.dispatchEvent(new Event('input')); }"""
+        )
+        page.wait_for_selector("#board-badge:not([hidden])")
+        assert "replaying generation 5" in (page.text_content("#board-badge") or "")
+        page.click("#live-button")
+        page.wait_for_selector("#board-badge", state="hidden")
 
-    # hovering a limb shows its score and violations
-    box = page.locator("#board").bounding_box()
-    page.mouse.move(box["x"] + limb["x"], box["y"] + limb["y"])
-    page.wait_for_selector("#tooltip:not([hidden])")
-    assert re.search(r"score .* violation", page.text_content("#tooltip") or "")
+        # a broken upload shows its error with the line
+        page.set_input_files("#upload-input", files=[{"name": "broken.txt", "mimeType": "text/plain", "buffer": BROKEN}])
+        page.wait_for_selector("#scenario-error:not([hidden])")
+        error = page.text_content("#scenario-error") or ""
+        assert "Line 6" in error and "broken.txt:6:" in error
 
-    # the replay slider shows an earlier generation
-    page.evaluate(
-        """() => { const s = document.getElementById('replay'); s.value = '5';
-                   s.dispatchEvent(new Event('input')); }"""
-    )
-    page.wait_for_selector("#board-badge:not([hidden])")
-    assert "replaying generation 5" in (page.text_content("#board-badge") or "")
-    page.click("#live-button")
-    page.wait_for_selector("#board-badge", state="hidden")
+        # statistics CSV downloads with every generation
+        with page.expect_download() as info:
+            page.click("[data-export='statistics-csv']")
+        download = info.value
+        assert download.suggested_filename == "report-example-statistics.csv"
+        target = tmp_path / download.suggested_filename
+        download.save_as(target)
+        rows = list(csv.DictReader(io.StringIO(target.read_text())))
+        assert [int(r["generation"]) for r in rows] == list(range(22))
 
-    # a broken upload shows its error with the line
-    page.set_input_files("#upload-input", files=[{"name": "broken.txt", "mimeType": "text/plain", "buffer": BROKEN}])
-    page.wait_for_selector("#scenario-error:not([hidden])")
-    error = page.text_content("#scenario-error") or ""
-    assert "Line 6" in error and "broken.txt:6:" in error
-
-    # statistics CSV downloads with every generation
-    with page.expect_download() as info:
-        page.click("[data-export='statistics-csv']")
-    download = info.value
-    assert download.suggested_filename == "report-example-statistics.csv"
-    target = tmp_path / download.suggested_filename
-    download.save_as(target)
-    rows = list(csv.DictReader(io.StringIO(target.read_text())))
-    assert [int(r["generation"]) for r in rows] == list(range(22))
-
-    # pause and resume a streaming run, then stop it
-    page.fill("#generations", "100000")
-    page.click("#evolve-button")
-    page.wait_for_function("document.getElementById('run-state').textContent === 'running'")
-    page.click("#pause-button")
-    page.wait_for_function("document.getElementById('run-state').textContent === 'paused'")
-    assert page.text_content("#pause-button") == "Resume"
-    page.click("#pause-button")
-    page.wait_for_function("document.getElementById('run-state').textContent === 'running'")
-    page.click("#stop-button")
-    page.wait_for_function("document.getElementById('run-state').textContent === 'idle'")
-
-    assert problems == []
-    context.close()
+        # pause and resume a streaming run, then stop it
+        page.fill("#generations", "100000")
+        page.click("#evolve-button")
+        page.wait_for_function("document.getElementById('run-state').textContent === 'running'")
+        page.click("#pause-button")
+        page.wait_for_function("document.getElementById('run-state').textContent === 'paused'")
+        assert page.text_content("#pause-button") == "Resume"
+        page.click("#pause-button")
+        page.wait_for_function("document.getElementById('run-state').textContent === 'running'")
+        page.click("#stop-button")
+        page.wait_for_function("document.getElementById('run-state').textContent === 'idle'")
