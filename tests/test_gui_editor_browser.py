@@ -54,6 +54,19 @@ class Editor:
         self.page.fill(f"#editor-field-{name}", str(value))
         self.page.press(f"#editor-field-{name}", "Enter")
 
+    def add(self, parent: str, side: str, length: float | None = None, key: bool = False) -> None:
+        """Give ``parent`` its child ``side`` ("l" or "r") by the button (by the key in the outline with ``key``),
+        check that the new edge is the one selected, and set its length if one is given."""
+        self.node(parent)
+        if key:
+            self.page.focus(f"#editor-tree [data-node='{parent}']")
+            self.page.keyboard.press(side)
+        else:
+            self.page.click(f"#editor-add-{side}")
+        assert self.page.get_attribute(f"#editor-tree [data-node='{parent + side.upper()}']", "aria-selected") == "true"
+        if length is not None:
+            self.field("length", length)
+
     def wait_text(self, selector: str, pattern: str) -> None:
         self.page.wait_for_function(
             "([sel, pat]) => new RegExp(pat).test(document.querySelector(sel).textContent)", arg=[selector, pattern]
@@ -95,27 +108,10 @@ def test_build_a_depth_2_scenario_from_an_empty_board(server: str, browser: Any,
         assert m["start"] == [3, 5] and m["targets"] == [[1, 1], [5, 1], [6, 1], [7, 5]]
 
         # the tree: root edges by button and form, R's children by keyboard in the outline
-        ed.node("")
-        page.click("#editor-add-l")
-        ed.field("length", 4)
-        ed.node("")
-        page.click("#editor-add-r")
-        ed.field("length", 3)
-        ed.node("L")
-        page.click("#editor-add-l")
-        ed.field("length", 2)
-        ed.node("L")
-        page.click("#editor-add-r")
-        ed.field("length", 2)
-        ed.node("R")
-        page.focus("#editor-tree [data-node='R']")
-        page.keyboard.press("l")
-        ed.field("length", 4)
-        ed.node("R")
-        page.focus("#editor-tree [data-node='R']")
-        page.keyboard.press("r")
-        assert page.get_attribute("#editor-tree [data-node='RR']", "aria-selected") == "true"
-        ed.field("length", 1)
+        for parent, side, length in [("", "l", 4), ("", "r", 3), ("L", "l", 2), ("L", "r", 2)]:
+            ed.add(parent, side, length)
+        ed.add("R", "l", 4, key=True)
+        ed.add("R", "r", 1, key=True)
         # a limited joint shows its range; set it back to free with the button
         ed.field("min", -45)
         ed.field("max", 45)
@@ -220,20 +216,13 @@ def test_adding_and_deleting_leaves_adds_and_removes_their_targets(server: str, 
         page.fill("#editor-new-width", "10")
         page.fill("#editor-new-height", "10")
         page.click("#editor-new")
-        ed.node("")
-        tree = "#editor-tree [data-node='']"
-        page.focus(tree)
-        page.keyboard.press("l")  # L: the first leaf, with a new target
-        ed.node("")
-        page.focus(tree)
-        page.keyboard.press("r")  # R: a second leaf and target
+        ed.add("", "l", key=True)  # L: the first leaf, with a new target
+        ed.add("", "r", key=True)  # R: a second leaf and target
         assert len(ed.model()["targets"]) == 2
-        ed.node("L")
-        page.click("#editor-add-l")  # LL takes over L's target: still two
+        ed.add("L", "l")  # LL takes over L's target: still two
         assert len(ed.model()["targets"]) == 2
         r_target = ed.model()["targets"][1]
-        ed.node("L")
-        page.click("#editor-add-r")  # LR: a new target, second in leaf order
+        ed.add("L", "r")  # LR: a new target, second in leaf order
         m = ed.model()
         assert len(m["targets"]) == 3 and m["targets"][2] == r_target
         assert "→ target 3" in ed.text("#editor-tree [data-node='R']")
