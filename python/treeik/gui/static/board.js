@@ -139,10 +139,13 @@ export class Board {
   draw() {
     const { ctx } = this;
     const sc = this.scenario;
-    const v = sc ? this.view : null;
+    if (!sc) {
+      drawGround(ctx, this, null);
+      return;
+    }
+    const v = this.view;
     // board and a light unit grid
-    drawGround(ctx, this, v, sc?.width, sc?.height, sc && sc.width <= 60 && sc.height <= 60 && v.s >= 8 ? 1 : 0);
-    if (!sc) return;
+    drawGround(ctx, this, v, sc.width, sc.height, sc.width <= 60 && sc.height <= 60 && v.s >= 8 ? 1 : 0);
     ctx.strokeStyle = this.walls ? COLOURS.wall : COLOURS.noWall;
     ctx.lineWidth = 2;
     ctx.strokeRect(v.x(0), v.y(0), sc.width * v.s, sc.height * v.s);
