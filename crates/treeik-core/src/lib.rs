@@ -20,7 +20,8 @@ pub mod tree;
 pub use error::{Error, ParseError, ParseErrorKind, Result};
 pub use evaluate::{Evaluation, Evaluator, Objective};
 pub use evolve::{
-    Cancel, Checkpoint, Config, Engine, Individual, Problem, State, Statistics, Strategy,
+    Cancel, Checkpoint, Config, Engine, Individual, LoadPhase, Loaded, Problem, State, Statistics,
+    Strategy,
 };
 pub use geometry::{Point, Segment};
 pub use motion::Motion;

@@ -10,7 +10,7 @@ use common::trace;
 use std::collections::HashSet;
 use treeik_core::evolve::stats::{Statistics, CANCELLABLE_WORK};
 use treeik_core::evolve::{preset, strategy};
-use treeik_core::{Cancel, Checkpoint, Engine, Individual, Rng, Scenario};
+use treeik_core::{Cancel, Checkpoint, Engine, Individual, LoadPhase, Loaded, Rng, Scenario};
 
 const DEEP: &str = include_str!("../../../python/treeik/scenarios/deep-tree.txt");
 const UNREACHABLE: &str = include_str!("../../../python/treeik/scenarios/unreachable.txt");
@@ -311,4 +311,131 @@ fn a_cancelled_fast_restart_leaves_the_population_and_the_next_step_restarts() {
     token.reset();
     e.step();
     assert_eq!(restarts(&e), 1, "the next step restarts");
+}
+
+/// A run of `preset` on DEEP stepped `n` generations, and its checkpoint.
+fn checkpointed(preset: &str, n: u64) -> (Engine, Checkpoint) {
+    let mut e = Engine::new(scenario(DEEP), small(preset), 4).unwrap();
+    e.run(n);
+    let cp = e.checkpoint();
+    (e, cp)
+}
+
+#[test]
+fn a_cancel_while_a_checkpoint_is_re_evaluated_stops_at_a_slice_boundary_and_keeps_nothing() {
+    for name in preset::names() {
+        let (_, cp) = checkpointed(name, 3);
+        let n = cp.population.len();
+        // Looked at before every slice of 3: the fourth look fires, after 3 slices.
+        let loaded = Engine::from_checkpoint_cancellable(
+            scenario(DEEP),
+            cp.clone(),
+            Cancel::after_looks(3),
+            Some(3),
+        )
+        .unwrap();
+        match loaded {
+            Loaded::Interrupted { phase, individuals } => {
+                assert_eq!(phase, LoadPhase::Evaluating, "{name}");
+                assert_eq!(individuals, 9, "{name}: three slices of 3 of {n}");
+            }
+            Loaded::Ready(_) => panic!("{name}: the token fired"),
+        }
+        // A token that has fired before the load: not one individual re-evaluated.
+        match Engine::from_checkpoint_cancellable(scenario(DEEP), cp.clone(), fired(), None)
+            .unwrap()
+        {
+            Loaded::Interrupted { individuals, .. } => assert_eq!(individuals, 0, "{name}"),
+            Loaded::Ready(_) => panic!("{name}: the token had fired"),
+        }
+        // A token that fires after the last slice is never seen fired.
+        let slices = n.div_ceil(7) as u64;
+        let token = Cancel::after_looks(slices);
+        let loaded =
+            Engine::from_checkpoint_cancellable(scenario(DEEP), cp, token.clone(), Some(7))
+                .unwrap();
+        assert!(
+            matches!(loaded, Loaded::Ready(_)),
+            "{name}: {slices} slices of 7 for {n}"
+        );
+        assert!(
+            token.is_cancelled(),
+            "{name}: looked at once per slice, no more"
+        );
+    }
+}
+
+#[test]
+fn a_checkpoint_whose_load_was_interrupted_resumes_the_straight_run() {
+    for name in preset::names() {
+        let (mut whole, cp) = checkpointed(name, 3);
+        whole.run(4);
+        let json = cp.to_json();
+        // interrupted while reading, then while re-evaluating: the text is all there is, and it is unchanged
+        let read = Checkpoint::from_json_cancellable(&json, "cp", &Cancel::after_looks(2)).unwrap();
+        assert!(
+            matches!(
+                read,
+                Loaded::Interrupted {
+                    phase: LoadPhase::Reading,
+                    individuals: 2
+                }
+            ),
+            "{name}: {read:?}"
+        );
+        let back = match Checkpoint::from_json_cancellable(&json, "cp", &Cancel::new()).unwrap() {
+            Loaded::Ready(cp) => cp,
+            Loaded::Interrupted { .. } => panic!("{name}: a fresh token never fires"),
+        };
+        assert_eq!(back, Checkpoint::from_json(&json, "cp").unwrap());
+        let cut =
+            Engine::resume_cancellable(back.clone(), Cancel::after_looks(1), Some(2)).unwrap();
+        assert!(matches!(
+            cut,
+            Loaded::Interrupted {
+                phase: LoadPhase::Evaluating,
+                individuals: 2
+            }
+        ));
+        let straight =
+            |slice| match Engine::resume_cancellable(back.clone(), Cancel::new(), slice).unwrap() {
+                Loaded::Ready(mut e) => {
+                    e.run(4);
+                    e
+                }
+                Loaded::Interrupted { .. } => panic!("{name}: a fresh token never fires"),
+            };
+        for slice in [None, Some(1), Some(7)] {
+            let e = straight(slice);
+            assert_eq!(trace(&whole), trace(&e), "{name}, slice {slice:?}");
+            assert_eq!(
+                whole.population(),
+                e.population(),
+                "{name}, slice {slice:?}"
+            );
+            assert_eq!(timeless(&whole), timeless(&e), "{name}");
+        }
+        let mut plain = Engine::resume(Checkpoint::from_json(&json, "cp").unwrap()).unwrap();
+        plain.run(4);
+        assert_eq!(whole.population(), plain.population(), "{name}");
+    }
+}
+
+#[test]
+fn a_fired_token_does_not_hide_a_bad_checkpoint() {
+    let (_, mut cp) = checkpointed("report", 1);
+    cp.population[0][0] = f64::NAN;
+    let err = Engine::from_checkpoint_cancellable(scenario(DEEP), cp, fired(), None).unwrap_err();
+    assert!(err.to_string().contains("individual 0"), "{err}");
+}
+
+#[test]
+fn a_token_of_after_looks_fires_on_the_look_after_its_count_and_reset_disarms_it() {
+    let t = Cancel::after_looks(2);
+    assert!(!t.is_cancelled());
+    assert!(!t.is_cancelled());
+    assert!(t.is_cancelled());
+    assert!(t.clone().is_cancelled(), "clones share it");
+    t.reset();
+    assert!((0..100).all(|_| !t.is_cancelled()));
 }

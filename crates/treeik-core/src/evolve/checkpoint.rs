@@ -8,11 +8,14 @@
 
 use super::config::Config;
 use super::preset;
+use super::problem::{Cancel, LoadPhase, Loaded};
 use super::stats::Statistics;
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
+use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use std::cell::Cell;
 
 /// Version tag of the checkpoint format written.
 pub const CHECKPOINT_FORMAT: &str = "treeik-checkpoint-2";
@@ -101,12 +104,45 @@ impl Checkpoint {
     /// Read a checkpoint from JSON text; `source` names it in errors. A
     /// `treeik-checkpoint-1` document (with its `fast` field) is migrated.
     pub fn from_json(text: &str, source: &str) -> Result<Checkpoint> {
+        match Self::from_json_cancellable(text, source, &Cancel::new())? {
+            Loaded::Ready(cp) => Ok(cp),
+            Loaded::Interrupted { .. } => unreachable!("a fresh token never fires"),
+        }
+    }
+
+    /// As [`Checkpoint::from_json`], looking at `cancel` before every individual of
+    /// the population is read (the bulk of a large checkpoint's text): once it fires,
+    /// the reading stops there and nothing is kept ([`Loaded::Interrupted`]).
+    ///
+    /// The population is read straight into its angles, in one pass over the
+    /// text; everything else goes through a JSON value (migrated, completed).
+    pub fn from_json_cancellable(
+        text: &str,
+        source: &str,
+        cancel: &Cancel,
+    ) -> Result<Loaded<Checkpoint>> {
         let bad = |m: String| Error::Document {
             source: source.into(),
             message: m,
         };
-        let mut doc: Value =
-            serde_json::from_str(text).map_err(|e| bad(format!("not a valid checkpoint: {e}")))?;
+        let read = Rows {
+            cancel,
+            read: Cell::new(0),
+            interrupted: Cell::new(false),
+        };
+        let mut de = serde_json::Deserializer::from_str(text);
+        let parsed = Members { rows: &read }
+            .deserialize(&mut de)
+            .and_then(|m| de.end().map(|()| m));
+        if read.interrupted.get() {
+            return Ok(Loaded::Interrupted {
+                phase: LoadPhase::Reading,
+                individuals: read.read.get(),
+            });
+        }
+        let (members, population) =
+            parsed.map_err(|e| bad(format!("not a valid checkpoint: {e}")))?;
+        let mut doc = Value::Object(members);
         let format = doc
             .get("format")
             .and_then(Value::as_str)
@@ -121,7 +157,94 @@ impl Checkpoint {
             )));
         }
         complete_config(&mut doc);
-        serde_json::from_value(doc).map_err(|e| bad(format!("not a valid checkpoint: {e}")))
+        if population.is_some() {
+            doc["population"] = Value::Array(Vec::new()); // read already, put back below
+        }
+        let mut cp: Checkpoint =
+            serde_json::from_value(doc).map_err(|e| bad(format!("not a valid checkpoint: {e}")))?;
+        if let Some(p) = population {
+            cp.population = p;
+        }
+        Ok(Loaded::Ready(cp))
+    }
+}
+
+/// A checkpoint's top-level members: the population's angles read by [`Rows`],
+/// every other member as a JSON value (a repeated member: the last one counts,
+/// as a JSON value reader does).
+struct Members<'a, 'c> {
+    rows: &'a Rows<'c>,
+}
+
+type Parts = (serde_json::Map<String, Value>, Option<Vec<Vec<f64>>>);
+
+impl<'de> DeserializeSeed<'de> for Members<'_, '_> {
+    type Value = Parts;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> std::result::Result<Parts, D::Error> {
+        d.deserialize_map(self)
+    }
+}
+
+impl<'de> Visitor<'de> for Members<'_, '_> {
+    type Value = Parts;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a checkpoint (a JSON object)")
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<Parts, A::Error> {
+        let mut members = serde_json::Map::new();
+        let mut population = None;
+        while let Some(key) = map.next_key::<String>()? {
+            if key == "population" {
+                population = Some(map.next_value_seed(self.rows)?);
+            } else {
+                members.insert(key, map.next_value()?);
+            }
+        }
+        Ok((members, population))
+    }
+}
+
+/// Reads the population (a list of angle lists), looking at the cancel token
+/// before every individual; a fired token ends the reading with an error and
+/// `interrupted` set.
+struct Rows<'c> {
+    cancel: &'c Cancel,
+    read: Cell<usize>,
+    interrupted: Cell<bool>,
+}
+
+impl<'de> DeserializeSeed<'de> for &Rows<'_> {
+    type Value = Vec<Vec<f64>>;
+    fn deserialize<D: Deserializer<'de>>(
+        self,
+        d: D,
+    ) -> std::result::Result<Vec<Vec<f64>>, D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for &Rows<'_> {
+    type Value = Vec<Vec<f64>>;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a list of angle lists")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(
+        self,
+        mut seq: A,
+    ) -> std::result::Result<Vec<Vec<f64>>, A::Error> {
+        let mut out = Vec::new();
+        self.read.set(0);
+        loop {
+            if self.cancel.is_cancelled() {
+                self.interrupted.set(true);
+                return Err(de::Error::custom("interrupted"));
+            }
+            match seq.next_element::<Vec<f64>>()? {
+                Some(row) => out.push(row),
+                None => return Ok(out),
+            }
+            self.read.set(out.len());
+        }
     }
 }
 

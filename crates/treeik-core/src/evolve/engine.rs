@@ -8,7 +8,7 @@ use super::checkpoint::{fingerprint, Checkpoint, CHECKPOINT_FORMAT};
 use super::config::Config;
 use super::individual::Individual;
 use super::preset;
-use super::problem::{Cancel, Problem};
+use super::problem::{Cancel, LoadPhase, Loaded, Problem};
 use super::state::State;
 use super::stats::Statistics;
 use super::strategy::{self, Flow, Strategy};
@@ -331,6 +331,16 @@ impl Engine {
 
     /// Continue a run from a checkpoint on the scenario stored inside it.
     pub fn resume(cp: Checkpoint) -> Result<Engine> {
+        ready(Self::resume_cancellable(cp, Cancel::new(), None)?)
+    }
+
+    /// As [`Engine::resume`], looking at `cancel` while the population is
+    /// re-evaluated (see [`Engine::from_checkpoint_cancellable`]).
+    pub fn resume_cancellable(
+        cp: Checkpoint,
+        cancel: Cancel,
+        slice: Option<usize>,
+    ) -> Result<Loaded<Engine>> {
         let mut sc = crate::scenario::parse_bytes(
             cp.scenario_text.as_bytes(),
             "checkpoint scenario",
@@ -341,12 +351,33 @@ impl Engine {
             message: format!("its scenario does not parse: {e}"),
         })?;
         sc.name = cp.scenario_name.clone();
-        Self::from_checkpoint(Arc::new(sc), cp)
+        Self::from_checkpoint_cancellable(Arc::new(sc), cp, cancel, slice)
     }
 
     /// Continue a run from a checkpoint; refuses one made for another scenario or
     /// one whose contents do not fit.
     pub fn from_checkpoint(scenario: Arc<Scenario>, cp: Checkpoint) -> Result<Engine> {
+        ready(Self::from_checkpoint_cancellable(
+            scenario,
+            cp,
+            Cancel::new(),
+            None,
+        )?)
+    }
+
+    /// As [`Engine::from_checkpoint`], looking at `cancel` (from the start, and
+    /// kept as the engine's token): the stored poses are re-evaluated in slices of
+    /// `slice` individuals (None: the default for the tree, [`Engine::set_slice`]),
+    /// the token looked at before each. Once it fires the load ends there with
+    /// [`Loaded::Interrupted`] and nothing is kept: a load only recomputes what
+    /// the checkpoint holds, so the checkpoint resumes as before. Every check of
+    /// the checkpoint's contents comes first, so an error is never hidden by a cancel.
+    pub fn from_checkpoint_cancellable(
+        scenario: Arc<Scenario>,
+        cp: Checkpoint,
+        cancel: Cancel,
+        slice: Option<usize>,
+    ) -> Result<Loaded<Engine>> {
         let bad = |m: String| Error::Document {
             source: "checkpoint".into(),
             message: m,
@@ -411,22 +442,37 @@ impl Engine {
                 cp.population.len()
             )));
         }
+        if let Some(s) = slice {
+            engine.set_slice(s);
+        }
         let ev = engine.problem.evaluator();
         for (k, angles) in cp.population.iter().enumerate() {
             ev.check_pose(angles)
                 .map_err(|e| bad(format!("individual {k}: {e}")))?;
         }
-        // Re-evaluating the stored poses is not part of the run: not counted.
-        let population: Vec<Individual> = engine.problem.install(|| {
-            cp.population
-                .into_par_iter()
-                .map_init(|| ev.buffer(), |buf, a| Individual::evaluated(a, ev, buf))
-                .collect()
-        });
         engine.strategy.restore(cp.state).map_err(|e| match e {
             Error::Document { message, .. } => bad(message),
             other => other,
         })?;
+        // Re-evaluating the stored poses is not part of the run: not counted.
+        let step = engine.problem.slice();
+        let mut population: Vec<Individual> = Vec::with_capacity(cp.population.len());
+        let mut stored = cp.population.into_iter();
+        while stored.len() > 0 {
+            if cancel.is_cancelled() {
+                return Ok(Loaded::Interrupted {
+                    phase: LoadPhase::Evaluating,
+                    individuals: population.len(),
+                });
+            }
+            let chunk: Vec<Vec<f64>> = stored.by_ref().take(step).collect();
+            population.extend(engine.problem.install(|| {
+                chunk
+                    .into_par_iter()
+                    .map_init(|| ev.buffer(), |buf, a| Individual::evaluated(a, ev, buf))
+                    .collect::<Vec<_>>()
+            }));
+        }
         engine.state = State {
             population,
             generation: cp.generation,
@@ -436,6 +482,15 @@ impl Engine {
         };
         engine.problem.set_evaluations(cp.evaluations);
         engine.initialised = !cp.initial_incomplete;
-        Ok(engine)
+        engine.cancel = cancel;
+        Ok(Loaded::Ready(engine))
+    }
+}
+
+/// The engine of a load that looked at a token that never fires.
+fn ready(loaded: Loaded<Engine>) -> Result<Engine> {
+    match loaded {
+        Loaded::Ready(e) => Ok(e),
+        Loaded::Interrupted { .. } => unreachable!("a fresh token never fires"),
     }
 }

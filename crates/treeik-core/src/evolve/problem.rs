@@ -30,7 +30,11 @@ pub fn default_slice(edges: usize) -> usize {
 /// A request to stop, shared between threads: `cancel()` from anywhere, and the
 /// running step returns at its next slice boundary, keeping what it has made.
 #[derive(Debug, Clone, Default)]
-pub struct Cancel(Arc<AtomicBool>);
+pub struct Cancel {
+    fired: Arc<AtomicBool>,
+    /// Looks left before the token fires by itself ([`Cancel::after_looks`]).
+    looks: Option<Arc<AtomicU64>>,
+}
 
 impl Cancel {
     /// A token that has not fired.
@@ -38,19 +42,75 @@ impl Cancel {
         Cancel::default()
     }
 
+    /// A token that fires by itself once it has been looked at `looks` times (the
+    /// next look sees it fired): stops work at a chosen slice boundary without a
+    /// clock, so a test can count the slices made before a cancel.
+    pub fn after_looks(looks: u64) -> Cancel {
+        Cancel {
+            fired: Arc::default(),
+            looks: Some(Arc::new(AtomicU64::new(looks))),
+        }
+    }
+
     /// Ask the running step (and every later one, until [`Cancel::reset`]) to stop.
     pub fn cancel(&self) {
-        self.0.store(true, Ordering::SeqCst);
+        self.fired.store(true, Ordering::SeqCst);
     }
 
     /// Whether the token has fired.
     pub fn is_cancelled(&self) -> bool {
-        self.0.load(Ordering::SeqCst)
+        if let Some(left) = &self.looks {
+            if left
+                .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| n.checked_sub(1))
+                .is_err()
+            {
+                self.cancel();
+            }
+        }
+        self.fired.load(Ordering::SeqCst)
     }
 
-    /// Clear the token so the run can continue.
+    /// Clear the token so the run can continue (a token of [`Cancel::after_looks`]
+    /// then no longer fires by itself).
     pub fn reset(&self) {
-        self.0.store(false, Ordering::SeqCst);
+        if let Some(left) = &self.looks {
+            left.store(u64::MAX, Ordering::SeqCst);
+        }
+        self.fired.store(false, Ordering::SeqCst);
+    }
+}
+
+/// How loading a run from a checkpoint ended: the result, or nothing because the
+/// cancel token fired first. A load computes nothing the checkpoint does not
+/// already hold, so an interrupted one keeps nothing: the checkpoint resumes as before.
+#[derive(Debug)]
+pub enum Loaded<T> {
+    /// Loaded in full.
+    Ready(T),
+    /// The cancel token fired while the checkpoint was loaded.
+    Interrupted {
+        /// What the load was doing.
+        phase: LoadPhase,
+        /// Individuals of the population read (or re-evaluated) by then.
+        individuals: usize,
+    },
+}
+
+/// The long parts of loading a checkpoint, which look at the cancel token.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoadPhase {
+    /// Reading the population's angles from the checkpoint's JSON text.
+    Reading,
+    /// Re-evaluating the population's poses (scores, violations) on the scenario.
+    Evaluating,
+}
+
+impl std::fmt::Display for LoadPhase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            LoadPhase::Reading => "reading the population",
+            LoadPhase::Evaluating => "re-evaluating the population",
+        })
     }
 }
 
