@@ -1,6 +1,7 @@
 """Type stubs of the Rust extension module ``treeik._core`` (checked against the
 built module by ``mypy.stubtest`` in the test suite)."""
 
+from collections.abc import Sequence
 from os import PathLike
 from typing import Any, final
 
@@ -302,9 +303,17 @@ class Engine:
     def segments(self, k: int) -> npt.NDArray[np.float64]: ...
     def checkpoint_json(self) -> str: ...
     @staticmethod
-    def from_checkpoint_json(scenario: Scenario, text: str, source: str = "checkpoint") -> Engine: ...
+    def from_checkpoint_json(
+        scenario: Scenario,
+        text: str,
+        source: str = "checkpoint",
+        cancel: CancelToken | None = None,
+        skip: Sequence[str] | None = None,
+    ) -> Engine | None: ...
     @staticmethod
-    def resume_json(text: str, source: str = "checkpoint") -> Engine: ...
+    def resume_json(
+        text: str, source: str = "checkpoint", cancel: CancelToken | None = None, skip: Sequence[str] | None = None
+    ) -> Engine | None: ...
 
 @final
 class TrackFrame:

@@ -2,10 +2,10 @@
 goes on writing the same statistics file (and the same checkpoint) unless told otherwise.
 
 They travel as one extra top-level key written first in the checkpoint's JSON object
-(``{"treeik_run_files": {...}, ...rest of the engine's checkpoint}``) and are stripped again
-before the text reaches the engine, which refuses unknown keys. Only the text's first bytes are
+(``{"treeik_run_files": {...}, ...rest of the engine's checkpoint}``) and are
+passed over when the engine reads the text (it refuses other unknown keys). Only the text's first bytes are
 touched, so this works whatever the engine's own checkpoint format holds, and costs nothing for
-a large checkpoint."""
+a large checkpoint (no copy of its text, written or read)."""
 
 from __future__ import annotations
 
@@ -33,20 +33,20 @@ def inject(checkpoint: str, files: dict[str, Any] | None) -> str:
     return _PREFIX + json.dumps(files, sort_keys=True, allow_nan=False) + sep + rest
 
 
-def split(text: str, source: str = "checkpoint") -> tuple[str, dict[str, Any] | None]:
-    """``(engine checkpoint text, remembered files or None)`` from a checkpoint file's text."""
+def read(text: str, source: str = "checkpoint") -> dict[str, Any] | None:
+    """The remembered files at the start of a checkpoint file's text (None: there are none).
+
+    Only the text's first bytes are read; the engine then passes over the member (its load's
+    ``skip``), so a large checkpoint's text is never copied."""
     if not text.startswith(_PREFIX):
-        return text, None
+        return None
     try:
-        files, end = json.JSONDecoder().raw_decode(text[: len(_PREFIX) + _MAX_ENTRY], len(_PREFIX))
+        files, _ = json.JSONDecoder().raw_decode(text[: len(_PREFIX) + _MAX_ENTRY], len(_PREFIX))
     except (ValueError, RecursionError):
         raise DocumentError(f"{source}: field {KEY!r} is not valid JSON") from None
     if not isinstance(files, dict):
         raise DocumentError(f"{source}: field {KEY!r} must be an object")
-    rest = text[end:].lstrip()
-    if rest.startswith(","):
-        rest = rest[1:]
-    return "{" + rest, files
+    return files
 
 
 def stats_path(files: dict[str, Any] | None) -> str | None:

@@ -240,7 +240,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()  # the time limit counts the construction too
     interrupted: driver.Interrupted | None = None
     if args.resume:
-        engine = Engine.load(args.resume, Scenario.load(args.file)) if args.file else Engine.load(args.resume)
+        on = Scenario.load(args.file) if args.file else None
+        try:  # the checkpoint's load (seconds for a huge population) stops at Ctrl+C and at the time limit
+            loaded = driver.build(
+                lambda cancel: Engine.load(args.resume, on, cancel=cancel), time_limit=args.time_limit, started=t0
+            )
+        except driver.Interrupted as e:
+            if e.engine is None:
+                _load_cut(args.resume, "interrupted")
+                raise KeyboardInterrupt from None
+            loaded, interrupted = e.engine, e  # loaded in full just before: ends at once, as below
+        if loaded is None:
+            _load_cut(args.resume, "the time limit was reached")
+            return EXIT_OK
+        engine = loaded
         _resume_outputs(args, engine)
     else:
         sc = Scenario.load(args.file)
@@ -269,6 +282,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     driver.run(engine, stop, observers, started=t0)
     print(_summary_line(engine))
     return EXIT_OK
+
+
+def _load_cut(checkpoint: str, why: str) -> None:
+    """Say that a checkpoint's load was cut short: nothing new was computed and nothing written."""
+    name = for_terminal(checkpoint)
+    print(f"run: {why} while {name} was loaded; nothing new was computed, {name} is left as it was", file=sys.stderr)
 
 
 def _resume_outputs(args: argparse.Namespace, engine: Any) -> None:

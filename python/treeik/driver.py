@@ -168,7 +168,8 @@ def run(
 class Interrupted(KeyboardInterrupt):
     """Ctrl+C while :func:`build` made an engine. ``engine`` is the engine as the interrupt left it
     (for the core's engine: the initial population drawn so far, best first, at least one individual;
-    its next step draws the rest), ``token`` the cancel token that fired."""
+    its next step draws the rest; None for ``Engine.load`` cut short, which keeps nothing), ``token``
+    the cancel token that fired."""
 
     def __init__(self, engine: Any, token: Any) -> None:
         super().__init__()
@@ -183,8 +184,10 @@ def build(make: Callable[[Any], Any], *, time_limit: float | None = None, starte
 
     Cut short by the time limit, the engine is returned as it is (a run driven with the same limit
     then ends at once, reason ``time-limit``); by Ctrl+C, :class:`Interrupted` is raised carrying it.
-    Either way the engine keeps its best pose so far. Afterwards the engine looks at no token (as
-    after ``set_cancel(None)``); :func:`run` gives it its own."""
+    Either way the engine keeps its best pose so far; ``make`` may also give None, as
+    ``Engine.load(..., cancel=token)`` does when it is cut short (the checkpoint still holds the
+    run). Afterwards the engine looks at no token (as after ``set_cancel(None)``); :func:`run` gives
+    it its own."""
     t0 = time.perf_counter() if started is None else started
     watch = _Watchdog(None, None if time_limit is None else t0 + time_limit)
     hits: list[int] = []

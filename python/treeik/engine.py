@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
@@ -16,8 +16,9 @@ from treeik._core import CancelToken, DocumentError, Individual, Population, Sce
 from treeik._files import read_input
 from treeik.solution import solution_document
 
-#: Most bytes read from a checkpoint file.
-MAX_CHECKPOINT_BYTES = 512 * 1024 * 1024
+#: Most bytes read from a checkpoint file (the report preset's default population on a 65,534-edge
+#: tree writes 608 MB).
+MAX_CHECKPOINT_BYTES = 1024 * 1024 * 1024
 
 #: The parameter table (``treeik._core.parameters()``): name, type, bounds, per-preset defaults, help.
 PARAMETER_TABLE: tuple[dict[str, Any], ...] = tuple(_core.parameters())
@@ -219,23 +220,45 @@ class Engine:
         """Write a checkpoint (JSON) atomically; ``Engine.load`` continues the run bit-identically."""
         write_atomic(path, _runfiles.inject(self._core.checkpoint_json(), self.run_files))
 
+    @overload
     @classmethod
-    def load(cls, path: str | os.PathLike[str], scenario: Scenario | None = None) -> Engine:
+    def load(cls, path: str | os.PathLike[str], scenario: Scenario | None = None, *, cancel: None = None) -> Engine: ...
+    @overload
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], scenario: Scenario | None = None, *, cancel: CancelToken) -> Engine | None: ...
+    @classmethod
+    def load(
+        cls, path: str | os.PathLike[str], scenario: Scenario | None = None, *, cancel: CancelToken | None = None
+    ) -> Engine | None:
         """Continue a run from a checkpoint written by ``save``.
 
         With ``scenario``, refuses a checkpoint made for another scenario; without,
-        the scenario stored in the checkpoint is used.
+        the scenario stored in the checkpoint is used. With ``cancel`` (a ``CancelToken``),
+        the load looks at the token while it reads and re-evaluates the population (seconds
+        for a huge one): once it fires, ``load`` returns None within a slice, keeping nothing
+        (a load computes nothing the checkpoint does not hold: it resumes as before); the
+        engine then looks at the token, as ``Engine(..., cancel=token)`` does.
         """
         p = Path(path)
+        data = read_input(p, MAX_CHECKPOINT_BYTES, what="checkpoint")
+        if cancel is not None and cancel.cancelled:
+            return None
         try:
-            text = read_input(p, MAX_CHECKPOINT_BYTES, what="checkpoint").decode("utf-8")
+            text = data.decode("utf-8")
         except UnicodeDecodeError:
             raise DocumentError(f"{p}: not a checkpoint (not UTF-8 text)") from None
-        text, files = _runfiles.split(text, str(p))
+        del data
+        files = _runfiles.read(text, str(p))
+        skip = [_runfiles.KEY] if files is not None else []
+        if cancel is not None and cancel.cancelled:
+            return None
         if scenario is None:
-            engine = cls._wrap(_core.Engine.resume_json(text, str(p)))
+            core = _core.Engine.resume_json(text, str(p), cancel, skip)
         else:
-            engine = cls._wrap(_core.Engine.from_checkpoint_json(scenario, text, str(p)))
+            core = _core.Engine.from_checkpoint_json(scenario, text, str(p), cancel, skip)
+        if core is None:
+            return None
+        engine = cls._wrap(core)
         engine.run_files = files
         return engine
 

@@ -372,7 +372,8 @@ fn a_checkpoint_whose_load_was_interrupted_resumes_the_straight_run() {
         whole.run(4);
         let json = cp.to_json();
         // interrupted while reading, then while re-evaluating: the text is all there is, and it is unchanged
-        let read = Checkpoint::from_json_cancellable(&json, "cp", &Cancel::after_looks(2)).unwrap();
+        let read =
+            Checkpoint::from_json_cancellable(&json, "cp", &[], &Cancel::after_looks(2)).unwrap();
         assert!(
             matches!(
                 read,
@@ -383,10 +384,11 @@ fn a_checkpoint_whose_load_was_interrupted_resumes_the_straight_run() {
             ),
             "{name}: {read:?}"
         );
-        let back = match Checkpoint::from_json_cancellable(&json, "cp", &Cancel::new()).unwrap() {
-            Loaded::Ready(cp) => cp,
-            Loaded::Interrupted { .. } => panic!("{name}: a fresh token never fires"),
-        };
+        let back =
+            match Checkpoint::from_json_cancellable(&json, "cp", &[], &Cancel::new()).unwrap() {
+                Loaded::Ready(cp) => cp,
+                Loaded::Interrupted { .. } => panic!("{name}: a fresh token never fires"),
+            };
         assert_eq!(back, Checkpoint::from_json(&json, "cp").unwrap());
         let cut =
             Engine::resume_cancellable(back.clone(), Cancel::after_looks(1), Some(2)).unwrap();

@@ -218,6 +218,42 @@ fn guard_core<T>(f: impl FnOnce() -> core::Result<T>) -> PyResult<core::Result<T
     guard(|| Ok(f()))
 }
 
+/// A run loaded from checkpoint JSON text, on `scenario` (None: the one stored
+/// inside it), looking at `cancel`; None when the token fired first. Errors name `source`.
+fn load(
+    py: Python<'_>,
+    text: &str,
+    source: &str,
+    skip: &[String],
+    scenario: Option<std::sync::Arc<core::Scenario>>,
+    cancel: core::Cancel,
+) -> PyResult<Option<core::Engine>> {
+    let skip: Vec<&str> = skip.iter().map(String::as_str).collect();
+    let loaded = guard_core(|| {
+        py.detach(|| {
+            let cp = match core::Checkpoint::from_json_cancellable(text, source, &skip, &cancel)? {
+                core::Loaded::Ready(cp) => cp,
+                core::Loaded::Interrupted { .. } => return Ok(None),
+            };
+            let engine = match scenario {
+                Some(sc) => core::Engine::from_checkpoint_cancellable(sc, cp, cancel, None)?,
+                None => core::Engine::resume_cancellable(cp, cancel, None)?,
+            };
+            Ok(match engine {
+                core::Loaded::Ready(e) => Some(e),
+                core::Loaded::Interrupted { .. } => None,
+            })
+        })
+    })?;
+    loaded.map_err(|e| match e {
+        core::Error::Document { message, .. } => to_py(core::Error::Document {
+            source: source.into(),
+            message,
+        }),
+        other => to_py(other),
+    })
+}
+
 pub(crate) fn random_seed() -> u64 {
     use std::hash::{BuildHasher, Hasher};
     let mut h = std::collections::hash_map::RandomState::new().build_hasher();
@@ -416,52 +452,50 @@ impl Engine {
         let inner = &self.inner;
         guard(|| Ok(py.detach(|| inner.checkpoint().to_json())))
     }
-    /// Continue a run from checkpoint JSON text.
+    /// Continue a run from checkpoint JSON text (the GIL is released). With
+    /// `cancel`, the reading of the population and its re-evaluation look at the
+    /// token: once it fires the load stops within a slice and returns None (nothing
+    /// is kept; the checkpoint resumes as before); the engine looks at it afterwards.
     #[staticmethod]
-    #[pyo3(signature = (scenario, text, source = "checkpoint"))]
+    /// Top-level members named in `skip` (a front end's own additions) are passed over unread.
+    #[pyo3(signature = (scenario, text, source = "checkpoint", cancel = None, skip = None))]
     fn from_checkpoint_json(
         py: Python<'_>,
         scenario: Py<Scenario>,
         text: &str,
         source: &str,
-    ) -> PyResult<Engine> {
+        cancel: Option<PyRef<'_, CancelToken>>,
+        skip: Option<Vec<String>>,
+    ) -> PyResult<Option<Engine>> {
         let sc = scenario.get().inner.clone();
-        let inner = guard_core(|| {
-            py.detach(|| {
-                core::Checkpoint::from_json(text, source)
-                    .and_then(|cp| core::Engine::from_checkpoint(sc, cp))
-            })
-        })?
-        .map_err(|e| match e {
-            core::Error::Document { message, .. } => to_py(core::Error::Document {
-                source: source.into(),
-                message,
-            }),
-            other => to_py(other),
-        })?;
-        Ok(Engine { inner, scenario })
+        let token = cancel.map_or_else(core::Cancel::new, |t| t.inner.clone());
+        Ok(
+            load(py, text, source, &skip.unwrap_or_default(), Some(sc), token)?
+                .map(|inner| Engine { inner, scenario }),
+        )
     }
-    /// Continue a run from checkpoint JSON text on the scenario stored inside it.
+    /// Continue a run from checkpoint JSON text on the scenario stored inside it
+    /// (`cancel` and `skip` as for `from_checkpoint_json`).
     #[staticmethod]
-    #[pyo3(signature = (text, source = "checkpoint"))]
-    fn resume_json(py: Python<'_>, text: &str, source: &str) -> PyResult<Engine> {
-        let inner = guard_core(|| {
-            py.detach(|| core::Checkpoint::from_json(text, source).and_then(core::Engine::resume))
-        })?
-        .map_err(|e| match e {
-            core::Error::Document { message, .. } => to_py(core::Error::Document {
-                source: source.into(),
-                message,
-            }),
-            other => to_py(other),
-        })?;
+    #[pyo3(signature = (text, source = "checkpoint", cancel = None, skip = None))]
+    fn resume_json(
+        py: Python<'_>,
+        text: &str,
+        source: &str,
+        cancel: Option<PyRef<'_, CancelToken>>,
+        skip: Option<Vec<String>>,
+    ) -> PyResult<Option<Engine>> {
+        let token = cancel.map_or_else(core::Cancel::new, |t| t.inner.clone());
+        let Some(inner) = load(py, text, source, &skip.unwrap_or_default(), None, token)? else {
+            return Ok(None);
+        };
         let scenario = Py::new(
             py,
             Scenario {
                 inner: inner.scenario().clone(),
             },
         )?;
-        Ok(Engine { inner, scenario })
+        Ok(Some(Engine { inner, scenario }))
     }
     fn __repr__(&self) -> String {
         format!(

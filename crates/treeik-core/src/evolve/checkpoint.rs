@@ -104,7 +104,7 @@ impl Checkpoint {
     /// Read a checkpoint from JSON text; `source` names it in errors. A
     /// `treeik-checkpoint-1` document (with its `fast` field) is migrated.
     pub fn from_json(text: &str, source: &str) -> Result<Checkpoint> {
-        match Self::from_json_cancellable(text, source, &Cancel::new())? {
+        match Self::from_json_cancellable(text, source, &[], &Cancel::new())? {
             Loaded::Ready(cp) => Ok(cp),
             Loaded::Interrupted { .. } => unreachable!("a fresh token never fires"),
         }
@@ -116,9 +116,12 @@ impl Checkpoint {
     ///
     /// The population is read straight into its angles, in one pass over the
     /// text; everything else goes through a JSON value (migrated, completed).
+    /// Top-level members named in `skip` (a front end's own additions, such as the
+    /// output files `treeik run` remembers) are passed over unread.
     pub fn from_json_cancellable(
         text: &str,
         source: &str,
+        skip: &[&str],
         cancel: &Cancel,
     ) -> Result<Loaded<Checkpoint>> {
         let bad = |m: String| Error::Document {
@@ -131,7 +134,7 @@ impl Checkpoint {
             interrupted: Cell::new(false),
         };
         let mut de = serde_json::Deserializer::from_str(text);
-        let parsed = Members { rows: &read }
+        let parsed = Members { rows: &read, skip }
             .deserialize(&mut de)
             .and_then(|m| de.end().map(|()| m));
         if read.interrupted.get() {
@@ -170,10 +173,11 @@ impl Checkpoint {
 }
 
 /// A checkpoint's top-level members: the population's angles read by [`Rows`],
-/// every other member as a JSON value (a repeated member: the last one counts,
-/// as a JSON value reader does).
+/// those named in `skip` passed over, every other member as a JSON value (a
+/// repeated member: the last one counts, as a JSON value reader does).
 struct Members<'a, 'c> {
     rows: &'a Rows<'c>,
+    skip: &'a [&'a str],
 }
 
 type Parts = (serde_json::Map<String, Value>, Option<Vec<Vec<f64>>>);
@@ -196,6 +200,8 @@ impl<'de> Visitor<'de> for Members<'_, '_> {
         while let Some(key) = map.next_key::<String>()? {
             if key == "population" {
                 population = Some(map.next_value_seed(self.rows)?);
+            } else if self.skip.contains(&key.as_str()) {
+                map.next_value::<de::IgnoredAny>()?;
             } else {
                 members.insert(key, map.next_value()?);
             }
