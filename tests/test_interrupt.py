@@ -2,7 +2,9 @@
 the engine draws its initial population keeps what was drawn (``solve -o`` writes it, ``run`` checkpoints
 it, and the run then goes on as if nothing had happened); a step cut short on a huge population leaves
 originality and diversity empty instead of a wrong figure; a checkpoint written after an interrupted
-step resumes the same way every time; the workbench builds a tab's engine with the tab's closing token.
+step resumes the same way every time; a checkpoint's load cut short keeps nothing (``run --resume`` exits
+130 with the checkpoint untouched, and resuming it again is the straight resume); the workbench builds a
+tab's engine with the tab's closing token.
 No test looks at a clock: tokens fire before the work, or Ctrl+C is raised before the construction."""
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import csv
 import json
 import shutil
 import signal
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -157,6 +160,83 @@ def test_run_checkpoints_an_interrupted_construction_and_resumes_the_uninterrupt
     assert cli.main(["run", "--resume", str(cp), "--generations", "3"]) == 0
     assert cli.main(["run", str(f), *common, "--generations", "3", "--checkpoint", str(whole)]) == 0
     same_run(treeik.Engine.load(whole), treeik.Engine.load(cp))
+
+
+def _loads_once_cancelled(monkeypatch: pytest.MonkeyPatch, signal_first: bool) -> None:
+    """``Engine.load`` starts only once its token has fired: after a Ctrl+C raised as it is called
+    (``signal_first``), or at the time limit, so that the load always sees the token fired."""
+    real = treeik.Engine.load.__func__  # type: ignore[attr-defined]
+
+    def load(cls: Any, path: Any, scenario: Any = None, *, cancel: Any = None) -> Any:
+        if signal_first:
+            signal.raise_signal(signal.SIGINT)
+        while not cancel.cancelled:  # the driver's watchdog fires it
+            threading.Event().wait(0.001)
+        return real(cls, path, scenario, cancel=cancel)
+
+    monkeypatch.setattr(treeik.Engine, "load", classmethod(load))
+
+
+@pytest.fixture
+def resumable(tmp_path: Path, big: Scenario) -> tuple[Path, Path]:
+    """A checkpointed run of the report preset on the big tree and its statistics file."""
+    f = tmp_path / "big.txt"
+    f.write_text(BIG)
+    cp, stats = tmp_path / "cp.json", tmp_path / "cp.csv"
+    args = ["run", str(f), "--preset", "report", "--population", "300", "--seed", "4", "--generations", "2"]
+    assert cli.main([*args, "--checkpoint", str(cp), "--stats", str(stats)]) == 0
+    return cp, stats
+
+
+def test_a_cancelled_load_keeps_nothing_and_the_checkpoint_resumes_the_straight_run(resumable: tuple[Path, Path]) -> None:
+    cp, _ = resumable
+    before = cp.read_bytes()
+    assert treeik.Engine.load(cp, cancel=fired()) is None, "nothing kept"
+    assert cp.read_bytes() == before
+    with pytest.raises(driver.Interrupted) as caught:  # Ctrl+C while it loads, through the driver's watchdog
+        driver.build(lambda token: (signal.raise_signal(signal.SIGINT), treeik.Engine.load(cp, cancel=token))[1])
+    assert caught.value.engine is None or caught.value.engine.generation == 2, "nothing kept, or the whole load"
+    token = CancelToken()
+    a, b = treeik.Engine.load(cp, cancel=token), treeik.Engine.load(cp)
+    assert a is not None and a.run_files == b.run_files and a.run_files is not None
+    a.step(2)
+    b.step(2)
+    same_run(a, b)
+    token.cancel()  # the engine looks at the load's token afterwards, as Engine(..., cancel=token) does
+    assert len(a.step(1)) == 1 and a.interrupted
+
+
+def test_run_resume_interrupted_while_loading_leaves_the_checkpoint_and_resumes_as_a_straight_resume(
+    resumable: tuple[Path, Path], monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cp, stats = resumable
+    straight = cp.with_name("straight.json")
+    shutil.copy(cp, straight)
+    assert cli.main(["run", "--resume", str(straight), "--generations", "3", "--no-stats"]) == 0
+    before, stats_before, mtime = cp.read_bytes(), stats.read_bytes(), cp.stat().st_mtime_ns
+    _loads_once_cancelled(monkeypatch, signal_first=True)
+    capsys.readouterr()
+    assert cli.main(["run", "--resume", str(cp), "--generations", "3"]) == 130
+    err = capsys.readouterr().err
+    assert f"interrupted while {cp} was loaded; nothing new was computed, {cp} is left as it was" in err
+    assert "Traceback" not in err and err.rstrip().endswith("treeik: interrupted")
+    assert cp.read_bytes() == before and cp.stat().st_mtime_ns == mtime and stats.read_bytes() == stats_before
+    monkeypatch.undo()
+    assert cli.main(["run", "--resume", str(cp), "--generations", "3"]) == 0  # the interrupted resume, again
+    a, b = _timeless(cp), _timeless(straight)
+    assert a.pop("treeik_run_files")["stats"] == str(stats) and b.pop("treeik_run_files")["stats"] is None
+    assert a == b and a["generation"] == 5
+
+
+def test_run_resume_whose_time_limit_ends_during_the_load_leaves_the_checkpoint(
+    resumable: tuple[Path, Path], monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cp, _ = resumable
+    before = cp.read_bytes()
+    _loads_once_cancelled(monkeypatch, signal_first=False)
+    assert cli.main(["run", "--resume", str(cp), "--generations", "3", "--time-limit", "0.05"]) == 0
+    assert f"the time limit was reached while {cp} was loaded" in capsys.readouterr().err
+    assert cp.read_bytes() == before
 
 
 def _timeless(path: Path) -> dict[str, Any]:
