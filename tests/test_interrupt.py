@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import shutil
 import signal
 import threading
@@ -21,9 +22,9 @@ import numpy as np
 import pytest
 import treeik
 from test_gui_api import tree
-from treeik import cli, driver
+from treeik import _core, cli, driver
 from treeik._core import CancelToken, Scenario
-from treeik.solution import read_solution, solution_document, solution_text
+from treeik.solution import Solution, read_solution, solution_document, solution_text
 
 ROOT = Path(__file__).resolve().parents[1]
 BIG = tree(2046)  # a full tree of depth 10: slices of 64 children (2^17 edges each)
@@ -278,6 +279,38 @@ def test_solution_text_is_what_json_writes() -> None:
     doc["edges"][0]["angle"] = float("nan")
     with pytest.raises(ValueError):
         solution_text(doc)
+
+
+def test_solution_text_from_the_columns_is_what_json_writes(big: Scenario) -> None:
+    bundled = [Scenario.load(ROOT / "python" / "treeik" / "scenarios" / f"{n}.txt") for n in ("report-example", "deep-tree")]
+    for sc in [*bundled, big]:
+        for angles in (np.linspace(-9, 9, sc.dof), np.random.default_rng(1).uniform(-9.9, 9.9, sc.dof), np.zeros(sc.dof)):
+            sol = Solution(sc, angles, seed=3, scenario_name='ü "quoted"\n')
+            doc = sol.document()
+            assert doc == solution_document(sc, angles, seed=3, scenario_name='ü "quoted"\n')
+            assert sol.text() == json.dumps(doc, indent=2, allow_nan=False) + "\n" == solution_text(doc)
+
+
+def test_json_rows_writes_every_number_as_repr_does() -> None:
+    rng = np.random.default_rng(5)
+    bits = rng.integers(0, 2**63, 100_000, dtype=np.uint64) | rng.integers(0, 2, 100_000, dtype=np.uint64) << np.uint64(63)
+    values = bits.view(np.float64)
+    values = values[np.isfinite(values)]
+    # short exact expansions, where two shortest forms can be as near (Python takes the even one, or the
+    # one that reads back): halves and quarters of large integers, powers of two, and their neighbours
+    ties = rng.integers(1, 10**17, 50_000) / 2.0 ** rng.integers(0, 12, 50_000)
+    powers = 2.0 ** np.arange(-1074, 1024)
+    special = np.array([0.0, -0.0, 1e16, 1e15, 1e-4, 1e-5, 5e-324, 1.7976931348623157e308, 0.1, 2.5, 100.0, -1113178120592002.25])
+    values = np.concatenate([values, rng.uniform(-1000, 1000, 50_000), ties, powers, -powers, special])
+    values = np.concatenate([values, np.nextafter(values, 0.0)])
+    text = _core.json_rows(["L"] * len(values), values.reshape(-1, 1), ["", ":", ""])
+    assert text.split(",\n") == ['"L":' + repr(float(v)) for v in values]
+    name = 'é"\\\n\x01\U0001f600'
+    assert _core.json_rows([name], np.zeros((1, 0)), ["[", "]"]) == "[" + json.dumps(name) + "]"
+    with pytest.raises(ValueError, match="not finite"):
+        _core.json_rows(["L"], np.array([[math.nan]]), ["", "", ""])
+    with pytest.raises(ValueError, match="do not fit"):
+        _core.json_rows(["L", "R"], np.zeros((1, 1)), ["", "", ""])
 
 
 def test_a_tab_builds_its_engine_with_its_closing_token(monkeypatch: pytest.MonkeyPatch, big: Scenario) -> None:

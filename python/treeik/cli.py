@@ -354,7 +354,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
     from treeik._atomic import write_atomic
     from treeik.bundled import DEFAULT_SCENARIO, load_scenario
-    from treeik.solution import solution_text
+    from treeik.engine import solution_parts
 
     observers: list[Any] = [driver.Progress("solve", args.max_generations)]
     if args.stats:
@@ -384,8 +384,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if outcome is None and not args.output:
         raise KeyboardInterrupt
     with driver.deferred_interrupt() if args.output else contextlib.nullcontext():  # a Ctrl+C waits until -o is written
-        doc = engine.solution()
-        text = solution_text(doc)
+        solution = solution_parts(engine)
+        text = solution.text()
         if args.output:
             write_atomic(args.output, text)
             print(f"wrote {args.output}", file=sys.stderr)
@@ -395,7 +395,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         sys.stdout.write(text)
     else:
         print(_summary_line(engine, args.target_distance))
-        for e in doc["edges"]:
+        for e in solution.document()["edges"]:
             print(f"  {e['path']:<8} angle {e['angle']:12.6f}   end ({e['end'][0]:.6f}, {e['end'][1]:.6f})")
     return EXIT_OK if outcome.solved else EXIT_UNSOLVED
 

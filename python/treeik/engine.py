@@ -14,7 +14,7 @@ from treeik import _core, _runfiles
 from treeik._atomic import write_atomic
 from treeik._core import CancelToken, DocumentError, Individual, Population, Scenario, Statistics
 from treeik._files import read_input
-from treeik.solution import solution_document
+from treeik.solution import Solution
 
 #: Most bytes read from a checkpoint file (the report preset's default population on a 65,534-edge
 #: tree writes 608 MB).
@@ -55,14 +55,15 @@ def _preset_doc() -> str:
     )
 
 
-def solution_of(engine: Any, scenario_name: str | None = None) -> dict[str, Any]:
-    """The solution JSON (a dict) of what an engine found, its best feasible individual, else its best:
-    for an ``Engine`` and a ``treeik.strategy.PythonEngine`` alike (both have the surface it reads)."""
+def solution_parts(engine: Any, scenario_name: str | None = None) -> Solution:
+    """The solution of what an engine found, its best feasible individual, else its best, as a
+    :class:`treeik.solution.Solution` (``.document()``, ``.text()``): for an ``Engine`` and a
+    ``treeik.strategy.PythonEngine`` alike (both have the surface it reads)."""
     ind = engine.best_feasible or engine.best
     cfg = engine.config
-    return solution_document(
+    return Solution(
         engine.scenario,
-        ind.angles.tolist(),
+        ind.angles,
         objective=cfg["objective"],
         walls=cfg["walls"],
         seed=engine.seed,
@@ -72,6 +73,11 @@ def solution_of(engine: Any, scenario_name: str | None = None) -> dict[str, Any]
         seconds=engine.seconds,
         scenario_name=scenario_name,
     )
+
+
+def solution_of(engine: Any, scenario_name: str | None = None) -> dict[str, Any]:
+    """The solution JSON (a dict) of what an engine found (see :func:`solution_parts`)."""
+    return solution_parts(engine, scenario_name).document()
 
 
 def _check_seed(seed: Any) -> None:

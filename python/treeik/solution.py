@@ -11,11 +11,92 @@ from typing import Any
 
 import numpy as np
 
+from treeik import _core
 from treeik._core import DocumentError, Scenario
 from treeik._files import cut, finite_json, json_int, read_input
 
 #: Most bytes read from a solution file (a depth-16 tree's solution is ~15 MiB).
 MAX_SOLUTION_BYTES = 64 * 1024 * 1024
+
+
+class Solution:
+    """The solution of ``angles`` in ``scenario``, held as columns (one array per field) until it is
+    asked for: :meth:`document` builds the dict, :meth:`text` its JSON text straight from the columns
+    (the text of ``json.dumps(document, indent=2)``, without a Python object per edge or number)."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        angles: Sequence[float],
+        *,
+        objective: str = "linear",
+        walls: bool = True,
+        seed: int = 0,
+        preset: str = "reference",
+        generations: int = 0,
+        evaluations: int = 0,
+        seconds: float = 0.0,
+        scenario_name: str | None = None,
+    ) -> None:
+        angle_array = np.asarray(angles, dtype=np.float64)
+        ev = scenario.evaluate(angle_array, objective=objective, walls=walls)
+        self.paths = scenario.paths
+        self.leaf_paths = ev.leaves
+        self.angles = angle_array
+        self.segments = np.asarray(ev.segments, dtype=np.float64).reshape(-1, 4)
+        self.targets = np.asarray(scenario.targets, dtype=np.float64).reshape(-1, 2)
+        self.distances = np.asarray(ev.leaf_distances, dtype=np.float64)
+        self.head = finite_json(
+            {
+                "scenario": scenario_name if scenario_name is not None else scenario.name,
+                "seed": int(seed),
+                "preset": preset,
+                "objective": objective,
+                "score": float(ev.score),
+                "violations": int(ev.violations),
+                "feasible": bool(ev.feasible),
+                "max_distance": float(ev.max_distance),
+                "generations": int(generations),
+                "evaluations": int(evaluations),
+                "seconds": float(seconds),
+            }
+        )
+
+    def _edge_numbers(self) -> np.ndarray:
+        return np.column_stack([self.angles, self.segments])
+
+    def _leaf_numbers(self) -> np.ndarray:
+        return np.column_stack([self.targets, self.distances])
+
+    def document(self) -> dict[str, Any]:
+        """The solution JSON document (a dict; any non-finite number is None)."""
+        # Plain lists at once, much faster than one float() per number on a huge tree.
+        edges = [
+            {"path": p, "angle": a, "start": [sx, sy], "end": [ex, ey]}
+            for p, (a, sx, sy, ex, ey) in zip(self.paths, self._edge_numbers().tolist(), strict=True)
+        ]
+        if not (np.isfinite(self.segments).all() and np.isfinite(self.angles).all()):
+            edges = finite_json(edges)
+        leaves = [
+            {"path": p, "target": [tx, ty], "distance": d}
+            for p, (tx, ty, d) in zip(self.leaf_paths, self._leaf_numbers().tolist(), strict=True)
+        ]
+        if not (np.isfinite(self.targets).all() and np.isfinite(self.distances).all()):
+            leaves = finite_json(leaves)
+        # checked above: finite_json need not walk their numbers (262,136 coordinates at 65,534 edges)
+        return {**self.head, "edges": edges, "leaves": leaves}
+
+    def text(self) -> str:
+        """``json.dumps(self.document(), indent=2, allow_nan=False) + "\n"``, written from the columns
+        (at 65,534 edges 20 MB in a few tens of ms instead of building 65,534 dicts and formatting them)."""
+        edges, leaves = self._edge_numbers(), self._leaf_numbers()
+        if not (np.isfinite(edges).all() and np.isfinite(leaves).all()):
+            return solution_text(self.document())  # the nulls finite_json writes
+        body = [
+            _items("edges", _core.json_rows(list(self.paths), np.ascontiguousarray(edges), _EDGE_PIECES)),
+            _items("leaves", _core.json_rows(list(self.leaf_paths), np.ascontiguousarray(leaves), _LEAF_PIECES)),
+        ]
+        return _join(self.head, body)
 
 
 def solution_document(
@@ -32,44 +113,18 @@ def solution_document(
     scenario_name: str | None = None,
 ) -> dict[str, Any]:
     """The solution JSON document (a dict) for ``angles`` in ``scenario``."""
-    ev = scenario.evaluate(list(angles), objective=objective, walls=walls)
-    # Plain lists at once, much faster than one float() per number on a huge tree; any
-    # non-finite number still becomes None.
-    seg_array = np.asarray(ev.segments, dtype=np.float64)
-    angle_array = np.asarray(angles, dtype=np.float64)
-    segs, angle_list = seg_array.tolist(), angle_array.tolist()
-    edges = [
-        {"path": p, "angle": a, "start": [s[0], s[1]], "end": [s[2], s[3]]}
-        for p, a, s in zip(scenario.paths, angle_list, segs, strict=True)
-    ]
-    if not (np.isfinite(seg_array).all() and np.isfinite(angle_array).all()):
-        edges = finite_json(edges)
-    target_array = np.asarray(scenario.targets, dtype=np.float64).reshape(-1, 2)
-    distance_array = np.asarray(ev.leaf_distances, dtype=np.float64)
-    leaves = [
-        {"path": p, "target": t, "distance": d}
-        for p, t, d in zip(ev.leaves, target_array.tolist(), distance_array.tolist(), strict=True)
-    ]
-    if not (np.isfinite(target_array).all() and np.isfinite(distance_array).all()):
-        leaves = finite_json(leaves)
-    doc = finite_json(
-        {
-            "scenario": scenario_name if scenario_name is not None else scenario.name,
-            "seed": int(seed),
-            "preset": preset,
-            "objective": objective,
-            "score": float(ev.score),
-            "violations": int(ev.violations),
-            "feasible": bool(ev.feasible),
-            "max_distance": float(ev.max_distance),
-            "generations": int(generations),
-            "evaluations": int(evaluations),
-            "seconds": float(seconds),
-        }
-    )
-    # checked above: finite_json need not walk their numbers (262,136 coordinates at 65,534 edges)
-    doc["edges"], doc["leaves"] = edges, leaves
-    return doc
+    return Solution(
+        scenario,
+        angles,
+        objective=objective,
+        walls=walls,
+        seed=seed,
+        preset=preset,
+        generations=generations,
+        evaluations=evaluations,
+        seconds=seconds,
+        scenario_name=scenario_name,
+    ).document()
 
 
 _EDGE = (
@@ -77,13 +132,25 @@ _EDGE = (
     '      "end": [\n        %r,\n        %r\n      ]\n    }'
 )
 _LEAF = '    {\n      "path": %s,\n      "target": [\n        %r,\n        %r\n      ],\n      "distance": %r\n    }'
+# the same rows for _core.json_rows: the text around the path and each number
+_EDGE_PIECES = _EDGE.replace("%r", "%s").split("%s")
+_LEAF_PIECES = _LEAF.replace("%r", "%s").split("%s")
+
+
+def _items(name: str, items: str) -> str:
+    return f'  "{name}": ' + ("[]" if not items else "[\n" + items + "\n  ]")
+
+
+def _join(head: dict[str, Any], body: list[str]) -> str:
+    text = json.dumps(head, indent=2, allow_nan=False)
+    return (text[:-2] + ",\n" if head else "{\n") + ",\n".join(body) + "\n}\n"
 
 
 def solution_text(doc: dict[str, Any]) -> str:
     """``json.dumps(doc, indent=2, allow_nan=False) + "\n"`` for a :func:`solution_document`, the
     same text several times faster: json's indenting encoder is pure Python and takes seconds on
     a 65,534-edge solution. Its edges and leaves are written here (numbers as ``repr`` writes
-    them, as json does), everything else by json."""
+    them, as json does), everything else by json. :meth:`Solution.text` is faster still."""
     from json.encoder import encode_basestring_ascii as quote
 
     head = {k: v for k, v in doc.items() if k not in ("edges", "leaves")}
@@ -95,10 +162,8 @@ def solution_text(doc: dict[str, Any]) -> str:
         # number finite_json replaced, a nan or inf one json would refuse
         if "nan" in items or "inf" in items:
             raise ValueError(f"solution {name}: a number is not finite")
-        items = items.replace("None", "null")
-        body.append(f'  "{name}": ' + ("[]" if not items else "[\n" + items + "\n  ]"))
-    text = json.dumps(head, indent=2, allow_nan=False)
-    return (text[:-2] + ",\n" if head else "{\n") + ",\n".join(body) + "\n}\n"
+        body.append(_items(name, items.replace("None", "null")))
+    return _join(head, body)
 
 
 def _finite(x: int | float) -> bool:

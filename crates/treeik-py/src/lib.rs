@@ -8,6 +8,7 @@ mod errors;
 mod motion;
 mod params;
 mod scenario;
+mod text;
 mod track;
 
 /// The extension module.
@@ -31,6 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(params::check_config, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::forward_kinematics, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::segment_distances, m)?)?;
+    m.add_function(wrap_pyfunction!(text::json_rows, m)?)?;
     engine::register_names(m)?;
     motion::register(m)?;
     track::register(m)?;
