@@ -16,7 +16,13 @@ For every scenario and preset (population default) it measures
   (c) in Python, ``Engine.step(1000000)`` in a thread and ``CancelToken.cancel()`` from the main
       thread at 0.3, 1 and 2 s: the longest time from cancel() to step() returning;
   (d) ``Engine(..., cancel=token)`` in a thread and ``token.cancel()`` 0.3 s later: the time to the
-      engine's return ("built before" when the construction took less).
+      engine's return ("built before" when the construction took less);
+  (e) on the full trees, SIGINT 1 s and 2.5 s after ``treeik run --resume CHECKPOINT`` started, the
+      checkpoint of one generation (population default: 608 MB for the report preset, 76 MB for fast),
+      while it is read and re-evaluated: the time to the exit, the exit status and whether the
+      checkpoint was left as it was; and how long the load takes when not interrupted;
+  (f) in this process, the solution of the best pose as ``solve -o`` makes it (``Solution.text``) and
+      as it was made before (the document's dicts, then ``solution_text``), with the write.
 Then the workbench (an in-process server; the client runs in this process too): a tab loads a full tree,
 evolves, and after 1 s sends ``stop`` (time until no generation runs, and time until the interrupted
 frame has arrived: it carries the best pose's segments, 2 MB at 65,534 edges) or closes (time until no
@@ -87,6 +93,59 @@ def _sigint(path: str, preset: str, tmp: str, write: bool, after: float) -> tupl
     p.send_signal(signal.SIGINT)
     rc = p.wait()  # 0: the run had already ended (solved) before the signal
     return time.perf_counter() - t, rc, os.path.exists(out)
+
+
+def resume_sigint(
+    path: str, preset: str, tmp: str, at: tuple[float, ...] = (1.0, 2.5)
+) -> tuple[list[tuple[float, int, bool]], float]:
+    """(e): ``[(ms from SIGINT to exit, exit status, checkpoint unchanged)]`` for SIGINT ``at`` seconds into
+    ``run --resume``, and the seconds a load takes uninterrupted (``Engine.load``, in this process)."""
+    import hashlib
+
+    from treeik import Engine
+
+    ck = os.path.join(tmp, "resume.json")
+    _treeik("run", path, "--preset", preset, "--seed", "1", "--generations", "1", "--checkpoint", ck)
+    digest = hashlib.sha256(open(ck, "rb").read()).hexdigest()
+    out = []
+    for after in at:
+        p = subprocess.Popen(
+            [*CLI, "run", "--resume", ck, "--generations", "1000000"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        )
+        time.sleep(after)
+        t = time.perf_counter()
+        p.send_signal(signal.SIGINT)
+        rc = p.wait()
+        took = time.perf_counter() - t
+        out.append((took, rc, hashlib.sha256(open(ck, "rb").read()).hexdigest() == digest))
+    t = time.perf_counter()
+    Engine.load(ck)
+    load = time.perf_counter() - t
+    os.remove(ck)
+    return out, load
+
+
+def solution_write(path: str, tmp: str) -> tuple[float, float, bool]:
+    """(f): seconds to make and write the solution's text now and the way it was made before, and
+    whether the two texts are the same bytes (the fast preset's initial best pose)."""
+    from treeik import Engine, Scenario
+    from treeik._atomic import write_atomic
+    from treeik.engine import solution_parts
+    from treeik.solution import solution_text
+
+    e = Engine(Scenario.load(path), preset="fast", seed=1)
+    out = os.path.join(tmp, "solution.json")
+    t = time.perf_counter()
+    new = solution_parts(e).text()
+    write_atomic(out, new)
+    t1 = time.perf_counter()
+    old = solution_text(e.solution())
+    write_atomic(out, old)
+    t2 = time.perf_counter()
+    return t1 - t, t2 - t1, new == old
 
 
 def cancel_latency(path: str, preset: str, at: tuple[float, ...] = (0.3, 1.0, 2.0)) -> float:
@@ -265,6 +324,18 @@ def main(argv: list[str] | None = None) -> int:
                         "built before" if d is None else ms(d),
                     ]
                     print(f"{name:<22} {preset:<7} " + " ".join(f"{v:>11}" for v in row), flush=True)
+        if not args.gui_only:
+            cut = f"{'SIGINT ms':>11} {'rc':>4} {'kept':>5}"
+            print(f"\n{'resume (e): 1 s, 2.5 s':<22} {'preset':<7} {cut} {cut} {'load s':>7}")
+            for name in (f"depth {depth}", f"depth {depth} unreachable"):
+                for preset in presets:
+                    cuts, load = resume_sigint(paths[name], preset, tmp)
+                    cells = " ".join(f"{ms(took):>11} {rc:>4} {'yes' if kept else 'NO':>5}" for took, rc, kept in cuts)
+                    print(f"{name:<22} {preset:<7} {cells} {load:>7.2f}", flush=True)
+            print(f"\n{'solution (f)':<22} {'now s':>8} {'before s':>8} {'same bytes':>10}")
+            for name in (f"depth {depth}", f"depth {depth} unreachable"):
+                now, before, same = solution_write(paths[name], tmp)
+                print(f"{name:<22} {now:>8.3f} {before:>8.3f} {'yes' if same else 'NO':>10}", flush=True)
         gdepth = 8 if args.quick else 11
         gui = {f"depth {gdepth}": os.path.join(tmp, "gui.txt")}
         _treeik("generate", "--depth", str(gdepth), "--seed", "1", "-o", gui[f"depth {gdepth}"])

@@ -40,9 +40,9 @@ fn python_repr(x: f64, out: &mut String) -> Option<()> {
     } else if point <= 0 {
         out.push_str("0.");
         out.extend(std::iter::repeat_n('0', (-point) as usize));
-        out.push_str(&digits);
+        out.push_str(digits);
     } else if point >= n {
-        out.push_str(&digits);
+        out.push_str(digits);
         out.extend(std::iter::repeat_n('0', (point - n) as usize));
         out.push_str(".0");
     } else {
