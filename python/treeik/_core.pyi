@@ -307,14 +307,14 @@ class Engine:
     @staticmethod
     def from_checkpoint_json(
         scenario: Scenario,
-        text: str,
+        text: str | bytes,
         source: str = "checkpoint",
         cancel: CancelToken | None = None,
         skip: Sequence[str] | None = None,
     ) -> Engine | None: ...
     @staticmethod
     def resume_json(
-        text: str, source: str = "checkpoint", cancel: CancelToken | None = None, skip: Sequence[str] | None = None
+        text: str | bytes, source: str = "checkpoint", cancel: CancelToken | None = None, skip: Sequence[str] | None = None
     ) -> Engine | None: ...
 
 @final

@@ -89,8 +89,13 @@ def _name(path: str | os.PathLike[str]) -> str:
     return os.fspath(path) if not isinstance(path, bytes) else os.fsdecode(path)
 
 
-def read_input(path: str | os.PathLike[str], limit: int, *, what: str = "file") -> bytes:
-    """The bytes of the regular file ``path``, at most ``limit`` of them.
+class ReadCancelled(Exception):
+    """:func:`read_input` stopped because its cancel token fired."""
+
+
+def read_input(path: str | os.PathLike[str], limit: int, *, what: str = "file", cancel: Any = None) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them; with ``cancel`` (a
+    ``CancelToken``), :class:`ReadCancelled` once it has fired (looked at between 1 MiB chunks).
 
     Refuses (``InputError``, a ``DocumentError``) a missing or unreadable file, a folder, a FIFO,
     a device or a socket, without blocking: the file is opened non-blocking and checked with
@@ -115,6 +120,8 @@ def read_input(path: str | os.PathLike[str], limit: int, *, what: str = "file") 
         chunks: list[bytes] = []
         total = 0
         while total <= limit:
+            if cancel is not None and cancel.cancelled:
+                raise ReadCancelled(name)
             chunk = os.read(fd, min(_CHUNK, limit + 1 - total))
             if not chunk:
                 break

@@ -33,13 +33,14 @@ def inject(checkpoint: str, files: dict[str, Any] | None) -> str:
     return _PREFIX + json.dumps(files, sort_keys=True, allow_nan=False) + sep + rest
 
 
-def read(text: str, source: str = "checkpoint") -> dict[str, Any] | None:
-    """The remembered files at the start of a checkpoint file's text (None: there are none).
+def read(data: bytes, source: str = "checkpoint") -> dict[str, Any] | None:
+    """The remembered files at the start of a checkpoint file's bytes (None: there are none).
 
-    Only the text's first bytes are read; the engine then passes over the member (its load's
-    ``skip``), so a large checkpoint's text is never copied."""
-    if not text.startswith(_PREFIX):
+    Only the first bytes are read; the engine then passes over the member (its load's ``skip``),
+    so a large checkpoint is never copied. Bytes that are not UTF-8 are left for the engine to refuse."""
+    if not data.startswith(_PREFIX.encode()):
         return None
+    text = data[: len(_PREFIX) + 4 * _MAX_ENTRY].decode("utf-8", errors="replace")
     try:
         files, _ = json.JSONDecoder().raw_decode(text[: len(_PREFIX) + _MAX_ENTRY], len(_PREFIX))
     except (ValueError, RecursionError):

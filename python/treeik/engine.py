@@ -12,8 +12,8 @@ import numpy as np
 
 from treeik import _core, _runfiles
 from treeik._atomic import write_atomic
-from treeik._core import CancelToken, DocumentError, Individual, Population, Scenario, Statistics
-from treeik._files import read_input
+from treeik._core import CancelToken, Individual, Population, Scenario, Statistics
+from treeik._files import ReadCancelled, read_input
 from treeik.solution import Solution
 
 #: Most bytes read from a checkpoint file (the report preset's default population on a 65,534-edge
@@ -246,22 +246,17 @@ class Engine:
         engine then looks at the token, as ``Engine(..., cancel=token)`` does.
         """
         p = Path(path)
-        data = read_input(p, MAX_CHECKPOINT_BYTES, what="checkpoint")
-        if cancel is not None and cancel.cancelled:
-            return None
         try:
-            text = data.decode("utf-8")
-        except UnicodeDecodeError:
-            raise DocumentError(f"{p}: not a checkpoint (not UTF-8 text)") from None
-        del data
-        files = _runfiles.read(text, str(p))
-        skip = [_runfiles.KEY] if files is not None else []
-        if cancel is not None and cancel.cancelled:
+            data = read_input(p, MAX_CHECKPOINT_BYTES, what="checkpoint", cancel=cancel)
+        except ReadCancelled:
             return None
+        # The core reads the bytes in place (and refuses them if they are not UTF-8): no copy as a str.
+        files = _runfiles.read(data, str(p))
+        skip = [_runfiles.KEY] if files is not None else []
         if scenario is None:
-            core = _core.Engine.resume_json(text, str(p), cancel, skip)
+            core = _core.Engine.resume_json(data, str(p), cancel, skip)
         else:
-            core = _core.Engine.from_checkpoint_json(scenario, text, str(p), cancel, skip)
+            core = _core.Engine.from_checkpoint_json(scenario, data, str(p), cancel, skip)
         if core is None:
             return None
         engine = cls._wrap(core)

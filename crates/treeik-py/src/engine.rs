@@ -4,7 +4,7 @@ use crate::errors::{guard, to_py, IntoPy};
 use crate::scenario::Scenario;
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 use treeik_core as core;
 
 /// Statistics of one generation (read-only).
@@ -222,15 +222,29 @@ fn guard_core<T>(f: impl FnOnce() -> core::Result<T>) -> PyResult<core::Result<T
 /// inside it), looking at `cancel`; None when the token fired first. Errors name `source`.
 fn load(
     py: Python<'_>,
-    text: &str,
+    text: &Bound<'_, PyAny>,
     source: &str,
     skip: &[String],
     scenario: Option<std::sync::Arc<core::Scenario>>,
     cancel: core::Cancel,
 ) -> PyResult<Option<core::Engine>> {
     let skip: Vec<&str> = skip.iter().map(String::as_str).collect();
+    // bytes are read in place (a file's contents need no decoding into a str first)
+    let bytes = text.cast::<PyBytes>().ok();
+    let owned;
+    let text: &[u8] = match &bytes {
+        Some(b) => b.as_bytes(),
+        None => {
+            owned = text.extract::<&str>()?;
+            owned.as_bytes()
+        }
+    };
     let loaded = guard_core(|| {
         py.detach(|| {
+            let text = std::str::from_utf8(text).map_err(|_| core::Error::Document {
+                source: source.into(),
+                message: "not a checkpoint (not UTF-8 text)".into(),
+            })?;
             let cp = match core::Checkpoint::from_json_cancellable(text, source, &skip, &cancel)? {
                 core::Loaded::Ready(cp) => cp,
                 core::Loaded::Interrupted { .. } => return Ok(None),
@@ -462,7 +476,7 @@ impl Engine {
     fn from_checkpoint_json(
         py: Python<'_>,
         scenario: Py<Scenario>,
-        text: &str,
+        text: &Bound<'_, PyAny>,
         source: &str,
         cancel: Option<PyRef<'_, CancelToken>>,
         skip: Option<Vec<String>>,
@@ -480,7 +494,7 @@ impl Engine {
     #[pyo3(signature = (text, source = "checkpoint", cancel = None, skip = None))]
     fn resume_json(
         py: Python<'_>,
-        text: &str,
+        text: &Bound<'_, PyAny>,
         source: &str,
         cancel: Option<PyRef<'_, CancelToken>>,
         skip: Option<Vec<String>>,
