@@ -17,10 +17,11 @@ For every scenario and preset (population default) it measures
       thread at 0.3, 1 and 2 s: the longest time from cancel() to step() returning;
   (d) ``Engine(..., cancel=token)`` in a thread and ``token.cancel()`` 0.3 s later: the time to the
       engine's return ("built before" when the construction took less);
-  (e) on the full trees, SIGINT 1 s and 2.5 s after ``treeik run --resume CHECKPOINT`` started, the
-      checkpoint of one generation (population default: 608 MB for the report preset, 76 MB for fast),
-      while it is read and re-evaluated: the time to the exit, the exit status and whether the
-      checkpoint was left as it was; and how long the load takes when not interrupted;
+  (e) on the full trees, the checkpoint of one generation (population default: 608 MB for the report
+      preset, 76 MB for fast): how long ``Engine.load`` takes, then SIGINT 1 s and 1 s + half that time
+      after ``treeik run --resume CHECKPOINT`` started (Python's start-up included): the time to the
+      exit, the exit status and whether the checkpoint was left as it was (not when the load was over
+      before the signal: the run then writes its checkpoint, as any interrupted run does);
   (f) in this process, the solution of the best pose as ``solve -o`` makes it (``Solution.text``) and
       as it was made before (the document's dicts, then ``solution_text``), with the write.
 Then the workbench (an in-process server; the client runs in this process too): a tab loads a full tree,
@@ -95,20 +96,23 @@ def _sigint(path: str, preset: str, tmp: str, write: bool, after: float) -> tupl
     return time.perf_counter() - t, rc, os.path.exists(out)
 
 
-def resume_sigint(
-    path: str, preset: str, tmp: str, at: tuple[float, ...] = (1.0, 2.5)
-) -> tuple[list[tuple[float, int, bool]], float]:
-    """(e): ``[(ms from SIGINT to exit, exit status, checkpoint unchanged)]`` for SIGINT ``at`` seconds into
-    ``run --resume``, and the seconds a load takes uninterrupted (``Engine.load``, in this process)."""
+def resume_sigint(path: str, preset: str, tmp: str) -> tuple[list[tuple[float, float, int, bool]], float]:
+    """(e): ``[(s after the start, ms from SIGINT to exit, exit status, checkpoint unchanged)]`` for SIGINT 1 s
+    and 1 s + half the load's time into ``run --resume``, and the seconds a load takes uninterrupted
+    (``Engine.load``, in this process, measured first)."""
     import hashlib
 
     from treeik import Engine
 
     ck = os.path.join(tmp, "resume.json")
     _treeik("run", path, "--preset", preset, "--seed", "1", "--generations", "1", "--checkpoint", ck)
-    digest = hashlib.sha256(open(ck, "rb").read()).hexdigest()
+    with open(ck, "rb") as fh:
+        digest = hashlib.sha256(fh.read()).hexdigest()
+    t = time.perf_counter()
+    Engine.load(ck)
+    load = time.perf_counter() - t
     out = []
-    for after in at:
+    for after in (1.0, 1.0 + load / 2):
         p = subprocess.Popen(
             [*CLI, "run", "--resume", ck, "--generations", "1000000"],
             stdout=subprocess.DEVNULL,
@@ -120,10 +124,8 @@ def resume_sigint(
         p.send_signal(signal.SIGINT)
         rc = p.wait()
         took = time.perf_counter() - t
-        out.append((took, rc, hashlib.sha256(open(ck, "rb").read()).hexdigest() == digest))
-    t = time.perf_counter()
-    Engine.load(ck)
-    load = time.perf_counter() - t
+        with open(ck, "rb") as fh:
+            out.append((after, took, rc, hashlib.sha256(fh.read()).hexdigest() == digest))
     os.remove(ck)
     return out, load
 
@@ -325,13 +327,15 @@ def main(argv: list[str] | None = None) -> int:
                     ]
                     print(f"{name:<22} {preset:<7} " + " ".join(f"{v:>11}" for v in row), flush=True)
         if not args.gui_only:
-            cut = f"{'SIGINT ms':>11} {'rc':>4} {'kept':>5}"
-            print(f"\n{'resume (e): 1 s, 2.5 s':<22} {'preset':<7} {cut} {cut} {'load s':>7}")
+            cut = f"{'at s':>5} {'SIGINT ms':>10} {'rc':>4} {'unchanged':>9}"
+            print(f"\n{'resume (e)':<22} {'preset':<7} {'load s':>7} {cut} {cut}")
             for name in (f"depth {depth}", f"depth {depth} unreachable"):
                 for preset in presets:
                     cuts, load = resume_sigint(paths[name], preset, tmp)
-                    cells = " ".join(f"{ms(took):>11} {rc:>4} {'yes' if kept else 'NO':>5}" for took, rc, kept in cuts)
-                    print(f"{name:<22} {preset:<7} {cells} {load:>7.2f}", flush=True)
+                    cells = " ".join(
+                        f"{at:>5.1f} {ms(took):>10} {rc:>4} {'yes' if kept else 'no':>9}" for at, took, rc, kept in cuts
+                    )
+                    print(f"{name:<22} {preset:<7} {load:>7.2f} {cells}", flush=True)
             print(f"\n{'solution (f)':<22} {'now s':>8} {'before s':>8} {'same bytes':>10}")
             for name in (f"depth {depth}", f"depth {depth} unreachable"):
                 now, before, same = solution_write(paths[name], tmp)
