@@ -2,15 +2,19 @@
 the engine draws its initial population keeps what was drawn (``solve -o`` writes it, ``run`` checkpoints
 it, and the run then goes on as if nothing had happened); a step cut short on a huge population leaves
 originality and diversity empty instead of a wrong figure; a checkpoint written after an interrupted
-step resumes the same way every time; the workbench builds a tab's engine with the tab's closing token.
+step resumes the same way every time; a checkpoint's load cut short keeps nothing (``run --resume`` exits
+130 with the checkpoint untouched, and resuming it again is the straight resume); the workbench builds a
+tab's engine with the tab's closing token.
 No test looks at a clock: tokens fire before the work, or Ctrl+C is raised before the construction."""
 
 from __future__ import annotations
 
 import csv
 import json
+import math
 import shutil
 import signal
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -18,9 +22,9 @@ import numpy as np
 import pytest
 import treeik
 from test_gui_api import tree
-from treeik import cli, driver
+from treeik import _core, cli, driver
 from treeik._core import CancelToken, Scenario
-from treeik.solution import read_solution, solution_document, solution_text
+from treeik.solution import Solution, read_solution, solution_document, solution_text
 
 ROOT = Path(__file__).resolve().parents[1]
 BIG = tree(2046)  # a full tree of depth 10: slices of 64 children (2^17 edges each)
@@ -159,6 +163,83 @@ def test_run_checkpoints_an_interrupted_construction_and_resumes_the_uninterrupt
     same_run(treeik.Engine.load(whole), treeik.Engine.load(cp))
 
 
+def _loads_once_cancelled(monkeypatch: pytest.MonkeyPatch, signal_first: bool) -> None:
+    """``Engine.load`` starts only once its token has fired: after a Ctrl+C raised as it is called
+    (``signal_first``), or at the time limit, so that the load always sees the token fired."""
+    real = treeik.Engine.load.__func__  # type: ignore[attr-defined]
+
+    def load(cls: Any, path: Any, scenario: Any = None, *, cancel: Any = None) -> Any:
+        if signal_first:
+            signal.raise_signal(signal.SIGINT)
+        while not cancel.cancelled:  # the driver's watchdog fires it
+            threading.Event().wait(0.001)
+        return real(cls, path, scenario, cancel=cancel)
+
+    monkeypatch.setattr(treeik.Engine, "load", classmethod(load))
+
+
+@pytest.fixture
+def resumable(tmp_path: Path, big: Scenario) -> tuple[Path, Path]:
+    """A checkpointed run of the report preset on the big tree and its statistics file."""
+    f = tmp_path / "big.txt"
+    f.write_text(BIG)
+    cp, stats = tmp_path / "cp.json", tmp_path / "cp.csv"
+    args = ["run", str(f), "--preset", "report", "--population", "300", "--seed", "4", "--generations", "2"]
+    assert cli.main([*args, "--checkpoint", str(cp), "--stats", str(stats)]) == 0
+    return cp, stats
+
+
+def test_a_cancelled_load_keeps_nothing_and_the_checkpoint_resumes_the_straight_run(resumable: tuple[Path, Path]) -> None:
+    cp, _ = resumable
+    before = cp.read_bytes()
+    assert treeik.Engine.load(cp, cancel=fired()) is None, "nothing kept"
+    assert cp.read_bytes() == before
+    with pytest.raises(driver.Interrupted) as caught:  # Ctrl+C while it loads, through the driver's watchdog
+        driver.build(lambda token: (signal.raise_signal(signal.SIGINT), treeik.Engine.load(cp, cancel=token))[1])
+    assert caught.value.engine is None or caught.value.engine.generation == 2, "nothing kept, or the whole load"
+    token = CancelToken()
+    a, b = treeik.Engine.load(cp, cancel=token), treeik.Engine.load(cp)
+    assert a is not None and a.run_files == b.run_files and a.run_files is not None
+    a.step(2)
+    b.step(2)
+    same_run(a, b)
+    token.cancel()  # the engine looks at the load's token afterwards, as Engine(..., cancel=token) does
+    assert len(a.step(1)) == 1 and a.interrupted
+
+
+def test_run_resume_interrupted_while_loading_leaves_the_checkpoint_and_resumes_as_a_straight_resume(
+    resumable: tuple[Path, Path], monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cp, stats = resumable
+    straight = cp.with_name("straight.json")
+    shutil.copy(cp, straight)
+    assert cli.main(["run", "--resume", str(straight), "--generations", "3", "--no-stats"]) == 0
+    before, stats_before, mtime = cp.read_bytes(), stats.read_bytes(), cp.stat().st_mtime_ns
+    _loads_once_cancelled(monkeypatch, signal_first=True)
+    capsys.readouterr()
+    assert cli.main(["run", "--resume", str(cp), "--generations", "3"]) == 130
+    err = capsys.readouterr().err
+    assert f"interrupted while {cp} was loaded; nothing new was computed, {cp} is left as it was" in err
+    assert "Traceback" not in err and err.rstrip().endswith("treeik: interrupted")
+    assert cp.read_bytes() == before and cp.stat().st_mtime_ns == mtime and stats.read_bytes() == stats_before
+    monkeypatch.undo()
+    assert cli.main(["run", "--resume", str(cp), "--generations", "3"]) == 0  # the interrupted resume, again
+    a, b = _timeless(cp), _timeless(straight)
+    assert a.pop("treeik_run_files")["stats"] == str(stats) and b.pop("treeik_run_files")["stats"] is None
+    assert a == b and a["generation"] == 5
+
+
+def test_run_resume_whose_time_limit_ends_during_the_load_leaves_the_checkpoint(
+    resumable: tuple[Path, Path], monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cp, _ = resumable
+    before = cp.read_bytes()
+    _loads_once_cancelled(monkeypatch, signal_first=False)
+    assert cli.main(["run", "--resume", str(cp), "--generations", "3", "--time-limit", "0.05"]) == 0
+    assert f"the time limit was reached while {cp} was loaded" in capsys.readouterr().err
+    assert cp.read_bytes() == before
+
+
 def _timeless(path: Path) -> dict[str, Any]:
     doc = json.loads(path.read_text())
     doc.pop("seconds")
@@ -198,6 +279,38 @@ def test_solution_text_is_what_json_writes() -> None:
     doc["edges"][0]["angle"] = float("nan")
     with pytest.raises(ValueError):
         solution_text(doc)
+
+
+def test_solution_text_from_the_columns_is_what_json_writes(big: Scenario) -> None:
+    bundled = [Scenario.load(ROOT / "python" / "treeik" / "scenarios" / f"{n}.txt") for n in ("report-example", "deep-tree")]
+    for sc in [*bundled, big]:
+        for angles in (np.linspace(-9, 9, sc.dof), np.random.default_rng(1).uniform(-9.9, 9.9, sc.dof), np.zeros(sc.dof)):
+            sol = Solution(sc, angles, seed=3, scenario_name='ü "quoted"\n')
+            doc = sol.document()
+            assert doc == solution_document(sc, angles, seed=3, scenario_name='ü "quoted"\n')
+            assert sol.text() == json.dumps(doc, indent=2, allow_nan=False) + "\n" == solution_text(doc)
+
+
+def test_json_rows_writes_every_number_as_repr_does() -> None:
+    rng = np.random.default_rng(5)
+    bits = rng.integers(0, 2**63, 100_000, dtype=np.uint64) | rng.integers(0, 2, 100_000, dtype=np.uint64) << np.uint64(63)
+    values = bits.view(np.float64)
+    values = values[np.isfinite(values)]
+    # short exact expansions, where two shortest forms can be as near (Python takes the even one, or the
+    # one that reads back): halves and quarters of large integers, powers of two, and their neighbours
+    ties = rng.integers(1, 10**17, 50_000) / 2.0 ** rng.integers(0, 12, 50_000)
+    powers = 2.0 ** np.arange(-1074, 1024)
+    special = np.array([0.0, -0.0, 1e16, 1e15, 1e-4, 1e-5, 5e-324, 1.7976931348623157e308, 0.1, 2.5, 100.0, -1113178120592002.25])
+    values = np.concatenate([values, rng.uniform(-1000, 1000, 50_000), ties, powers, -powers, special])
+    values = np.concatenate([values, np.nextafter(values, 0.0)])
+    text = _core.json_rows(["L"] * len(values), values.reshape(-1, 1), ["", ":", ""])
+    assert text.split(",\n") == ['"L":' + repr(float(v)) for v in values]
+    name = 'é"\\\n\x01\U0001f600'
+    assert _core.json_rows([name], np.zeros((1, 0)), ["[", "]"]) == "[" + json.dumps(name) + "]"
+    with pytest.raises(ValueError, match="not finite"):
+        _core.json_rows(["L"], np.array([[math.nan]]), ["", "", ""])
+    with pytest.raises(ValueError, match="do not fit"):
+        _core.json_rows(["L", "R"], np.zeros((1, 1)), ["", "", ""])
 
 
 def test_a_tab_builds_its_engine_with_its_closing_token(monkeypatch: pytest.MonkeyPatch, big: Scenario) -> None:

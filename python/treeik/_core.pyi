@@ -1,6 +1,7 @@
 """Type stubs of the Rust extension module ``treeik._core`` (checked against the
 built module by ``mypy.stubtest`` in the test suite)."""
 
+from collections.abc import Sequence
 from os import PathLike
 from typing import Any, final
 
@@ -38,6 +39,7 @@ __all__ = [
     "_panic_for_tests",
     "check_config",
     "forward_kinematics",
+    "json_rows",
     "operators",
     "parameters",
     "presets",
@@ -64,6 +66,7 @@ def forward_kinematics(
     paths: list[str], lengths: npt.ArrayLike, angles: npt.ArrayLike, start: tuple[float, float] = ...
 ) -> npt.NDArray[np.float64]: ...
 def segment_distances(segment: npt.ArrayLike, segments: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+def json_rows(names: Sequence[str], numbers: npt.NDArray[np.float64], pieces: Sequence[str]) -> str: ...
 
 class TreeikError(ValueError): ...
 
@@ -302,9 +305,17 @@ class Engine:
     def segments(self, k: int) -> npt.NDArray[np.float64]: ...
     def checkpoint_json(self) -> str: ...
     @staticmethod
-    def from_checkpoint_json(scenario: Scenario, text: str, source: str = "checkpoint") -> Engine: ...
+    def from_checkpoint_json(
+        scenario: Scenario,
+        text: str | bytes,
+        source: str = "checkpoint",
+        cancel: CancelToken | None = None,
+        skip: Sequence[str] | None = None,
+    ) -> Engine | None: ...
     @staticmethod
-    def resume_json(text: str, source: str = "checkpoint") -> Engine: ...
+    def resume_json(
+        text: str | bytes, source: str = "checkpoint", cancel: CancelToken | None = None, skip: Sequence[str] | None = None
+    ) -> Engine | None: ...
 
 @final
 class TrackFrame:

@@ -240,7 +240,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()  # the time limit counts the construction too
     interrupted: driver.Interrupted | None = None
     if args.resume:
-        engine = Engine.load(args.resume, Scenario.load(args.file)) if args.file else Engine.load(args.resume)
+        on = Scenario.load(args.file) if args.file else None
+        try:  # the checkpoint's load (seconds for a huge population) stops at Ctrl+C and at the time limit
+            loaded = driver.build(
+                lambda cancel: Engine.load(args.resume, on, cancel=cancel), time_limit=args.time_limit, started=t0
+            )
+        except driver.Interrupted as e:
+            if e.engine is None:
+                _load_cut(args.resume, "interrupted")
+                raise KeyboardInterrupt from None
+            loaded, interrupted = e.engine, e  # loaded in full just before: ends at once, as below
+        if loaded is None:
+            _load_cut(args.resume, "the time limit was reached")
+            return EXIT_OK
+        engine = loaded
         _resume_outputs(args, engine)
     else:
         sc = Scenario.load(args.file)
@@ -269,6 +282,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     driver.run(engine, stop, observers, started=t0)
     print(_summary_line(engine))
     return EXIT_OK
+
+
+def _load_cut(checkpoint: str, why: str) -> None:
+    """Say that a checkpoint's load was cut short: nothing new was computed and nothing written."""
+    name = for_terminal(checkpoint)
+    print(f"run: {why} while {name} was loaded; nothing new was computed, {name} is left as it was", file=sys.stderr)
 
 
 def _resume_outputs(args: argparse.Namespace, engine: Any) -> None:
@@ -335,7 +354,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
     from treeik._atomic import write_atomic
     from treeik.bundled import DEFAULT_SCENARIO, load_scenario
-    from treeik.solution import solution_text
+    from treeik.engine import solution_parts
 
     observers: list[Any] = [driver.Progress("solve", args.max_generations)]
     if args.stats:
@@ -365,8 +384,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if outcome is None and not args.output:
         raise KeyboardInterrupt
     with driver.deferred_interrupt() if args.output else contextlib.nullcontext():  # a Ctrl+C waits until -o is written
-        doc = engine.solution()
-        text = solution_text(doc)
+        solution = solution_parts(engine)
+        text = solution.text()
         if args.output:
             write_atomic(args.output, text)
             print(f"wrote {args.output}", file=sys.stderr)
@@ -376,7 +395,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         sys.stdout.write(text)
     else:
         print(_summary_line(engine, args.target_distance))
-        for e in doc["edges"]:
+        for e in solution.document()["edges"]:
             print(f"  {e['path']:<8} angle {e['angle']:12.6f}   end ({e['end'][0]:.6f}, {e['end'][1]:.6f})")
     return EXIT_OK if outcome.solved else EXIT_UNSOLVED
 

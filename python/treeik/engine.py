@@ -6,18 +6,19 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
 from treeik import _core, _runfiles
 from treeik._atomic import write_atomic
-from treeik._core import CancelToken, DocumentError, Individual, Population, Scenario, Statistics
-from treeik._files import read_input
-from treeik.solution import solution_document
+from treeik._core import CancelToken, Individual, Population, Scenario, Statistics
+from treeik._files import ReadCancelled, read_input
+from treeik.solution import Solution
 
-#: Most bytes read from a checkpoint file.
-MAX_CHECKPOINT_BYTES = 512 * 1024 * 1024
+#: Most bytes read from a checkpoint file (the report preset's default population on a 65,534-edge
+#: tree writes 608 MB).
+MAX_CHECKPOINT_BYTES = 1024 * 1024 * 1024
 
 #: The parameter table (``treeik._core.parameters()``): name, type, bounds, per-preset defaults, help.
 PARAMETER_TABLE: tuple[dict[str, Any], ...] = tuple(_core.parameters())
@@ -54,14 +55,15 @@ def _preset_doc() -> str:
     )
 
 
-def solution_of(engine: Any, scenario_name: str | None = None) -> dict[str, Any]:
-    """The solution JSON (a dict) of what an engine found, its best feasible individual, else its best:
-    for an ``Engine`` and a ``treeik.strategy.PythonEngine`` alike (both have the surface it reads)."""
+def solution_parts(engine: Any, scenario_name: str | None = None) -> Solution:
+    """The solution of what an engine found, its best feasible individual, else its best, as a
+    :class:`treeik.solution.Solution` (``.document()``, ``.text()``): for an ``Engine`` and a
+    ``treeik.strategy.PythonEngine`` alike (both have the surface it reads)."""
     ind = engine.best_feasible or engine.best
     cfg = engine.config
-    return solution_document(
+    return Solution(
         engine.scenario,
-        ind.angles.tolist(),
+        ind.angles,
         objective=cfg["objective"],
         walls=cfg["walls"],
         seed=engine.seed,
@@ -71,6 +73,11 @@ def solution_of(engine: Any, scenario_name: str | None = None) -> dict[str, Any]
         seconds=engine.seconds,
         scenario_name=scenario_name,
     )
+
+
+def solution_of(engine: Any, scenario_name: str | None = None) -> dict[str, Any]:
+    """The solution JSON (a dict) of what an engine found (see :func:`solution_parts`)."""
+    return solution_parts(engine, scenario_name).document()
 
 
 def _check_seed(seed: Any) -> None:
@@ -219,23 +226,40 @@ class Engine:
         """Write a checkpoint (JSON) atomically; ``Engine.load`` continues the run bit-identically."""
         write_atomic(path, _runfiles.inject(self._core.checkpoint_json(), self.run_files))
 
+    @overload
     @classmethod
-    def load(cls, path: str | os.PathLike[str], scenario: Scenario | None = None) -> Engine:
+    def load(cls, path: str | os.PathLike[str], scenario: Scenario | None = None, *, cancel: None = None) -> Engine: ...
+    @overload
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], scenario: Scenario | None = None, *, cancel: CancelToken) -> Engine | None: ...
+    @classmethod
+    def load(
+        cls, path: str | os.PathLike[str], scenario: Scenario | None = None, *, cancel: CancelToken | None = None
+    ) -> Engine | None:
         """Continue a run from a checkpoint written by ``save``.
 
         With ``scenario``, refuses a checkpoint made for another scenario; without,
-        the scenario stored in the checkpoint is used.
+        the scenario stored in the checkpoint is used. With ``cancel`` (a ``CancelToken``),
+        the load looks at the token while it reads and re-evaluates the population (seconds
+        for a huge one): once it fires, ``load`` returns None within a slice, keeping nothing
+        (a load computes nothing the checkpoint does not hold: it resumes as before); the
+        engine then looks at the token, as ``Engine(..., cancel=token)`` does.
         """
         p = Path(path)
         try:
-            text = read_input(p, MAX_CHECKPOINT_BYTES, what="checkpoint").decode("utf-8")
-        except UnicodeDecodeError:
-            raise DocumentError(f"{p}: not a checkpoint (not UTF-8 text)") from None
-        text, files = _runfiles.split(text, str(p))
+            data = read_input(p, MAX_CHECKPOINT_BYTES, what="checkpoint", cancel=cancel)
+        except ReadCancelled:
+            return None
+        # The core reads the bytes in place (and refuses them if they are not UTF-8): no copy as a str.
+        files = _runfiles.read(data, str(p))
+        skip = [_runfiles.KEY] if files is not None else []
         if scenario is None:
-            engine = cls._wrap(_core.Engine.resume_json(text, str(p)))
+            core = _core.Engine.resume_json(data, str(p), cancel, skip)
         else:
-            engine = cls._wrap(_core.Engine.from_checkpoint_json(scenario, text, str(p)))
+            core = _core.Engine.from_checkpoint_json(scenario, data, str(p), cancel, skip)
+        if core is None:
+            return None
+        engine = cls._wrap(core)
         engine.run_files = files
         return engine
 
