@@ -180,10 +180,10 @@ pub fn grid_pose(
             (2.0 * longest[parent] - reach[parent]).max(0.0) - h,
         );
         let len = edges[e].length;
-        let kids: Vec<usize> = tree.children(e).into_iter().flatten().collect();
         let target = tree.leaf_index(e).map(|li| sc.targets[li]);
+        let below = children_sum(tree, &tables, e);
         let mut table = vec![f32::INFINITY; cells];
-        let (layout, units, tables_ref) = (&layout, &units, &tables);
+        let (layout, units, below) = (&layout, &units, &below);
         table.par_chunks_mut(layout.nx).enumerate().for_each_init(
             || (ev.index().scratch(), Vec::with_capacity(k + 1)),
             |(scratch, costs), (j, row)| {
@@ -209,11 +209,7 @@ pub fn grid_pose(
                     costs.clear();
                     for (i, u) in units.iter().enumerate() {
                         let q = Point::new(p.x + len * u.x, p.y + len * u.y);
-                        costs.push((
-                            end_cost(layout, tables_ref, &kids, target, objective, q),
-                            q,
-                            i as f64,
-                        ));
+                        costs.push((end_cost(layout, below, target, objective, q), q, i as f64));
                     }
                     if let Some(best) = best_clear(ev, p, costs, scratch) {
                         // Between the directions: a third of a step to either side.
@@ -221,7 +217,7 @@ pub fn grid_pose(
                         for off in [-1.0 / 3.0, 1.0 / 3.0] {
                             let (s, c) = sin_cos_deg((best.2 + off + grid.phase) * step);
                             let q = Point::new(p.x + len * s, p.y + len * c);
-                            let v = end_cost(layout, tables_ref, &kids, target, objective, q);
+                            let v = end_cost(layout, below, target, objective, q);
                             if v < value
                                 && ev.index().count_meeting(&Segment::new(p, q), scratch) == 0
                             {
@@ -250,8 +246,8 @@ pub fn grid_pose(
             None => (start, 0.0),
         };
         let edge = &edges[e];
-        let kids: Vec<usize> = tree.children(e).into_iter().flatten().collect();
         let target = tree.leaf_index(e).map(|li| sc.targets[li]);
+        let below = children_sum(tree, &tables, e);
         costs.clear();
         // Free joints: READ_DIRECTIONS around; limited ones: as many from min to max.
         let (span, steps, last) = if edge.is_free() {
@@ -266,11 +262,7 @@ pub fn grid_pose(
         let push = |rel: f64, costs: &mut Vec<(f64, Point, f64)>| {
             let (s, c) = sin_cos_deg(base + rel);
             let q = Point::new(p.x + edge.length * s, p.y + edge.length * c);
-            costs.push((
-                end_cost(&layout, &tables, &kids, target, objective, q),
-                q,
-                rel,
-            ));
+            costs.push((end_cost(&layout, &below, target, objective, q), q, rel));
         };
         for i in 0..=last {
             push(edge.min + span * i as f64 / steps as f64, &mut costs);
@@ -289,19 +281,33 @@ pub fn grid_pose(
     Some(angles)
 }
 
-/// The score of a subtree whose edge ends at `q`: its children's tables there,
-/// or a leaf's score.
+/// The sum of the tables of `e`'s children, point by point (the bilinear
+/// value of a sum is the sum of the bilinear values), or an empty table for a
+/// leaf.
+fn children_sum(tree: &crate::tree::Tree, tables: &[Vec<f32>], e: usize) -> Vec<f32> {
+    match tree.children(e) {
+        [Some(a), Some(b)] => tables[a]
+            .iter()
+            .zip(&tables[b])
+            .map(|(x, y)| x + y)
+            .collect(),
+        [Some(a), None] | [None, Some(a)] => tables[a].clone(),
+        [None, None] => Vec::new(),
+    }
+}
+
+/// The score of a subtree whose edge ends at `q`: its children's summed
+/// table there (`below`), or a leaf's score.
 fn end_cost(
     layout: &Layout,
-    tables: &[Vec<f32>],
-    kids: &[usize],
+    below: &[f32],
     target: Option<Point>,
     objective: crate::evaluate::Objective,
     q: Point,
 ) -> f64 {
     match target {
         Some(t) => objective.leaf_score((t.x - q.x).hypot(t.y - q.y)),
-        None => kids.iter().map(|&c| layout.lookup(&tables[c], q)).sum(),
+        None => layout.lookup(below, q),
     }
 }
 
