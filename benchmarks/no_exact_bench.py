@@ -5,7 +5,7 @@ on generated trees whose targets were moved out of reach.
     pip install -e .
     python benchmarks/no_exact_bench.py run --seconds 10 --jobs 2 --out runs.jsonl       # depths 4-7, 5 trees, seeds 1-3
     python benchmarks/no_exact_bench.py run --seconds 120 --seeds 1 --first-seed 4 --jobs 2 --out long.jsonl
-    python benchmarks/no_exact_bench.py report runs.jsonl long.jsonl [--before OLD.jsonl] --plot curves.png
+    python benchmarks/no_exact_bench.py report runs.jsonl long.jsonl [--before OLD.jsonl] [--also OLDER.jsonl] --plot curves.png
 
 Tree `T` of depth `D` is `treeik generate --depth D --obstacles 10*D --unreachable 0.2 --seed T`
 (no exact pose: two sibling targets pulled apart, one target pushed beyond its reach; every pose
@@ -108,8 +108,9 @@ def at(row: dict, t: float) -> float | None:
 def report(args: argparse.Namespace) -> int:
     after = load(args.files)
     before = load(args.before) if args.before else []
+    also = load(args.also) if args.also else []
     reference: dict[tuple[int, int], float] = {}
-    for r in after + before:
+    for r in after + before + also:
         key = (r["depth"], r["tree"])
         scores = [v for v in r["curve"].values() if v is not None] + [r["generator_pose"]]
         reference[key] = min([reference.get(key, math.inf), *scores])
@@ -223,6 +224,7 @@ def main(argv: list[str] | None = None) -> int:
     q = sub.add_parser("report", help="table (and plot) from JSONL files")
     q.add_argument("files", nargs="+")
     q.add_argument("--before", nargs="*", help="runs of an earlier version, for comparison")
+    q.add_argument("--also", nargs="*", help="runs of other versions that count only for the reference")
     q.add_argument("--plot", help="PNG file for the convergence curves")
     q.add_argument("--detail", action="store_true", help="also one row per tree")
     args = p.parse_args(argv)
