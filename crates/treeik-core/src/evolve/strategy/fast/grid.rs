@@ -88,8 +88,9 @@ impl Layout {
     }
 }
 
-/// The lowest of `costs` (direction index, cost) whose segment from `p` to the
-/// direction's end meets no obstacle, trying them cheapest first.
+/// The cheapest of `costs` (cost, the edge's end, the caller's tag for the
+/// direction) whose segment from `p` to that end meets no obstacle, trying
+/// them cheapest first.
 fn best_clear(
     ev: &Evaluator,
     p: Point,
@@ -165,25 +166,28 @@ pub fn grid_pose(
         .collect();
     let (reach, longest) = tree.path_reach();
     let start = sc.start;
-    // One table per edge below a root (a root starts at the start point).
+    // One table per edge below a root (a root starts at the start point), and
+    // for every edge the sum of its children's tables (what the edge reads
+    // where it ends; a child's own table is dropped once its parent's sum is made).
     let mut tables: Vec<Vec<f32>> = vec![Vec::new(); n];
+    let mut sums: Vec<Vec<f32>> = vec![Vec::new(); n];
     // Children come after their parents in depth-first order: fill from the back.
     for e in (0..n).rev() {
-        let Some(parent) = tree.parent(e) else {
-            continue;
-        };
         if cancel() {
             return None;
         }
+        sums[e] = children_sum(tree, &mut tables, e);
+        let Some(parent) = tree.parent(e) else {
+            continue;
+        };
         let (hi, lo) = (
             reach[parent] + h,
             (2.0 * longest[parent] - reach[parent]).max(0.0) - h,
         );
         let len = edges[e].length;
         let target = tree.leaf_index(e).map(|li| sc.targets[li]);
-        let below = children_sum(tree, &tables, e);
         let mut table = vec![f32::INFINITY; cells];
-        let (layout, units, below) = (&layout, &units, &below);
+        let (layout, units, below) = (&layout, &units, &sums[e]);
         table.par_chunks_mut(layout.nx).enumerate().for_each_init(
             || (ev.index().scratch(), Vec::with_capacity(k + 1)),
             |(scratch, costs), (j, row)| {
@@ -247,7 +251,7 @@ pub fn grid_pose(
         };
         let edge = &edges[e];
         let target = tree.leaf_index(e).map(|li| sc.targets[li]);
-        let below = children_sum(tree, &tables, e);
+        let below = &sums[e];
         costs.clear();
         // Free joints: READ_DIRECTIONS around; limited ones: as many from min to max.
         let (span, steps, last) = if edge.is_free() {
@@ -262,7 +266,7 @@ pub fn grid_pose(
         let push = |rel: f64, costs: &mut Vec<(f64, Point, f64)>| {
             let (s, c) = sin_cos_deg(base + rel);
             let q = Point::new(p.x + edge.length * s, p.y + edge.length * c);
-            costs.push((end_cost(&layout, &below, target, objective, q), q, rel));
+            costs.push((end_cost(&layout, below, target, objective, q), q, rel));
         };
         for i in 0..=last {
             push(edge.min + span * i as f64 / steps as f64, &mut costs);
@@ -283,15 +287,16 @@ pub fn grid_pose(
 
 /// The sum of the tables of `e`'s children, point by point (the bilinear
 /// value of a sum is the sum of the bilinear values), or an empty table for a
-/// leaf.
-fn children_sum(tree: &crate::tree::Tree, tables: &[Vec<f32>], e: usize) -> Vec<f32> {
+/// leaf; the children's tables are taken (only their parent reads them).
+fn children_sum(tree: &crate::tree::Tree, tables: &mut [Vec<f32>], e: usize) -> Vec<f32> {
     match tree.children(e) {
-        [Some(a), Some(b)] => tables[a]
-            .iter()
-            .zip(&tables[b])
-            .map(|(x, y)| x + y)
-            .collect(),
-        [Some(a), None] | [None, Some(a)] => tables[a].clone(),
+        [Some(a), Some(b)] => {
+            let tb = std::mem::take(&mut tables[b]);
+            let mut ta = std::mem::take(&mut tables[a]);
+            ta.iter_mut().zip(&tb).for_each(|(x, y)| *x += y);
+            ta
+        }
+        [Some(a), None] | [None, Some(a)] => std::mem::take(&mut tables[a]),
         [None, None] => Vec::new(),
     }
 }
@@ -398,8 +403,8 @@ mod tests {
         assert!(s < 4.5735 * 1.25, "{s}");
     }
 
-    /// The programme asks `cancel` once per table and once per edge read, and
-    /// stops at the first `true`.
+    /// The programme asks `cancel` once per edge while it fills the tables and
+    /// once per edge it reads, and stops at the first `true`.
     #[test]
     fn a_cancel_stops_it_between_edges() {
         let ev = evaluator(UNREACHABLE);
@@ -411,8 +416,7 @@ mod tests {
             false
         };
         grid_pose(&ev, &fallback, spec(0.0), &count).unwrap();
-        let roots = ev.scenario().tree.roots().len();
-        assert_eq!(looks.into_inner(), (n - roots) + n);
+        assert_eq!(looks.into_inner(), 2 * n);
         let looks = std::sync::atomic::AtomicUsize::new(0);
         let third = || looks.fetch_add(1, std::sync::atomic::Ordering::Relaxed) >= 2;
         assert!(grid_pose(&ev, &fallback, spec(0.0), &third).is_none());
