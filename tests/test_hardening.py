@@ -612,6 +612,25 @@ def test_a_resumed_run_goes_on_writing_its_checkpoint_and_statistics(cli: Cli, t
     assert again.run_files == {"checkpoint": True, "checkpoint_every": None, "stats": None}
 
 
+def test_a_checkpoint_re_spaced_by_another_tool_resumes_as_written(cli: Cli, tmp_path: Path) -> None:
+    """A user who pretty-prints a checkpoint (json.dumps, jq, an editor) can still resume it, with its
+    remembered files, to the same run as the file as written."""
+    common = ["--preset", "report", "--population", "20", "--seed", "3"]
+    r = cli("run", REPORT, *common, "--generations", "4", "--checkpoint", "ck.json")
+    assert r.returncode == 0, r.stderr
+    document = json.loads((tmp_path / "ck.json").read_text())
+    (tmp_path / "spaced.json").write_text(json.dumps(document))
+    (tmp_path / "indented.json").write_text(json.dumps(document, indent=2) + "\n")
+    for name in ("ck.json", "spaced.json", "indented.json"):
+        r = cli("run", "--resume", name, "--generations", "3")
+        assert r.returncode == 0, r.stderr
+        assert f"writing checkpoint {name} as the run did" in r.stderr, r.stderr
+    runs = [json.loads((tmp_path / n).read_text()) for n in ("ck.json", "spaced.json", "indented.json")]
+    assert runs[0]["generation"] == 7
+    assert runs[1]["population"] == runs[0]["population"] == runs[2]["population"]
+    assert runs[1]["evaluations"] == runs[0]["evaluations"] == runs[2]["evaluations"]
+
+
 def test_an_engine_checkpoint_without_remembered_files_resumes_without_writing(cli: Cli, tmp_path: Path) -> None:
     Engine(treeik.load_scenario("report-example"), preset="report", seed=1, population=8, tournament=2).save(tmp_path / "a.json")
     before = (tmp_path / "a.json").read_bytes()

@@ -10,12 +10,15 @@ a large checkpoint (no copy of its text, written or read)."""
 from __future__ import annotations
 
 import json
+import re
 from typing import Any
 
 from treeik._core import DocumentError
 
 KEY = "treeik_run_files"
 _PREFIX = '{"' + KEY + '":'
+#: The start of a checkpoint that remembers its files, whitespace allowed.
+_HEAD = re.compile(rb'[ \t\r\n]*\{[ \t\r\n]*"' + KEY.encode() + rb'"[ \t\r\n]*:[ \t\r\n]*')
 
 #: Longest remembered entry (JSON text) read back.
 _MAX_ENTRY = 64 * 1024
@@ -38,11 +41,14 @@ def read(data: bytes, source: str = "checkpoint") -> dict[str, Any] | None:
 
     Only the first bytes are read; the engine then passes over the member (its load's ``skip``),
     so a large checkpoint is never copied. Bytes that are not UTF-8 are left for the engine to refuse."""
-    if not data.startswith(_PREFIX.encode()):
+    # As written ('{"treeik_run_files":'), or re-spaced by another tool (json.dumps, jq, an editor).
+    head = _HEAD.match(data, 0, 4096)
+    if head is None:
         return None
-    text = data[: len(_PREFIX) + 4 * _MAX_ENTRY].decode("utf-8", errors="replace")
+    at = head.end()
+    text = data[at : at + 4 * _MAX_ENTRY].decode("utf-8", errors="replace")
     try:
-        files, _ = json.JSONDecoder().raw_decode(text[: len(_PREFIX) + _MAX_ENTRY], len(_PREFIX))
+        files, _ = json.JSONDecoder().raw_decode(text[:_MAX_ENTRY])
     except (ValueError, RecursionError):
         raise DocumentError(f"{source}: field {KEY!r} is not valid JSON") from None
     if not isinstance(files, dict):
