@@ -235,17 +235,13 @@ impl Strategy for Fast {
         {
             if flow == Flow::Done {
                 flow = if self.grid && grid_restart(fast.restarts) {
-                    // Another grid and other directions each time (a golden-ratio offset).
-                    let phase =
-                        (f64::from(fast.restarts.count_ones() + fast.restarts.trailing_zeros())
-                            * 0.618_033_988_749_895)
-                            .fract();
-                    grid_construction(problem, state, phase, cancel)
+                    // Another grid and other directions each time.
+                    let k = fast.restarts.count_ones() + fast.restarts.trailing_zeros();
+                    grid_construction(problem, state, golden(k), cancel)
                 } else if fast.restarts % 2 == 1 && problem.tree().len() <= SPLIT_MAX_EDGES {
-                    // Other root directions each time (a golden-ratio offset).
-                    let phase = (f64::from(fast.restarts / 2) * 0.618_033_988_749_895).fract();
+                    // Other root directions each time.
                     let best = state.best().angles.clone();
-                    match split_constructions(problem, &best, phase, cancel) {
+                    match split_constructions(problem, &best, golden(fast.restarts / 2), cancel) {
                         Some(starts) => polish_starts(problem, state, starts, cancel),
                         None => Flow::Interrupted,
                     }
@@ -397,6 +393,12 @@ fn blended_construction(
         return Flow::Done;
     }
     polish_starts(problem, state, vec![start, best.angles.clone()], cancel)
+}
+
+/// The `k`-th golden-ratio offset in [0, 1): successive ones spread evenly,
+/// so each restart's grid or split directions fall between the earlier ones.
+fn golden(k: u32) -> f64 {
+    (f64::from(k) * 0.618_033_988_749_895).fract()
 }
 
 /// Whether restart number `restarts` runs the grid programme: the first, then
