@@ -71,12 +71,35 @@ impl ObstacleIndex {
     /// How many indexed segments the closed segment `edge` meets.
     #[inline]
     pub fn count_meeting(&self, edge: &Segment, scratch: &mut IndexScratch) -> u32 {
+        let mut count = 0;
+        self.visit_meeting(edge, scratch, |_| count += 1);
+        count
+    }
+
+    /// The indexed segments (their indices in [`ObstacleIndex::segments`]) that
+    /// the closed segment `edge` meets, appended to `out` in index order.
+    pub fn meeting(&self, edge: &Segment, scratch: &mut IndexScratch, out: &mut Vec<usize>) {
+        let from = out.len();
+        self.visit_meeting(edge, scratch, |o| out.push(o));
+        out[from..].sort_unstable();
+    }
+
+    /// Call `found` once for every indexed segment that `edge` meets.
+    #[inline(always)]
+    fn visit_meeting(
+        &self,
+        edge: &Segment,
+        scratch: &mut IndexScratch,
+        mut found: impl FnMut(usize),
+    ) {
         match &self.grid {
-            None => self
-                .segments
-                .iter()
-                .filter(|o| segments_meet(edge, o, self.epsilon))
-                .count() as u32,
+            None => {
+                for (o, seg) in self.segments.iter().enumerate() {
+                    if segments_meet(edge, seg, self.epsilon) {
+                        found(o);
+                    }
+                }
+            }
             Some(g) => {
                 if scratch.stamp.len() != self.segments.len() {
                     *scratch = self.scratch();
@@ -91,7 +114,6 @@ impl ObstacleIndex {
                 // A slanted edge whose box spans several cells in both directions
                 // passes through only some of them: skip the others.
                 let slanted = cx1 > cx0 && cy1 > cy0;
-                let mut count = 0;
                 for cy in cy0..=cy1 {
                     for cx in cx0..=cx1 {
                         if slanted && !g.cell_touches(cx, cy, edge, self.epsilon) {
@@ -104,13 +126,12 @@ impl ObstacleIndex {
                             if scratch.stamp[o] != tick {
                                 scratch.stamp[o] = tick;
                                 if segments_meet(edge, &self.segments[o], self.epsilon) {
-                                    count += 1;
+                                    found(o);
                                 }
                             }
                         }
                     }
                 }
-                count
             }
         }
     }

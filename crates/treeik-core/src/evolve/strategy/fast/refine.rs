@@ -10,7 +10,7 @@
 
 use crate::evaluate::{Evaluation, Evaluator, Objective};
 use crate::evolve::individual::Individual;
-use crate::geometry::Point;
+use crate::geometry::{segments_meet, IndexScratch, Point, Segment};
 use crate::tree::{Tree, NONE};
 
 const RAD: f64 = std::f64::consts::PI / 180.0;
@@ -36,6 +36,10 @@ pub struct TreeSolver {
     /// Per edge: the subtree's quadratic before the joint's own step is eliminated.
     h: Vec<Sym3>,
     g: Vec<[f64; 3]>,
+    /// Per edge: terms of the edge's own body (a leaf's residual, contacts),
+    /// added to its children's condensed quadratics.
+    own_h: Vec<Sym3>,
+    own_g: Vec<[f64; 3]>,
     /// Per edge: the same after elimination (what the parent sees).
     hc: Vec<Sym3>,
     gc: Vec<[f64; 3]>,
@@ -100,6 +104,8 @@ impl TreeSolver {
         TreeSolver {
             h: vec![[0.0; 6]; n],
             g: vec![[0.0; 3]; n],
+            own_h: vec![[0.0; 6]; n],
+            own_g: vec![[0.0; 3]; n],
             hc: vec![[0.0; 6]; n],
             gc: vec![[0.0; 3]; n],
             pivot: vec![0.0; n],
@@ -137,14 +143,16 @@ impl TreeSolver {
             let b = Point::new(ends[j].x - o.x, ends[j].y - o.y);
             self.b[j] = b;
             let (mut m0, mut m1, mut m2) = (0.0, Point::default(), 0.0);
+            self.own_h[j] = [0.0; 6];
+            self.own_g[j] = [0.0; 3];
             match tree.leaf_index(j) {
                 Some(l) => {
                     // A leaf end moves by u = v + ω R(b), R(b) = (b.y, −b.x), so its
                     // residual is r + C t with C = [[b.y, 1, 0], [−b.x, 0, 1]]:
                     // w |r + C t|² = tᵀ (w CᵀC) t + 2 (w Cᵀr)ᵀ t + const.
                     let (w, r) = (weights[l], residuals[l]);
-                    self.h[j] = [w * (b.x * b.x + b.y * b.y), w * b.y, -w * b.x, w, 0.0, w];
-                    self.g[j] = [w * (b.y * r.x - b.x * r.y), w * r.x, w * r.y];
+                    self.own_h[j] = [w * (b.x * b.x + b.y * b.y), w * b.y, -w * b.x, w, 0.0, w];
+                    self.own_g[j] = [w * (b.y * r.x - b.x * r.y), w * r.x, w * r.y];
                     m0 = w;
                     m1 = Point::new(w * b.x, w * b.y);
                     m2 = w * (b.x * b.x + b.y * b.y);
@@ -166,6 +174,26 @@ impl TreeSolver {
         }
     }
 
+    /// Add a contact to the last set-up: the point of edge `j`'s body at `d`
+    /// from the edge's joint should move along the unit normal `n` by `s` (a
+    /// negative `s` lets it approach by that much), weighted by `weight`. A
+    /// term `weight (nᵀu − s)²` of the point's motion `u`, which is linear in
+    /// the edge's twist, so the solve stays O(edges).
+    pub fn add_contact(&mut self, j: usize, d: Point, n: Point, s: f64, weight: f64) {
+        // u = C t with C = [[d.y, 1, 0], [−d.x, 0, 1]]; a = Cᵀn.
+        let a = [n.x * d.y - n.y * d.x, n.x, n.y];
+        let h = &mut self.own_h[j];
+        h[0] += weight * a[0] * a[0];
+        h[1] += weight * a[0] * a[1];
+        h[2] += weight * a[0] * a[2];
+        h[3] += weight * a[1] * a[1];
+        h[4] += weight * a[1] * a[2];
+        h[5] += weight * a[2] * a[2];
+        for k in 0..3 {
+            self.own_g[j][k] -= weight * s * a[k];
+        }
+    }
+
     /// Diagonal entry `j` of `JᵀWJ` (degrees folded in), from the last set-up.
     pub fn diagonal(&self, j: usize) -> f64 {
         RAD * RAD * self.m2[j]
@@ -180,20 +208,17 @@ impl TreeSolver {
         // Leaves to root: each subtree's quadratic in its input twist, the joint's
         // own step eliminated (a Schur complement of rank one).
         for j in (0..n).rev() {
-            if tree.leaf_index(j).is_none() {
-                let b = self.b[j];
-                let (mut h, mut g) = ([0.0; 6], [0.0; 3]);
-                for c in tree.children(j).into_iter().flatten() {
-                    add_sym(&mut h, &shift_sym(&self.hc[c], b));
-                    let gs = shift_vec(&self.gc[c], b);
-                    for k in 0..3 {
-                        g[k] += gs[k];
-                    }
+            let b = self.b[j];
+            let (mut h, mut g) = (self.own_h[j], self.own_g[j]);
+            for c in tree.children(j).into_iter().flatten() {
+                add_sym(&mut h, &shift_sym(&self.hc[c], b));
+                let gs = shift_vec(&self.gc[c], b);
+                for k in 0..3 {
+                    g[k] += gs[k];
                 }
-                self.h[j] = h;
-                self.g[j] = g;
             }
-            let (h, g) = (self.h[j], self.g[j]);
+            self.h[j] = h;
+            self.g[j] = g;
             if fixed[j] {
                 self.hc[j] = h;
                 self.gc[j] = g;
@@ -245,6 +270,128 @@ impl TreeSolver {
     }
 }
 
+/// Most contacts made in one iteration (each re-solve adds those of the edges
+/// the last trial step pushed into new obstacles).
+pub const MAX_CONTACTS: usize = 64;
+/// Weight of a contact relative to the heaviest leaf: the contact holds, the
+/// leaves move round it.
+pub const CONTACT_WEIGHT: f64 = 1e6;
+
+/// The contacts of one LM iteration: (edge, obstacle) pairs where a trial step
+/// met an obstacle that the edge did not meet before.
+struct Contacts {
+    pairs: Vec<(usize, usize)>,
+    met: Vec<usize>,
+    scratch: IndexScratch,
+    weight: f64,
+}
+
+impl Contacts {
+    fn new(ev: &Evaluator) -> Contacts {
+        Contacts {
+            pairs: Vec::new(),
+            met: Vec::new(),
+            scratch: ev.index().scratch(),
+            weight: 0.0,
+        }
+    }
+
+    /// Forget the contacts (a new iteration); `heaviest` is the largest leaf weight.
+    fn clear(&mut self, heaviest: f64) {
+        self.pairs.clear();
+        self.weight = CONTACT_WEIGHT * heaviest.max(1e-300);
+    }
+
+    /// Make a contact for every obstacle that the trial pose in `trial` meets
+    /// and the pose whose edge ends are `ends` (with `edge_violations`) does not:
+    /// between the edge's and the obstacle's closest points, the edge may
+    /// approach by half their distance. Returns whether any was made.
+    fn add(
+        &mut self,
+        ev: &Evaluator,
+        ends: &[Point],
+        edge_violations: &[u32],
+        trial: &Evaluation,
+        solver: &mut TreeSolver,
+    ) -> bool {
+        let sc = ev.scenario();
+        let tree = &sc.tree;
+        let index = ev.index();
+        let parents = tree.parents_raw();
+        let mut added = false;
+        for j in 0..tree.len() {
+            if trial.edge_violations[j] <= edge_violations[j] {
+                continue;
+            }
+            let origin = |e: &[Point]| {
+                if parents[j] == NONE {
+                    sc.start
+                } else {
+                    e[parents[j] as usize]
+                }
+            };
+            let now = Segment::new(origin(ends), ends[j]);
+            let tried = Segment::new(origin(&trial.ends), trial.ends[j]);
+            self.met.clear();
+            index.meeting(&tried, &mut self.scratch, &mut self.met);
+            for &o in &self.met {
+                if self.pairs.len() >= MAX_CONTACTS {
+                    return added;
+                }
+                if self.pairs.contains(&(j, o)) {
+                    continue;
+                }
+                let obstacle = &index.segments()[o];
+                if segments_meet(&now, obstacle, index.epsilon()) {
+                    continue;
+                }
+                let (on_edge, on_obstacle) = closest_points(&now, obstacle);
+                let dist = on_edge.distance(on_obstacle);
+                if !(dist > 0.0) {
+                    continue;
+                }
+                let normal = Point::new(
+                    (on_edge.x - on_obstacle.x) / dist,
+                    (on_edge.y - on_obstacle.y) / dist,
+                );
+                let d = Point::new(on_edge.x - now.a.x, on_edge.y - now.a.y);
+                solver.add_contact(j, d, normal, -0.0 * dist, self.weight);
+                self.pairs.push((j, o));
+                added = true;
+            }
+        }
+        added
+    }
+}
+
+/// The closest points of two closed segments that do not meet: (on `s`, on `t`).
+fn closest_points(s: &Segment, t: &Segment) -> (Point, Point) {
+    let candidates = [
+        (project(t.a, s), t.a),
+        (project(t.b, s), t.b),
+        (s.a, project(s.a, t)),
+        (s.b, project(s.b, t)),
+    ];
+    let mut best = candidates[0];
+    for c in &candidates[1..] {
+        if c.0.distance(c.1) < best.0.distance(best.1) {
+            best = *c;
+        }
+    }
+    best
+}
+
+/// The point of the closed segment `s` closest to `p`.
+fn project(p: Point, s: &Segment) -> Point {
+    let (dx, dy) = (s.b.x - s.a.x, s.b.y - s.a.y);
+    let len2 = dx * dx + dy * dy;
+    if len2 == 0.0 {
+        return s.a;
+    }
+    let t = (((p.x - s.a.x) * dx + (p.y - s.a.y) * dy) / len2).clamp(0.0, 1.0);
+    Point::new(s.a.x + t * dx, s.a.y + t * dy)
+}
+
 /// Polish `start` with up to `iterations` accepted-or-rejected LM steps.
 /// Returns the refined individual (never worse than `start`) and the number of
 /// evaluations spent. `cancel` is asked before every iteration: when it says
@@ -288,6 +435,9 @@ pub fn refine_within(
     let mut trial = vec![0.0; n];
     let mut step = vec![0.0; n];
     let mut fixed = vec![false; n];
+    // Obstacles each edge met at `x` (a contact is made only with a new one).
+    let mut edge_violations = buf.edge_violations.clone();
+    let mut contacts = Contacts::new(ev);
     for _ in 0..iterations {
         if score <= 1e-28 || cancel() {
             break;
@@ -302,9 +452,11 @@ pub fn refine_within(
             }
         }
         solver.set_up(tree, sc.start, &ends, &res, &w);
+        contacts.clear(w.iter().copied().fold(0.0, f64::max));
         let mut accepted = false;
         let mut exhausted = false;
-        for _attempt in 0..8 {
+        let mut damped = 0;
+        while damped < 8 {
             // Active set: a limited joint resting on a bound that the step would push
             // past is held fixed, and the step re-solved without it.
             fixed.iter_mut().for_each(|f| *f = false);
@@ -334,6 +486,7 @@ pub fn refine_within(
             }
             if !solved {
                 lambda *= 10.0;
+                damped += 1;
                 continue;
             }
             if evaluations + 2 > most {
@@ -352,12 +505,22 @@ pub fn refine_within(
                 score = buf.score;
                 violations = buf.violations;
                 ends.copy_from_slice(&buf.ends);
+                edge_violations.copy_from_slice(&buf.edge_violations);
                 lambda = (lambda / 3.0).max(1e-12);
                 // Converged: the step no longer changes the score measurably.
                 accepted = gain > 1e-13 * score.max(1e-300);
                 break;
             }
+            // The step ran into obstacles: where it met new ones, hold the edges'
+            // closest points off them (contacts) and solve again at the same
+            // damping, so the pose slides along the obstacles instead of stopping.
+            if buf.violations > violations
+                && contacts.add(ev, &ends, &edge_violations, buf, &mut solver)
+            {
+                continue;
+            }
             lambda *= 4.0;
+            damped += 1;
         }
         if !accepted || exhausted {
             break;
