@@ -304,8 +304,9 @@ impl Contacts {
 
     /// Make a contact for every obstacle that the trial pose in `trial` meets
     /// and the pose whose edge ends are `ends` (with `edge_violations`) does not:
-    /// between the edge's and the obstacle's closest points, the edge may
-    /// approach by half their distance. Returns whether any was made.
+    /// the edge's point closest to the obstacle may not move towards it (to
+    /// first order; it may slide along it and move away). Returns whether any
+    /// was made.
     fn add(
         &mut self,
         ev: &Evaluator,
@@ -355,7 +356,7 @@ impl Contacts {
                     (on_edge.y - on_obstacle.y) / dist,
                 );
                 let d = Point::new(on_edge.x - now.a.x, on_edge.y - now.a.y);
-                solver.add_contact(j, d, normal, -0.0 * dist, self.weight);
+                solver.add_contact(j, d, normal, 0.0, self.weight);
                 self.pairs.push((j, o));
                 added = true;
             }
