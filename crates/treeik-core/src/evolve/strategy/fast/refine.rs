@@ -40,6 +40,9 @@ pub struct TreeSolver {
     /// added to its children's condensed quadratics.
     own_h: Vec<Sym3>,
     own_g: Vec<[f64; 3]>,
+    /// Per edge: the contacts' terms (cleared apart from the rest).
+    contact_h: Vec<Sym3>,
+    contact_g: Vec<[f64; 3]>,
     /// Per edge: the same after elimination (what the parent sees).
     hc: Vec<Sym3>,
     gc: Vec<[f64; 3]>,
@@ -106,6 +109,8 @@ impl TreeSolver {
             g: vec![[0.0; 3]; n],
             own_h: vec![[0.0; 6]; n],
             own_g: vec![[0.0; 3]; n],
+            contact_h: vec![[0.0; 6]; n],
+            contact_g: vec![[0.0; 3]; n],
             hc: vec![[0.0; 6]; n],
             gc: vec![[0.0; 3]; n],
             pivot: vec![0.0; n],
@@ -174,24 +179,41 @@ impl TreeSolver {
         }
     }
 
-    /// Add a contact to the last set-up: the point of edge `j`'s body at `d`
-    /// from the edge's joint should move along the unit normal `n` by `s` (a
-    /// negative `s` lets it approach by that much), weighted by `weight`. A
-    /// term `weight (nᵀu − s)²` of the point's motion `u`, which is linear in
-    /// the edge's twist, so the solve stays O(edges).
-    pub fn add_contact(&mut self, j: usize, d: Point, n: Point, s: f64, weight: f64) {
+    /// The row `a` with `aᵀt = nᵀu`: the motion along the unit normal `n` of
+    /// the point at `d` from an edge's joint, for the edge's twist `t`.
+    pub fn contact_row(d: Point, n: Point) -> [f64; 3] {
         // u = C t with C = [[d.y, 1, 0], [−d.x, 0, 1]]; a = Cᵀn.
-        let a = [n.x * d.y - n.y * d.x, n.x, n.y];
-        let h = &mut self.own_h[j];
+        [n.x * d.y - n.y * d.x, n.x, n.y]
+    }
+
+    /// Add a contact to the last set-up: edge `j`'s body should move by `s`
+    /// along the row `a` ([`TreeSolver::contact_row`]; a negative `s` lets it
+    /// approach by that much), weighted by `weight`: a term `weight (aᵀt − s)²`
+    /// of the edge's twist `t`, so the solve stays O(edges).
+    pub fn add_contact(&mut self, j: usize, a: [f64; 3], s: f64, weight: f64) {
+        let h = &mut self.contact_h[j];
         h[0] += weight * a[0] * a[0];
         h[1] += weight * a[0] * a[1];
         h[2] += weight * a[0] * a[2];
         h[3] += weight * a[1] * a[1];
         h[4] += weight * a[1] * a[2];
         h[5] += weight * a[2] * a[2];
-        for k in 0..3 {
-            self.own_g[j][k] -= weight * s * a[k];
+        for (g, a) in self.contact_g[j].iter_mut().zip(a) {
+            *g -= weight * s * a;
         }
+    }
+
+    /// Remove every contact.
+    pub fn clear_contacts(&mut self) {
+        self.contact_h.iter_mut().for_each(|h| *h = [0.0; 6]);
+        self.contact_g.iter_mut().for_each(|g| *g = [0.0; 3]);
+    }
+
+    /// `aᵀt` for edge `j`'s twist `t` in the last solve (its motion along a
+    /// contact's row).
+    pub fn motion(&self, j: usize, a: [f64; 3]) -> f64 {
+        let t = self.twist[j];
+        a[0] * t[0] + a[1] * t[1] + a[2] * t[2]
     }
 
     /// Diagonal entry `j` of `JᵀWJ` (degrees folded in), from the last set-up.
@@ -210,6 +232,10 @@ impl TreeSolver {
         for j in (0..n).rev() {
             let b = self.b[j];
             let (mut h, mut g) = (self.own_h[j], self.own_g[j]);
+            add_sym(&mut h, &self.contact_h[j]);
+            for (g, c) in g.iter_mut().zip(self.contact_g[j]) {
+                *g += c;
+            }
             for c in tree.children(j).into_iter().flatten() {
                 add_sym(&mut h, &shift_sym(&self.hc[c], b));
                 let gs = shift_vec(&self.gc[c], b);
@@ -273,14 +299,28 @@ impl TreeSolver {
 /// Most contacts made in one iteration (each re-solve adds those of the edges
 /// the last trial step pushed into new obstacles).
 pub const MAX_CONTACTS: usize = 64;
+/// Most re-solves with new contacts in one iteration (a contact let go may be
+/// made again; this bounds the iteration's trials to `8 + CONTACT_ROUNDS`).
+pub const CONTACT_ROUNDS: usize = 8;
 /// Weight of a contact relative to the heaviest leaf: the contact holds, the
 /// leaves move round it.
 pub const CONTACT_WEIGHT: f64 = 1e6;
 
-/// The contacts of one LM iteration: (edge, obstacle) pairs where a trial step
-/// met an obstacle that the edge did not meet before.
+/// A contact: edge `edge` must not move towards obstacle `obstacle` (its
+/// motion along `row` stays at zero to first order).
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    edge: usize,
+    obstacle: usize,
+    row: [f64; 3],
+}
+
+/// The contacts of the LM iterations: (edge, obstacle) pairs where a trial step
+/// met an obstacle that the edge did not meet before. They are kept from one
+/// iteration to the next while the edge stays near the obstacle, and released
+/// when the step moves the edge away from it.
 struct Contacts {
-    pairs: Vec<(usize, usize)>,
+    held: Vec<Contact>,
     met: Vec<usize>,
     scratch: IndexScratch,
     weight: f64,
@@ -289,17 +329,46 @@ struct Contacts {
 impl Contacts {
     fn new(ev: &Evaluator) -> Contacts {
         Contacts {
-            pairs: Vec::new(),
+            held: Vec::new(),
             met: Vec::new(),
             scratch: ev.index().scratch(),
             weight: 0.0,
         }
     }
 
-    /// Forget the contacts (a new iteration); `heaviest` is the largest leaf weight.
-    fn clear(&mut self, heaviest: f64) {
-        self.pairs.clear();
+    /// A new iteration at the pose whose edge ends are `ends`; `heaviest` is the
+    /// largest leaf weight. The contacts whose edge is still within
+    /// [`CONTACT_NEAR`] of its length from the obstacle are made again with the
+    /// new geometry; the others are dropped.
+    fn begin(&mut self, ev: &Evaluator, ends: &[Point], heaviest: f64, solver: &mut TreeSolver) {
         self.weight = CONTACT_WEIGHT * heaviest.max(1e-300);
+        solver.clear_contacts();
+        let mut held = std::mem::take(&mut self.held);
+        held.retain_mut(|c| match contact_row(ev, ends, c.edge, c.obstacle, true) {
+            Some(row) => {
+                c.row = row;
+                solver.add_contact(c.edge, row, 0.0, self.weight);
+                true
+            }
+            None => false,
+        });
+        self.held = held;
+    }
+
+    /// Release the contacts that the last solve moves away from their obstacle
+    /// (the obstacle does not hold them back); returns whether any was, so the
+    /// step is solved again without them.
+    fn release(&mut self, solver: &mut TreeSolver) -> bool {
+        let before = self.held.len();
+        self.held.retain(|c| solver.motion(c.edge, c.row) <= 0.0);
+        if self.held.len() == before {
+            return false;
+        }
+        solver.clear_contacts();
+        for c in &self.held {
+            solver.add_contact(c.edge, c.row, 0.0, self.weight);
+        }
+        true
     }
 
     /// Make a contact for every obstacle that the trial pose in `trial` meets
@@ -315,54 +384,75 @@ impl Contacts {
         trial: &Evaluation,
         solver: &mut TreeSolver,
     ) -> bool {
-        let sc = ev.scenario();
-        let tree = &sc.tree;
         let index = ev.index();
-        let parents = tree.parents_raw();
         let mut added = false;
-        for j in 0..tree.len() {
-            if trial.edge_violations[j] <= edge_violations[j] {
+        for (j, (&tried, &before)) in trial
+            .edge_violations
+            .iter()
+            .zip(edge_violations)
+            .enumerate()
+        {
+            if tried <= before {
                 continue;
             }
-            let origin = |e: &[Point]| {
-                if parents[j] == NONE {
-                    sc.start
-                } else {
-                    e[parents[j] as usize]
-                }
-            };
-            let now = Segment::new(origin(ends), ends[j]);
-            let tried = Segment::new(origin(&trial.ends), trial.ends[j]);
+            let tried = ev.edge_segment(trial, j);
             self.met.clear();
             index.meeting(&tried, &mut self.scratch, &mut self.met);
             for &o in &self.met {
-                if self.pairs.len() >= MAX_CONTACTS {
+                if self.held.len() >= MAX_CONTACTS {
                     return added;
                 }
-                if self.pairs.contains(&(j, o)) {
+                if self.held.iter().any(|c| c.edge == j && c.obstacle == o) {
                     continue;
                 }
-                let obstacle = &index.segments()[o];
-                if segments_meet(&now, obstacle, index.epsilon()) {
-                    continue;
+                if let Some(row) = contact_row(ev, ends, j, o, false) {
+                    solver.add_contact(j, row, 0.0, self.weight);
+                    self.held.push(Contact {
+                        edge: j,
+                        obstacle: o,
+                        row,
+                    });
+                    added = true;
                 }
-                let (on_edge, on_obstacle) = closest_points(&now, obstacle);
-                let dist = on_edge.distance(on_obstacle);
-                if !(dist > 0.0) {
-                    continue;
-                }
-                let normal = Point::new(
-                    (on_edge.x - on_obstacle.x) / dist,
-                    (on_edge.y - on_obstacle.y) / dist,
-                );
-                let d = Point::new(on_edge.x - now.a.x, on_edge.y - now.a.y);
-                solver.add_contact(j, d, normal, 0.0, self.weight);
-                self.pairs.push((j, o));
-                added = true;
             }
         }
         added
     }
+}
+
+/// Of edges at most this share of their length from an obstacle, a contact
+/// is kept to the next iteration.
+pub const CONTACT_NEAR: f64 = 0.01;
+
+/// The contact row ([`TreeSolver::contact_row`]) of edge `j` and obstacle `o`
+/// in the pose whose edge ends are `ends`: at the edge's point closest to the
+/// obstacle, along the normal away from it. `None` where they meet (or touch),
+/// and, if `near`, where they are further apart than [`CONTACT_NEAR`] of the
+/// edge's length.
+fn contact_row(ev: &Evaluator, ends: &[Point], j: usize, o: usize, near: bool) -> Option<[f64; 3]> {
+    let sc = ev.scenario();
+    let parent = sc.tree.parents_raw()[j];
+    let origin = if parent == NONE {
+        sc.start
+    } else {
+        ends[parent as usize]
+    };
+    let now = Segment::new(origin, ends[j]);
+    let obstacle = &ev.index().segments()[o];
+    if segments_meet(&now, obstacle, ev.index().epsilon()) {
+        return None;
+    }
+    let (on_edge, on_obstacle) = closest_points(&now, obstacle);
+    let dist = on_edge.distance(on_obstacle);
+    if dist.is_nan() || dist <= 0.0 || (near && dist > CONTACT_NEAR * now.length()) {
+        return None;
+    }
+    let normal = Point::new(
+        (on_edge.x - on_obstacle.x) / dist,
+        (on_edge.y - on_obstacle.y) / dist,
+    );
+    let d = Point::new(on_edge.x - origin.x, on_edge.y - origin.y);
+    Some(TreeSolver::contact_row(d, normal))
 }
 
 /// The closest points of two closed segments that do not meet: (on `s`, on `t`).
@@ -453,16 +543,22 @@ pub fn refine_within(
             }
         }
         solver.set_up(tree, sc.start, &ends, &res, &w);
-        contacts.clear(w.iter().copied().fold(0.0, f64::max));
+        contacts.begin(
+            ev,
+            &ends,
+            w.iter().copied().fold(0.0, f64::max),
+            &mut solver,
+        );
         let mut accepted = false;
         let mut exhausted = false;
         let mut damped = 0;
+        let mut contact_rounds = 0;
         while damped < 8 {
             // Active set: a limited joint resting on a bound that the step would push
             // past is held fixed, and the step re-solved without it.
             fixed.iter_mut().for_each(|f| *f = false);
             let mut solved = false;
-            for _pass in 0..3 {
+            for pass in 0..5 {
                 if !solver.solve(tree, lambda, &fixed, &mut step) {
                     break;
                 }
@@ -481,6 +577,11 @@ pub fn refine_within(
                     }
                 }
                 if !more {
+                    // Contacts the step moves away from are let go, and the step solved again.
+                    if pass < 4 && contacts.release(&mut solver) {
+                        solved = false;
+                        continue;
+                    }
                     break;
                 }
                 solved = false;
@@ -516,8 +617,10 @@ pub fn refine_within(
             // closest points off them (contacts) and solve again at the same
             // damping, so the pose slides along the obstacles instead of stopping.
             if buf.violations > violations
+                && contact_rounds < CONTACT_ROUNDS
                 && contacts.add(ev, &ends, &edge_violations, buf, &mut solver)
             {
+                contact_rounds += 1;
                 continue;
             }
             lambda *= 4.0;
