@@ -1,13 +1,16 @@
 //! The linear-time Levenberg-Marquardt step and the O(edges) Jacobian products
 //! agree with dense reference computations (finite differences, a dense
-//! Jacobian and a dense Cholesky solve) on small trees.
+//! Jacobian and a dense Cholesky solve) on small trees, obstacle contacts
+//! included; the polish slides along an obstacle it runs into.
 
 // Dense reference linear algebra reads best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-use treeik_core::evolve::strategy::fast::refine::TreeSolver;
+use std::sync::Arc;
+use treeik_core::evolve::strategy::fast::refine::{refine, TreeSolver};
 use treeik_core::kinematics::{forward_into, jacobian_product, jacobian_transpose_product};
-use treeik_core::{Edge, Point, Rng, Tree};
+use treeik_core::tree::NONE;
+use treeik_core::{Edge, Evaluator, Individual, Objective, Point, Rng, Scenario, Tree};
 
 /// A random tree with up to `max_edges` edges: full, unbalanced (with joints of
 /// a single child) or a chain, and random limits (free or not).
@@ -179,6 +182,28 @@ fn linear_time_step_equals_the_dense_solve() {
         // singular: there the steps are compared by backward error only.
         let lambda = [1e-12, 1e-6, 1e-4, 1e-3, 1.0, 1e3][case % 6];
         let fixed: Vec<bool> = (0..n).map(|_| rng.chance(0.15)).collect();
+        // Every other case holds a few points of random edges along random normals
+        // (obstacle contacts): each is one more row of the least-squares problem.
+        let contacts: Vec<(usize, Point, Point, f64, f64)> =
+            (0..if case % 2 == 1 { 1 + case % 4 } else { 0 })
+                .map(|_| {
+                    let j = rng.below(n);
+                    let turn = rng.uniform(0.0, std::f64::consts::TAU);
+                    let d = Point::new(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0));
+                    let s = if rng.chance(0.5) {
+                        0.0
+                    } else {
+                        rng.uniform(-0.1, 0.1)
+                    };
+                    (
+                        j,
+                        d,
+                        Point::new(turn.cos(), turn.sin()),
+                        s,
+                        rng.uniform(1.0, 1e3),
+                    )
+                })
+                .collect();
 
         let jac = dense_jacobian(&tree, start, &ends);
         // Dense reference: A = JᵀWJ, g = JᵀW r, then the damped system without the fixed joints.
@@ -200,6 +225,39 @@ fn linear_time_step_equals_the_dense_solve() {
                 }
             }
         }
+        // The damping scales with the leaves' diagonal only.
+        let diag: Vec<f64> = (0..n).map(|i| a[i][i]).collect();
+        for &(j, d, normal, s, weight) in &contacts {
+            // The held point q = o_j + d moves by RAD (q - o_i).y, -(q - o_i).x) per degree
+            // of every joint i from the root down to j; its motion along the normal
+            // should be s.
+            let parents = tree.parents_raw();
+            let origin = |i: usize| {
+                if parents[i] == NONE {
+                    start
+                } else {
+                    ends[parents[i] as usize]
+                }
+            };
+            let q = Point::new(origin(j).x + d.x, origin(j).y + d.y);
+            let mut row = vec![0.0; n];
+            let mut i = j;
+            loop {
+                let o = origin(i);
+                let rad = std::f64::consts::PI / 180.0;
+                row[i] = rad * (normal.x * (q.y - o.y) - normal.y * (q.x - o.x));
+                if parents[i] == NONE {
+                    break;
+                }
+                i = parents[i] as usize;
+            }
+            for a_ in 0..n {
+                g[a_] -= weight * s * row[a_];
+                for b_ in 0..n {
+                    a[a_][b_] += weight * row[a_] * row[b_];
+                }
+            }
+        }
         let free: Vec<usize> = (0..n).filter(|&j| !fixed[j]).collect();
         let m: Vec<Vec<f64>> = free
             .iter()
@@ -208,7 +266,7 @@ fn linear_time_step_equals_the_dense_solve() {
                     .map(|&j| {
                         a[i][j]
                             + if i == j {
-                                lambda * (a[i][i] + 1e-9)
+                                lambda * (diag[i] + 1e-9)
                             } else {
                                 0.0
                             }
@@ -230,7 +288,10 @@ fn linear_time_step_equals_the_dense_solve() {
         let mut solver = TreeSolver::new(&tree);
         solver.set_up(&tree, start, &ends, &res, &w);
         for j in 0..n {
-            assert!((solver.diagonal(j) - a[j][j]).abs() <= 1e-10 * (1.0 + a[j][j]));
+            assert!((solver.diagonal(j) - diag[j]).abs() <= 1e-10 * (1.0 + diag[j]));
+        }
+        for &(j, d, normal, s, weight) in &contacts {
+            solver.add_contact(j, TreeSolver::contact_row(d, normal), s, weight);
         }
         let mut step = vec![f64::NAN; n];
         assert!(solver.solve(&tree, lambda, &fixed, &mut step));
@@ -262,4 +323,45 @@ fn linear_time_step_equals_the_dense_solve() {
         compared += 1;
     }
     assert_eq!(compared, (0..200).filter(|c| c % 6 != 0).count());
+}
+
+/// A two-edge chain (lengths 2 and 1, free joints) from (1, 2) whose target
+/// (4, 2.5) lies beyond a wall at x = 3.5: the best pose presses the leaf
+/// against the wall at (3.5, 2.5), 0.5 from the target.
+const WALL: &str = "10\n10\n1 2\n4 2.5\nL 2 0 360\nLL 1 0 360\n3.5 0 3.5 6\n";
+
+#[test]
+fn the_polish_slides_along_an_obstacle_it_runs_into() {
+    let sc = Arc::new(Scenario::parse(WALL, "wall").unwrap_or_else(|e| panic!("{e}")));
+    for objective in [Objective::Linear, Objective::Squared] {
+        let ev = Evaluator::new(sc.clone(), objective, false);
+        let mut buf = ev.buffer();
+        // Start from the feasible pose on a 5-degree grid whose leaf is nearest
+        // (2.8, 3.8): the straight way to the target crosses the wall.
+        let mut start: Option<(f64, Vec<f64>)> = None;
+        for a in 0..72 {
+            for b in 0..72 {
+                let angles = vec![5.0 * a as f64, 5.0 * b as f64];
+                ev.evaluate(&angles, &mut buf);
+                let leaf = buf.ends[1];
+                let off = leaf.distance(Point::new(2.8, 3.8));
+                if buf.violations == 0 && start.as_ref().is_none_or(|s| off < s.0) {
+                    start = Some((off, angles));
+                }
+            }
+        }
+        let (off, angles) = start.expect("a feasible start");
+        assert!(off < 0.1);
+        let from = Individual::evaluated(angles, &ev, &mut buf);
+        assert!(from.max_distance > 1.3, "{}", from.max_distance);
+        let (polished, _) = refine(&ev, &from, 200, &mut buf, &|| false);
+        assert_eq!(polished.violations, 0);
+        // Stopping where the step first met the wall would leave the leaf about
+        // 0.7 or more from the target.
+        assert!(
+            (polished.max_distance - 0.5).abs() < 1e-3,
+            "{objective:?}: leaf {} from the target",
+            polished.max_distance
+        );
+    }
 }

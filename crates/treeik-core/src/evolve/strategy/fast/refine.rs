@@ -306,24 +306,30 @@ pub const CONTACT_ROUNDS: usize = 8;
 /// leaves move round it.
 pub const CONTACT_WEIGHT: f64 = 1e6;
 
-/// A contact: edge `edge` must not move towards obstacle `obstacle` (its
-/// motion along `row` stays at zero to first order).
+/// A contact: edge `edge` may approach obstacle `obstacle`, `gap` away, by a
+/// share of the gap (its motion along `row` is held at minus that, to first
+/// order).
 #[derive(Debug, Clone, Copy)]
 struct Contact {
     edge: usize,
     obstacle: usize,
     row: [f64; 3],
+    gap: f64,
 }
 
 /// The contacts of the LM iterations: (edge, obstacle) pairs where a trial step
-/// met an obstacle that the edge did not meet before. They are kept from one
-/// iteration to the next while the edge stays near the obstacle, and released
-/// when the step moves the edge away from it.
+/// met an obstacle that the edge did not meet before. The edge's point closest
+/// to the obstacle may approach it by [`CONTACT_APPROACH`] of the gap (a
+/// quarter of that after each rejected step of the iteration, as the damping
+/// grows), may slide along it, and is let go when a solve moves it away. They
+/// are kept from one iteration to the next while the edge stays near the
+/// obstacle.
 struct Contacts {
     held: Vec<Contact>,
     met: Vec<usize>,
     scratch: IndexScratch,
     weight: f64,
+    approach: f64,
 }
 
 impl Contacts {
@@ -333,6 +339,7 @@ impl Contacts {
             met: Vec::new(),
             scratch: ev.index().scratch(),
             weight: 0.0,
+            approach: CONTACT_APPROACH,
         }
     }
 
@@ -342,40 +349,62 @@ impl Contacts {
     /// new geometry; the others are dropped.
     fn begin(&mut self, ev: &Evaluator, ends: &[Point], heaviest: f64, solver: &mut TreeSolver) {
         self.weight = CONTACT_WEIGHT * heaviest.max(1e-300);
-        solver.clear_contacts();
+        self.approach = CONTACT_APPROACH;
         let mut held = std::mem::take(&mut self.held);
         held.retain_mut(|c| match contact_row(ev, ends, c.edge, c.obstacle, true) {
-            Some(row) => {
+            Some((row, gap)) => {
                 c.row = row;
-                solver.add_contact(c.edge, row, 0.0, self.weight);
+                c.gap = gap;
                 true
             }
             None => false,
         });
         self.held = held;
+        self.apply(solver);
+    }
+
+    /// The motion along its row that contact `c` is held at.
+    fn target(&self, c: &Contact) -> f64 {
+        -self.approach * c.gap
+    }
+
+    /// Give the solver the held contacts (and no others).
+    fn apply(&self, solver: &mut TreeSolver) {
+        solver.clear_contacts();
+        for c in &self.held {
+            solver.add_contact(c.edge, c.row, self.target(c), self.weight);
+        }
+    }
+
+    /// A step was rejected and the damping grows: let the contacts approach
+    /// their obstacles by a quarter of the share they had.
+    fn damp(&mut self, solver: &mut TreeSolver) {
+        self.approach *= 0.25;
+        if !self.held.is_empty() {
+            self.apply(solver);
+        }
     }
 
     /// Release the contacts that the last solve moves away from their obstacle
-    /// (the obstacle does not hold them back); returns whether any was, so the
-    /// step is solved again without them.
+    /// by more than they are held at (the obstacle does not hold them back);
+    /// returns whether any was, so the step is solved again without them.
     fn release(&mut self, solver: &mut TreeSolver) -> bool {
         let before = self.held.len();
-        self.held.retain(|c| solver.motion(c.edge, c.row) <= 0.0);
+        let held = std::mem::take(&mut self.held);
+        self.held = held
+            .into_iter()
+            .filter(|c| solver.motion(c.edge, c.row) <= self.target(c))
+            .collect();
         if self.held.len() == before {
             return false;
         }
-        solver.clear_contacts();
-        for c in &self.held {
-            solver.add_contact(c.edge, c.row, 0.0, self.weight);
-        }
+        self.apply(solver);
         true
     }
 
     /// Make a contact for every obstacle that the trial pose in `trial` meets
-    /// and the pose whose edge ends are `ends` (with `edge_violations`) does not:
-    /// the edge's point closest to the obstacle may not move towards it (to
-    /// first order; it may slide along it and move away). Returns whether any
-    /// was made.
+    /// and the pose whose edge ends are `ends` (with `edge_violations`) does
+    /// not. Returns whether any was made.
     fn add(
         &mut self,
         ev: &Evaluator,
@@ -405,13 +434,15 @@ impl Contacts {
                 if self.held.iter().any(|c| c.edge == j && c.obstacle == o) {
                     continue;
                 }
-                if let Some(row) = contact_row(ev, ends, j, o, false) {
-                    solver.add_contact(j, row, 0.0, self.weight);
-                    self.held.push(Contact {
+                if let Some((row, gap)) = contact_row(ev, ends, j, o, false) {
+                    let c = Contact {
                         edge: j,
                         obstacle: o,
                         row,
-                    });
+                        gap,
+                    };
+                    solver.add_contact(j, row, self.target(&c), self.weight);
+                    self.held.push(c);
                     added = true;
                 }
             }
@@ -423,13 +454,22 @@ impl Contacts {
 /// Of edges at most this share of their length from an obstacle, a contact
 /// is kept to the next iteration.
 pub const CONTACT_NEAR: f64 = 0.01;
+/// Share of the gap by which a contact may approach its obstacle in one step
+/// (to first order; a quarter of it after each rejected step).
+pub const CONTACT_APPROACH: f64 = 0.5;
 
 /// The contact row ([`TreeSolver::contact_row`]) of edge `j` and obstacle `o`
-/// in the pose whose edge ends are `ends`: at the edge's point closest to the
-/// obstacle, along the normal away from it. `None` where they meet (or touch),
-/// and, if `near`, where they are further apart than [`CONTACT_NEAR`] of the
-/// edge's length.
-fn contact_row(ev: &Evaluator, ends: &[Point], j: usize, o: usize, near: bool) -> Option<[f64; 3]> {
+/// in the pose whose edge ends are `ends`, and their gap: at the edge's point
+/// closest to the obstacle, along the normal away from it. `None` where they
+/// meet (or touch), and, if `near`, where they are further apart than
+/// [`CONTACT_NEAR`] of the edge's length.
+fn contact_row(
+    ev: &Evaluator,
+    ends: &[Point],
+    j: usize,
+    o: usize,
+    near: bool,
+) -> Option<([f64; 3], f64)> {
     let sc = ev.scenario();
     let parent = sc.tree.parents_raw()[j];
     let origin = if parent == NONE {
@@ -452,7 +492,7 @@ fn contact_row(ev: &Evaluator, ends: &[Point], j: usize, o: usize, near: bool) -
         (on_edge.y - on_obstacle.y) / dist,
     );
     let d = Point::new(on_edge.x - origin.x, on_edge.y - origin.y);
-    Some(TreeSolver::contact_row(d, normal))
+    Some((TreeSolver::contact_row(d, normal), dist))
 }
 
 /// The closest points of two closed segments that do not meet: (on `s`, on `t`).
@@ -625,6 +665,7 @@ pub fn refine_within(
             }
             lambda *= 4.0;
             damped += 1;
+            contacts.damp(&mut solver);
         }
         if !accepted || exhausted {
             break;
