@@ -16,10 +16,11 @@ const OLD_FAST: &str = include_str!("fixtures/checkpoint-1-fast.json");
 /// with the previous release.
 const OLD_SEED_RESUMED: (u64, u64, f64, f64) = (15, 14031, 0.03827078395177953, 0.2169919568733904);
 /// For `fast`, the same run with the O(edges) Levenberg-Marquardt step (issue 11), whose rounding
-/// differs from the old dense solve's, and with the first restart's grid programme (a scenario
-/// with no exact pose): the same best score, 37 more evaluations, a lower mean (the old release:
-/// 2,653, mean score 43.63028322141229).
-const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 2690, 11.219039327976876, 39.89823353356089);
+/// differs from the old dense solve's, with the first restart's grid programme (a scenario with no
+/// exact pose), obstacle contacts in the polish and six random individuals polished per generation
+/// instead of two: the same best score (to the last bit but one), 777 more evaluations, a lower
+/// mean (the old release: 2,653, mean score 43.63028322141229).
+const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 3430, 11.219039327976875, 37.497745128959274);
 
 #[test]
 fn old_checkpoints_are_migrated_and_continue_as_the_old_release_did() {

@@ -268,7 +268,7 @@ def markdown(runs: Sequence[Run], *, command: str, environment: str, wall_second
         "50 generations or 60 s of engine time, the report's preset after 20 generations or 10 s (at",
         "least 4 generations each). Rows marked *no exact pose* use `--unreachable 0.5` (two sibling",
         "targets pulled apart and one pushed out of reach), so every generation breeds, selects and, for",
-        "`fast`, polishes six individuals with Levenberg-Marquardt: 4 generations are timed.",
+        "`fast`, polishes up to ten individuals with Levenberg-Marquardt: 4 generations are timed.",
         "",
         *command_block(command, wall_seconds),
         f"Machine: {environment}.",

@@ -31,7 +31,7 @@ pub const INITIAL: usize = 4;
 /// Individuals polished per generation: the best distinct ones...
 pub const REFINE_BEST: usize = 4;
 /// ...plus this many drawn at random from the rest.
-pub const REFINE_RANDOM: usize = 2;
+pub const REFINE_RANDOM: usize = 6;
 /// Levenberg-Marquardt iterations for a constructed pose (it starts close).
 pub const CONSTRUCT_ITERATIONS: usize = 25;
 /// Levenberg-Marquardt iterations per polish.
