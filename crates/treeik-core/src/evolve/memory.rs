@@ -42,9 +42,11 @@ fn parts(config: &Config, scenario: &Scenario, strategy: u64) -> (u64, u64) {
     // Per evaluation buffer: directions, ends, edge violations, subtree scores
     // and violations, leaf distances, the obstacle stamps.
     let buffer = n * (8 + 16 + 4 + 8 + 4) + k * 8 + m * 4;
-    // Per refinement: the tree solver (ten numbers and a few points per edge),
-    // the pose, trial, step and fixed flags, the ends, a copy of the individual.
+    // Per refinement: the tree solver (ten numbers and a few points per edge,
+    // and each edge's own and contact terms), the pose, trial, step and fixed
+    // flags, the ends and edge violations, a copy of the individual.
     let workspace = n * (6 * 8 * 2 + 3 * 8 * 2 + 8 + 16 + 3 * 8 + 24 + 8 + 8 + 8 + 1 + 16)
+        + n * (2 * (6 * 8 + 3 * 8) + 4)
         + individual_bytes(n);
     // The scenario and the evaluator: edges with their paths, the flat tree,
     // targets, obstacles and their grid.

@@ -56,7 +56,7 @@ pub const SPLIT_DIRECTIONS: usize = 16;
 pub const GRID_MAX_EDGES: usize = 512;
 /// Most edges for which root subtrees are split (each direction costs a few
 /// constructions of the subtree).
-pub const SPLIT_MAX_EDGES: usize = 1024;
+pub const SPLIT_MAX_EDGES: usize = 512;
 
 /// What the `fast` strategy remembers between steps (its part of a checkpoint).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
