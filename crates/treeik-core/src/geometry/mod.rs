@@ -10,7 +10,9 @@ mod segment_segment;
 pub use circle_circle::circle_intersections;
 pub use grid::{IndexScratch, ObstacleIndex};
 pub use segment::{Point, Segment};
-pub use segment_segment::{segment_distance, segment_segment, segments_meet, Intersection};
+pub use segment_segment::{
+    closest_point, segment_distance, segment_segment, segments_meet, Intersection,
+};
 
 /// Default tolerance (board units) under which two segments count as touching.
 pub const DEFAULT_EPSILON: f64 = 1e-9;

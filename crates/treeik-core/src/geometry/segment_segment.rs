@@ -22,16 +22,21 @@ fn cross(o: Point, a: Point, b: Point) -> f64 {
     (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
 }
 
-/// Distance from `p` to the closed segment `s`.
-pub(crate) fn point_segment_distance(p: Point, s: &Segment) -> f64 {
+/// The point of the closed segment `s` closest to `p`.
+pub fn closest_point(p: Point, s: &Segment) -> Point {
     let dx = s.b.x - s.a.x;
     let dy = s.b.y - s.a.y;
     let len2 = dx * dx + dy * dy;
     if len2 == 0.0 {
-        return p.distance(s.a);
+        return s.a;
     }
     let t = (((p.x - s.a.x) * dx + (p.y - s.a.y) * dy) / len2).clamp(0.0, 1.0);
-    p.distance(Point::new(s.a.x + t * dx, s.a.y + t * dy))
+    Point::new(s.a.x + t * dx, s.a.y + t * dy)
+}
+
+/// Distance from `p` to the closed segment `s`.
+pub(crate) fn point_segment_distance(p: Point, s: &Segment) -> f64 {
+    p.distance(closest_point(p, s))
 }
 
 /// Whether the closed segments `s` and `t` meet within `epsilon`.

@@ -10,7 +10,7 @@
 
 use crate::evaluate::{Evaluation, Evaluator, Objective};
 use crate::evolve::individual::Individual;
-use crate::geometry::{segments_meet, IndexScratch, Point, Segment};
+use crate::geometry::{closest_point, segments_meet, IndexScratch, Point, Segment};
 use crate::tree::{Tree, NONE};
 
 const RAD: f64 = std::f64::consts::PI / 180.0;
@@ -498,10 +498,10 @@ fn contact_row(
 /// The closest points of two closed segments that do not meet: (on `s`, on `t`).
 fn closest_points(s: &Segment, t: &Segment) -> (Point, Point) {
     let candidates = [
-        (project(t.a, s), t.a),
-        (project(t.b, s), t.b),
-        (s.a, project(s.a, t)),
-        (s.b, project(s.b, t)),
+        (closest_point(t.a, s), t.a),
+        (closest_point(t.b, s), t.b),
+        (s.a, closest_point(s.a, t)),
+        (s.b, closest_point(s.b, t)),
     ];
     let mut best = candidates[0];
     for c in &candidates[1..] {
@@ -510,17 +510,6 @@ fn closest_points(s: &Segment, t: &Segment) -> (Point, Point) {
         }
     }
     best
-}
-
-/// The point of the closed segment `s` closest to `p`.
-fn project(p: Point, s: &Segment) -> Point {
-    let (dx, dy) = (s.b.x - s.a.x, s.b.y - s.a.y);
-    let len2 = dx * dx + dy * dy;
-    if len2 == 0.0 {
-        return s.a;
-    }
-    let t = (((p.x - s.a.x) * dx + (p.y - s.a.y) * dy) / len2).clamp(0.0, 1.0);
-    Point::new(s.a.x + t * dx, s.a.y + t * dy)
 }
 
 /// Polish `start` with up to `iterations` accepted-or-rejected LM steps.
