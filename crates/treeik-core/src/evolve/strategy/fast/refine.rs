@@ -40,9 +40,11 @@ pub struct TreeSolver {
     /// added to its children's condensed quadratics.
     own_h: Vec<Sym3>,
     own_g: Vec<[f64; 3]>,
-    /// Per edge: the contacts' terms (cleared apart from the rest).
+    /// Per edge: the contacts' terms (cleared apart from the rest), and the
+    /// edges that have any (so clearing them costs the contacts, not the tree).
     contact_h: Vec<Sym3>,
     contact_g: Vec<[f64; 3]>,
+    contact_edges: Vec<usize>,
     /// Per edge: the same after elimination (what the parent sees).
     hc: Vec<Sym3>,
     gc: Vec<[f64; 3]>,
@@ -111,6 +113,7 @@ impl TreeSolver {
             own_g: vec![[0.0; 3]; n],
             contact_h: vec![[0.0; 6]; n],
             contact_g: vec![[0.0; 3]; n],
+            contact_edges: Vec::new(),
             hc: vec![[0.0; 6]; n],
             gc: vec![[0.0; 3]; n],
             pivot: vec![0.0; n],
@@ -191,6 +194,7 @@ impl TreeSolver {
     /// approach by that much), weighted by `weight`: a term `weight (aᵀt − s)²`
     /// of the edge's twist `t`, so the solve stays O(edges).
     pub fn add_contact(&mut self, j: usize, a: [f64; 3], s: f64, weight: f64) {
+        self.contact_edges.push(j);
         let h = &mut self.contact_h[j];
         h[0] += weight * a[0] * a[0];
         h[1] += weight * a[0] * a[1];
@@ -205,8 +209,10 @@ impl TreeSolver {
 
     /// Remove every contact.
     pub fn clear_contacts(&mut self) {
-        self.contact_h.iter_mut().for_each(|h| *h = [0.0; 6]);
-        self.contact_g.iter_mut().for_each(|g| *g = [0.0; 3]);
+        for j in self.contact_edges.drain(..) {
+            self.contact_h[j] = [0.0; 6];
+            self.contact_g[j] = [0.0; 3];
+        }
     }
 
     /// `aᵀt` for edge `j`'s twist `t` in the last solve (its motion along a
@@ -363,16 +369,17 @@ impl Contacts {
         self.apply(solver);
     }
 
-    /// The motion along its row that contact `c` is held at.
-    fn target(&self, c: &Contact) -> f64 {
-        -self.approach * c.gap
+    /// The motion along its row that contact `c` is held at, with `approach`
+    /// the share of its gap it may close.
+    fn target(approach: f64, c: &Contact) -> f64 {
+        -approach * c.gap
     }
 
     /// Give the solver the held contacts (and no others).
     fn apply(&self, solver: &mut TreeSolver) {
         solver.clear_contacts();
         for c in &self.held {
-            solver.add_contact(c.edge, c.row, self.target(c), self.weight);
+            solver.add_contact(c.edge, c.row, Self::target(self.approach, c), self.weight);
         }
     }
 
@@ -390,11 +397,9 @@ impl Contacts {
     /// returns whether any was, so the step is solved again without them.
     fn release(&mut self, solver: &mut TreeSolver) -> bool {
         let before = self.held.len();
-        let held = std::mem::take(&mut self.held);
-        self.held = held
-            .into_iter()
-            .filter(|c| solver.motion(c.edge, c.row) <= self.target(c))
-            .collect();
+        let approach = self.approach;
+        self.held
+            .retain(|c| solver.motion(c.edge, c.row) <= Self::target(approach, c));
         if self.held.len() == before {
             return false;
         }
@@ -441,7 +446,7 @@ impl Contacts {
                         row,
                         gap,
                     };
-                    solver.add_contact(j, row, self.target(&c), self.weight);
+                    solver.add_contact(j, row, Self::target(self.approach, &c), self.weight);
                     self.held.push(c);
                     added = true;
                 }
