@@ -217,3 +217,36 @@ fn a_run_too_large_for_memory_is_refused_up_front_naming_population_and_tree() {
         Engine::new(sc.clone(), config, 1).unwrap();
     }
 }
+
+#[test]
+fn a_failing_construction_of_a_huge_chain_tries_only_the_beams_its_size_allows() {
+    use treeik_core::evolve::strategy::fast::construct::{BEAMS, BEAM_CANDIDATES, CIRCLE_SAMPLES};
+    // 1,000 unit edges from (100, 1100) to a target 990 away: the chain must be
+    // nearly straight, and a wall across the straight way (going round it costs
+    // about 20) leaves no pose, so every beam the construction allows fails.
+    let n = 1000u64;
+    let mut text = String::from("2200\n2200\n100 1100\n1090 1100\n");
+    for k in 1..=n as usize {
+        text += &format!("{} 1 0 360\n", "L".repeat(k));
+    }
+    text += "595 1000 595 1200\n";
+    let sc = Arc::new(Scenario::parse(&text, "wall-chain").expect("the chain parses"));
+    let ev = Evaluator::new(sc.clone(), Objective::Linear, false);
+    let out = construct(&ev, &vec![0.0; n as usize], &|| false);
+    assert!(out.solved_roots.is_empty() && out.approximate_roots.is_empty());
+    // Each try examines at most edges x beam x samples directions; two rounds
+    // of limit tolerances, each over the beams within the bound.
+    let per_try = |b: usize| n * b as u64 * CIRCLE_SAMPLES as u64;
+    let allowed: Vec<usize> = BEAMS
+        .iter()
+        .copied()
+        .filter(|&b| per_try(b) <= BEAM_CANDIDATES)
+        .collect();
+    assert!(allowed.len() < BEAMS.len(), "the bound drops a beam here");
+    let most: u64 = 2 * allowed.iter().map(|&b| per_try(b)).sum::<u64>();
+    assert!(
+        out.pairs > 0 && out.pairs <= most,
+        "{} directions examined, at most {most}",
+        out.pairs
+    );
+}

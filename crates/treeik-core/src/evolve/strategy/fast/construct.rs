@@ -54,6 +54,12 @@ pub const CIRCLE_SAMPLES: usize = 32;
 /// Candidates kept for a joint whose subtree holds sampled joints (a beam):
 /// a subtree is tried with each beam in turn until it is built.
 pub const BEAMS: [usize; 3] = [25, 100, 400];
+/// Most candidates one try of a subtree with sampled joints may generate (its
+/// edges times the beam times [`CIRCLE_SAMPLES`]): a larger beam is tried only
+/// within it, the first always. It keeps a failing construction of a huge
+/// chain linear (beam 400 on 1,000 edges cost 0.6 s a try), and leaves every
+/// beam to subtrees of up to 625 edges.
+pub const BEAM_CANDIDATES: u64 = 8_000_000;
 /// Nearest start-circle matches tried at a root edge.
 pub const ROOT_TRIES: usize = 400;
 /// Matches kept per approximately matched root (each a start for the refinement).
@@ -78,6 +84,8 @@ pub struct Outcome {
     pub alternatives: Vec<Vec<f64>>,
     /// Candidates generated.
     pub candidates: u64,
+    /// Pairs of candidates (and sampled directions) examined: the work done.
+    pub pairs: u64,
     /// Whether the cancel callback stopped the construction early.
     pub cancelled: bool,
 }
@@ -1077,7 +1085,12 @@ pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &(dyn Fn() -> bool + 
             .subtree(r)
             .any(|e| e != r && tree.children(e).iter().flatten().count() == 1);
         let beams: &[usize] = if sampled {
-            &BEAMS
+            let edges = tree.subtree(r).len() as u64;
+            let fit = BEAMS
+                .iter()
+                .take_while(|&&b| edges * b as u64 * CIRCLE_SAMPLES as u64 <= BEAM_CANDIDATES)
+                .count();
+            &BEAMS[..fit.max(1)]
         } else {
             &BEAMS[BEAMS.len() - 1..]
         };
@@ -1142,6 +1155,7 @@ pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &(dyn Fn() -> bool + 
         approximate_roots,
         alternatives,
         candidates: b.generated,
+        pairs: b.pairs,
         cancelled: b.cancelled,
     }
 }
