@@ -299,21 +299,33 @@ fn relaxed_constructions(
     } else {
         &RELAX_MARGINS[1..2]
     };
-    let variants = [true, false]
-        .into_iter()
-        .flat_map(|drop| margins.iter().map(move |&m| (m, drop)));
-    for (margin, drop) in variants {
+    // Each way of meeting the pair conditions (`relax::Give`), the symmetric one
+    // first; only that one on trees too large to split.
+    let gives: &[relax::Give] = if problem.tree().len() <= SPLIT_MAX_EDGES {
+        &relax::Give::ALL
+    } else {
+        &relax::Give::ALL[..1]
+    };
+    let variants = gives.iter().flat_map(|&give| {
+        [true, false]
+            .into_iter()
+            .flat_map(move |drop| margins.iter().map(move |&m| (m, drop, give)))
+    });
+    // The relaxed problems built so far (kept edges and targets): the same one twice is built once.
+    let mut seen: Vec<(Vec<usize>, Vec<crate::geometry::Point>)> = Vec::new();
+    for (margin, drop, give) in variants {
         if cancel.is_cancelled() {
             return Flow::Interrupted;
         }
-        let Some(relaxed) = relax::relaxed(&sc, margin, drop) else {
+        let Some(relaxed) = relax::relaxed_giving(&sc, margin, drop, give) else {
             // Every condition holds: nothing to relax.
             break;
         };
-        if (drop && relaxed.dropped.is_empty()) || (relaxed.moved == 0 && margin != margins[0]) {
-            // The same problem as another variant.
+        let key = (relaxed.kept.clone(), relaxed.scenario.targets.clone());
+        if seen.contains(&key) {
             continue;
         }
+        seen.push(key);
         let ev = problem.evaluator().with_scenario(relaxed.scenario.clone());
         let out = construct::construct(&ev, &relaxed.relaxed_pose(fallback), &|| {
             cancel.is_cancelled()
@@ -322,7 +334,17 @@ fn relaxed_constructions(
             return Flow::Interrupted;
         }
         if !out.solved_roots.is_empty() || !out.approximate_roots.is_empty() {
-            starts.push(relaxed.full_pose(&out.angles, fallback));
+            let full = |a: &[f64]| {
+                let mut pose = relaxed.full_pose(a, fallback);
+                relax::aim_dropped(problem.evaluator(), &relaxed.dropped, &mut pose);
+                pose
+            };
+            starts.push(full(&out.angles));
+            // The other approximate matches too, where the tree is small enough:
+            // another way round lands in another basin.
+            if problem.tree().len() <= SPLIT_MAX_EDGES {
+                starts.extend(out.alternatives.iter().map(|a| full(a)));
+            }
         }
     }
     if problem.tree().len() <= SPLIT_MAX_EDGES {
@@ -466,21 +488,29 @@ fn split_constructions(
             };
             let sub_ev = ev.with_scenario(split.scenario.clone());
             let sub_fallback = split.sub_pose(fallback);
-            let mut subs: Vec<Vec<f64>> = Vec::new();
+            // Sub-poses, and the leaves dropped to build them (sub-scenario edges).
+            let mut subs: Vec<(Vec<f64>, Vec<usize>)> = Vec::new();
             let out = construct::construct(&sub_ev, &sub_fallback, &|| cancel.is_cancelled());
             if out.cancelled {
                 return None;
             }
             let exact = out.solved_roots.len() == split.scenario.tree.roots().len();
-            subs.push(out.angles);
+            subs.push((out.angles, Vec::new()));
             if !exact {
-                for (margin, drop) in [(1e-2, true), (1e-2, false)] {
-                    let Some(relaxed) = relax::relaxed(&split.scenario, margin, drop) else {
+                let mut seen: Vec<(Vec<usize>, Vec<crate::geometry::Point>)> = Vec::new();
+                let variants = relax::Give::ALL
+                    .into_iter()
+                    .flat_map(|give| [true, false].map(|drop| (drop, give)));
+                for (drop, give) in variants {
+                    let Some(relaxed) = relax::relaxed_giving(&split.scenario, 1e-2, drop, give)
+                    else {
                         break;
                     };
-                    if drop && relaxed.dropped.is_empty() {
+                    let key = (relaxed.kept.clone(), relaxed.scenario.targets.clone());
+                    if seen.contains(&key) {
                         continue;
                     }
+                    seen.push(key);
                     let rev = ev.with_scenario(relaxed.scenario.clone());
                     let out =
                         construct::construct(&rev, &relaxed.relaxed_pose(&sub_fallback), &|| {
@@ -489,11 +519,16 @@ fn split_constructions(
                     if out.cancelled {
                         return None;
                     }
-                    subs.push(relaxed.full_pose(&out.angles, &sub_fallback));
+                    subs.push((
+                        relaxed.full_pose(&out.angles, &sub_fallback),
+                        relaxed.dropped,
+                    ));
                 }
             }
-            for sub in subs {
+            for (sub, dropped) in subs {
                 let mut full = split.full_pose(&sub, fallback);
+                let dropped: Vec<usize> = dropped.iter().map(|&d| split.kept[d]).collect();
+                relax::aim_dropped(problem.evaluator(), &dropped, &mut full);
                 for (a, e) in full.iter_mut().zip(edges) {
                     *a = e.clamp_angle(*a);
                 }

@@ -22,7 +22,8 @@
 //! a start near the best pose: every other leaf exact, the others as close as
 //! the limb allows.
 
-use crate::geometry::Point;
+use crate::evaluate::Evaluator;
+use crate::geometry::{Point, Segment};
 use crate::scenario::Scenario;
 use crate::tree::Tree;
 
@@ -31,6 +32,9 @@ use crate::tree::Tree;
 pub const MAX_PAIR_LEAVES: usize = 512;
 /// Most projection sweeps.
 const SWEEPS: usize = 100;
+/// Step (degrees) of the turns tried when a dropped leaf aimed at its target
+/// meets an obstacle ([`aim_dropped`]).
+pub const AIM_STEP: f64 = 5.0;
 /// Relative slack below which a condition counts as met.
 const TOLERANCE: f64 = 1e-12;
 
@@ -73,11 +77,55 @@ struct Pair {
     near: f64,
 }
 
+/// How the two targets of a pair that breaks its condition are brought to meet it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Give {
+    /// Both move, about their middle (the best for the squared objective).
+    Both,
+    /// The first leaf's target moves alone (the second may be touched exactly).
+    First,
+    /// The second leaf's target moves alone.
+    Second,
+    /// Sibling leaves whose targets lie too far apart or too close: the first
+    /// is dropped (its parent keeps the second, so the construction samples
+    /// that joint and the dropped leaf goes as close as the rest allows).
+    DropFirst,
+    /// As [`Give::DropFirst`], dropping the second.
+    DropSecond,
+}
+
+impl Give {
+    /// Every way, the symmetric one first.
+    pub const ALL: [Give; 5] = [
+        Give::Both,
+        Give::First,
+        Give::Second,
+        Give::DropFirst,
+        Give::DropSecond,
+    ];
+}
+
 /// The relaxed scenario for `sc` with the given `margin` (see the module), or
 /// `None` if every target meets the conditions (nothing to relax). Leaves out
 /// of reach are dropped if `drop_out_of_reach`, else their targets are pulled
-/// within reach like the others.
+/// within reach like the others; both targets of a pair that breaks its
+/// condition move (as [`Give::Both`]).
 pub fn relaxed(sc: &Scenario, margin: f64, drop_out_of_reach: bool) -> Option<Relaxed> {
+    relaxed_giving(sc, margin, drop_out_of_reach, Give::Both)
+}
+
+/// As [`relaxed`], with the pairs that break their condition brought to meet
+/// it as `give` says. With the linear objective every way of stretching two
+/// sibling leaves apart along the line between their targets scores the same,
+/// but an obstacle or the rest of the tree may rule out the middle one; where
+/// the straight stretch itself is blocked, dropping one leaf lets the
+/// construction place the joint anywhere on the other's circle.
+pub fn relaxed_giving(
+    sc: &Scenario,
+    margin: f64,
+    drop_out_of_reach: bool,
+    give: Give,
+) -> Option<Relaxed> {
     let tree = &sc.tree;
     let n = tree.len();
     let (reach, longest) = tree.path_reach();
@@ -100,6 +148,25 @@ pub fn relaxed(sc: &Scenario, margin: f64, drop_out_of_reach: bool) -> Option<Re
         let sibling = if c1 == e { c2 } else { c1 };
         if !drop[sibling] {
             drop[e] = true;
+        }
+    }
+    // Sibling leaves whose targets break their condition: one dropped, if asked.
+    if matches!(give, Give::DropFirst | Give::DropSecond) {
+        for j in 0..n {
+            let [Some(c1), Some(c2)] = tree.children(j) else {
+                continue;
+            };
+            let (Some(l1), Some(l2)) = (tree.leaf_index(c1), tree.leaf_index(c2)) else {
+                continue;
+            };
+            if drop[c1] || drop[c2] {
+                continue;
+            }
+            let (la, lb) = (tree.edges()[c1].length, tree.edges()[c2].length);
+            let d = sc.targets[l1].distance(sc.targets[l2]);
+            if d > (la + lb) * (1.0 + TOLERANCE) || d < (la - lb).abs() * (1.0 - TOLERANCE) {
+                drop[if give == Give::DropFirst { c1 } else { c2 }] = true;
+            }
         }
     }
     let leaf_of = |e: usize| tree.leaf_index(e).expect("a leaf edge");
@@ -180,9 +247,11 @@ pub fn relaxed(sc: &Scenario, margin: f64, drop_out_of_reach: bool) -> Option<Re
             let u = unit(v, d);
             // A target pulled in from beyond its reach gives way alone (the other
             // leaf may well be touched exactly); otherwise both move, about their middle.
-            let share_a = match (far[p.a], far[p.b]) {
-                (true, false) => 1.0,
-                (false, true) => 0.0,
+            let share_a = match (far[p.a], far[p.b], give) {
+                (true, false, _) => 1.0,
+                (false, true, _) => 0.0,
+                (_, _, Give::First) => 1.0,
+                (_, _, Give::Second) => 0.0,
                 _ => 0.5,
             };
             let (gap_a, gap_b) = ((d - to) * share_a, (d - to) * (1.0 - share_a));
@@ -224,6 +293,46 @@ pub fn relaxed(sc: &Scenario, margin: f64, drop_out_of_reach: bool) -> Option<Re
         dropped,
         moved,
     })
+}
+
+/// Aim each dropped leaf of `pose` (`relax::Relaxed::dropped`; its angle is the
+/// fallback's, which may cross an obstacle once its joint has moved) at its
+/// target from where the pose puts its joint, within its limits, turned by
+/// [`AIM_STEP`] at a time, either way, to the nearest direction whose edge
+/// meets no obstacle (left as it was if none is clear).
+pub fn aim_dropped(ev: &Evaluator, dropped: &[usize], pose: &mut [f64]) {
+    if dropped.is_empty() {
+        return;
+    }
+    let sc = ev.scenario();
+    let tree = &sc.tree;
+    let mut buf = ev.buffer();
+    ev.evaluate(pose, &mut buf);
+    let mut scratch = ev.index().scratch();
+    let turns = (180.0 / AIM_STEP) as usize;
+    for &e in dropped {
+        let Some(leaf) = tree.leaf_index(e) else {
+            continue;
+        };
+        let (origin, parent_dir) = match tree.parent(e) {
+            Some(p) => (buf.ends[p], buf.dirs[p]),
+            None => (sc.start, 0.0),
+        };
+        let edge = &tree.edges()[e];
+        let want = crate::angle::direction(origin, sc.targets[leaf]);
+        let clear = (0..=turns)
+            .flat_map(|k| [k as f64 * AIM_STEP, -(k as f64) * AIM_STEP])
+            .map(|turn| edge.clamp_angle(want + turn - parent_dir))
+            .find(|&rel| {
+                let (sn, cs) = crate::angle::sin_cos_deg(parent_dir + rel);
+                let end = Point::new(origin.x + edge.length * sn, origin.y + edge.length * cs);
+                let seg = Segment::new(origin, end);
+                ev.index().count_meeting(&seg, &mut scratch) == 0
+            });
+        if let Some(rel) = clear {
+            pose[e] = rel;
+        }
+    }
 }
 
 /// The subtree below root edge `root` as a scenario of its own, with the root
@@ -345,6 +454,71 @@ mod tests {
         let sc = Scenario::parse(REPORT, "report").unwrap();
         assert!(relaxed(&sc, 1e-3, true).is_none());
         assert!(relaxed(&sc, 1e-3, false).is_none());
+    }
+
+    #[test]
+    fn a_pair_too_far_apart_gives_way_on_one_side_or_drops_a_leaf_as_asked() {
+        let sc = Scenario::parse(UNREACHABLE, "unreachable").unwrap();
+        let t0 = &sc.targets;
+        // RL, RR (leaves 2 and 3): 2.5495 apart, edges of 1 each.
+        for (give, moved_first) in [(Give::First, true), (Give::Second, false)] {
+            let r = relaxed_giving(&sc, 0.01, false, give).unwrap();
+            let t = &r.scenario.targets;
+            assert!((dist(t[2], t[3]) - 1.98).abs() < 1e-9, "{give:?}");
+            let (moved, kept) = if moved_first { (2, 3) } else { (3, 2) };
+            assert_eq!(t[kept], t0[kept], "{give:?}: the other stays");
+            let gap = dist(t0[2], t0[3]) - 1.98;
+            assert!(
+                (dist(t[moved], t0[moved]) - gap).abs() < 1e-9,
+                "{give:?}: moved {} of {gap}",
+                dist(t[moved], t0[moved])
+            );
+        }
+        // Dropped instead: the other keeps its target and the tree loses one leaf.
+        let rr = sc.tree.edges().iter().position(|e| e.path == "RR").unwrap();
+        let rl = sc.tree.edges().iter().position(|e| e.path == "RL").unwrap();
+        // (LL, LR break their condition too: one of them goes as well.)
+        for (give, gone, stays, kept) in
+            [(Give::DropFirst, rl, rr, 3), (Give::DropSecond, rr, rl, 2)]
+        {
+            let r = relaxed_giving(&sc, 0.01, false, give).unwrap();
+            assert!(
+                r.dropped.contains(&gone) && !r.dropped.contains(&stays),
+                "{give:?}: {:?}",
+                r.dropped
+            );
+            assert_eq!(r.dropped.len(), 2, "one of each pair");
+            assert_eq!(r.scenario.tree.len(), sc.tree.len() - 2);
+            assert!(r.scenario.targets.contains(&t0[kept]), "{give:?}");
+        }
+        // The symmetric way is what `relaxed` builds.
+        let both = relaxed_giving(&sc, 0.01, false, Give::Both).unwrap();
+        assert_eq!(
+            both.scenario.targets,
+            relaxed(&sc, 0.01, false).unwrap().scenario.targets
+        );
+    }
+
+    #[test]
+    fn a_dropped_leaf_is_aimed_at_its_target_past_the_obstacles() {
+        use crate::evaluate::{Evaluator, Objective};
+        // L points up from (5, 5) to (5, 6); LR's target lies 2 to the right of its joint.
+        let open = "10\n10\n5 5\n4 7\n7 6\nL 1 0 360\nLL 1 0 360\nLR 1 0 360\n";
+        let walled = format!("{open}5.5 5.8 5.5 6.2\n");
+        for (text, want) in [(open.to_string(), 90.0), (walled, 115.0)] {
+            let sc = std::sync::Arc::new(Scenario::parse(&text, "aim").unwrap());
+            let ev = Evaluator::new(sc.clone(), Objective::Linear, false);
+            let lr = sc.tree.edges().iter().position(|e| e.path == "LR").unwrap();
+            let mut pose = vec![0.0, 10.0, 180.0];
+            aim_dropped(&ev, &[lr], &mut pose);
+            // Straight at it where nothing is in the way; past the wall (which
+            // clears it beyond 21.8 degrees either way) the nearest 5-degree turn.
+            assert!((pose[lr] - want).abs() < 1e-9, "{}", pose[lr]);
+            assert_eq!(pose[..2], [0.0, 10.0], "the other edges stay");
+            let mut buf = ev.buffer();
+            ev.evaluate(&pose, &mut buf);
+            assert_eq!(buf.violations, 0);
+        }
     }
 
     #[test]
