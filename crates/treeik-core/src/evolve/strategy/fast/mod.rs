@@ -57,6 +57,11 @@ pub const GRID_MAX_EDGES: usize = 512;
 /// Most edges for which root subtrees are split (each direction costs a few
 /// constructions of the subtree).
 pub const SPLIT_MAX_EDGES: usize = 512;
+/// Most edges for which the relaxed problems are built in every way a pair can
+/// give (`relax::Give`) and their constructions' other matches polished; larger
+/// trees get the symmetric way only (at depth 8 every way cost 3-4 s in
+/// generation 1).
+pub const GIVE_MAX_EDGES: usize = 256;
 
 /// What the `fast` strategy remembers between steps (its part of a checkpoint).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -280,9 +285,12 @@ impl Strategy for Fast {
 }
 
 /// Where some target cannot be touched: construct poses for relaxed targets
-/// (`relax.rs`, one per margin of [`RELAX_MARGINS`]), polish each against the
-/// real targets and insert it. Stops at the first margin that moves nothing
-/// (every condition holds) and at a cancel request.
+/// (`relax.rs`: each way a pair gives, each family (leaves out of reach
+/// dropped or pulled in) and each margin of [`RELAX_MARGINS`], every distinct
+/// problem once), with the dropped leaves aimed at their targets and, up to
+/// [`SPLIT_MAX_EDGES`] edges, the constructions' other matches and the split
+/// constructions too; polish each against the real targets and insert it.
+/// Builds nothing where every condition holds, and stops at a cancel request.
 fn relaxed_constructions(
     problem: &Problem,
     state: &mut State,
@@ -301,7 +309,7 @@ fn relaxed_constructions(
     };
     // Each way of meeting the pair conditions (`relax::Give`), the symmetric one
     // first; only that one on trees too large to split.
-    let gives: &[relax::Give] = if problem.tree().len() <= SPLIT_MAX_EDGES {
+    let gives: &[relax::Give] = if problem.tree().len() <= GIVE_MAX_EDGES {
         &relax::Give::ALL
     } else {
         &relax::Give::ALL[..1]
@@ -336,13 +344,17 @@ fn relaxed_constructions(
         if !out.solved_roots.is_empty() || !out.approximate_roots.is_empty() {
             let full = |a: &[f64]| {
                 let mut pose = relaxed.full_pose(a, fallback);
-                relax::aim_dropped(problem.evaluator(), &relaxed.dropped, &mut pose);
+                problem.record(relax::aim_dropped(
+                    problem.evaluator(),
+                    &relaxed.dropped,
+                    &mut pose,
+                ));
                 pose
             };
             starts.push(full(&out.angles));
             // The other approximate matches too, where the tree is small enough:
             // another way round lands in another basin.
-            if problem.tree().len() <= SPLIT_MAX_EDGES {
+            if problem.tree().len() <= GIVE_MAX_EDGES {
                 starts.extend(out.alternatives.iter().map(|a| full(a)));
             }
         }
@@ -375,6 +387,7 @@ fn blended_construction(
     let sc = ev.scenario();
     let mut buf = problem.buffer();
     ev.evaluate(&best.angles, &mut buf);
+    problem.record(1);
     let ends: Vec<crate::geometry::Point> = problem
         .tree()
         .leaves()
@@ -498,9 +511,14 @@ fn split_constructions(
             subs.push((out.angles, Vec::new()));
             if !exact {
                 let mut seen: Vec<(Vec<usize>, Vec<crate::geometry::Point>)> = Vec::new();
-                let variants = relax::Give::ALL
-                    .into_iter()
-                    .flat_map(|give| [true, false].map(|drop| (drop, give)));
+                let ways = if tree.len() <= GIVE_MAX_EDGES {
+                    &relax::Give::ALL[..]
+                } else {
+                    &relax::Give::ALL[..1]
+                };
+                let variants = ways
+                    .iter()
+                    .flat_map(|&give| [true, false].map(|drop| (drop, give)));
                 for (drop, give) in variants {
                     let Some(relaxed) = relax::relaxed_giving(&split.scenario, 1e-2, drop, give)
                     else {
@@ -527,12 +545,13 @@ fn split_constructions(
             }
             for (sub, dropped) in subs {
                 let mut full = split.full_pose(&sub, fallback);
-                let dropped: Vec<usize> = dropped.iter().map(|&d| split.kept[d]).collect();
-                relax::aim_dropped(problem.evaluator(), &dropped, &mut full);
                 for (a, e) in full.iter_mut().zip(edges) {
                     *a = e.clamp_angle(*a);
                 }
+                let dropped: Vec<usize> = dropped.iter().map(|&d| split.kept[d]).collect();
+                problem.record(relax::aim_dropped(ev, &dropped, &mut full));
                 ev.evaluate(&full, &mut buf);
+                problem.record(1);
                 ranked.push(((buf.subtree_violations[r], buf.subtree_score[r]), full));
             }
         }

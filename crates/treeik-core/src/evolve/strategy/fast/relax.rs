@@ -17,10 +17,12 @@
 //! samples that joint) or has its target pulled in along the ray from the
 //! start, and targets that break a pairwise condition are moved symmetrically
 //! until it holds with a relative margin (bounds times `1 − margin`), swept
-//! until nothing moves. The pose constructed for it,
-//! completed with the dropped leaves and polished against the real targets, is
-//! a start near the best pose: every other leaf exact, the others as close as
-//! the limb allows.
+//! until nothing moves. [`relaxed_giving`] brings a pair to meet its condition
+//! in other ways too ([`Give`]: one target alone, or one sibling leaf
+//! dropped). The pose constructed for it, completed with the dropped leaves
+//! ([`aim_dropped`] points them at their targets) and polished against the
+//! real targets, is a start near the best pose: every other leaf exact, the
+//! others as close as the limb allows.
 
 use crate::evaluate::Evaluator;
 use crate::geometry::{Point, Segment};
@@ -299,10 +301,12 @@ pub fn relaxed_giving(
 /// fallback's, which may cross an obstacle once its joint has moved) at its
 /// target from where the pose puts its joint, within its limits, turned by
 /// [`AIM_STEP`] at a time, either way, to the nearest direction whose edge
-/// meets no obstacle (left as it was if none is clear).
-pub fn aim_dropped(ev: &Evaluator, dropped: &[usize], pose: &mut [f64]) {
+/// meets no obstacle (left as it was if none is clear). Returns the pose
+/// evaluations it used (one, or none if nothing was dropped), for the caller
+/// to count.
+pub fn aim_dropped(ev: &Evaluator, dropped: &[usize], pose: &mut [f64]) -> u64 {
     if dropped.is_empty() {
-        return;
+        return 0;
     }
     let sc = ev.scenario();
     let tree = &sc.tree;
@@ -320,9 +324,19 @@ pub fn aim_dropped(ev: &Evaluator, dropped: &[usize], pose: &mut [f64]) {
         };
         let edge = &tree.edges()[e];
         let want = crate::angle::direction(origin, sc.targets[leaf]);
+        // The joint angle nearest the middle of the range (a parent direction is
+        // a sum of angles, any multiple of 360 off), then clamped onto a limit.
+        let mid = if edge.is_free() {
+            edge.min + 180.0
+        } else {
+            0.5 * (edge.min + edge.max)
+        };
         let clear = (0..=turns)
             .flat_map(|k| [k as f64 * AIM_STEP, -(k as f64) * AIM_STEP])
-            .map(|turn| edge.clamp_angle(want + turn - parent_dir))
+            .map(|turn| {
+                let raw = want + turn - parent_dir;
+                edge.clamp_angle(mid + crate::angle::shortest_difference(mid, raw))
+            })
             .find(|&rel| {
                 let (sn, cs) = crate::angle::sin_cos_deg(parent_dir + rel);
                 let end = Point::new(origin.x + edge.length * sn, origin.y + edge.length * cs);
@@ -333,6 +347,7 @@ pub fn aim_dropped(ev: &Evaluator, dropped: &[usize], pose: &mut [f64]) {
             pose[e] = rel;
         }
     }
+    1
 }
 
 /// The subtree below root edge `root` as a scenario of its own, with the root
@@ -519,6 +534,29 @@ mod tests {
             ev.evaluate(&pose, &mut buf);
             assert_eq!(buf.violations, 0);
         }
+    }
+
+    #[test]
+    fn a_limited_dropped_leaf_is_aimed_whatever_turn_its_parent_has_made() {
+        use crate::evaluate::{Evaluator, Objective};
+        // L at 350 degrees; LR, limited to +-45 degrees, has its target straight
+        // ahead of L: the joint angle is 0 (the directions differ by -360).
+        let (sn, cs) = crate::angle::sin_cos_deg(350.0);
+        let ahead = Point::new(5.0 + 2.0 * sn, 5.0 + 2.0 * cs);
+        let text = format!(
+            "10\n10\n5 5\n4 7\n{:?} {:?}\nL 1 0 360\nLL 1 0 360\nLR 1 -45 45\n",
+            ahead.x, ahead.y
+        );
+        let sc = std::sync::Arc::new(Scenario::parse(&text, "aim").unwrap());
+        let ev = Evaluator::new(sc.clone(), Objective::Linear, false);
+        let mut pose = vec![350.0, 0.0, 30.0];
+        assert_eq!(aim_dropped(&ev, &[2], &mut pose), 1);
+        assert!(pose[2].abs() < 1e-9, "{}", pose[2]);
+        let mut buf = ev.buffer();
+        ev.evaluate(&pose, &mut buf);
+        assert!(buf.ends[2].distance(ahead) < 1e-9);
+        // Nothing dropped: nothing evaluated, nothing changed.
+        assert_eq!(aim_dropped(&ev, &[], &mut pose), 0);
     }
 
     #[test]
