@@ -287,9 +287,10 @@ impl Strategy for Fast {
 /// Where some target cannot be touched: construct poses for relaxed targets
 /// (`relax.rs`: each way a pair gives, each family (leaves out of reach
 /// dropped or pulled in) and each margin of [`RELAX_MARGINS`], every distinct
-/// problem once), with the dropped leaves aimed at their targets and, up to
-/// [`SPLIT_MAX_EDGES`] edges, the constructions' other matches and the split
-/// constructions too; polish each against the real targets and insert it.
+/// problem once), with the dropped leaves aimed at their targets, the
+/// constructions' other matches up to [`GIVE_MAX_EDGES`] edges and the split
+/// constructions up to [`SPLIT_MAX_EDGES`]; polish each against the real
+/// targets and insert it.
 /// Builds nothing where every condition holds, and stops at a cancel request.
 fn relaxed_constructions(
     problem: &Problem,
@@ -307,33 +308,15 @@ fn relaxed_constructions(
     } else {
         &RELAX_MARGINS[1..2]
     };
-    // Each way of meeting the pair conditions (`relax::Give`), the symmetric one
-    // first; only that one on trees too large to split.
-    let gives: &[relax::Give] = if problem.tree().len() <= GIVE_MAX_EDGES {
-        &relax::Give::ALL
-    } else {
-        &relax::Give::ALL[..1]
-    };
-    let variants = gives.iter().flat_map(|&give| {
+    let variants = pair_ways(problem).iter().flat_map(|&give| {
         [true, false]
             .into_iter()
             .flat_map(move |drop| margins.iter().map(move |&m| (m, drop, give)))
     });
-    // The relaxed problems built so far (kept edges and targets): the same one twice is built once.
-    let mut seen: Vec<(Vec<usize>, Vec<crate::geometry::Point>)> = Vec::new();
-    for (margin, drop, give) in variants {
+    for relaxed in relax::distinct(&sc, variants) {
         if cancel.is_cancelled() {
             return Flow::Interrupted;
         }
-        let Some(relaxed) = relax::relaxed_giving(&sc, margin, drop, give) else {
-            // Every condition holds: nothing to relax.
-            break;
-        };
-        let key = (relaxed.kept.clone(), relaxed.scenario.targets.clone());
-        if seen.contains(&key) {
-            continue;
-        }
-        seen.push(key);
         let ev = problem.evaluator().with_scenario(relaxed.scenario.clone());
         let out = construct::construct(&ev, &relaxed.relaxed_pose(fallback), &|| {
             cancel.is_cancelled()
@@ -366,6 +349,17 @@ fn relaxed_constructions(
         }
     }
     polish_starts(problem, state, starts, cancel)
+}
+
+/// The ways a pair of targets may give in the relaxed problems (`relax::Give`),
+/// the symmetric one first: all of them up to [`GIVE_MAX_EDGES`] edges, else
+/// that one only.
+fn pair_ways(problem: &Problem) -> &'static [relax::Give] {
+    if problem.tree().len() <= GIVE_MAX_EDGES {
+        &relax::Give::ALL
+    } else {
+        &relax::Give::ALL[..1]
+    }
 }
 
 /// At a restart: construct a pose for targets a share ([`BLENDS`], in turn) of
@@ -510,25 +504,10 @@ fn split_constructions(
             let exact = out.solved_roots.len() == split.scenario.tree.roots().len();
             subs.push((out.angles, Vec::new()));
             if !exact {
-                let mut seen: Vec<(Vec<usize>, Vec<crate::geometry::Point>)> = Vec::new();
-                let ways = if tree.len() <= GIVE_MAX_EDGES {
-                    &relax::Give::ALL[..]
-                } else {
-                    &relax::Give::ALL[..1]
-                };
-                let variants = ways
+                let variants = pair_ways(problem)
                     .iter()
-                    .flat_map(|&give| [true, false].map(|drop| (drop, give)));
-                for (drop, give) in variants {
-                    let Some(relaxed) = relax::relaxed_giving(&split.scenario, 1e-2, drop, give)
-                    else {
-                        break;
-                    };
-                    let key = (relaxed.kept.clone(), relaxed.scenario.targets.clone());
-                    if seen.contains(&key) {
-                        continue;
-                    }
-                    seen.push(key);
+                    .flat_map(|&give| [true, false].map(|drop| (1e-2, drop, give)));
+                for relaxed in relax::distinct(&split.scenario, variants) {
                     let rev = ev.with_scenario(relaxed.scenario.clone());
                     let out =
                         construct::construct(&rev, &relaxed.relaxed_pose(&sub_fallback), &|| {

@@ -79,6 +79,30 @@ struct Pair {
     near: f64,
 }
 
+/// The distinct relaxed problems of `sc` for each `(margin, drop_out_of_reach,
+/// give)` of `variants` in turn ([`relaxed_giving`]; one that comes out the same
+/// as an earlier one, the same kept edges and targets, is skipped), none if
+/// every condition holds.
+pub fn distinct<'a, I>(sc: &'a Scenario, variants: I) -> impl Iterator<Item = Relaxed> + 'a
+where
+    I: IntoIterator<Item = (f64, bool, Give)>,
+    I::IntoIter: 'a,
+{
+    let mut seen: Vec<(Vec<usize>, Vec<Point>)> = Vec::new();
+    variants
+        .into_iter()
+        // Whether every condition holds depends on none of the three.
+        .map_while(move |(margin, drop, give)| relaxed_giving(sc, margin, drop, give))
+        .filter(move |r| {
+            let key = (r.kept.clone(), r.scenario.targets.clone());
+            let new = !seen.contains(&key);
+            if new {
+                seen.push(key);
+            }
+            new
+        })
+}
+
 /// How the two targets of a pair that breaks its condition are brought to meet it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Give {
@@ -557,6 +581,34 @@ mod tests {
         assert!(buf.ends[2].distance(ahead) < 1e-9);
         // Nothing dropped: nothing evaluated, nothing changed.
         assert_eq!(aim_dropped(&ev, &[], &mut pose), 0);
+    }
+
+    #[test]
+    fn each_distinct_relaxed_problem_comes_once_and_none_where_nothing_breaks() {
+        let sc = Scenario::parse(UNREACHABLE, "unreachable").unwrap();
+        let variants: Vec<(f64, bool, Give)> = Give::ALL
+            .into_iter()
+            .flat_map(|g| [true, false].map(|d| (0.01, d, g)))
+            .collect();
+        let all: Vec<Relaxed> = distinct(&sc, variants.clone()).collect();
+        assert_eq!(
+            all[0].scenario.targets,
+            relaxed(&sc, 0.01, true).unwrap().scenario.targets
+        );
+        // Every problem the variants give is among them, each once.
+        for &(m, d, g) in &variants {
+            let r = relaxed_giving(&sc, m, d, g).unwrap();
+            let same = |x: &Relaxed| x.kept == r.kept && x.scenario.targets == r.scenario.targets;
+            assert_eq!(all.iter().filter(|x| same(x)).count(), 1, "{g:?} {d}");
+        }
+        assert!(
+            all.len() > 1 && all.len() < variants.len(),
+            "{} of {}",
+            all.len(),
+            variants.len()
+        );
+        let report = Scenario::parse(REPORT, "report").unwrap();
+        assert_eq!(distinct(&report, variants).count(), 0);
     }
 
     #[test]
