@@ -79,6 +79,12 @@ struct Pair {
     near: f64,
 }
 
+/// Whether a distance `d` lies outside `[lo, hi]` (by more than [`TOLERANCE`]
+/// of the bound): the condition it is measured for is broken.
+fn outside(d: f64, lo: f64, hi: f64) -> bool {
+    d > hi * (1.0 + TOLERANCE) || d < lo * (1.0 - TOLERANCE)
+}
+
 /// The distinct relaxed problems of `sc` for each `(margin, drop_out_of_reach,
 /// give)` of `variants` in turn ([`relaxed_giving`]; one that comes out the same
 /// as an earlier one, the same kept edges and targets, is skipped), none if
@@ -164,7 +170,7 @@ pub fn relaxed_giving(
         let (hi, lo) = (reach[e], (2.0 * longest[e] - reach[e]).max(0.0));
         let t = sc.targets[li];
         let d = (t.x - s.x).hypot(t.y - s.y);
-        if !drop_out_of_reach || (d <= hi * (1.0 + TOLERANCE) && d >= lo * (1.0 - TOLERANCE)) {
+        if !drop_out_of_reach || !outside(d, lo, hi) {
             continue;
         }
         let Some(p) = tree.parent(e) else { continue };
@@ -190,7 +196,7 @@ pub fn relaxed_giving(
             }
             let (la, lb) = (tree.edges()[c1].length, tree.edges()[c2].length);
             let d = sc.targets[l1].distance(sc.targets[l2]);
-            if d > (la + lb) * (1.0 + TOLERANCE) || d < (la - lb).abs() * (1.0 - TOLERANCE) {
+            if outside(d, (la - lb).abs(), la + lb) {
                 drop[if give == Give::DropFirst { c1 } else { c2 }] = true;
             }
         }
