@@ -107,36 +107,70 @@ pub fn config_from(preset: &str, overrides: &Map<String, Value>) -> PyResult<cor
     params::config_from(preset, overrides).py_err()
 }
 
+/// One row of the exported table; `defaults` maps a preset (or `"track"`) to
+/// its default.
+fn row<'py>(
+    py: Python<'py>,
+    p: &params::Parameter,
+    defaults: Vec<(&'static str, Value)>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("name", p.name)?;
+    d.set_item("type", p.kind.name())?;
+    d.set_item("optional", p.optional)?;
+    let bound = |b: Option<f64>| -> PyResult<Bound<'_, PyAny>> {
+        Ok(match b {
+            None => py.None().into_bound(py),
+            Some(x) if p.kind == params::Kind::Int => (x as u64).into_pyobject(py)?.into_any(),
+            Some(x) => x.into_pyobject(py)?.into_any(),
+        })
+    };
+    d.set_item("minimum", bound(p.minimum)?)?;
+    d.set_item("maximum", bound(p.maximum)?)?;
+    d.set_item("exclusive_minimum", p.exclusive_minimum)?;
+    d.set_item("choices", p.choices())?;
+    let by = PyDict::new(py);
+    for (name, v) in defaults {
+        by.set_item(name, from_json(py, &v)?)?;
+    }
+    d.set_item("defaults", by)?;
+    d.set_item("help", p.help)?;
+    Ok(d)
+}
+
 /// Every run parameter, in the documented order: name, type, optional, bounds,
 /// choices, the default of every preset, and a help line.
 #[pyfunction]
 pub fn parameters(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
-    let mut out = Vec::new();
-    for p in params::PARAMETERS {
-        let d = PyDict::new(py);
-        d.set_item("name", p.name)?;
-        d.set_item("type", p.kind.name())?;
-        d.set_item("optional", p.optional)?;
-        let bound = |b: Option<f64>| -> PyResult<Bound<'_, PyAny>> {
-            Ok(match b {
-                None => py.None().into_bound(py),
-                Some(x) if p.kind == params::Kind::Int => (x as u64).into_pyobject(py)?.into_any(),
-                Some(x) => x.into_pyobject(py)?.into_any(),
-            })
-        };
-        d.set_item("minimum", bound(p.minimum)?)?;
-        d.set_item("maximum", bound(p.maximum)?)?;
-        d.set_item("exclusive_minimum", p.exclusive_minimum)?;
-        d.set_item("choices", p.choices())?;
-        let defaults = PyDict::new(py);
-        for (name, v) in p.defaults() {
-            defaults.set_item(name, from_json(py, &v)?)?;
-        }
-        d.set_item("defaults", defaults)?;
-        d.set_item("help", p.help)?;
-        out.push(d);
-    }
-    Ok(out)
+    params::PARAMETERS
+        .iter()
+        .map(|p| row(py, p, p.defaults()))
+        .collect()
+}
+
+/// Every tracking parameter, in the documented order, as `parameters()` gives
+/// them; the defaults are under the key `"track"`.
+#[pyfunction]
+pub fn track_parameters(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    let defaults = core::track::config::defaults();
+    params::TRACK_PARAMETERS
+        .iter()
+        .map(|p| row(py, p, vec![("track", defaults[p.name].clone())]))
+        .collect()
+}
+
+/// The checked tracking parameters with `params` applied (the defaults for
+/// everything not given; `strategy` is accepted for `planner`). Raises
+/// `ConfigError` naming the field.
+#[pyfunction]
+#[pyo3(signature = (params = None))]
+pub fn check_track_config<'py>(
+    py: Python<'py>,
+    params: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let map = overrides(params)?;
+    let config = core::track::TrackConfig::from_map(&map).py_err()?;
+    from_json(py, &Value::Object(config.to_map()))
 }
 
 /// Every preset: name, older names still accepted, the strategy it runs, a help line.

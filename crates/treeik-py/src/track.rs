@@ -10,13 +10,15 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::Arc;
 use treeik_core as core;
-use treeik_core::track::{Budget, TrackConfig};
+use treeik_core::track::TrackConfig;
 
 /// Register the classes and the strategy names.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Tracker>()?;
     m.add_class::<TrackFrame>()?;
-    m.add("TRACK_STRATEGIES", core::track::strategy::names())?;
+    m.add("TRACK_PLANNERS", core::track::registry::names())?;
+    // The older name of the planners' list.
+    m.add("TRACK_STRATEGIES", core::track::registry::names())?;
     Ok(())
 }
 
@@ -101,6 +103,21 @@ impl TrackFrame {
     fn interrupted(&self) -> bool {
         self.inner.interrupted
     }
+    /// Largest joint change from the previous frame's answer, degrees.
+    #[getter]
+    fn step(&self) -> f64 {
+        self.inner.step
+    }
+    /// Whether the move from the previous frame's answer passed the swept test.
+    #[getter]
+    fn swept(&self) -> bool {
+        self.inner.swept
+    }
+    /// Whether the frame moved along a planned transition.
+    #[getter]
+    fn transition(&self) -> bool {
+        self.inner.transition
+    }
 
     /// The frame as a row of the frames JSONL (docs/format.md).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -114,6 +131,9 @@ impl TrackFrame {
         d.set_item("feasible", f.feasible())?;
         d.set_item("evaluations", f.evaluations)?;
         d.set_item("milliseconds", f.milliseconds)?;
+        d.set_item("step", f.step)?;
+        d.set_item("swept", f.swept)?;
+        d.set_item("transition", f.transition)?;
         d.set_item("angles", f.angles.clone())?;
         let pts = |ps: &[core::Point]| -> Vec<[f64; 2]> { ps.iter().map(|p| [p.x, p.y]).collect() };
         d.set_item("targets", pts(&f.targets))?;
@@ -154,46 +174,66 @@ fn to_point(p: (f64, f64)) -> core::Point {
 #[pymethods]
 impl Tracker {
     /// A tracker for `scenario`, moved by `motion` (a `Motion`) if given.
+    ///
+    /// Every keyword is a tracking parameter (`treeik.track_parameters()`
+    /// lists them with their bounds; None keeps the default): `planner`
+    /// (`restart`, `warm`, `predict`; `strategy` is its older name),
     /// `budget_evals` (reproducible) or `budget_ms` (depends on the machine's
-    /// speed) is what each frame may spend: 100 evaluations if neither is given.
+    /// speed) per frame (100 evaluations if neither is given), `fps`,
+    /// `max_joint_speed` (degrees per second; none: 10 degrees a frame),
+    /// `population` and `preset` of the first frame's evolution stage,
+    /// `objective`, `walls`, `threads`. `seed` (random if None) makes the run
+    /// reproducible; `cancel` (a `CancelToken`) stops a frame between units.
     #[new]
     #[pyo3(signature = (
-        scenario, motion = None, *, strategy = "predict", budget_evals = None, budget_ms = None,
-        seed = None, fps = 30.0, population = 16, objective = "squared", walls = true,
-        threads = None, cancel = None
+        scenario, motion = None, *, planner = None, strategy = None, budget_evals = None,
+        budget_ms = None, seed = None, fps = None, max_joint_speed = None, population = None,
+        preset = None, objective = None, walls = None, threads = None, cancel = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         scenario: Py<Scenario>,
         motion: Option<Py<Motion>>,
-        strategy: &str,
-        budget_evals: Option<u64>,
-        budget_ms: Option<f64>,
+        planner: Option<&Bound<'_, PyAny>>,
+        strategy: Option<&Bound<'_, PyAny>>,
+        budget_evals: Option<&Bound<'_, PyAny>>,
+        budget_ms: Option<&Bound<'_, PyAny>>,
         seed: Option<u64>,
-        fps: f64,
-        population: usize,
-        objective: &str,
-        walls: bool,
-        threads: Option<usize>,
+        fps: Option<&Bound<'_, PyAny>>,
+        max_joint_speed: Option<&Bound<'_, PyAny>>,
+        population: Option<&Bound<'_, PyAny>>,
+        preset: Option<&Bound<'_, PyAny>>,
+        objective: Option<&Bound<'_, PyAny>>,
+        walls: Option<&Bound<'_, PyAny>>,
+        threads: Option<&Bound<'_, PyAny>>,
         cancel: Option<PyRef<'_, CancelToken>>,
     ) -> PyResult<Tracker> {
-        let budget = match (budget_evals, budget_ms) {
-            (None, None) => Budget::evaluations(core::track::DEFAULT_EVALUATIONS),
-            (e, m) => Budget {
-                evaluations: e,
-                milliseconds: m,
-            },
-        };
-        let config = TrackConfig {
-            strategy: strategy.to_string(),
-            budget,
-            fps,
-            population,
-            objective: core::Objective::from_name(objective).py_err()?,
-            walls,
-            threads,
-        };
+        if planner.is_some() && strategy.is_some() {
+            return Err(crate::errors::to_py(core::Error::Config {
+                field: "planner".into(),
+                message: "give planner or its older name strategy, not both".into(),
+            }));
+        }
+        let mut map = serde_json::Map::new();
+        let given = [
+            ("planner", planner.or(strategy)),
+            ("budget_evals", budget_evals),
+            ("budget_ms", budget_ms),
+            ("fps", fps),
+            ("max_joint_speed", max_joint_speed),
+            ("population", population),
+            ("preset", preset),
+            ("objective", objective),
+            ("walls", walls),
+            ("threads", threads),
+        ];
+        for (name, v) in given {
+            if let Some(v) = v {
+                map.insert(name.into(), crate::params::to_json(name, v)?);
+            }
+        }
+        let config = TrackConfig::from_map(&map).py_err()?;
         let seed = seed.unwrap_or_else(crate::engine::random_seed);
         let sc = scenario.get().inner.clone();
         let m = motion.as_ref().map(|m| m.get().inner.clone());
@@ -265,10 +305,34 @@ impl Tracker {
     fn motion(&self, py: Python<'_>) -> Option<Py<Motion>> {
         self.motion.as_ref().map(|m| m.clone_ref(py))
     }
-    /// The tracking strategy's name.
+    /// The planner's name.
+    #[getter]
+    fn planner(&self) -> &'static str {
+        self.inner.planner_name()
+    }
+    /// The planner's name (the older name of `planner`).
     #[getter]
     fn strategy(&self) -> &'static str {
-        self.inner.strategy_name()
+        self.inner.planner_name()
+    }
+    /// Planned transitions begun so far (forced changes of configuration).
+    #[getter]
+    fn transitions(&self) -> u64 {
+        self.inner.transitions()
+    }
+    /// Largest joint turn per frame, degrees (the speed limit over the fps, or 10).
+    #[getter]
+    fn max_step(&self) -> f64 {
+        self.inner.config().max_step()
+    }
+    /// The joint-speed limit, degrees per second, if one is set.
+    #[getter]
+    fn max_joint_speed(&self) -> Option<f64> {
+        self.inner.config().max_joint_speed
+    }
+    /// The checked tracking parameters, as `check_track_config` gives them.
+    fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::params::from_json(py, &serde_json::Value::Object(self.inner.config().to_map()))
     }
     /// The run's seed.
     #[getter]
@@ -313,9 +377,9 @@ impl Tracker {
 
     fn __repr__(&self) -> String {
         format!(
-            "Tracker(scenario={:?}, strategy={:?}, budget={}, seed={}, frame={})",
+            "Tracker(scenario={:?}, planner={:?}, budget={}, seed={}, frame={})",
             self.inner.scenario().name,
-            self.inner.strategy_name(),
+            self.inner.planner_name(),
             self.inner.config().budget,
             self.inner.seed(),
             self.inner.frame()

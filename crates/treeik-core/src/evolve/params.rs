@@ -129,6 +129,58 @@ pub const PARAMETERS: &[Parameter] = &[
     },
 ];
 
+/// Most evaluations a tracker's frame may be given.
+pub const MAX_FRAME_EVALUATIONS: u64 = 1_000_000_000;
+/// Most milliseconds a tracker's frame may be given.
+pub const MAX_FRAME_MILLISECONDS: f64 = 3_600_000.0;
+/// Most frames per second.
+pub const MAX_FPS: f64 = 1000.0;
+/// Largest population of a tracker's evolution stage.
+pub const MAX_TRACK_POPULATION: usize = 10_000;
+/// Fastest joint-speed limit, degrees per second.
+pub const MAX_JOINT_SPEED: f64 = 1e6;
+
+/// Every tracking parameter (`treeik track`, `treeik.Tracker`, the
+/// workbench's Track mode), in the documented order. `objective`, `walls` and
+/// `threads` mean what they mean for a run.
+pub const TRACK_PARAMETERS: &[Parameter] = &[
+    param("planner", Kind::Choice,
+        "where each frame's search starts: restart, warm or predict ('strategy' is the older name of this parameter)"),
+    Parameter {
+        optional: true,
+        ..number("budget_evals", Kind::Int, 1.0, MAX_FRAME_EVALUATIONS as f64,
+            "pose evaluations per frame (reproducible); none: the milliseconds budget, or 100 if neither is given")
+    },
+    Parameter {
+        optional: true,
+        exclusive_minimum: true,
+        ..number("budget_ms", Kind::Float, 0.0, MAX_FRAME_MILLISECONDS,
+            "milliseconds per frame instead of evaluations (results then depend on the machine's speed)")
+    },
+    Parameter {
+        exclusive_minimum: true,
+        ..number("fps", Kind::Float, 0.0, MAX_FPS, "frames per second: frame k is at time k / fps")
+    },
+    Parameter {
+        optional: true,
+        exclusive_minimum: true,
+        ..number("max_joint_speed", Kind::Float, 0.0, MAX_JOINT_SPEED,
+            "joint-speed limit, degrees per second: no joint turns by more than max_joint_speed / fps in a frame (none: 10 degrees a frame)")
+    },
+    number("population", Kind::Int, 2.0, MAX_TRACK_POPULATION as f64,
+        "population of the first frame's evolution stage (reached only with budgets of at least three times this many evaluations)"),
+    param("preset", Kind::Choice,
+        "the preset whose operators breed the first frame's evolution stage"),
+    PARAMETERS[10],
+    PARAMETERS[12],
+    PARAMETERS[13],
+];
+
+/// The tracking parameter called `name`.
+pub fn find_track(name: &str) -> Option<&'static Parameter> {
+    TRACK_PARAMETERS.iter().find(|p| p.name == name)
+}
+
 /// The parameter called `name`.
 pub fn find(name: &str) -> Option<&'static Parameter> {
     PARAMETERS.iter().find(|p| p.name == name)
@@ -147,6 +199,8 @@ impl Parameter {
             "crossover" => Some(crossover::names()),
             "selection" => Some(selection::names()),
             "objective" => Some(Objective::NAMES.to_vec()),
+            "planner" => Some(crate::track::registry::names()),
+            "preset" => Some(preset::names()),
             _ => None,
         }
     }
@@ -157,6 +211,8 @@ impl Parameter {
             "mutation" => mutation::canonical(name),
             "crossover" => crossover::canonical(name),
             "selection" => selection::canonical(name),
+            "planner" => Ok(crate::track::registry::planner(name)?.name()),
+            "preset" => Ok(preset::find(name)?.name),
             _ => Objective::from_name(name).map(Objective::name),
         }
     }

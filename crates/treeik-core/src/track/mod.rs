@@ -1,172 +1,47 @@
 //! Tracking moving targets frame by frame: the dynamic problem the report's
 //! algorithm comes from. A [`Tracker`] holds a scenario, an optional
-//! [`Motion`] and a tracking strategy (`restart`, `warm` or `predict`, see
-//! [`strategy::REGISTRY`]); each [`Tracker::step`] moves the scenario to the
+//! [`Motion`] and a planner (`restart`, `warm` or `predict`, see
+//! [`registry::REGISTRY`]); each [`Tracker::step`] moves the scenario to the
 //! next frame's time (or to targets set by the caller) and searches it under a
-//! fixed per-frame [`Budget`]. The tracker steps; callers loop.
+//! fixed per-frame [`Budget`]. The tracker steps; callers loop (in Python,
+//! through the one driver).
 //!
-//! Every frame's answer is the best feasible pose found within its budget (the
-//! best infeasible one only if none is feasible). With an evaluations budget a
-//! run is reproducible from its seed on any machine and thread count; with a
-//! milliseconds budget what a frame reaches depends on the machine's speed.
+//! Every frame after the first follows the previous answer under the
+//! continuity contract ([`follow`]): feasible, reachable by a move that passes
+//! the swept test ([`continuity`]), within the speed limit, then as close to
+//! the targets and as near the previous pose as possible; a change of
+//! configuration is planned as a transition over frames ([`transition`]).
+//! With an evaluations budget a run is reproducible from its seed on any
+//! machine and thread count; with a milliseconds budget what a frame reaches
+//! depends on the machine's speed.
 
+pub mod config;
+pub mod continuity;
+pub mod follow;
+pub mod planner;
 pub mod predict;
+pub mod registry;
 pub mod restart;
 pub mod search;
 pub mod strategy;
+pub mod transition;
 pub mod warm;
 
-pub use strategy::{Memory, Plan, Planner, Track};
+pub use config::{Budget, TrackConfig, DEFAULT_EVALUATIONS, DEFAULT_FPS, DEFAULT_MAX_STEP, DEFAULT_PLANNER, DEFAULT_POPULATION};
+pub use planner::{Memory, Plan, Planner};
+pub use strategy::Track;
 
 use crate::error::Result;
-use crate::evaluate::{Evaluator, Objective};
-use crate::evolve::config::{config_error, Config};
+use crate::evaluate::Evaluator;
+use crate::evolve::config::config_error;
 use crate::evolve::problem::{Cancel, Problem};
 use crate::evolve::state::State;
 use crate::evolve::strategy::{Flow, Strategy};
 use crate::geometry::{Point, Segment};
 use crate::motion::Motion;
 use crate::scenario::Scenario;
-use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::Instant;
-
-/// What one frame may spend: a number of evaluations (reproducible) or a time.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Budget {
-    /// Pose evaluations per frame.
-    pub evaluations: Option<u64>,
-    /// Milliseconds per frame (results then depend on the machine's speed).
-    pub milliseconds: Option<f64>,
-}
-
-/// Most evaluations per frame.
-pub const MAX_FRAME_EVALUATIONS: u64 = 1_000_000_000;
-/// Most milliseconds per frame.
-pub const MAX_FRAME_MILLISECONDS: f64 = 3_600_000.0;
-
-impl Budget {
-    /// `n` evaluations per frame.
-    pub fn evaluations(n: u64) -> Budget {
-        Budget {
-            evaluations: Some(n),
-            milliseconds: None,
-        }
-    }
-
-    /// `ms` milliseconds per frame.
-    pub fn milliseconds(ms: f64) -> Budget {
-        Budget {
-            evaluations: None,
-            milliseconds: Some(ms),
-        }
-    }
-
-    /// Exactly one of the two, within its range.
-    pub fn validate(&self) -> Result<()> {
-        match (self.evaluations, self.milliseconds) {
-            (Some(n), None) if (1..=MAX_FRAME_EVALUATIONS).contains(&n) => Ok(()),
-            (Some(n), None) => Err(config_error(
-                "budget_evals",
-                format!("must be between 1 and {MAX_FRAME_EVALUATIONS}, got {n}"),
-            )),
-            (None, Some(ms)) if ms.is_finite() && ms > 0.0 && ms <= MAX_FRAME_MILLISECONDS => {
-                Ok(())
-            }
-            (None, Some(ms)) => Err(config_error(
-                "budget_ms",
-                format!("must be in (0, {MAX_FRAME_MILLISECONDS}] milliseconds, got {ms}"),
-            )),
-            _ => Err(config_error(
-                "budget",
-                "give either an evaluations budget or a milliseconds budget per frame, not both or neither",
-            )),
-        }
-    }
-}
-
-impl std::fmt::Display for Budget {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match (self.evaluations, self.milliseconds) {
-            (Some(n), _) => write!(f, "{n} evaluations"),
-            (None, Some(ms)) => write!(f, "{ms} ms"),
-            _ => write!(f, "no budget"),
-        }
-    }
-}
-
-/// A tracking run's parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrackConfig {
-    /// The tracking strategy's name.
-    pub strategy: String,
-    /// What each frame may spend.
-    pub budget: Budget,
-    /// Frames per second: frame `k` is at time `k / fps`.
-    pub fps: f64,
-    /// Population of the evolution stage (reached only with budgets of at least
-    /// three times this many evaluations).
-    pub population: usize,
-    /// The objective (as the fast preset: squared).
-    pub objective: Objective,
-    /// Whether the board's borders count as obstacles.
-    pub walls: bool,
-    /// Worker threads (None: all cores). Results do not depend on it.
-    pub threads: Option<usize>,
-}
-
-/// The default strategy.
-pub const DEFAULT_STRATEGY: &str = "predict";
-/// The default budget: 100 evaluations per frame.
-pub const DEFAULT_EVALUATIONS: u64 = 100;
-/// The default frame rate.
-pub const DEFAULT_FPS: f64 = 30.0;
-/// The default population of the evolution stage.
-pub const DEFAULT_POPULATION: usize = 16;
-
-impl Default for TrackConfig {
-    fn default() -> Self {
-        TrackConfig {
-            strategy: DEFAULT_STRATEGY.into(),
-            budget: Budget::evaluations(DEFAULT_EVALUATIONS),
-            fps: DEFAULT_FPS,
-            population: DEFAULT_POPULATION,
-            objective: Objective::Squared,
-            walls: true,
-            threads: None,
-        }
-    }
-}
-
-impl TrackConfig {
-    /// Check every value; the error names the field.
-    pub fn validate(&self) -> Result<()> {
-        strategy::planner(&self.strategy)?;
-        self.budget.validate()?;
-        if !(self.fps.is_finite() && self.fps > 0.0 && self.fps <= 1000.0) {
-            return Err(config_error(
-                "fps",
-                format!("must be in (0, 1000] frames per second, got {}", self.fps),
-            ));
-        }
-        self.breeding_config().map(|_| ())
-    }
-
-    /// The configuration of the evolution stage: the fast preset's operators
-    /// with this run's population, objective and walls.
-    pub fn breeding_config(&self) -> Result<Config> {
-        let mut c = Config::of_preset("fast")?;
-        c.population = self.population;
-        // The preset's tournament of 4 shrinks with a smaller population.
-        c.tournament = c.tournament.min(self.population.max(2));
-        c.objective = self.objective;
-        c.walls = self.walls;
-        c.threads = self.threads;
-        c.validated()
-    }
-}
 
 /// One tracked frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -195,6 +70,14 @@ pub struct Frame {
     pub obstacles: Option<Vec<Segment>>,
     /// Whether the cancel token cut the frame short.
     pub interrupted: bool,
+    /// Largest joint change from the previous frame's answer, degrees (0 in
+    /// the first frame; free joints the short way round).
+    pub step: f64,
+    /// Whether the straight move from the previous frame's answer passed the
+    /// swept test (true in the first frame).
+    pub swept: bool,
+    /// Whether the frame moved along a planned transition.
+    pub transition: bool,
 }
 
 impl Frame {
@@ -211,7 +94,10 @@ pub struct Tracker {
     config: TrackConfig,
     seed: u64,
     pool: Option<rayon::ThreadPool>,
-    strategy: Box<dyn Strategy>,
+    strategy: Track,
+    /// The evaluator of the scenario as given (its obstacle index is reused
+    /// while the obstacles stay where they are).
+    evaluator: Evaluator,
     state: State,
     frame: u64,
     targets: Option<Vec<Point>>,
@@ -223,7 +109,7 @@ impl std::fmt::Debug for Tracker {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Tracker")
             .field("scenario", &self.scenario.name)
-            .field("strategy", &self.strategy.name())
+            .field("planner", &self.strategy.name())
             .field("seed", &self.seed)
             .field("frame", &self.frame)
             .finish()
@@ -245,12 +131,9 @@ impl Tracker {
         config.validate()?;
         let breeding = config.breeding_config()?;
         let pool = crate::evolve::problem::thread_pool(config.threads)?;
-        let mut strategy: Box<dyn Strategy> =
-            Box::new(Track::new(&config.strategy, config.budget)?);
-        let problem = Problem::new(
-            Evaluator::new(scenario.clone(), config.objective, config.walls),
-            None,
-        )?;
+        let mut strategy = Track::new(&config)?;
+        let evaluator = Evaluator::new(scenario.clone(), config.objective, config.walls);
+        let problem = Problem::new(evaluator.clone(), None)?;
         strategy.start(&problem, &breeding, seed)?;
         Ok(Tracker {
             scenario,
@@ -259,6 +142,7 @@ impl Tracker {
             seed,
             pool,
             strategy,
+            evaluator,
             state: State::default(),
             frame: 0,
             targets: None,
@@ -292,8 +176,13 @@ impl Tracker {
     pub fn step(&mut self) -> Frame {
         let t0 = Instant::now();
         let frame = self.frame;
-        let sc = Arc::new(self.scenario_at_frame(frame));
-        let evaluator = Evaluator::new(sc.clone(), self.config.objective, self.config.walls);
+        let sc = self.scenario_at_frame(frame);
+        let evaluator = if sc.obstacles == self.scenario.obstacles {
+            self.evaluator.with_scenario(sc)
+        } else {
+            Evaluator::new(Arc::new(sc), self.config.objective, self.config.walls)
+        };
+        let sc = evaluator.scenario().clone();
         let problem = Problem::new(evaluator, None).expect("no thread pool to start");
         let (strategy, state, cancel, p) =
             (&mut self.strategy, &mut self.state, &self.cancel, &problem);
@@ -308,6 +197,7 @@ impl Tracker {
         let milliseconds = t0.elapsed().as_secs_f64() * 1000.0;
         self.state.seconds += milliseconds / 1000.0;
         let best = strategy::answer(&self.state).expect("every frame evaluates a pose");
+        let report = self.strategy.report();
         let moved_obstacles = self.motion.as_ref().is_some_and(|m| {
             m.moving
                 .iter()
@@ -326,6 +216,9 @@ impl Tracker {
             start: sc.start,
             obstacles: moved_obstacles.then(|| sc.obstacles.clone()),
             interrupted: flow == Flow::Interrupted,
+            step: report.step,
+            swept: report.swept,
+            transition: report.transition,
         }
     }
 
@@ -419,9 +312,14 @@ impl Tracker {
         self.motion.as_ref()
     }
 
-    /// The tracking strategy's name.
-    pub fn strategy_name(&self) -> &'static str {
+    /// The planner's name.
+    pub fn planner_name(&self) -> &'static str {
         self.strategy.name()
+    }
+
+    /// Planned transitions begun so far (forced changes of configuration).
+    pub fn transitions(&self) -> u64 {
+        self.strategy.memory().transitions
     }
 
     /// The last frame's individuals (best first), its evaluations and time so far.

@@ -7,7 +7,7 @@
 //! 0/360 degrees is predicted to keep turning; limited joints are clamped to
 //! their limits.
 
-use super::strategy::{Memory, Plan, Planner};
+use super::planner::{Memory, Plan, Planner};
 use crate::angle::shortest_difference;
 use crate::evolve::problem::Problem;
 use crate::evolve::state::State;

@@ -1,7 +1,7 @@
 //! `restart`: every frame from scratch (the baseline). The fast strategy's
 //! construction from a fresh random pose, its polish, then a fresh population.
 
-use super::strategy::{Memory, Plan, Planner};
+use super::planner::{Memory, Plan, Planner};
 use crate::evolve::problem::Problem;
 use crate::evolve::state::State;
 

@@ -8,7 +8,7 @@ use crate::evolve::breed::{draw_initial, Breeding};
 use crate::evolve::individual::Individual;
 use crate::evolve::problem::{Cancel, Problem};
 use crate::evolve::state::State;
-use crate::evolve::strategy::fast::{construct, refine};
+use crate::evolve::strategy::fast::local::{self, Polish};
 use crate::evolve::strategy::Flow;
 use std::cell::Cell;
 use std::time::{Duration, Instant};
@@ -76,21 +76,28 @@ impl Search<'_> {
 
     /// As [`Search::polish`], spending at most `most` evaluations.
     pub fn polish_within(&self, ind: &Individual, most: u64) -> Option<Individual> {
+        self.polish_bounded(ind, most, None)
+    }
+
+    /// As [`Search::polish_within`], keeping every joint within `bounds`
+    /// (`ind` must lie in them): the speed limit's box around the previous pose.
+    pub fn polish_bounded(
+        &self,
+        ind: &Individual,
+        most: u64,
+        bounds: Option<&[[f64; 2]]>,
+    ) -> Option<Individual> {
         let most = most.min(self.left());
         if most < 3 || !self.allows(3) {
             return None;
         }
         let mut buf = self.problem.buffer();
-        let (out, evaluations) = refine::refine_within(
-            self.problem.evaluator(),
-            ind,
-            POLISH_ITERATIONS,
+        let limits = Polish {
+            iterations: POLISH_ITERATIONS,
             most,
-            &mut buf,
-            &|| self.cancel.is_cancelled(),
-        );
-        self.problem.record(evaluations);
-        Some(out)
+            bounds,
+        };
+        Some(local::polish(self.problem, ind, limits, &mut buf, self.cancel))
     }
 
     /// The fast strategy's construction (no evaluations: geometry only) with
@@ -107,9 +114,7 @@ impl Search<'_> {
             }
         }
         let t0 = Instant::now();
-        let outcome = construct::construct(self.problem.evaluator(), fallback, &|| {
-            self.cancel.is_cancelled()
-        });
+        let outcome = local::construct(self.problem, fallback, self.cancel);
         if outcome.cancelled {
             // Cut short: neither its pose nor its time says anything.
             return Vec::new();

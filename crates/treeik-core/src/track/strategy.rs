@@ -1,125 +1,65 @@
-//! The tracking strategies as strategies of the engine's architecture: one
-//! [`Track`] implements [`Strategy`] (one [`Strategy::next`] is one frame's
-//! budgeted search on the problem as it stands, so the [`super::Tracker`]
-//! swaps the problem between frames), and what differs between `restart`,
+//! The tracker as a strategy of the engine's architecture: [`Track`]
+//! implements [`Strategy`] (one [`Strategy::next`] is one frame's budgeted
+//! search on the problem as it stands, so the [`super::Tracker`] swaps the
+//! problem between frames). The first frame is searched from scratch
+//! ([`run_frame`]); every later one follows the previous answer under the
+//! continuity contract ([`super::follow`]). What differs between `restart`,
 //! `warm` and `predict` is a [`Planner`]: where a frame's search starts.
 
+use super::follow::{follow, Report};
+use super::planner::{Memory, Plan, Planner, MEMORY};
 use super::search::{exact, Search};
-use super::Budget;
+use super::transition::Planning;
+use super::{Budget, TrackConfig};
 use crate::error::{Error, Result};
 use crate::evolve::breed::Breeding;
 use crate::evolve::config::Config;
 use crate::evolve::individual::Individual;
 use crate::evolve::mutation::uniform_draw;
 use crate::evolve::problem::{Cancel, Problem};
-use crate::evolve::registry::{self, Entry};
 use crate::evolve::state::State;
 use crate::evolve::strategy::{Flow, Strategy};
 use crate::rng::Rng;
-use serde::{Deserialize, Serialize};
+use crate::scenario::Scenario;
 use std::cell::Cell;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Answers remembered for the predictors (the last three frames').
-pub const MEMORY: usize = 3;
-
-/// What a tracking strategy remembers from frame to frame (its checkpoint state).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Memory {
-    /// Frames searched so far.
-    pub frames: u64,
-    /// The last frames' answers (joint angles), oldest first, at most [`MEMORY`].
-    pub answers: Vec<Vec<f64>>,
-}
-
-/// Where a frame's search starts.
-#[derive(Debug, Clone, Default)]
-pub struct Plan {
-    /// Poses evaluated first, in order (the best of them is polished).
-    pub seeds: Vec<Vec<f64>>,
-    /// Whether the construction runs before the seeds are polished (a search
-    /// from scratch) or only if polishing them does not give an exact pose.
-    pub construct_first: bool,
-    /// Poses the evolution continues from, if the budget reaches it.
-    pub carried: Vec<Vec<f64>>,
-}
-
-/// The part of a tracking strategy that differs: the plan of a frame.
-pub trait Planner: Send + Sync {
-    /// The registry name.
-    fn name(&self) -> &'static str;
-
-    /// The frame's plan from the memory and the previous frame's population
-    /// (`state`, evaluated on the previous frame); `fresh` is a uniform random
-    /// pose of this frame's stream, for starting from scratch.
-    fn plan(&self, memory: &Memory, state: &State, problem: &Problem, fresh: Vec<f64>) -> Plan;
-}
-
-/// How a planner is built.
-pub type Build = fn() -> Box<dyn Planner>;
-
-/// Every tracking strategy.
-pub const REGISTRY: &[Entry<Build>] = &[
-    Entry {
-        name: "restart",
-        aliases: &[],
-        help: "solve every frame from scratch with the fast strategy's construction and polish (the baseline)",
-        build: || Box::new(super::restart::Restart),
-    },
-    Entry {
-        name: "warm",
-        aliases: &[],
-        help: "start every frame from the previous frame's best pose and population",
-        build: || Box::new(super::warm::Warm),
-    },
-    Entry {
-        name: "predict",
-        aliases: &[],
-        help: "start from the poses predicted by linear and second-order fits of the last frames' answers (angle space), then as warm",
-        build: || Box::new(super::predict::Predict),
-    },
-];
-
-/// Every tracking strategy's name.
-pub fn names() -> Vec<&'static str> {
-    registry::names(REGISTRY)
-}
-
-/// The planner called `name`, or an error naming the field `strategy` and listing the valid names.
-pub fn planner(name: &str) -> Result<Box<dyn Planner>> {
-    Ok((registry::find(
-        REGISTRY,
-        "strategy",
-        "tracking strategy",
-        name,
-    )?
-    .build)())
-}
-
-/// A tracking strategy: a planner, the fast strategy's breeding for the
-/// evolution stage, the per-frame budget and the memory.
+/// A tracker's strategy: a planner, the breeding of the first frame's
+/// evolution stage, the per-frame budget and speed limit, and the memory.
 pub struct Track {
     planner: Box<dyn Planner>,
     budget: Budget,
+    /// Largest joint turn per frame, degrees.
+    max_step: f64,
     breeding: Option<Breeding>,
     seed: u64,
     memory: Memory,
     /// The shortest construction so far, for time budgets.
     construct_time: Option<Duration>,
+    /// The previous frame's scenario (for the swept test of moving obstacles).
+    before: Option<Arc<Scenario>>,
+    /// A transition being planned.
+    planning: Option<Planning>,
+    /// What the last frame did.
+    report: Report,
 }
 
 impl Track {
-    /// The tracking strategy `name` with `budget` per frame.
-    pub fn new(name: &str, budget: Budget) -> Result<Track> {
-        budget.validate()?;
+    /// The tracker's strategy for `config` (planner, budget, speed limit).
+    pub fn new(config: &TrackConfig) -> Result<Track> {
+        config.budget.validate()?;
         Ok(Track {
-            planner: planner(name)?,
-            budget,
+            planner: super::registry::planner(&config.planner)?,
+            budget: config.budget,
+            max_step: config.max_step(),
             breeding: None,
             seed: 0,
             memory: Memory::default(),
             construct_time: None,
+            before: None,
+            planning: None,
+            report: Report::default(),
         })
     }
 
@@ -131,6 +71,12 @@ impl Track {
     /// The per-frame budget.
     pub fn budget(&self) -> Budget {
         self.budget
+    }
+
+    /// What the last frame did: its step, whether its move passed the swept
+    /// test, whether it belongs to a planned transition.
+    pub fn report(&self) -> Report {
+        self.report
     }
 
     fn breeding(&self) -> &Breeding {
@@ -192,8 +138,30 @@ impl Strategy for Track {
             .map(|e| uniform_draw(e, &mut rng))
             .collect();
         let plan = self.planner.plan(&self.memory, state, problem, fresh);
-        let size = self.breeding().size();
-        let flow = run_frame(&search, self.breeding(), fs, state, plan, size);
+        let flow = match self.memory.answers.last().cloned() {
+            None => {
+                self.report = Report::default();
+                let size = self.breeding().size();
+                run_frame(&search, self.breeding(), fs, state, plan, size)
+            }
+            Some(prev) => {
+                let before = self.before.take();
+                let (flow, report) = follow(
+                    &search,
+                    &mut self.memory,
+                    &mut self.planning,
+                    state,
+                    plan,
+                    &prev,
+                    before,
+                    self.max_step,
+                    fs,
+                );
+                self.report = report;
+                flow
+            }
+        };
+        self.before = Some(problem.scenario().clone());
         self.construct_time = search.construct_time.get();
         self.memory.frames += 1;
         if let Some(best) = answer(state) {
@@ -212,8 +180,9 @@ impl Strategy for Track {
     fn restore(&mut self, state: serde_json::Value) -> Result<()> {
         self.memory = serde_json::from_value(state).map_err(|e| Error::Document {
             source: "checkpoint".into(),
-            message: format!("not a tracking-strategy state: {e}"),
+            message: format!("not a tracker state: {e}"),
         })?;
+        self.planning = None;
         Ok(())
     }
 
@@ -230,7 +199,7 @@ pub fn answer(state: &State) -> Option<&Individual> {
 /// One frame: evaluate the plan's seeds, construct and polish (in the plan's
 /// order) and, while the budget allows whole generations, evolve; the state
 /// ends holding this frame's individuals, best first.
-fn run_frame(
+pub(crate) fn run_frame(
     search: &Search<'_>,
     breeding: &Breeding,
     seed: u64,

@@ -2,7 +2,7 @@
 //! construction runs only if that does not land exactly; the evolution continues
 //! from the previous frame's population.
 
-use super::strategy::{Memory, Plan, Planner};
+use super::planner::{Memory, Plan, Planner};
 use crate::evolve::problem::Problem;
 use crate::evolve::state::State;
 

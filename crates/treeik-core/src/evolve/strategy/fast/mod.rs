@@ -9,6 +9,7 @@
 
 pub mod construct;
 pub mod grid;
+pub mod local;
 pub mod refine;
 pub mod relax;
 
@@ -103,10 +104,7 @@ fn polish(
     buf: &mut Evaluation,
     cancel: &Cancel,
 ) -> Individual {
-    let stop = || cancel.is_cancelled();
-    let (out, evaluations) = refine::refine(problem.evaluator(), ind, iterations, buf, &stop);
-    problem.record(evaluations);
-    out
+    local::polish(problem, ind, local::Polish::iterations(iterations), buf, cancel)
 }
 
 impl Fast {

@@ -542,6 +542,25 @@ pub fn refine_within(
     buf: &mut Evaluation,
     cancel: &(dyn Fn() -> bool + Sync),
 ) -> (Individual, u64) {
+    refine_bounded(ev, start, iterations, most, None, buf, cancel)
+}
+
+/// As [`refine_within`], keeping every joint `j` within `bounds[j]` =
+/// `[low, high]` degrees when given (a tracker's speed limit: a box around the
+/// previous frame's pose). A bounded joint is treated as limited to its box
+/// (a free joint's box may run past 360 degrees: it does not wrap inside the
+/// solve); the result is brought back into the joints' own ranges. The start
+/// must lie in the box.
+#[allow(clippy::too_many_arguments)]
+pub fn refine_bounded(
+    ev: &Evaluator,
+    start: &Individual,
+    iterations: usize,
+    most: u64,
+    bounds: Option<&[[f64; 2]]>,
+    buf: &mut Evaluation,
+    cancel: &(dyn Fn() -> bool + Sync),
+) -> (Individual, u64) {
     let sc = ev.scenario();
     let tree = &sc.tree;
     let n = tree.len();
@@ -600,11 +619,16 @@ pub fn refine_within(
                 let mut more = false;
                 for j in 0..n {
                     let e = &edges[j];
-                    if fixed[j] || e.is_free() {
+                    let (lo, hi) = match bounds {
+                        Some(b) => (b[j][0], b[j][1]),
+                        None if e.is_free() => continue,
+                        None => (e.min, e.max),
+                    };
+                    if fixed[j] {
                         continue;
                     }
-                    let at_min = x[j] <= e.min + 1e-12 && step[j] < 0.0;
-                    let at_max = x[j] >= e.max - 1e-12 && step[j] > 0.0;
+                    let at_min = x[j] <= lo + 1e-12 && step[j] < 0.0;
+                    let at_max = x[j] >= hi - 1e-12 && step[j] > 0.0;
                     if at_min || at_max {
                         fixed[j] = true;
                         more = true;
@@ -631,7 +655,10 @@ pub fn refine_within(
                 break;
             }
             for j in 0..n {
-                trial[j] = edges[j].clamp_angle(x[j] + step[j]);
+                trial[j] = match bounds {
+                    Some(b) => (x[j] + step[j]).clamp(b[j][0], b[j][1]),
+                    None => edges[j].clamp_angle(x[j] + step[j]),
+                };
             }
             ev.evaluate(&trial, buf);
             evaluations += 1;
@@ -667,6 +694,11 @@ pub fn refine_within(
     }
     if x == start.angles {
         return (start.clone(), evaluations);
+    }
+    if bounds.is_some() {
+        for (a, e) in x.iter_mut().zip(edges) {
+            *a = e.clamp_angle(*a);
+        }
     }
     ev.evaluate(&x, buf);
     evaluations += 1;

@@ -1,0 +1,61 @@
+//! The fast strategy's parts that other solvers use (the tracker): its
+//! Levenberg-Marquardt polish and its construction, each on a [`Problem`],
+//! which counts every evaluation. This is the public interface; the modules
+//! behind it (`refine`, `construct`) are the strategy's own.
+
+use super::{construct, refine};
+use crate::evaluate::Evaluation;
+use crate::evolve::individual::Individual;
+use crate::evolve::problem::{Cancel, Problem};
+
+/// How far a polish may go.
+#[derive(Debug, Clone, Copy)]
+pub struct Polish<'a> {
+    /// Levenberg-Marquardt steps tried at most.
+    pub iterations: usize,
+    /// Evaluations at most (at least 2 are needed: the start and the result).
+    pub most: u64,
+    /// Per joint, `[low, high]` degrees the polish stays within (a box around a
+    /// previous pose; see [`refine::refine_bounded`]), or none.
+    pub bounds: Option<&'a [[f64; 2]]>,
+}
+
+impl Polish<'static> {
+    /// `iterations` steps, no other limit.
+    pub fn iterations(iterations: usize) -> Polish<'static> {
+        Polish {
+            iterations,
+            most: u64::MAX,
+            bounds: None,
+        }
+    }
+}
+
+/// `ind` polished within `limits` (never worse than `ind`); `cancel` is asked
+/// before every step. The evaluations are counted by `problem`.
+pub fn polish(
+    problem: &Problem,
+    ind: &Individual,
+    limits: Polish<'_>,
+    buf: &mut Evaluation,
+    cancel: &Cancel,
+) -> Individual {
+    let stop = || cancel.is_cancelled();
+    let (out, evaluations) = refine::refine_bounded(
+        problem.evaluator(),
+        ind,
+        limits.iterations,
+        limits.most,
+        limits.bounds,
+        buf,
+        &stop,
+    );
+    problem.record(evaluations);
+    out
+}
+
+/// The construction from circle intersections (geometry only: no
+/// evaluations), with `fallback`'s angles for the subtrees it cannot build.
+pub fn construct(problem: &Problem, fallback: &[f64], cancel: &Cancel) -> construct::Outcome {
+    construct::construct(problem.evaluator(), fallback, &|| cancel.is_cancelled())
+}

@@ -1,0 +1,277 @@
+//! Every frame after the first: follow the previous answer under the
+//! continuity contract (docs/algorithm.md, "The continuity contract"). A
+//! frame's answer is, in this order of priority,
+//!
+//! 1. feasible;
+//! 2. reachable from the previous answer by a straight joint-space move that
+//!    passes the swept test ([`Sweep`]);
+//! 3. within the speed limit: no joint turns by more than the frame's step
+//!    limit (every candidate is made inside that box);
+//! 4. among those, the closest to the targets (every exact pose counts as
+//!    equally close), and then the nearest to the previous answer by its
+//!    largest joint step: the minimal-displacement rule.
+//!
+//! While a planned transition runs, its next move is the answer unless some
+//! candidate is exact (the targets came back within reach: the transition
+//! ends).
+
+use super::continuity::{self, bounds, into_bounds, step, within, Sweep};
+use super::planner::{Memory, Plan};
+use super::search::{exact, Search};
+use super::transition::{Planning, Transition, RETRY_FRAMES};
+use crate::evolve::individual::Individual;
+use crate::evolve::state::State;
+use crate::evolve::strategy::Flow;
+use crate::rng::Rng;
+use crate::scenario::Scenario;
+use crate::tree::Edge;
+use std::sync::Arc;
+
+/// What a frame did, for its row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Report {
+    /// Largest joint change from the previous frame's answer, degrees.
+    pub step: f64,
+    /// Whether the move from the previous answer passed the swept test.
+    pub swept: bool,
+    /// Whether the frame moved along a planned transition.
+    pub transition: bool,
+}
+
+impl Default for Report {
+    fn default() -> Self {
+        Report {
+            step: 0.0,
+            swept: true,
+            transition: false,
+        }
+    }
+}
+
+/// Closeness to the targets for rule 4: every exact pose counts as 0.
+fn closeness(ind: &Individual) -> f64 {
+    if exact(ind) {
+        0.0
+    } else {
+        ind.score
+    }
+}
+
+/// `ind`'s angles brought into the joints' own ranges (a bounded polish works
+/// in the box's coordinates, where a free joint may run past 360).
+fn wrapped(edges: &[Edge], mut ind: Individual) -> Individual {
+    for (a, e) in ind.angles.iter_mut().zip(edges) {
+        *a = e.clamp_angle(*a);
+    }
+    ind
+}
+
+/// A candidate answer and where it came from.
+struct Candidate {
+    ind: Individual,
+    transition: bool,
+}
+
+/// One frame after the first; the state ends holding the answer.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn follow(
+    search: &Search<'_>,
+    memory: &mut Memory,
+    planning: &mut Option<Planning>,
+    state: &mut State,
+    plan: Plan,
+    prev: &[f64],
+    before: Option<Arc<Scenario>>,
+    max_step: f64,
+    seed: u64,
+) -> (Flow, Report) {
+    let problem = search.problem;
+    let edges = problem.tree().edges();
+    let sweep = Sweep::new(problem, before);
+    let boxed = bounds(edges, prev, max_step);
+    let mut buf = problem.buffer();
+    // Holding still is always a candidate (evaluated whatever the budget says).
+    let hold = problem.individual(prev.to_vec(), &mut buf);
+    let mut cands = vec![Candidate {
+        ind: hold.clone(),
+        transition: false,
+    }];
+
+    // A transition under way: its next move.
+    if let Some(tr) = &memory.transition {
+        let next = within(edges, prev, &tr.waypoints[0], max_step);
+        if let Some(ind) = search.evaluate(vec![next]).pop() {
+            cands.push(Candidate {
+                ind,
+                transition: true,
+            });
+        }
+    }
+
+    // The planner's seeds, inside the box, the best polished there.
+    if plan.construct_first {
+        for ind in search.construct(prev) {
+            if step(edges, prev, &ind.angles) <= max_step + 1e-9 {
+                cands.push(Candidate {
+                    ind,
+                    transition: false,
+                });
+            }
+        }
+    }
+    let in_box = |p: &[f64]| -> Vec<f64> {
+        into_bounds(edges, p, &boxed)
+            .iter()
+            .zip(edges)
+            .map(|(&a, e)| e.clamp_angle(a))
+            .collect()
+    };
+    let mut seeds = search.evaluate(plan.seeds.iter().map(|p| in_box(p)).collect());
+    seeds.sort_by(|a, b| a.cmp_score(b));
+    let mut starts: Vec<Individual> = seeds.into_iter().take(1).collect();
+    if !starts.iter().any(|s| s.angles == prev) {
+        starts.push(hold.clone());
+    }
+    for start in starts {
+        if cands.iter().any(|c| exact(&c.ind)) {
+            break;
+        }
+        let boxed_start = Individual {
+            angles: into_bounds(edges, &start.angles, &boxed),
+            ..start.clone()
+        };
+        let ind = match search.polish_bounded(&boxed_start, u64::MAX, Some(&boxed)) {
+            Some(p) => wrapped(edges, p),
+            None => start,
+        };
+        cands.push(Candidate {
+            ind,
+            transition: false,
+        });
+    }
+
+    // The global fallback: the construction, when the limb's configuration is
+    // stuck short of the targets (not merely catching up at the speed limit).
+    let frame = memory.frames;
+    let mut goal: Option<Vec<f64>> = None;
+    let local = cands
+        .iter()
+        .filter(|c| !c.transition)
+        .min_by(|a, b| a.ind.cmp_score(&b.ind))
+        .map(|c| c.ind.clone())
+        .unwrap_or_else(|| hold.clone());
+    let stuck = !exact(&local) && step(edges, prev, &local.angles) < 0.999 * max_step;
+    if stuck && memory.transition.is_none() && planning.is_none() && frame >= memory.retry_after {
+        let found = search.construct(&local.angles);
+        match found.into_iter().find(exact) {
+            Some(g) if step(edges, prev, &g.angles) <= max_step + 1e-9 => cands.push(Candidate {
+                ind: g,
+                transition: false,
+            }),
+            Some(g) => goal = Some(g.angles),
+            None => memory.retry_after = frame + RETRY_FRAMES,
+        }
+    }
+
+    // Rule 1-4: feasible, then (during a transition) its move unless a pose is
+    // exact, then closeness, then the smallest step; the first that passes the
+    // swept test wins.
+    let any_exact = cands.iter().any(|c| exact(&c.ind) && !c.transition);
+    cands.sort_by(|a, b| {
+        let key = |c: &Candidate| {
+            (
+                c.ind.violations > 0,
+                !(c.transition && !any_exact),
+            )
+        };
+        key(a)
+            .cmp(&key(b))
+            .then(closeness(&a.ind).total_cmp(&closeness(&b.ind)))
+            .then(step(edges, prev, &a.ind.angles).total_cmp(&step(edges, prev, &b.ind.angles)))
+    });
+    let mut chosen: Option<(Individual, bool, bool)> = None;
+    let mut tried = 0;
+    for c in &cands {
+        if tried > 0 && !search.allows(1) {
+            break;
+        }
+        tried += 1;
+        match sweep.first_blocked(prev, &c.ind.angles, true) {
+            None => {
+                chosen = Some((c.ind.clone(), c.transition, true));
+                break;
+            }
+            Some(t) if !c.transition => {
+                // Part of the way, up to where the move was still clear.
+                let part = continuity::interpolate(edges, prev, &c.ind.angles, 0.5 * t);
+                if let Some(p) = search.evaluate(vec![part]).pop() {
+                    if p.feasible() && sweep.clear(prev, &p.angles, true) && p.score < hold.score {
+                        chosen = Some((p, false, true));
+                        break;
+                    }
+                }
+            }
+            Some(_) => {}
+        }
+    }
+    let (answer, on_transition, swept) = chosen.unwrap_or_else(|| {
+        let clear = sweep.clear(prev, prev, true);
+        (hold.clone(), false, clear)
+    });
+
+    // The transition: advance it, or end it.
+    if on_transition {
+        let tr = memory.transition.as_mut().expect("a transition's move was chosen");
+        if step(edges, &answer.angles, &tr.waypoints[0]) <= 1e-9 {
+            tr.waypoints.remove(0);
+        }
+        if tr.waypoints.is_empty() {
+            memory.transition = None;
+        }
+    } else if memory.transition.is_some() {
+        memory.transition = None;
+        if !exact(&answer) {
+            memory.retry_after = frame + RETRY_FRAMES;
+        }
+    }
+
+    // Planning: begin one, or go on with what the budget leaves.
+    if exact(&answer) {
+        *planning = None;
+    } else if let Some(g) = goal {
+        *planning = Some(Planning::new(edges, answer.angles.clone(), g));
+    } else if let Some(p) = planning.as_mut() {
+        p.history.push(answer.angles.clone());
+    }
+    if let Some(p) = planning.as_mut() {
+        let mut rng = Rng::derive(seed, 2, 0);
+        let most = search.evaluations;
+        let cancel = || search.cancel.is_cancelled();
+        if let Some(path) = p.run(&sweep, problem, most, &mut rng, &cancel) {
+            let mut waypoints = Vec::new();
+            if !sweep.clear(&answer.angles, &path[0], false) {
+                waypoints.extend(p.history.iter().rev().skip(1).cloned());
+            }
+            waypoints.extend(path);
+            memory.transition = Some(Transition { waypoints });
+            memory.transitions += 1;
+            *planning = None;
+        } else if p.exhausted() {
+            *planning = None;
+            memory.retry_after = frame + RETRY_FRAMES;
+        }
+    }
+
+    let report = Report {
+        step: step(edges, prev, &answer.angles),
+        swept,
+        transition: on_transition,
+    };
+    state.population = vec![answer];
+    let flow = if search.cancel.is_cancelled() {
+        Flow::Interrupted
+    } else {
+        Flow::Done
+    };
+    (flow, report)
+}

@@ -1,0 +1,182 @@
+//! Planned transitions: when the limb's configuration can no longer reach
+//! the targets and the construction finds an exact pose in another one that a
+//! straight move cannot reach (it would sweep through an obstacle, or turn a
+//! joint further than a frame allows), the tracker plans a path of poses from
+//! where the limb is to that pose, around the obstacles, and then moves along
+//! it at the frame's speed limit.
+//!
+//! The path is found by RRT-Connect in joint space (two trees of poses, one
+//! grown from each end, each new pose joined to its tree by a straight move
+//! that passes the swept test). Only the joints that differ between the two
+//! ends are sampled; the others follow the straight line. Planning spends what
+//! a frame's budget leaves and goes on in the next frames; while it runs the
+//! limb keeps following the targets in its own configuration.
+
+use super::continuity::{interpolate, joint_change, step, Sweep};
+use crate::evolve::problem::Problem;
+use crate::rng::Rng;
+use crate::tree::Edge;
+use serde::{Deserialize, Serialize};
+
+/// Largest joint turn of one move between two poses of a plan, degrees.
+pub const EXTEND_DEGREES: f64 = 10.0;
+/// Most poses both trees hold together before a plan is given up.
+pub const MAX_NODES: usize = 2_000;
+/// Frames to wait after a plan is given up before the construction is asked again.
+pub const RETRY_FRAMES: u64 = 15;
+/// How far beyond the two ends a sampled joint may go, degrees.
+pub const SAMPLE_MARGIN: f64 = 90.0;
+/// A joint that differs by less than this between the two ends is not sampled.
+pub const MOVING_JOINT: f64 = 0.5;
+
+/// A transition being carried out: the poses still to reach, in order.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Transition {
+    /// Waypoints still to reach; the last one is the exact pose planned for.
+    pub waypoints: Vec<Vec<f64>>,
+}
+
+/// A plan under way: two trees of poses.
+#[derive(Debug, Clone)]
+pub struct Planning {
+    nodes: [Vec<Vec<f64>>; 2],
+    parents: [Vec<usize>; 2],
+    /// The joints sampled.
+    joints: Vec<usize>,
+    /// Per joint, the range sampled `[low, high]`.
+    range: Vec<[f64; 2]>,
+    /// The limb's answers since the plan's start (the limb keeps moving).
+    pub history: Vec<Vec<f64>>,
+}
+
+impl Planning {
+    /// A plan from `from` (a pose of the limb) to `goal`.
+    pub fn new(edges: &[Edge], from: Vec<f64>, goal: Vec<f64>) -> Planning {
+        let mut joints = Vec::new();
+        let mut range = Vec::with_capacity(edges.len());
+        for (j, e) in edges.iter().enumerate() {
+            let d = joint_change(e, from[j], goal[j]);
+            let (lo, hi) = (from[j].min(from[j] + d), from[j].max(from[j] + d));
+            let r = if e.is_free() {
+                [lo - SAMPLE_MARGIN, hi + SAMPLE_MARGIN]
+            } else {
+                [(lo - SAMPLE_MARGIN).max(e.min), (hi + SAMPLE_MARGIN).min(e.max)]
+            };
+            range.push(r);
+            if d.abs() >= MOVING_JOINT {
+                joints.push(j);
+            }
+        }
+        Planning {
+            nodes: [vec![from], vec![goal]],
+            parents: [vec![usize::MAX], vec![usize::MAX]],
+            joints,
+            range,
+            history: Vec::new(),
+        }
+    }
+
+    /// Poses in both trees.
+    pub fn size(&self) -> usize {
+        self.nodes[0].len() + self.nodes[1].len()
+    }
+
+    fn sample(&self, edges: &[Edge], rng: &mut Rng) -> Vec<f64> {
+        let (a, b) = (&self.nodes[0][0], &self.nodes[1][0]);
+        let u = rng.unit();
+        let mut q = interpolate(edges, a, b, u);
+        for &j in &self.joints {
+            q[j] = edges[j].clamp_angle(rng.uniform(self.range[j][0], self.range[j][1]));
+        }
+        q
+    }
+
+    fn nearest(&self, edges: &[Edge], side: usize, q: &[f64]) -> usize {
+        let mut best = (f64::INFINITY, 0);
+        for (i, n) in self.nodes[side].iter().enumerate() {
+            let d = step(edges, n, q);
+            if d < best.0 {
+                best = (d, i);
+            }
+        }
+        best.1
+    }
+
+    /// Grow tree `side` from its pose nearest `q` towards `q` by one move;
+    /// the new pose's index, or None if the move is blocked (or the budget
+    /// does not allow the check).
+    fn extend(&mut self, sweep: &Sweep<'_>, problem: &Problem, most: u64, side: usize, q: &[f64]) -> Option<usize> {
+        let edges = problem.tree().edges();
+        let near = self.nearest(edges, side, q);
+        let from = &self.nodes[side][near];
+        let d = step(edges, from, q);
+        let to = if d <= EXTEND_DEGREES {
+            q.to_vec()
+        } else {
+            interpolate(edges, from, q, EXTEND_DEGREES / d)
+        };
+        let cost = 1 + sweep.substeps(from, &to) as u64;
+        if problem.evaluations() + cost > most {
+            return None;
+        }
+        let mut buf = problem.buffer();
+        problem.evaluate(&to, &mut buf);
+        if buf.violations > 0 || !sweep.clear(from, &to, false) {
+            return None;
+        }
+        self.nodes[side].push(to);
+        self.parents[side].push(near);
+        Some(self.nodes[side].len() - 1)
+    }
+
+    fn branch(&self, side: usize, mut i: usize) -> Vec<Vec<f64>> {
+        let mut out = Vec::new();
+        while i != usize::MAX {
+            out.push(self.nodes[side][i].clone());
+            i = self.parents[side][i];
+        }
+        out
+    }
+
+    /// Plan while the problem's evaluations stay within `most`: the path from
+    /// the plan's start to its goal (both included) once the trees meet.
+    pub fn run(&mut self, sweep: &Sweep<'_>, problem: &Problem, most: u64, rng: &mut Rng, cancel: &dyn Fn() -> bool) -> Option<Vec<Vec<f64>>> {
+        let edges = problem.tree().edges();
+        let mut side = 0;
+        while self.size() < MAX_NODES && problem.evaluations() < most && !cancel() {
+            let q = if rng.chance(0.1) {
+                self.nodes[1 - side][0].clone()
+            } else {
+                self.sample(edges, rng)
+            };
+            if let Some(new) = self.extend(sweep, problem, most, side, &q) {
+                let target = self.nodes[side][new].clone();
+                // Connect: grow the other tree towards the new pose while it can.
+                loop {
+                    match self.extend(sweep, problem, most, 1 - side, &target) {
+                        Some(k) if step(edges, &self.nodes[1 - side][k], &target) <= 1e-12 => {
+                            let (mut a, b) = if side == 0 {
+                                (self.branch(0, new), self.branch(1, k))
+                            } else {
+                                (self.branch(0, k), self.branch(1, new))
+                            };
+                            a.reverse();
+                            a.extend(b.into_iter().skip(1));
+                            return Some(a);
+                        }
+                        Some(_) => continue,
+                        None => break,
+                    }
+                }
+            }
+            side = 1 - side;
+        }
+        None
+    }
+
+    /// Whether the plan has grown as far as it may.
+    pub fn exhausted(&self) -> bool {
+        self.size() >= MAX_NODES
+    }
+}
