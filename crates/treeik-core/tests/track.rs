@@ -3,7 +3,7 @@
 //! count, targets set by the caller, and the strategies as plain strategies.
 
 use std::sync::Arc;
-use treeik_core::track::{strategy, Budget, Frame, TrackConfig, Tracker};
+use treeik_core::track::{registry, strategy, Budget, Frame, TrackConfig, Tracker};
 use treeik_core::{Config, Engine, Error, Evaluator, Motion, Point, Scenario};
 
 const REPORT: &str = include_str!("../../../python/treeik/scenarios/report-example.txt");
@@ -20,9 +20,9 @@ fn pair(scenario: &str, motion: &str) -> (Arc<Scenario>, Arc<Motion>) {
     )
 }
 
-fn config(strategy: &str, evaluations: u64, threads: Option<usize>) -> TrackConfig {
+fn config(planner: &str, evaluations: u64, threads: Option<usize>) -> TrackConfig {
     TrackConfig {
-        strategy: strategy.into(),
+        planner: planner.into(),
         budget: Budget::evaluations(evaluations),
         threads,
         ..TrackConfig::default()
@@ -56,7 +56,7 @@ fn figures(f: &Frame) -> (u64, Vec<u64>, u64, u64, u32, u64) {
 fn every_frame_is_within_budget_and_limits_and_rechecks_on_its_own_scenario() {
     for (sc, mo) in [(REPORT, CIRCLE), (CHAIN, EIGHT), (CHAIN, BEHIND)] {
         let (sc, m) = pair(sc, mo);
-        for name in strategy::names() {
+        for name in registry::names() {
             for budget in [1, 7, 60] {
                 let frames = run(&sc, &m, config(name, budget, Some(1)), 3, 24);
                 for (k, f) in frames.iter().enumerate() {
@@ -88,7 +88,7 @@ fn every_frame_is_within_budget_and_limits_and_rechecks_on_its_own_scenario() {
 #[test]
 fn frames_do_not_depend_on_the_thread_count() {
     let (sc, m) = pair(CHAIN, BEHIND);
-    for name in strategy::names() {
+    for name in registry::names() {
         // A budget large enough for the evolution stage (three populations).
         let one: Vec<_> = run(&sc, &m, config(name, 150, Some(1)), 9, 30)
             .iter()
@@ -105,10 +105,10 @@ fn frames_do_not_depend_on_the_thread_count() {
         assert_eq!(one, two, "{name}");
         assert_eq!(one, all, "{name}");
     }
-    // No exact pose exists on the unreachable scenario: every frame reaches the
-    // evolution stage (a population bred on the worker threads).
+    // No exact pose exists on the unreachable scenario: the first frame reaches
+    // the evolution stage (a population bred on the worker threads).
     let (sc, m) = pair(UNREACHABLE, "duration 2\nloop\ntarget 2 circle 4 3 0.5 2\n");
-    for name in strategy::names() {
+    for name in registry::names() {
         let one: Vec<_> = run(&sc, &m, config(name, 200, Some(1)), 9, 12)
             .iter()
             .map(figures)
@@ -118,30 +118,33 @@ fn frames_do_not_depend_on_the_thread_count() {
             .map(figures)
             .collect();
         assert_eq!(one, two, "{name}");
-        assert!(
-            one.iter().all(|f| f.5 > 3 * 16),
-            "{name}: the evolution stage ran"
-        );
+        assert!(one[0].5 > 3 * 16, "{name}: the evolution stage ran");
     }
 }
 
 #[test]
 fn prediction_follows_a_joint_turning_at_constant_speed() {
     // The circle turns RR's joint 3 degrees per frame: after two frames the
-    // linear prediction is exact, so predict needs only its seeds' evaluations.
+    // linear prediction is exact, so predict needs no polish: the held pose, its
+    // two predictions and the swept test's poses along the 3-degree move.
     let (sc, m) = pair(REPORT, CIRCLE);
     let frames = run(&sc, &m, config("predict", 20, Some(1)), 1, 60);
-    for f in &frames[3..] {
+    let warm = run(&sc, &m, config("warm", 20, Some(1)), 1, 60);
+    let mut fewer = 0;
+    for (f, w) in frames[3..].iter().zip(&warm[3..]) {
         if (f.time - 3.0).abs() > 0.2 {
             assert!(f.max_distance <= 1e-6 && f.violations == 0, "{f:?}");
+            assert!(f.swept && f.step <= 3.0 + 1e-6, "{f:?}");
             assert!(
-                f.evaluations <= 3,
+                f.evaluations <= 6,
                 "frame {}: {} evaluations",
                 f.frame,
                 f.evaluations
             );
+            fewer += usize::from(f.evaluations < w.evaluations);
         }
     }
+    assert!(fewer > 40, "prediction saved evaluations in {fewer} frames");
 }
 
 #[test]
@@ -152,9 +155,21 @@ fn caller_set_targets_and_start_take_the_motions_place() {
     assert_eq!(first.targets, sc.targets);
     assert!(first.max_distance <= 1e-6);
     t.set_target(3, Point::new(6.0, 4.0)).unwrap();
-    let f = t.step();
-    assert_eq!(f.targets[3], Point::new(6.0, 4.0));
-    assert_eq!(f.targets[..3], sc.targets[..3]);
+    // The limb moves there within the speed limit (10 degrees per frame by
+    // default), every move clear of the obstacles: it never jumps.
+    let mut f = t.step();
+    for _ in 0..30 {
+        assert_eq!(f.targets[3], Point::new(6.0, 4.0));
+        assert_eq!(f.targets[..3], sc.targets[..3]);
+        assert!(
+            f.step <= 10.0 + 1e-9 && f.swept && f.violations == 0,
+            "{f:?}"
+        );
+        if f.max_distance <= 1e-6 {
+            break;
+        }
+        f = t.step();
+    }
     assert!(f.max_distance <= 1e-6 && f.violations == 0, "{f:?}");
     t.set_start(Point::new(3.0, 4.9)).unwrap();
     assert_eq!(t.step().start, Point::new(3.0, 4.9));
@@ -185,7 +200,7 @@ fn bad_parameters_and_unfitting_motions_are_refused() {
         other => panic!("{other:?}"),
     };
     let (field, message) = refused(config("spiral", 10, None));
-    assert_eq!(field, "strategy");
+    assert_eq!(field, "planner");
     assert!(
         message.contains("choose one of: restart, warm, predict"),
         "{message}"
@@ -247,8 +262,8 @@ fn a_time_budget_still_gives_every_frame_an_answer() {
 fn tracking_strategies_are_strategies_an_engine_can_step() {
     // On a still scenario every step is one more budgeted frame on the same targets.
     let sc = Arc::new(Scenario::parse(CHAIN, "chain").unwrap());
-    for name in strategy::names() {
-        let track = strategy::Track::new(name, Budget::evaluations(200)).unwrap();
+    for name in registry::names() {
+        let track = strategy::Track::new(&config(name, 200, None)).unwrap();
         let mut cfg = Config::of_preset("fast").unwrap();
         cfg.population = 16;
         let mut engine = Engine::with_strategy(sc.clone(), cfg, Box::new(track), 4).unwrap();
@@ -258,5 +273,45 @@ fn tracking_strategies_are_strategies_an_engine_can_step() {
         }
         assert!(engine.solved(1e-6), "{name}");
         assert!(engine.evaluations() <= 1 + 5 * 200);
+    }
+}
+
+#[test]
+fn the_shared_tracking_parameters_are_the_runs_own() {
+    use treeik_core::evolve::params::{find, TRACK_PARAMETERS};
+    for name in ["objective", "walls", "threads"] {
+        let t = TRACK_PARAMETERS.iter().find(|p| p.name == name).unwrap();
+        let r = find(name).unwrap();
+        let key = |p: &treeik_core::evolve::params::Parameter| {
+            (p.kind, p.optional, p.minimum, p.maximum, p.help)
+        };
+        assert_eq!(key(t), key(r), "{name}");
+    }
+    let names: Vec<_> = TRACK_PARAMETERS.iter().map(|p| p.name).collect();
+    let defaults = TrackConfig::default().to_map();
+    for n in &names {
+        assert!(defaults.contains_key(*n), "{n} has a default");
+    }
+}
+
+#[test]
+fn with_a_joint_speed_limit_every_step_is_within_it_and_clear() {
+    for (sc, mo) in [(REPORT, CIRCLE), (CHAIN, EIGHT), (CHAIN, BEHIND)] {
+        let (sc, m) = pair(sc, mo);
+        for name in registry::names() {
+            for (speed, fps) in [(30.0, 30.0), (90.0, 60.0), (600.0, 30.0)] {
+                let c = TrackConfig {
+                    max_joint_speed: Some(speed),
+                    fps,
+                    ..config(name, 100, Some(1))
+                };
+                assert_eq!(c.max_step(), speed / fps);
+                for f in run(&sc, &m, c, 4, 90).iter().skip(1) {
+                    assert!(f.step <= speed / fps + 1e-9, "{name} {speed}/{fps}: {f:?}");
+                    assert!(f.swept, "{name} {speed}/{fps}: {f:?}");
+                    assert_eq!(f.violations, 0, "{name} {speed}/{fps}: {f:?}");
+                }
+            }
+        }
     }
 }

@@ -140,15 +140,27 @@ impl TrackConfig {
         let mut m = Map::new();
         let num = |v: f64| serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number);
         m.insert("planner".into(), Value::from(self.planner.clone()));
-        m.insert("budget_evals".into(), self.budget.evaluations.map_or(Value::Null, Value::from));
-        m.insert("budget_ms".into(), self.budget.milliseconds.map_or(Value::Null, num));
+        m.insert(
+            "budget_evals".into(),
+            self.budget.evaluations.map_or(Value::Null, Value::from),
+        );
+        m.insert(
+            "budget_ms".into(),
+            self.budget.milliseconds.map_or(Value::Null, num),
+        );
         m.insert("fps".into(), num(self.fps));
-        m.insert("max_joint_speed".into(), self.max_joint_speed.map_or(Value::Null, num));
+        m.insert(
+            "max_joint_speed".into(),
+            self.max_joint_speed.map_or(Value::Null, num),
+        );
         m.insert("population".into(), Value::from(self.population));
         m.insert("preset".into(), Value::from(self.preset.clone()));
         m.insert("objective".into(), Value::from(self.objective.name()));
         m.insert("walls".into(), Value::from(self.walls));
-        m.insert("threads".into(), self.threads.map_or(Value::Null, Value::from));
+        m.insert(
+            "threads".into(),
+            self.threads.map_or(Value::Null, Value::from),
+        );
         m
     }
 
@@ -156,18 +168,27 @@ impl TrackConfig {
     /// `planner`) applied and checked; an unknown name is refused with the list.
     pub fn from_map(overrides: &Map<String, Value>) -> Result<TrackConfig> {
         let mut m = defaults();
-        let budget_given = overrides.contains_key("budget_evals") || overrides.contains_key("budget_ms");
+        let budget_given =
+            overrides.contains_key("budget_evals") || overrides.contains_key("budget_ms");
         if budget_given {
             m.insert("budget_evals".into(), Value::Null);
         }
         for (k, v) in overrides {
-            let key = if k == "strategy" { "planner" } else { k.as_str() };
+            let key = if k == "strategy" {
+                "planner"
+            } else {
+                k.as_str()
+            };
             let p = params::find_track(key).ok_or_else(|| {
                 config_error(
                     k,
                     format!(
                         "unknown tracking parameter; valid ones: {}",
-                        TRACK_PARAMETERS.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
+                        TRACK_PARAMETERS
+                            .iter()
+                            .map(|p| p.name)
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     ),
                 )
             })?;
@@ -189,7 +210,9 @@ impl TrackConfig {
             },
             fps: m["fps"].as_f64().unwrap_or(DEFAULT_FPS),
             max_joint_speed: m["max_joint_speed"].as_f64(),
-            population: m["population"].as_u64().unwrap_or(DEFAULT_POPULATION as u64) as usize,
+            population: m["population"]
+                .as_u64()
+                .unwrap_or(DEFAULT_POPULATION as u64) as usize,
             preset: m["preset"].as_str().unwrap_or(DEFAULT_PRESET).into(),
             objective: Objective::from_name(m["objective"].as_str().unwrap_or("squared"))?,
             walls: m["walls"].as_bool().unwrap_or(true),
@@ -218,7 +241,8 @@ impl TrackConfig {
     /// Largest joint turn per frame, degrees: the speed limit over the frame
     /// rate, or [`DEFAULT_MAX_STEP`].
     pub fn max_step(&self) -> f64 {
-        self.max_joint_speed.map_or(DEFAULT_MAX_STEP, |s| s / self.fps)
+        self.max_joint_speed
+            .map_or(DEFAULT_MAX_STEP, |s| s / self.fps)
     }
 
     /// The configuration of the first frame's evolution stage: the preset's

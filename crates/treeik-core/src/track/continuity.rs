@@ -19,8 +19,9 @@ use crate::scenario::Scenario;
 use crate::tree::{Edge, Tree};
 use std::sync::Arc;
 
-/// Fewest sub-steps a move is checked at (the ends not counted).
-pub const MIN_SUBSTEPS: usize = 8;
+/// Fewest pieces a move is cut into (so at least one pose between its ends is
+/// checked; the ends are evaluated as answers anyway).
+pub const MIN_SUBSTEPS: usize = 2;
 /// Most sub-steps a move is checked at (a move that would need more is cut
 /// into shorter moves by whoever makes it: transitions move at most
 /// [`super::transition::EXTEND_DEGREES`] per piece).
@@ -159,12 +160,13 @@ pub struct Sweep<'a> {
     resolution: f64,
     /// The previous frame's scenario, when its obstacles or start differ.
     before: Option<Arc<Scenario>>,
+    limit: u64,
 }
 
 impl<'a> Sweep<'a> {
     /// The swept test on `problem` (this frame) from a frame whose scenario was
     /// `before` (None: the first frame, or nothing but the targets moved).
-    pub fn new(problem: &'a Problem, before: Option<Arc<Scenario>>) -> Sweep<'a> {
+    pub fn new(problem: &'a Problem, before: Option<Arc<Scenario>>, limit: u64) -> Sweep<'a> {
         let sc = problem.scenario();
         let before = before.filter(|b| b.obstacles != sc.obstacles || b.start != sc.start);
         Sweep {
@@ -172,6 +174,7 @@ impl<'a> Sweep<'a> {
             down: reach_down(&sc.tree),
             resolution: SWEEP_RESOLUTION * sc.width.max(sc.height).max(1e-9),
             before,
+            limit,
         }
     }
 
@@ -200,6 +203,10 @@ impl<'a> Sweep<'a> {
         if n == 0 {
             return None;
         }
+        if self.problem.evaluations().saturating_add(n as u64 - 1) > self.limit {
+            // Not enough budget left to check the move: it does not pass.
+            return Some(0.0);
+        }
         let edges = self.problem.tree().edges();
         let mut buf = self.problem.buffer();
         for k in 1..n {
@@ -219,7 +226,13 @@ impl<'a> Sweep<'a> {
         None
     }
 
-    fn evaluate_between(&self, before: &Scenario, t: f64, pose: &[f64], buf: &mut Evaluation) -> u32 {
+    fn evaluate_between(
+        &self,
+        before: &Scenario,
+        t: f64,
+        pose: &[f64],
+        buf: &mut Evaluation,
+    ) -> u32 {
         let now = self.problem.evaluator();
         let sc = now.scenario();
         let mut mid = (**sc).clone();

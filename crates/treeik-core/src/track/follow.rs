@@ -87,7 +87,7 @@ pub(crate) fn follow(
 ) -> (Flow, Report) {
     let problem = search.problem;
     let edges = problem.tree().edges();
-    let sweep = Sweep::new(problem, before);
+    let sweep = Sweep::new(problem, before, search.evaluations);
     let boxed = bounds(edges, prev, max_step);
     let mut buf = problem.buffer();
     // Holding still is always a candidate (evaluated whatever the budget says).
@@ -126,7 +126,19 @@ pub(crate) fn follow(
             .map(|(&a, e)| e.clamp_angle(a))
             .collect()
     };
-    let mut seeds = search.evaluate(plan.seeds.iter().map(|p| in_box(p)).collect());
+    // Budget kept back for the swept test: twice what the last move needed.
+    let reserve = match memory.answers.as_slice() {
+        [.., a, b] => 2 * sweep.substeps(a, b) as u64,
+        _ => 2 * continuity::MIN_SUBSTEPS as u64,
+    }
+    .min(search.left() / 2);
+    let mut seeds = search.evaluate(
+        plan.seeds
+            .iter()
+            .map(|p| in_box(p))
+            .filter(|p| p.as_slice() != prev)
+            .collect(),
+    );
     seeds.sort_by(|a, b| a.cmp_score(b));
     let mut starts: Vec<Individual> = seeds.into_iter().take(1).collect();
     if !starts.iter().any(|s| s.angles == prev) {
@@ -140,7 +152,8 @@ pub(crate) fn follow(
             angles: into_bounds(edges, &start.angles, &boxed),
             ..start.clone()
         };
-        let ind = match search.polish_bounded(&boxed_start, u64::MAX, Some(&boxed)) {
+        let most = search.left().saturating_sub(reserve);
+        let ind = match search.polish_bounded(&boxed_start, most, Some(&boxed)) {
             Some(p) => wrapped(edges, p),
             None => start,
         };
@@ -178,24 +191,17 @@ pub(crate) fn follow(
     // swept test wins.
     let any_exact = cands.iter().any(|c| exact(&c.ind) && !c.transition);
     cands.sort_by(|a, b| {
-        let key = |c: &Candidate| {
-            (
-                c.ind.violations > 0,
-                !(c.transition && !any_exact),
-            )
-        };
+        let key = |c: &Candidate| (c.ind.violations > 0, !c.transition || any_exact);
         key(a)
             .cmp(&key(b))
             .then(closeness(&a.ind).total_cmp(&closeness(&b.ind)))
             .then(step(edges, prev, &a.ind.angles).total_cmp(&step(edges, prev, &b.ind.angles)))
     });
     let mut chosen: Option<(Individual, bool, bool)> = None;
-    let mut tried = 0;
-    for c in &cands {
+    for (tried, c) in cands.iter().enumerate() {
         if tried > 0 && !search.allows(1) {
             break;
         }
-        tried += 1;
         match sweep.first_blocked(prev, &c.ind.angles, true) {
             None => {
                 chosen = Some((c.ind.clone(), c.transition, true));
@@ -221,7 +227,10 @@ pub(crate) fn follow(
 
     // The transition: advance it, or end it.
     if on_transition {
-        let tr = memory.transition.as_mut().expect("a transition's move was chosen");
+        let tr = memory
+            .transition
+            .as_mut()
+            .expect("a transition's move was chosen");
         if step(edges, &answer.angles, &tr.waypoints[0]) <= 1e-9 {
             tr.waypoints.remove(0);
         }

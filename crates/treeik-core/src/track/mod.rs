@@ -27,7 +27,10 @@ pub mod strategy;
 pub mod transition;
 pub mod warm;
 
-pub use config::{Budget, TrackConfig, DEFAULT_EVALUATIONS, DEFAULT_FPS, DEFAULT_MAX_STEP, DEFAULT_PLANNER, DEFAULT_POPULATION};
+pub use config::{
+    Budget, TrackConfig, DEFAULT_EVALUATIONS, DEFAULT_FPS, DEFAULT_MAX_STEP, DEFAULT_PLANNER,
+    DEFAULT_POPULATION,
+};
 pub use planner::{Memory, Plan, Planner};
 pub use strategy::Track;
 

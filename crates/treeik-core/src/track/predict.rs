@@ -7,23 +7,14 @@
 //! 0/360 degrees is predicted to keep turning; limited joints are clamped to
 //! their limits.
 
+use super::continuity::joint_change as step;
 use super::planner::{Memory, Plan, Planner};
-use crate::angle::shortest_difference;
 use crate::evolve::problem::Problem;
 use crate::evolve::state::State;
 use crate::tree::Edge;
 
 /// Predict each frame's pose from the last ones.
 pub struct Predict;
-
-/// The change of a joint from `from` to `to`: on the circle for a free joint.
-fn step(e: &Edge, from: f64, to: f64) -> f64 {
-    if e.is_free() {
-        shortest_difference(from, to)
-    } else {
-        to - from
-    }
-}
 
 /// Constant speed: `a1 + (a1 - a2)`, with `a1` the latest answer.
 pub fn linear(edges: &[Edge], a1: &[f64], a2: &[f64]) -> Vec<f64> {

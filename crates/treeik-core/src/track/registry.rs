@@ -36,5 +36,11 @@ pub fn names() -> Vec<&'static str> {
 
 /// The planner called `name`, or an error naming the field `planner` and listing the valid names.
 pub fn planner(name: &str) -> Result<Box<dyn Planner>> {
-    Ok((registry::find(REGISTRY, "planner", "tracking planner", name)?.build)())
+    Ok((registry::find(
+        REGISTRY,
+        "planner",
+        "tracking planner",
+        name,
+    )?
+    .build)())
 }

@@ -97,7 +97,13 @@ impl Search<'_> {
             most,
             bounds,
         };
-        Some(local::polish(self.problem, ind, limits, &mut buf, self.cancel))
+        Some(local::polish(
+            self.problem,
+            ind,
+            limits,
+            &mut buf,
+            self.cancel,
+        ))
     }
 
     /// The fast strategy's construction (no evaluations: geometry only) with

@@ -61,7 +61,10 @@ impl Planning {
             let r = if e.is_free() {
                 [lo - SAMPLE_MARGIN, hi + SAMPLE_MARGIN]
             } else {
-                [(lo - SAMPLE_MARGIN).max(e.min), (hi + SAMPLE_MARGIN).min(e.max)]
+                [
+                    (lo - SAMPLE_MARGIN).max(e.min),
+                    (hi + SAMPLE_MARGIN).min(e.max),
+                ]
             };
             range.push(r);
             if d.abs() >= MOVING_JOINT {
@@ -104,9 +107,16 @@ impl Planning {
     }
 
     /// Grow tree `side` from its pose nearest `q` towards `q` by one move;
-    /// the new pose's index, or None if the move is blocked (or the budget
-    /// does not allow the check).
-    fn extend(&mut self, sweep: &Sweep<'_>, problem: &Problem, most: u64, side: usize, q: &[f64]) -> Option<usize> {
+    /// the new pose's index, `Ok(None)` if the move is blocked, `Err(())` if
+    /// the budget does not allow the check.
+    fn extend(
+        &mut self,
+        sweep: &Sweep<'_>,
+        problem: &Problem,
+        most: u64,
+        side: usize,
+        q: &[f64],
+    ) -> Result<Option<usize>, ()> {
         let edges = problem.tree().edges();
         let near = self.nearest(edges, side, q);
         let from = &self.nodes[side][near];
@@ -117,17 +127,17 @@ impl Planning {
             interpolate(edges, from, q, EXTEND_DEGREES / d)
         };
         let cost = 1 + sweep.substeps(from, &to) as u64;
-        if problem.evaluations() + cost > most {
-            return None;
+        if problem.evaluations().saturating_add(cost) > most {
+            return Err(());
         }
         let mut buf = problem.buffer();
         problem.evaluate(&to, &mut buf);
         if buf.violations > 0 || !sweep.clear(from, &to, false) {
-            return None;
+            return Ok(None);
         }
         self.nodes[side].push(to);
         self.parents[side].push(near);
-        Some(self.nodes[side].len() - 1)
+        Ok(Some(self.nodes[side].len() - 1))
     }
 
     fn branch(&self, side: usize, mut i: usize) -> Vec<Vec<f64>> {
@@ -141,7 +151,14 @@ impl Planning {
 
     /// Plan while the problem's evaluations stay within `most`: the path from
     /// the plan's start to its goal (both included) once the trees meet.
-    pub fn run(&mut self, sweep: &Sweep<'_>, problem: &Problem, most: u64, rng: &mut Rng, cancel: &dyn Fn() -> bool) -> Option<Vec<Vec<f64>>> {
+    pub fn run(
+        &mut self,
+        sweep: &Sweep<'_>,
+        problem: &Problem,
+        most: u64,
+        rng: &mut Rng,
+        cancel: &dyn Fn() -> bool,
+    ) -> Option<Vec<Vec<f64>>> {
         let edges = problem.tree().edges();
         let mut side = 0;
         while self.size() < MAX_NODES && problem.evaluations() < most && !cancel() {
@@ -150,12 +167,15 @@ impl Planning {
             } else {
                 self.sample(edges, rng)
             };
-            if let Some(new) = self.extend(sweep, problem, most, side, &q) {
+            let Ok(grown) = self.extend(sweep, problem, most, side, &q) else {
+                break;
+            };
+            if let Some(new) = grown {
                 let target = self.nodes[side][new].clone();
                 // Connect: grow the other tree towards the new pose while it can.
                 loop {
                     match self.extend(sweep, problem, most, 1 - side, &target) {
-                        Some(k) if step(edges, &self.nodes[1 - side][k], &target) <= 1e-12 => {
+                        Ok(Some(k)) if step(edges, &self.nodes[1 - side][k], &target) <= 1e-12 => {
                             let (mut a, b) = if side == 0 {
                                 (self.branch(0, new), self.branch(1, k))
                             } else {
@@ -165,8 +185,8 @@ impl Planning {
                             a.extend(b.into_iter().skip(1));
                             return Some(a);
                         }
-                        Some(_) => continue,
-                        None => break,
+                        Ok(Some(_)) => continue,
+                        Ok(None) | Err(()) => break,
                     }
                 }
             }

@@ -104,7 +104,13 @@ fn polish(
     buf: &mut Evaluation,
     cancel: &Cancel,
 ) -> Individual {
-    local::polish(problem, ind, local::Polish::iterations(iterations), buf, cancel)
+    local::polish(
+        problem,
+        ind,
+        local::Polish::iterations(iterations),
+        buf,
+        cancel,
+    )
 }
 
 impl Fast {
