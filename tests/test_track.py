@@ -172,9 +172,14 @@ def test_targets_and_start_set_by_the_caller() -> None:
     t = treeik.Tracker(sc, budget_evals=60, seed=1)  # no motion: the scenario stays still
     assert t.step().max_distance <= 1e-6
     t.set_target(3, (6.0, 4.0))  # RR pointing up from the end of R
-    f = t.step()
-    assert f.targets[3] == (6.0, 4.0) and f.targets[:3] == sc.targets[:3]
-    assert f.feasible and f.max_distance <= 1e-6
+    # the limb moves to the new target over frames, never by more than max_step a frame
+    for _ in range(40):
+        f = t.step()
+        assert f.targets[3] == (6.0, 4.0) and f.targets[:3] == sc.targets[:3]
+        assert f.feasible and f.swept and f.step <= t.max_step + 1e-9
+        if f.max_distance <= 1e-6:
+            break
+    assert f.max_distance <= 1e-6
     ev = t.frame_scenario().evaluate(f.angles.tolist(), objective="squared")
     assert ev.max_distance == f.max_distance
     t.set_targets([(1, 1), (5, 1), (6, 1), (7, 5)])
@@ -193,7 +198,11 @@ def test_targets_and_start_set_by_the_caller() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "field"),
     [
-        ({"strategy": "spiral"}, "strategy"),
+        ({"planner": "spiral"}, "planner"),
+        ({"strategy": "spiral"}, "planner"),  # the older name of the planner
+        ({"planner": "warm", "strategy": "warm"}, "planner"),
+        ({"max_joint_speed": 0.0}, "max_joint_speed"),
+        ({"max_joint_speed": float("nan")}, "max_joint_speed"),
         ({"budget_evals": 0}, "budget_evals"),
         ({"budget_evals": 5, "budget_ms": 1.0}, "budget"),
         ({"budget_ms": 0.0}, "budget_ms"),

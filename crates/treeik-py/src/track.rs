@@ -251,11 +251,54 @@ impl Tracker {
         })
     }
 
-    /// Search the next frame; returns its `TrackFrame`.
-    fn step(&mut self, py: Python<'_>) -> PyResult<TrackFrame> {
+    /// Search the next frame and return its `TrackFrame`; with `frames`, search
+    /// that many and return them as a list (the driver's step: a frame is one
+    /// step, and a frame cut short by the cancel token ends the list).
+    #[pyo3(signature = (frames = None))]
+    fn step(&mut self, py: Python<'_>, frames: Option<u64>) -> PyResult<Py<PyAny>> {
         let inner = &mut self.inner;
-        let frame = guard(|| Ok(py.detach(|| inner.step())))?;
-        Ok(TrackFrame { inner: frame })
+        let Some(n) = frames else {
+            let frame = guard(|| Ok(py.detach(|| inner.step())))?;
+            return Ok(Py::new(py, TrackFrame { inner: frame })?.into_any());
+        };
+        let done = guard(|| {
+            Ok(py.detach(|| {
+                let mut done = Vec::new();
+                for _ in 0..n {
+                    let f = inner.step();
+                    let cut = f.interrupted;
+                    done.push(f);
+                    if cut {
+                        break;
+                    }
+                }
+                done
+            }))
+        })?;
+        let list = pyo3::types::PyList::empty(py);
+        for f in done {
+            list.append(Py::new(py, TrackFrame { inner: f })?)?;
+        }
+        Ok(list.into_any().unbind())
+    }
+
+    /// Frames searched so far: the driver's generation count (a frame is one
+    /// step of the run).
+    #[getter]
+    fn generation(&self) -> u64 {
+        self.inner.frame()
+    }
+
+    /// Whether the cancel token cut the last frame short.
+    #[getter]
+    fn interrupted(&self) -> bool {
+        self.inner.last_interrupted()
+    }
+
+    /// Whether the last frame's answer is feasible with every leaf within
+    /// `distance` of its target (False before the first frame).
+    fn solved(&self, distance: f64) -> bool {
+        self.inner.solved(distance)
     }
 
     /// Set every target (one `(x, y)` per leaf) for the frames from now on, in

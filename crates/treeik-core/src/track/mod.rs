@@ -106,6 +106,8 @@ pub struct Tracker {
     targets: Option<Vec<Point>>,
     start: Option<Point>,
     cancel: Cancel,
+    /// The last frame's violations, tracking error and whether it was cut short.
+    last: Option<(u32, f64, bool)>,
 }
 
 impl std::fmt::Debug for Tracker {
@@ -151,6 +153,7 @@ impl Tracker {
             targets: None,
             start: None,
             cancel: Cancel::new(),
+            last: None,
         })
     }
 
@@ -206,7 +209,8 @@ impl Tracker {
                 .iter()
                 .any(|p| matches!(p.part, crate::motion::Part::ObstacleEnd(..)))
         });
-        Frame {
+        let interrupted = flow == Flow::Interrupted;
+        let answer = Frame {
             frame,
             time: self.time_of(frame),
             angles: best.angles.clone(),
@@ -218,11 +222,13 @@ impl Tracker {
             targets: sc.targets.clone(),
             start: sc.start,
             obstacles: moved_obstacles.then(|| sc.obstacles.clone()),
-            interrupted: flow == Flow::Interrupted,
+            interrupted,
             step: report.step,
             swept: report.swept,
             transition: report.transition,
-        }
+        };
+        self.last = Some((answer.violations, answer.max_distance, interrupted));
+        answer
     }
 
     /// Set every target (leaf order) for the frames from now on, in place of the
@@ -288,6 +294,17 @@ impl Tracker {
     pub fn clear_overrides(&mut self) {
         self.targets = None;
         self.start = None;
+    }
+
+    /// Whether the cancel token cut the last frame short.
+    pub fn last_interrupted(&self) -> bool {
+        self.last.is_some_and(|l| l.2)
+    }
+
+    /// Whether the last frame's answer is feasible with every leaf within
+    /// `distance` of its target (false before the first frame).
+    pub fn solved(&self, distance: f64) -> bool {
+        self.last.is_some_and(|(v, d, _)| v == 0 && d <= distance)
     }
 
     /// The next frame's number.
