@@ -76,23 +76,38 @@ class Parameter:
         }
 
 
+def _row(p: Mapping[str, Any]) -> Parameter:
+    return Parameter(
+        name=p["name"],
+        type=p["type"],
+        optional=bool(p["optional"]),
+        minimum=p.get("minimum"),
+        maximum=p.get("maximum"),
+        exclusive_minimum=bool(p.get("exclusive_minimum", False)),
+        choices=tuple(p.get("choices") or ()),
+        defaults=dict(p["defaults"]),
+        help=p["help"],
+    )
+
+
 @lru_cache(maxsize=1)
 def parameters() -> tuple[Parameter, ...]:
     """The parameter table, in the core's order."""
-    return tuple(
-        Parameter(
-            name=p["name"],
-            type=p["type"],
-            optional=bool(p["optional"]),
-            minimum=p.get("minimum"),
-            maximum=p.get("maximum"),
-            exclusive_minimum=bool(p.get("exclusive_minimum", False)),
-            choices=tuple(p.get("choices") or ()),
-            defaults=dict(p["defaults"]),
-            help=p["help"],
-        )
-        for p in core().parameters()
-    )
+    return tuple(_row(p) for p in core().parameters())
+
+
+@lru_cache(maxsize=1)
+def track_parameters() -> tuple[Parameter, ...]:
+    """The tracking parameter table (``_core.track_parameters()``), in the core's order; each row's
+    defaults are under the key ``"track"``. The CLI's ``track`` flags, the API's ``Tracker`` keywords
+    and the workbench's Track form all take their bounds from it."""
+    return tuple(_row(p) for p in core().track_parameters())
+
+
+def check_track(params: Mapping[str, Any]) -> dict[str, Any]:
+    """The tracking parameters with ``params`` applied, checked by the core (``check_track_config``);
+    ConfigError naming the field otherwise."""
+    return dict(core().check_track_config(dict(params)))
 
 
 def parameter(name: str) -> Parameter:

@@ -1,0 +1,202 @@
+"""Tracking runs as every front end makes them: a ``Tracker`` from the tracking parameter table,
+driven frame by frame through the one driver (``treeik.driver.run``: a frame is one step), with
+observers that keep the frames and show progress, and the figures of a tracked run (docs/format.md,
+"Frames JSONL"; docs/algorithm.md, "Tracking")."""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from treeik import driver, schema
+from treeik._core import Motion, Scenario, Tracker, TrackFrame
+
+#: A frame counts as exact when it is feasible and its tracking error is at most this.
+EXACT = 1e-6
+#: A frame "jumps" when some joint turns by more than this many degrees from the previous frame.
+JUMP_DEGREES = 20.0
+
+
+def make_tracker(
+    scenario: Scenario,
+    motion: Motion | None,
+    params: Mapping[str, Any],
+    *,
+    seed: int | None = None,
+    cancel: Any = None,
+) -> Tracker:
+    """A tracker with the tracking parameters ``params`` (names of ``schema.track_parameters()``;
+    a None value keeps the default). The core checks every value (ConfigError naming the field)."""
+    given = {k: v for k, v in params.items() if v is not None}
+    return Tracker(scenario, motion, seed=seed, cancel=cancel, **given)
+
+
+def motion_frames(motion: Motion | None, fps: float, still_seconds: float = 5.0) -> int:
+    """Frames that cover ``motion`` once at ``fps`` (a still scenario: ``still_seconds``)."""
+    seconds = motion.duration if motion is not None else still_seconds
+    return max(1, math.ceil(seconds * fps - 1e-9))
+
+
+def written_for(motion: Motion, scenario_arg: str | Path) -> str | None:
+    """The scenario ``motion`` was written for (its ``scenario`` line) when that is not
+    ``scenario_arg`` (a bundled name or a file, compared by file stem); None when they agree or the
+    motion names none."""
+    named = motion.scenario
+    if not named:
+        return None
+    given = Path(str(scenario_arg))
+    if str(scenario_arg) == named or given.stem == Path(named).stem:
+        return None
+    return str(named)
+
+
+def track(
+    tracker: Tracker,
+    frames: int,
+    observers: Sequence[driver.Observer] = (),
+    *,
+    time_limit: float | None = None,
+    cancel: Any = None,
+) -> driver.Outcome:
+    """Track ``frames`` more frames through the driver (also stopped by ``time_limit`` seconds or
+    ``cancel``); observers get each ``TrackFrame`` in ``on_step``."""
+    stop = driver.Stop(max_generations=tracker.generation + frames, time_limit=time_limit)
+    return driver.run(tracker, stop, observers, cancel)
+
+
+# ---------------------------------------------------------------- observers
+class Frames(driver.Watcher):
+    """Keeps every frame's JSONL row (``rows``) and, with ``stream``, writes each as it comes."""
+
+    def __init__(self, stream: TextIO | None = None) -> None:
+        self.rows: list[dict[str, Any]] = []
+        self.stream = stream
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        import json
+
+        row = stats.to_dict()
+        self.rows.append(row)
+        if self.stream is not None:
+            self.stream.write(json.dumps(row) + "\n")
+
+
+class OnFrame(driver.Watcher):
+    """Calls ``fn(tracker, frame)`` after every frame."""
+
+    def __init__(self, fn: Callable[[Tracker, TrackFrame], None]) -> None:
+        self.fn = fn
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        self.fn(engine, stats)
+
+
+class Progress(driver.Watcher):
+    """A one-line progress indicator on a terminal: frame N of M, the frame's error and the time per
+    frame (nothing when the stream is not a terminal)."""
+
+    def __init__(self, label: str, total: int, stream: TextIO | None = None) -> None:
+        self.label = label
+        self.total = total
+        self.stream = stream or sys.stderr
+        self.on = self.stream.isatty()
+        self.first = 0
+
+    def on_start(self, engine: Any) -> None:
+        self.first = int(engine.generation)
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        if not self.on:
+            return
+        done = int(engine.generation) - self.first
+        self.stream.write(
+            f"\r{self.label}: frame {done}/{self.total}  error {stats.max_distance:.3g}  "
+            f"{stats.milliseconds:.3f} ms  step {stats.step:.2f} deg   "
+        )
+        self.stream.flush()
+
+    def on_end(self, engine: Any, outcome: driver.Outcome) -> None:
+        if self.on:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+# ---------------------------------------------------------------- figures
+def joint_changes(scenario: Scenario, angles: Sequence[Sequence[float]]) -> np.ndarray:
+    """The largest joint change (degrees, on the circle for free joints) from each frame to the next."""
+    a = np.asarray(angles, dtype=float)
+    if len(a) < 2:
+        return np.zeros(0)
+    d = np.abs(np.diff(a, axis=0))
+    free = np.array([e.free for e in scenario.edges])
+    d[:, free] = np.minimum(d[:, free] % 360.0, 360.0 - d[:, free] % 360.0)
+    return np.asarray(d.max(axis=1))
+
+
+def summarise(scenario: Scenario, rows: Sequence[Mapping[str, Any]]) -> dict[str, float]:
+    """The figures of a tracked run (``rows``: frames-JSONL rows, in order).
+
+    - ``offline_error``: the mean over frames of the tracking error (the largest leaf distance),
+      the dynamic-optimisation measure; ``p95_error`` and ``max_error`` beside it;
+    - ``feasible`` and ``exact``: shares of frames;
+    - ``largest_step``, ``p95_step``: the largest joint change between consecutive frames (the rows'
+      own ``step`` field, degrees), worst and 95th percentile; ``jumps``: steps over 20 degrees;
+    - ``swept_crossings``: moves from the previous frame that fail the swept test;
+    - ``transition_frames``: frames on a planned transition;
+    - ``evaluations``, ``milliseconds`` (mean) and ``median_ms`` per frame.
+    """
+    if not rows:
+        raise ValueError("summarise: no frames")
+    err = np.array([r["max_distance"] for r in rows], dtype=float)
+    steps = np.array([r["step"] for r in rows[1:]], dtype=float)
+    ms = np.array([r["milliseconds"] for r in rows], dtype=float)
+    return {
+        "frames": float(len(rows)),
+        "offline_error": float(err.mean()),
+        "p95_error": float(np.percentile(err, 95)),
+        "max_error": float(err.max()),
+        "feasible": float(np.mean([r["feasible"] for r in rows])),
+        "exact": float(np.mean([r["feasible"] and r["max_distance"] <= EXACT for r in rows])),
+        "largest_step": float(steps.max()) if len(steps) else 0.0,
+        "p95_step": float(np.percentile(steps, 95)) if len(steps) else 0.0,
+        "jumps": float(np.sum(steps > JUMP_DEGREES)),
+        "swept_crossings": float(sum(not r["swept"] for r in rows[1:])),
+        "transition_frames": float(sum(bool(r.get("transition")) for r in rows)),
+        "evaluations": float(np.mean([r["evaluations"] for r in rows])),
+        "milliseconds": float(ms.mean()),
+        "median_ms": float(np.median(ms)),
+    }
+
+
+def summary_text(label: str, tracker: Tracker, rows: Sequence[Mapping[str, Any]]) -> str:
+    """The summary ``treeik track`` prints: what ran, the error, the motion's continuity, the cost."""
+    n = len(rows)
+    what = f"{tracker.budget_evals} evaluations" if tracker.budget_ms is None else f"{tracker.budget_ms:g} ms"
+    speed = f", joint speed <= {tracker.max_joint_speed:g} deg/s" if tracker.max_joint_speed is not None else ""
+    head = (
+        f"{label}: planner {tracker.planner}, seed {tracker.seed}, {n} frames at {tracker.fps:g} fps, "
+        f"budget {what} per frame, step <= {tracker.max_step:g} degrees{speed}"
+    )
+    if not n:
+        return head + "\nno frames tracked"
+    s = summarise(tracker.scenario, rows)
+    return (
+        f"{head}\n"
+        f"tracking error (largest leaf distance): offline (mean over frames) {s['offline_error']:.3g}, "
+        f"95th percentile {s['p95_error']:.3g}, max {s['max_error']:.3g}; frames feasible "
+        f"{round(s['feasible'] * n)}/{n}, exact (<= {EXACT:g}) {round(s['exact'] * n)}/{n}\n"
+        f"motion: largest step {s['largest_step']:.3g} degrees (95th percentile {s['p95_step']:.3g}), "
+        f"{int(s['jumps'])} jumps over {JUMP_DEGREES:g}, {int(s['swept_crossings'])} swept crossings, "
+        f"{tracker.transitions} forced transitions ({int(s['transition_frames'])} frames)\n"
+        f"per frame: {s['evaluations']:.1f} evaluations, {s['milliseconds']:.3f} ms mean, {s['median_ms']:.3f} ms median"
+    )
+
+
+def parameter_names() -> list[str]:
+    """The tracking parameters' names, in the table's order."""
+    return [p.name for p in schema.track_parameters()]
