@@ -43,7 +43,7 @@ def test_the_issues_command_writes_one_recheckable_row_per_frame(cli, tmp_path: 
     _recheck(rows, "report-example", "circle", 100)
     assert all(row["feasible"] for row in rows)
     # The summary: mean and 95th-percentile tracking error, frames feasible and exact.
-    assert "strategy predict" in r.stderr and "200 frames at 30 fps, budget 100 evaluations per frame" in r.stderr
+    assert "planner predict" in r.stderr and "200 frames at 30 fps, budget 100 evaluations per frame" in r.stderr
     assert "mean " in r.stderr and "95th percentile" in r.stderr
     assert "frames feasible 200/200" in r.stderr and "exact (<= 1e-06)" in r.stderr
     # Most frames of the circle are exact (one target runs round at its leaf's length).
@@ -114,9 +114,13 @@ def test_malformed_motions_are_refused_with_their_line(cli, tmp_path: Path, text
     ("args", "message"),
     [
         (["--budget-evals", "10", "--budget-ms", "1"], "not allowed with argument"),
-        (["--budget-evals", "0"], "must be at least 1"),
-        (["--strategy", "spiral"], "invalid choice"),
-        (["--fps", "0"], "must be a finite number > 0"),
+        (["--budget-evals", "0"], "--budget-evals: must be between 1 and 1000000000, got 0"),
+        (["--strategy", "spiral"], 'unknown tracking planner "spiral"; choose one of: restart, warm, predict'),
+        (["--planner", "spiral"], 'unknown tracking planner "spiral"'),
+        (["--fps", "0"], "--fps: must be in (0, 1000], got 0"),
+        (["--fps", "1001"], "--fps: must be in (0, 1000]"),
+        (["--max-joint-speed", "0"], "--max-joint-speed: must be in (0, "),
+        (["--population", "1"], "--population: must be between 2 and"),
     ],
 )
 def test_bad_options_exit_2(cli, args: list[str], message: str) -> None:

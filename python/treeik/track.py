@@ -1,117 +1,109 @@
-"""``treeik track``: follow a motion frame by frame and write one JSON row per
-frame (docs/format.md, "Frames JSONL"), with a summary of the tracking error
-on standard error. The tracker itself is ``treeik.Tracker`` (Rust)."""
+"""``treeik track``: follow a motion frame by frame through the one driver and write one JSON
+row per frame (docs/format.md, "Frames JSONL"), with a summary on standard error: the tracking
+error, the motion's continuity (largest step, jumps, swept crossings, forced transitions) and the
+cost. The tracker itself is ``treeik.Tracker`` (Rust); the run is ``treeik.tracking.track``."""
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
-from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
+from treeik import schema, tracking
 
-from treeik._core import TRACK_STRATEGIES, Scenario, Tracker, TrackFrame
+# Kept for callers of the older module layout.
+EXACT = tracking.EXACT
+JUMP_DEGREES = tracking.JUMP_DEGREES
+joint_changes = tracking.joint_changes
+summarise = tracking.summarise
 
-#: A frame counts as exact when its tracking error is at most this.
-EXACT = 1e-6
-#: A frame "jumps" when some joint turns by more than this many degrees from the previous frame.
-JUMP_DEGREES = 20.0
-
-
-def joint_changes(scenario: Scenario, angles: Sequence[Sequence[float]]) -> np.ndarray:
-    """The largest joint change (degrees, on the circle for free joints) from each frame to the next."""
-    a = np.asarray(angles, dtype=float)
-    if len(a) < 2:
-        return np.zeros(0)
-    d = np.abs(np.diff(a, axis=0))
-    free = np.array([e.free for e in scenario.edges])
-    d[:, free] = np.minimum(d[:, free] % 360.0, 360.0 - d[:, free] % 360.0)
-    return np.asarray(d.max(axis=1))
+#: Tracking parameters whose flags this command writes by hand (a budget is one or the other).
+_BUDGET = ("budget_evals", "budget_ms")
 
 
-def summarise(scenario: Scenario, rows: Sequence[dict[str, Any]]) -> dict[str, float]:
-    """Figures of a tracked run: tracking error (mean, 95th percentile, max), shares of
-    frames feasible and exact, evaluations and milliseconds per frame, joint changes."""
-    err = np.array([r["max_distance"] for r in rows], dtype=float)
-    jumps = joint_changes(scenario, [r["angles"] for r in rows])
-    return {
-        "frames": float(len(rows)),
-        "mean_error": float(err.mean()),
-        "p95_error": float(np.percentile(err, 95)),
-        "max_error": float(err.max()),
-        "feasible": float(np.mean([r["feasible"] for r in rows])),
-        "exact": float(np.mean([r["feasible"] and r["max_distance"] <= EXACT for r in rows])),
-        "evaluations": float(np.mean([r["evaluations"] for r in rows])),
-        "milliseconds": float(np.mean([r["milliseconds"] for r in rows])),
-        "mean_joint_change": float(jumps.mean()) if len(jumps) else 0.0,
-        "jumps": float(np.mean(jumps > JUMP_DEGREES)) if len(jumps) else 0.0,
-    }
+def _table_type(p: schema.Parameter) -> Any:
+    """The argparse type of a tracking parameter: parse the text, then the core's own check (the
+    same bounds as the API and the workbench)."""
+
+    def parse(text: str) -> Any:
+        v: Any
+        try:
+            v = int(text) if p.type == "int" else float(text) if p.type == "float" else text
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if p.type == 'int' else 'a number'}") from None
+        try:
+            schema.check_track({p.name: v})
+        except schema.ConfigError as e:
+            raise argparse.ArgumentTypeError(str(e).split(": ", 1)[-1]) from None
+        return v
+
+    parse.__name__ = p.type
+    return parse
 
 
-def row(frame: TrackFrame) -> dict[str, Any]:
-    """The frames-JSONL row of a frame."""
-    return frame.to_dict()
+def _params(args: argparse.Namespace) -> dict[str, Any]:
+    """The tracking parameters given on the command line (None: the table's default)."""
+    out = {p.name: getattr(args, p.name, None) for p in schema.track_parameters()}
+    out["walls"] = False if args.no_walls else None
+    return out
 
 
 def cmd_track(args: argparse.Namespace) -> int:
     from treeik._atomic import write_atomic
-    from treeik._files import check_outputs
+    from treeik._files import check_outputs, for_terminal
     from treeik.bundled import load_motion, load_scenario
-    from treeik.cli import EXIT_OK
+    from treeik.cli import EXIT_INPUT, EXIT_OK
 
-    check_outputs([args.output], inputs=[args.scenario, args.motion])
+    to_stdout = args.output == "-"
+    path = None if to_stdout or args.output is None else args.output
+    check_outputs([path], inputs=[args.scenario, args.motion])
     sc = load_scenario(args.scenario)
     motion = load_motion(args.motion)
     motion.check(sc)
-    budget: dict[str, Any] = {}
-    if args.budget_ms is not None:
-        budget["budget_ms"] = args.budget_ms
-    elif args.budget_evals is not None:
-        budget["budget_evals"] = args.budget_evals
-    tracker = Tracker(
-        sc,
-        motion,
-        strategy=args.strategy,
-        seed=args.seed,
-        fps=args.fps,
-        population=args.population,
-        walls=not args.no_walls,
-        threads=args.threads,
-        **budget,
-    )
-    n = args.frames if args.frames is not None else max(1, math.ceil(motion.duration * args.fps - 1e-9))
-    rows: list[dict[str, Any]] = []
-    out = None if args.output else sys.stdout
-    for _ in range(n):
-        r = row(tracker.step())
-        rows.append(r)
-        if out is not None:
-            out.write(json.dumps(r) + "\n")
-    if args.output:
-        write_atomic(args.output, "".join(json.dumps(r) + "\n" for r in rows))
-    s = summarise(sc, rows)
-    what = f"{tracker.budget_evals} evaluations" if tracker.budget_ms is None else f"{tracker.budget_ms:g} ms"
-    print(
-        f"{args.scenario} + {args.motion}: strategy {tracker.strategy}, seed {tracker.seed}, "
-        f"{n} frames at {args.fps:g} fps, budget {what} per frame\n"
-        f"tracking error (largest leaf distance): mean {s['mean_error']:.3g}, 95th percentile {s['p95_error']:.3g}, "
-        f"max {s['max_error']:.3g}; frames feasible {round(s['feasible'] * n)}/{n}, "
-        f"exact (<= {EXACT:g}) {round(s['exact'] * n)}/{n}\n"
-        f"per frame: {s['evaluations']:.1f} evaluations, {s['milliseconds']:.3f} ms; "
-        f"largest joint change between frames: mean {s['mean_joint_change']:.2f} degrees, "
-        f"{round(s['jumps'] * max(n - 1, 0))} jumps over {JUMP_DEGREES:g}",
-        file=sys.stderr,
-    )
-    if args.output:
-        print(f"wrote {args.output}", file=sys.stderr)
+    other = tracking.written_for(motion, args.scenario)
+    if other is not None and not args.any_scenario:
+        print(
+            f"treeik: motion {for_terminal(args.motion)} was written for scenario {for_terminal(other)} "
+            f"(its scenario line), not {for_terminal(args.scenario)}: track it with {for_terminal(other)}, "
+            "or give --any-scenario to use it with this one",
+            file=sys.stderr,
+        )
+        return EXIT_INPUT
+    if args.output is None and sys.stdout.isatty():
+        # A terminal gets the summary only: frames go to the screen when asked (-o -).
+        rows_out = None
+    else:
+        rows_out = sys.stdout if (to_stdout or args.output is None) else None
+    tracker = tracking.make_tracker(sc, motion, _params(args), seed=args.seed)
+    n = args.frames if args.frames is not None else tracking.motion_frames(motion, tracker.fps)
+    frames = tracking.Frames(rows_out)
+    observers = [frames, tracking.Progress("track", n)]
+    label = f"{for_terminal(args.scenario)} + {for_terminal(args.motion)}"
+    try:
+        outcome = tracking.track(tracker, n, observers, time_limit=args.time_limit)
+    except KeyboardInterrupt:
+        if path is not None and frames.rows:
+            write_atomic(path, "".join(json.dumps(r) + "\n" for r in frames.rows))
+        print(tracking.summary_text(label, tracker, frames.rows), file=sys.stderr)
+        kept = f"; the {len(frames.rows)} frames tracked are in {path}" if path is not None and frames.rows else ""
+        print(f"treeik: interrupted after {len(frames.rows)} of {n} frames{kept}", file=sys.stderr)
+        return 130
+    if path is not None:
+        write_atomic(path, "".join(json.dumps(r) + "\n" for r in frames.rows))
+    print(tracking.summary_text(label, tracker, frames.rows), file=sys.stderr)
+    if outcome.reason == "time-limit":
+        print(f"stopped at the time limit after {len(frames.rows)} of {n} frames", file=sys.stderr)
+    if path is not None:
+        print(f"wrote {path}", file=sys.stderr)
+    elif rows_out is None:
+        print("frames not written: give -o FRAMES.jsonl (or -o - for the terminal)", file=sys.stderr)
     return EXIT_OK
 
 
 def add_parser(sub: Any) -> None:
-    """Register the ``track`` subcommand on the CLI's subparsers."""
+    """Register the ``track`` subcommand on the CLI's subparsers; its tracking flags and their
+    bounds come from the tracking parameter table (``treeik.schema.track_parameters()``)."""
     from treeik.cli import _nonneg_int, _positive_float, _seed
 
     def _at_least_one(text: str) -> int:
@@ -124,25 +116,55 @@ def add_parser(sub: Any) -> None:
         "track",
         help="follow a motion frame by frame under a per-frame budget (frames JSONL)",
         description="Track SCENARIO's targets as MOTION moves them, one frame at a time, each under the same "
-        "budget; write one JSON row per frame and a summary on stderr. SCENARIO and MOTION are files or "
-        "the names of bundled ones (e.g. report-example circle).",
+        "budget and the continuity contract (docs/algorithm.md): every frame's answer is feasible and reachable "
+        "from the previous one by a move that clears the obstacles, within the joint-speed limit. Writes one JSON "
+        "row per frame and a summary on stderr. SCENARIO and MOTION are files or the names of bundled ones "
+        "(e.g. report-example circle).",
     )
     t.add_argument("scenario", metavar="SCENARIO")
     t.add_argument("motion", metavar="MOTION")
     t.add_argument("--frames", type=_at_least_one, metavar="N", help="frames to track (default: the motion's duration)")
-    t.add_argument("--fps", type=_positive_float, default=30.0, metavar="F", help="frames per second (30)")
+    t.add_argument("--time-limit", type=_positive_float, metavar="S", help="stop after S seconds (the frames so far are kept)")
+    table = {p.name: p for p in schema.track_parameters()}
     b = t.add_mutually_exclusive_group()
-    b.add_argument("--budget-evals", type=_at_least_one, metavar="E", help="evaluations per frame (default 100; reproducible)")
-    b.add_argument(
-        "--budget-ms",
-        type=_positive_float,
-        metavar="B",
-        help="milliseconds per frame (results then depend on the machine's speed)",
-    )
-    t.add_argument("--strategy", choices=TRACK_STRATEGIES, default="predict", help="tracking strategy (predict)")
+    for name in _BUDGET:
+        p = table[name]
+        b.add_argument(
+            "--" + name.replace("_", "-"),
+            type=_table_type(p),
+            metavar="E" if p.type == "int" else "B",
+            help=f"{p.help}; range {p.bounds_text()}",
+        )
+    for p in table.values():
+        if p.name in _BUDGET or p.name == "walls":
+            continue
+        default = p.defaults["track"]
+        shown = "none" if default is None else default
+        flags = ["--" + p.name.replace("_", "-")]
+        extra = ""
+        if p.name == "planner":
+            flags.append("--strategy")  # the older name, kept working
+            extra = "; --strategy is its older name"
+        metavar = "{" + ",".join(p.choices) + "}" if p.type == "choice" else ("N" if p.type == "int" else "X")
+        bounds = f"; range {p.bounds_text()}" if p.bounds_text() else ""
+        t.add_argument(
+            *flags,
+            dest=p.name,
+            type=_table_type(p),
+            metavar=metavar,
+            help=f"{p.help} (default {shown}{bounds}{extra})",
+        )
     t.add_argument("--seed", type=_seed, help="64-bit seed (random if omitted; always reported)")
-    t.add_argument("--population", type=_at_least_one, default=16, metavar="P", help="population of the evolution stage (16)")
-    t.add_argument("--threads", type=_at_least_one, metavar="T", help="worker threads (results do not depend on it)")
     t.add_argument("--no-walls", action="store_true", help="do not count the board's borders as obstacles")
-    t.add_argument("-o", "--output", metavar="FRAMES.jsonl", help="write the frames here (default: standard output)")
+    t.add_argument(
+        "--any-scenario",
+        action="store_true",
+        help="track a motion whose scenario line names another scenario (refused otherwise)",
+    )
+    t.add_argument(
+        "-o",
+        "--output",
+        metavar="FRAMES.jsonl",
+        help="write the frames here; - for standard output (default: standard output unless it is a terminal)",
+    )
     t.set_defaults(func=cmd_track)
