@@ -66,6 +66,10 @@ fn wrapped(edges: &[Edge], mut ind: Individual) -> Individual {
     ind
 }
 
+/// Degrees beyond twice the last frame's step that an exact pose from a seed
+/// may move before the previous pose is polished as well.
+const PACE_SLACK: f64 = 0.5;
+
 /// A candidate answer and where it came from.
 struct Candidate {
     ind: Individual,
@@ -144,8 +148,20 @@ pub(crate) fn follow(
     if !starts.iter().any(|s| s.angles == prev) {
         starts.push(hold.clone());
     }
+    // The limb's recent pace: the last frame's step (rule 4's yardstick).
+    let pace = match memory.answers.as_slice() {
+        [.., a, b] => step(edges, a, b),
+        _ => max_step,
+    };
     for start in starts {
-        if cands.iter().any(|c| exact(&c.ind)) {
+        // An exact pose found already ends the polishing, unless it moved much
+        // further than the limb's pace (a redundant limb sliding along its
+        // null space from a predicted seed): then the previous pose is polished
+        // too, and rule 4 takes the nearer of the two.
+        let far = |c: &Candidate| step(edges, prev, &c.ind.angles) > 2.0 * pace + PACE_SLACK;
+        if cands.iter().any(|c| exact(&c.ind) && !far(c))
+            || (cands.iter().any(|c| exact(&c.ind)) && start.angles != prev)
+        {
             break;
         }
         let boxed_start = Individual {

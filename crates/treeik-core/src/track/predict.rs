@@ -1,11 +1,15 @@
-//! `predict`: Filipiak-style prediction in angle space. The last frames'
-//! answers are extrapolated by a linear (constant joint speed) and a
-//! second-order (constant joint acceleration) predictor; both predicted poses
-//! and the last answer are evaluated and the best is polished, and the previous
+//! `predict`: Filipiak-style prediction in angle space. The last two frames'
+//! answers are extrapolated at constant joint speed; the predicted pose and
+//! the last answer are evaluated and the better is polished, and the previous
 //! population, shifted by the predicted step, is what the evolution continues
 //! from. Free joints are differenced on the circle, so a joint turning through
 //! 0/360 degrees is predicted to keep turning; limited joints are clamped to
 //! their limits.
+//!
+//! A second-order (constant acceleration) predictor was tried and dropped: on
+//! redundant limbs it amplifies the answers' drift along the null space from
+//! frame to frame (a 30-link chain's largest step grew from 0.9 to 3.3 degrees
+//! while its reference turned 0.1 degrees a frame).
 
 use super::continuity::joint_change as step;
 use super::planner::{Memory, Plan, Planner};
@@ -22,19 +26,6 @@ pub fn linear(edges: &[Edge], a1: &[f64], a2: &[f64]) -> Vec<f64> {
         .iter()
         .enumerate()
         .map(|(i, e)| e.clamp_angle(a1[i] + step(e, a2[i], a1[i])))
-        .collect()
-}
-
-/// Constant acceleration: `a1 + d1 + (d1 - d2)`, `d1 = a1 - a2`, `d2 = a2 - a3`.
-pub fn quadratic(edges: &[Edge], a1: &[f64], a2: &[f64], a3: &[f64]) -> Vec<f64> {
-    edges
-        .iter()
-        .enumerate()
-        .map(|(i, e)| {
-            let d1 = step(e, a2[i], a1[i]);
-            let d2 = step(e, a3[i], a2[i]);
-            e.clamp_angle(a1[i] + 2.0 * d1 - d2)
-        })
         .collect()
 }
 
@@ -56,9 +47,6 @@ impl Planner for Predict {
         }
         let last = &a[n - 1];
         let mut seeds = Vec::new();
-        if n >= 3 {
-            seeds.push(quadratic(edges, last, &a[n - 2], &a[n - 3]));
-        }
         let mut carried: Vec<Vec<f64>> =
             state.population.iter().map(|i| i.angles.clone()).collect();
         if n >= 2 {
@@ -106,14 +94,11 @@ mod tests {
         let e = [free()];
         assert_eq!(linear(&e, &[2.0], &[356.0]), vec![8.0]);
         assert_eq!(linear(&e, &[358.0], &[2.0]), vec![354.0]);
-        // Speeding up through 0: 350 -> 356 -> 4 (steps 6 then 8), next 14.
-        assert_eq!(quadratic(&e, &[4.0], &[356.0], &[350.0]), vec![14.0]);
     }
 
     #[test]
     fn limited_joints_are_clamped() {
         let e = [limited()];
         assert_eq!(linear(&e, &[80.0], &[60.0]), vec![90.0]);
-        assert_eq!(quadratic(&e, &[10.0], &[0.0], &[-5.0]), vec![25.0]);
     }
 }

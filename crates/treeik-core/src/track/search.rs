@@ -18,6 +18,10 @@ use std::time::{Duration, Instant};
 pub const EXACT: f64 = crate::evolve::strategy::fast::EXACT;
 /// Levenberg-Marquardt iterations per polish (fewer when the budget is short).
 pub const POLISH_ITERATIONS: usize = 25;
+/// The polish's first damping: a frame starts close to its answer, where
+/// nearly undamped (Gauss-Newton) steps converge fastest; a step that fails
+/// raises the damping as usual.
+pub const POLISH_DAMPING: f64 = 1e-7;
 
 /// Whether `ind` is feasible with every leaf on its target.
 pub fn exact(ind: &Individual) -> bool {
@@ -96,6 +100,8 @@ impl Search<'_> {
             iterations: POLISH_ITERATIONS,
             most,
             bounds,
+            settle: EXACT,
+            damping: POLISH_DAMPING,
         };
         Some(local::polish(
             self.problem,

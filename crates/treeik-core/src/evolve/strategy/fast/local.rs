@@ -18,7 +18,15 @@ pub struct Polish<'a> {
     /// Per joint, `[low, high]` degrees the polish stays within (a box around a
     /// previous pose; see [`refine::refine_bounded`]), or none.
     pub bounds: Option<&'a [[f64; 2]]>,
+    /// Stop once the pose is feasible with every leaf within this distance of
+    /// its target (0: go on while the score improves).
+    pub settle: f64,
+    /// The first step's damping (the fast strategy's: [`DAMPING`]).
+    pub damping: f64,
 }
+
+/// The fast strategy's first damping.
+pub const DAMPING: f64 = 1e-3;
 
 impl Polish<'static> {
     /// `iterations` steps, no other limit.
@@ -27,6 +35,8 @@ impl Polish<'static> {
             iterations,
             most: u64::MAX,
             bounds: None,
+            settle: 0.0,
+            damping: DAMPING,
         }
     }
 }
@@ -47,6 +57,8 @@ pub fn polish(
         limits.iterations,
         limits.most,
         limits.bounds,
+        limits.settle,
+        limits.damping,
         buf,
         &stop,
     );

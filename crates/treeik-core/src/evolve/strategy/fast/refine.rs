@@ -542,7 +542,7 @@ pub fn refine_within(
     buf: &mut Evaluation,
     cancel: &(dyn Fn() -> bool + Sync),
 ) -> (Individual, u64) {
-    refine_bounded(ev, start, iterations, most, None, buf, cancel)
+    refine_bounded(ev, start, iterations, most, None, 0.0, 1e-3, buf, cancel)
 }
 
 /// As [`refine_within`], keeping every joint `j` within `bounds[j]` =
@@ -550,7 +550,12 @@ pub fn refine_within(
 /// previous frame's pose). A bounded joint is treated as limited to its box
 /// (a free joint's box may run past 360 degrees: it does not wrap inside the
 /// solve); the result is brought back into the joints' own ranges. The start
-/// must lie in the box.
+/// must lie in the box. With `settle > 0` the polish stops as soon as the pose
+/// is feasible with every leaf within `settle` of its target (a tracker's
+/// frame needs no more); with 0 it goes on while the score still improves.
+/// `damping` is the first step's Levenberg-Marquardt damping (relative to
+/// the diagonal): small for a start close to an answer, where Gauss-Newton
+/// steps converge fastest.
 #[allow(clippy::too_many_arguments)]
 pub fn refine_bounded(
     ev: &Evaluator,
@@ -558,6 +563,8 @@ pub fn refine_bounded(
     iterations: usize,
     most: u64,
     bounds: Option<&[[f64; 2]]>,
+    settle: f64,
+    damping: f64,
     buf: &mut Evaluation,
     cancel: &(dyn Fn() -> bool + Sync),
 ) -> (Individual, u64) {
@@ -572,10 +579,11 @@ pub fn refine_bounded(
     let mut score = buf.score;
     let mut violations = buf.violations;
     let mut ends = buf.ends.clone();
+    let mut settled = violations == 0 && buf.max_distance() <= settle;
     let mut solver = TreeSolver::new(tree);
     let mut res = vec![Point::default(); k];
     let mut w = vec![1.0; k];
-    let mut lambda = 1e-3;
+    let mut lambda = damping;
     let mut trial = vec![0.0; n];
     let mut step = vec![0.0; n];
     let mut fixed = vec![false; n];
@@ -583,7 +591,7 @@ pub fn refine_bounded(
     let mut edge_violations = buf.edge_violations.clone();
     let mut contacts = Contacts::new(ev);
     for _ in 0..iterations {
-        if score <= 1e-28 || cancel() {
+        if score <= 1e-28 || settled || cancel() {
             break;
         }
         // Weighted residuals: r = leaf - target; weight per leaf.
@@ -670,6 +678,7 @@ pub fn refine_bounded(
                 ends.copy_from_slice(&buf.ends);
                 edge_violations.copy_from_slice(&buf.edge_violations);
                 lambda = (lambda / 3.0).max(1e-12);
+                settled = violations == 0 && buf.max_distance() <= settle;
                 // Converged: the step no longer changes the score measurably.
                 accepted = gain > 1e-13 * score.max(1e-300);
                 break;
