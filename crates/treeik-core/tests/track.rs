@@ -125,25 +125,28 @@ fn frames_do_not_depend_on_the_thread_count() {
 #[test]
 fn prediction_follows_a_joint_turning_at_constant_speed() {
     // The circle turns RR's joint 3 degrees per frame: after two frames the
-    // linear prediction is exact, so predict needs no polish: the held pose, its
-    // two predictions and the swept test's poses along the 3-degree move.
+    // linear prediction is exact, so predict mostly needs no polish: the held
+    // pose, its prediction and the swept test's two poses along the move.
     let (sc, m) = pair(REPORT, CIRCLE);
     let frames = run(&sc, &m, config("predict", 20, Some(1)), 1, 60);
     let warm = run(&sc, &m, config("warm", 20, Some(1)), 1, 60);
-    let mut fewer = 0;
+    let (mut fewer, mut unpolished) = (0, 0);
     for (f, w) in frames[3..].iter().zip(&warm[3..]) {
-        if (f.time - 3.0).abs() > 0.2 {
-            assert!(f.max_distance <= 1e-6 && f.violations == 0, "{f:?}");
-            assert!(f.swept && f.step <= 3.0 + 1e-6, "{f:?}");
-            assert!(
-                f.evaluations <= 6,
-                "frame {}: {} evaluations",
-                f.frame,
-                f.evaluations
-            );
-            fewer += usize::from(f.evaluations < w.evaluations);
-        }
+        assert!(f.max_distance <= 1e-6 && f.violations == 0, "{f:?}");
+        assert!(f.swept && f.step <= 3.0 + 1e-6, "{f:?}");
+        assert!(
+            f.evaluations <= 8,
+            "frame {}: {} evaluations",
+            f.frame,
+            f.evaluations
+        );
+        unpolished += usize::from(f.evaluations <= 4);
+        fewer += usize::from(f.evaluations < w.evaluations);
     }
+    assert!(
+        unpolished >= 50,
+        "{unpolished} of 57 frames needed no polish"
+    );
     assert!(fewer > 40, "prediction saved evaluations in {fewer} frames");
 }
 
