@@ -13,6 +13,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 from test_gui_api import Socket as ApiSocket
+from treeik import schema
 from treeik._core import Motion, Scenario
 from treeik.bundled import bundled_motion_path, bundled_motions, bundled_path
 from treeik.gui import protocol as P
@@ -58,6 +59,17 @@ def leaf_end(frame: dict[str, Any], scenario: dict[str, Any], target: int) -> tu
     return x2, y2
 
 
+def settle(sock: Socket, frame: dict[str, Any]) -> dict[str, Any]:
+    """After a drag frame: the frames the limb steps towards the dragged point, up to the ``settled``
+    state; the newest frame."""
+    while (msg := sock.recv())["type"] != "track_state" or msg.get("reason") != "settled":
+        assert msg["type"] != "error", msg
+        if msg["type"] == "track_frame":
+            assert msg["source"] in ("drag", "settle"), msg
+            frame = msg
+    return frame
+
+
 def test_motions_are_listed_with_their_scenarios(sock: Socket) -> None:
     sock.send("track_motions")
     msg = sock.until("track_motions")
@@ -65,13 +77,22 @@ def test_motions_are_listed_with_their_scenarios(sock: Socket) -> None:
     assert names == bundled_motions() and {"circle", "figure-eight", "behind-obstacle"} <= set(names)
     for m in msg["motions"]:
         assert m["scenario"] in msg["scenarios"] and m["duration"] > 0 and m["parts"] and m["about"]
-    assert msg["limits"]["strategies"] == ["restart", "warm", "predict"]
+    assert msg["limits"]["planners"] == ["restart", "warm", "predict"] and msg["limits"]["default_motion"] == "circle"
+    # the fields' bounds are the tracking parameter table's rows (threads is the server's to choose)
+    rows = {r["name"]: r for r in msg["limits"]["params"]}
+    table = {p.name: p for p in schema.track_parameters()}
+    assert set(rows) == set(table) - {"threads"}
+    for name, row in rows.items():
+        want = T.CAPS.get(name, table[name].maximum)
+        assert (row["minimum"], row["maximum"], row["exclusive_minimum"]) == (table[name].minimum, want, table[name].exclusive_minimum)
+        assert row["default"] == table[name].defaults["track"]
 
 
 def test_load_a_motion_sends_its_scenario_and_frame_zero(sock: Socket) -> None:
-    loaded, frame = sock.load(motion="circle", strategy="warm", budget_evals=50)
+    loaded, frame = sock.load(motion="circle", strategy="warm", budget_evals=50)  # strategy: the older name of planner
     assert loaded["scenario"]["label"] == "report-example" and loaded["motion"]["name"] == "circle"
-    assert (loaded["strategy"], loaded["budget_evals"], loaded["budget_ms"], loaded["seed"]) == ("warm", 50, None, "1")
+    assert (loaded["planner"], loaded["budget_evals"], loaded["budget_ms"], loaded["seed"]) == ("warm", 50, None, "1")
+    assert loaded["params"]["planner"] == "warm" and loaded["max_step"] == 10.0 and loaded["max_joint_speed"] is None
     assert loaded["frames"] == 120  # 4 s at 30 fps
     assert frame["frame"] == 0 and frame["kept"] == 1 and len(frame["segments"]) == loaded["scenario"]["dof"]
     assert frame["segments"][0][:2] == frame["start"]
@@ -91,6 +112,10 @@ def test_play_tracks_the_motion_and_the_rows_recheck(sock: Socket) -> None:
     assert (end["state"], end["reason"], end["frame"]) == ("idle", "finished", 12)
     # target 3 (RR) circles: the frames' targets move, the others stay
     assert frames[0]["targets"][3] != frames[-1]["targets"][3]
+    # every row carries the continuity contract's fields
+    for f in frames:
+        assert isinstance(f["swept"], bool) and isinstance(f["transition"], bool)
+        assert 0 <= f["step"] <= loaded["max_step"] + 1e-9 and f["pinned"] == []
     assert all(f["targets"][:3] == loaded["scenario"]["targets"][:3] for f in frames)
     sock.send("track_export", what="frames-jsonl")
     exp = sock.until("export", what="frames-jsonl")
@@ -133,17 +158,18 @@ def test_dragging_a_target_moves_the_matching_leaf(sock: Socket) -> None:
         x, y = x0 + (EXACT_DROP[0] - x0) * k / steps, y0 + (EXACT_DROP[1] - y0) * k / steps
         sock.send("track_drag", target=3, x=x, y=y)
         f = sock.until("track_frame", source="drag")
-    assert f["targets"][3] == list(EXACT_DROP)
+    f = settle(sock, f)
+    assert f["targets"][3] == list(EXACT_DROP) and f["pinned"] == [3]
     assert f["feasible"] and f["max_distance"] < 1e-6
     assert math.dist(leaf_end(f, loaded["scenario"], 3), EXACT_DROP) < 1e-4
     # the start point too: the limb's first joint follows it
     sock.send("track_drag", target="start", x=3.2, y=5.0)
-    f = sock.until("track_frame", source="drag")
-    assert f["start"] == [3.2, 5.0] and f["segments"][0][:2] == [3.2, 5.0]
+    f = settle(sock, sock.until("track_frame", source="drag"))
+    assert f["start"] == [3.2, 5.0] and f["segments"][0][:2] == [3.2, 5.0] and f["pinned"] == [3, "start"]
     # release gives the points back to the scenario
     sock.send("track_release")
     f = sock.until("track_frame", source="release")
-    assert f["targets"] == loaded["scenario"]["targets"] and f["start"] == loaded["scenario"]["start"]
+    assert f["targets"] == loaded["scenario"]["targets"] and f["start"] == loaded["scenario"]["start"] and f["pinned"] == []
 
 
 def test_a_drag_pauses_playing(sock: Socket) -> None:
@@ -183,7 +209,7 @@ def test_drags_are_coalesced_to_the_newest_position() -> None:
             await session.on_drag(P.decode(json.dumps({"type": "track_drag", "target": 3, "x": 7 - k / 50, "y": 5.0})))  # type: ignore[arg-type]
         assert session.drag_task is not None
         await session.drag_task
-        frames = [m for m in run.sent if m["type"] == "track_frame"]
+        frames = [m for m in run.sent if m["type"] == "track_frame" and m["source"] == "drag"]
         assert len(frames) == 1 and frames[0]["targets"][3] == [7 - 49 / 50, 5.0]
         assert (session.drags, session.solved_drags) == (50, 1)
         run.bench.executor.shutdown()
@@ -219,13 +245,20 @@ BAD_BEFORE_LOAD: list[tuple[str, str | None]] = [
     (_msg("track_load", scenario={"source": "bundled", "name": "nowhere"}), "scenario.name"),
     (_msg("track_load", scenario={"source": "disk", "name": "/etc/passwd"}), "scenario.source"),
     (_msg("track_load"), "scenario"),
-    (_msg("track_load", motion="circle", strategy="teleport"), "strategy"),
+    (_msg("track_load", motion="circle", strategy="teleport"), "planner"),
+    (_msg("track_load", motion="circle", planner="teleport"), "planner"),
+    (_msg("track_load", motion="circle", planner="warm", strategy="restart"), "strategy"),
+    (_msg("track_load", motion="circle", threads=2), "threads"),
     (_msg("track_load", motion="circle", budget_evals=0), "budget_evals"),
-    (_msg("track_load", motion="circle", budget_evals=T.MAX_BUDGET_EVALS + 1), "budget_evals"),
+    (_msg("track_load", motion="circle", budget_evals=int(T.CAPS["budget_evals"]) + 1), "budget_evals"),
     (_msg("track_load", motion="circle", budget_evals="100"), "budget_evals"),
     (_msg("track_load", motion="circle", budget_evals=2.5), "budget_evals"),
     (_msg("track_load", motion="circle", budget_ms=0), "budget_ms"),
-    (_msg("track_load", motion="circle", budget_ms=T.MAX_BUDGET_MS * 2), "budget_ms"),
+    (_msg("track_load", motion="circle", budget_ms=T.CAPS["budget_ms"] * 2), "budget_ms"),
+    (_msg("track_load", motion="circle", max_joint_speed=0), "max_joint_speed"),
+    (_msg("track_load", motion="circle", max_joint_speed="fast"), "max_joint_speed"),
+    (_msg("track_load", motion="circle", walls=1), "walls"),
+    (_msg("track_load", motion="circle", objective="cubic"), "objective"),
     ('{"type": "track_load", "motion": "circle", "budget_ms": NaN}', "budget_ms"),
     (_msg("track_load", motion="circle", budget_ms=5, budget_evals=5), "budget_ms"),
     (_msg("track_load", motion="circle", fps=0), "fps"),

@@ -1,29 +1,37 @@
-"""The workbench's Track mode, server side: its messages (pydantic models) and their handlers
-(docs/gui.md, "Track mode").
+"""The workbench's Track mode, server side: its messages (pydantic models built from the tracking
+parameter table) and their handlers (docs/gui.md, "Track mode").
 
-A tab's tracker (``treeik.Tracker``) follows a bundled motion frame by frame, or the targets and
-the start point the page drags on the board. Every frame is one ``Tracker.step()`` in a worker
-thread (it releases the GIL), never on the event loop; one tracker call runs at a time. Dragging is
-coalesced: a ``track_drag`` only records the newest position, and one task solves whatever position
-is newest when the previous frame is done, so a fast mouse never queues work.
+A tab's tracker (``treeik.Tracker``, made by ``tracking.make_tracker``) follows a bundled motion
+frame by frame, or the targets and the start point the page drags on the board. Every frame goes
+through the one driver (``tracking.track``: a frame is one step) with an observer that hands the
+frame to the event loop, which keeps its row and sends it. A playback is one driver run in a thread
+of its own, paced at the fps; *Pause* fires its cancel token. Dragging is coalesced: a
+``track_drag`` only records the newest position, and one task solves whatever position is newest
+when the previous frame is done, then goes on stepping (``settle`` frames) until the limb has
+reached the dragged point or stops moving, so the limb moves there within its step limit, never
+jumping.
 """
 
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
+import dataclasses
 import json
 import logging
 import math
+import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field, PlainValidator
+from pydantic import Field, PlainValidator, create_model
 
-from treeik import render
-from treeik._core import TRACK_STRATEGIES, Motion, Scenario, Tracker, TreeikError, forward_kinematics
+from treeik import driver, render, schema, tracking
+from treeik._core import CancelToken, ConfigError, Motion, Scenario, Tracker, TrackFrame, TreeikError, forward_kinematics
 from treeik.bundled import bundled_motion_path, bundled_motions, bundled_scenarios
 from treeik.gui import exports
 from treeik.gui import protocol as P
@@ -38,16 +46,13 @@ log = logging.getLogger("treeik.gui.track")
 # ---------------------------------------------------------------- limits
 #: Message types of Track mode a client may send.
 TRACK_TYPES = ("track_motions", "track_load", "track_play", "track_pause", "track_drag", "track_release", "track_export")
-#: Per-frame budget bounds: evaluations ...
-MAX_BUDGET_EVALS = 100_000
-#: ... or milliseconds.
-MAX_BUDGET_MS = 1000.0
-#: Default per-frame budget (evaluations; the same as ``treeik track``).
-DEFAULT_BUDGET_EVALS = 100
-#: Frames per second of a track run.
-MIN_FPS, MAX_FPS = 1.0, 240.0
-#: Population of the tracker's evolution stage.
-MAX_TRACK_POPULATION = 1000
+#: Tracking parameters the workbench does not offer: the server chooses the threads (TRACK_THREADS).
+HIDDEN = ("threads",)
+#: The workbench's own caps, lower than the core's: a frame must end in a fraction of a second for
+#: the page to stay live (the core allows 10^9 evaluations or an hour per frame, for batch runs).
+CAPS: dict[str, float] = {"budget_evals": 100_000, "budget_ms": 1000.0}
+#: The motion the page opens on: the simplest bundled one, on the report example.
+DEFAULT_MOTION = "circle"
 #: Frames one ``track_play`` may ask for.
 MAX_PLAY_FRAMES = 100_000
 #: Frames kept for the exports and the page's time slider: at most this many ...
@@ -56,28 +61,69 @@ MAX_KEPT_FRAMES = 10_000
 MAX_KEPT_NUMBERS = 2_000_000
 #: The animation export draws at most the last this many frames (60 s at 30 fps).
 MAX_ANIMATION_FRAMES = 1800
+#: Points of the motion's path sent with ``track_loaded`` (per moving point: one loop, sampled).
+MAX_PATH_POINTS = 1000
 #: Largest board coordinate a message may carry (the board's own size is checked too).
 MAX_COORD = 1e6
 #: Track exports.
 TRACK_EXPORTS = ("frames-jsonl", "animation-svg")
 #: Worker threads of one tracker: one, so that two tabs tracking share the machine's 2 cores.
 TRACK_THREADS = 1
+#: After a drag the limb goes on stepping towards the dropped point for at most this many seconds
+#: of frames, until it reaches every target (within tracking.EXACT) or turns no joint by more than
+#: SETTLE_STEP degrees in a frame (it cannot get closer).
+SETTLE_SECONDS = 5.0
+SETTLE_STEP = 1e-3
+#: Drag frames are paced at the fps, but never further apart than this (seconds): a tracker at
+#: 0.5 fps must still follow the mouse.
+MAX_DRAG_INTERVAL = 0.1
+
+
+def parameters() -> list[schema.Parameter]:
+    """The tracking parameter table's rows the workbench offers, its caps applied (only ever lower)."""
+    out = []
+    for p in schema.track_parameters():
+        if p.name in HIDDEN:
+            continue
+        cap = CAPS.get(p.name)
+        if cap is not None and (p.maximum is None or p.maximum > cap):
+            p = dataclasses.replace(p, maximum=cap)
+        out.append(p)
+    return out
+
+
+def parameter_rows() -> list[dict[str, Any]]:
+    """The offered rows as JSON (the page builds its Track fields from them): the table's row, its
+    ``default`` (the table's ``defaults["track"]``) and, where the workbench caps it, ``core_maximum``."""
+    core = {p.name: p for p in schema.track_parameters()}
+    rows = []
+    for p in parameters():
+        row = p.to_dict()
+        row["default"] = p.defaults.get("track")
+        if p.maximum != core[p.name].maximum:
+            row["core_maximum"] = core[p.name].maximum
+        rows.append(row)
+    return rows
 
 
 def limits() -> dict[str, Any]:
-    """Track mode's bounds, as the page and docs/gui.md show them."""
+    """Track mode's bounds, as the page and docs/gui.md show them: the tracking parameter table's
+    rows (``params``, with the workbench's caps) and the workbench's own limits."""
+    planner = next(p for p in schema.track_parameters() if p.name == "planner")
     return {
-        "max_budget_evals": MAX_BUDGET_EVALS,
-        "max_budget_ms": MAX_BUDGET_MS,
-        "default_budget_evals": DEFAULT_BUDGET_EVALS,
-        "min_fps": MIN_FPS,
-        "max_fps": MAX_FPS,
-        "max_population": MAX_TRACK_POPULATION,
+        "params": parameter_rows(),
+        "caps": {
+            name: {"workbench": cap, "core": next(p.maximum for p in schema.track_parameters() if p.name == name)}
+            for name, cap in CAPS.items()
+        },
+        "planners": list(planner.choices),
+        "default_motion": DEFAULT_MOTION,
+        "max_genes": P.MAX_GENES,
         "max_play_frames": MAX_PLAY_FRAMES,
         "max_kept_frames": MAX_KEPT_FRAMES,
         "max_kept_numbers": MAX_KEPT_NUMBERS,
         "max_animation_frames": MAX_ANIMATION_FRAMES,
-        "strategies": list(TRACK_STRATEGIES),
+        "settle_seconds": SETTLE_SECONDS,
     }
 
 
@@ -98,19 +144,49 @@ class TrackMotions(P._Message):
     type: Literal["track_motions"]
 
 
-class TrackLoad(P._Message):
-    """``track_load``: a new tracker on a bundled motion (and the scenario it goes with, unless
-    ``scenario`` names another), or on a still scenario whose targets the page drags (``motion`` null)."""
+def _load_model() -> type[P._Message]:
+    """``track_load``'s model: the motion and scenario, the seed, and one field per offered tracking
+    parameter, typed and bounded from the table (``schema.build_model``), plus ``strategy``, the
+    older name of ``planner``."""
+    table = schema.build_model("TrackParameters", parameters())
+    fields: dict[str, Any] = {name: (f.annotation, f) for name, f in table.model_fields.items()}
+    return create_model(  # type: ignore[call-overload, no-any-return]
+        "TrackLoad",
+        __base__=P._Message,
+        __doc__="``track_load``: a new tracker on a bundled motion (and the scenario it goes with, unless "
+        "``scenario`` names another), or on a still scenario whose targets the page drags (``motion`` null).",
+        type=(Literal["track_load"], ...),
+        motion=(Annotated[str, Field(max_length=P.MAX_NAME_CHARS)] | None, None),
+        scenario=(Annotated[P.Bundled | P.Cli | P.Upload, Field(discriminator="source")] | None, None),
+        seed=(P.Seed, None),
+        strategy=(table.model_fields["planner"].annotation, None),
+        **fields,
+    )
 
-    type: Literal["track_load"]
-    motion: Annotated[str, Field(max_length=P.MAX_NAME_CHARS)] | None = None
-    scenario: Annotated[P.Bundled | P.Cli | P.Upload, Field(discriminator="source")] | None = None
-    strategy: Literal[tuple(TRACK_STRATEGIES)] = "predict"  # type: ignore[valid-type]
-    budget_evals: Annotated[int, Field(strict=True, ge=1, le=MAX_BUDGET_EVALS)] | None = None
-    budget_ms: Annotated[float, Field(gt=0, le=MAX_BUDGET_MS, allow_inf_nan=False)] | None = None
-    seed: P.Seed = None
-    fps: Annotated[float, Field(ge=MIN_FPS, le=MAX_FPS, allow_inf_nan=False)] = 30.0
-    population: Annotated[int, Field(strict=True, ge=2, le=MAX_TRACK_POPULATION)] = 16
+
+TrackLoad = _load_model()
+
+
+def tracking_params(msg: Any) -> dict[str, Any]:
+    """A ``track_load``'s tracking parameters, checked by the core (``schema.check_track``, the
+    core's ``check_track_config``): every offered parameter, the table's defaults where the message
+    gives none. ProtocolError naming the field otherwise."""
+    given = {p.name: getattr(msg, p.name) for p in parameters() if getattr(msg, p.name) is not None}
+    if msg.strategy is not None:
+        if "planner" in given and given["planner"] != msg.strategy:
+            raise ProtocolError("give planner or its older name strategy, not both", "strategy")
+        given["planner"] = msg.strategy
+    if given.get("budget_evals") is not None and given.get("budget_ms") is not None:
+        raise ProtocolError("give budget_evals or budget_ms, not both", "budget_ms")
+    if given.get("budget_ms") is not None:
+        given["budget_evals"] = None  # a milliseconds budget replaces the default evaluations
+    try:
+        checked = schema.check_track(given)
+    except ConfigError as e:
+        field = getattr(e, "field", None)
+        raise ProtocolError(str(e), "budget_ms" if field == "budget" else field) from None
+    checked.pop("threads", None)
+    return checked
 
 
 class TrackPlay(P._Message):
@@ -121,7 +197,7 @@ class TrackPlay(P._Message):
 
 
 class TrackPause(P._Message):
-    """``track_pause``: stop playing after the frame in progress."""
+    """``track_pause``: stop playing (fires the playback's cancel token: the frame under way ends at its next slice)."""
 
     type: Literal["track_pause"]
 
@@ -194,6 +270,25 @@ def motion_list() -> list[dict[str, Any]]:
     return out
 
 
+def motion_path(motion: Motion | None, sc: Scenario, fps: float) -> dict[str, Any] | None:
+    """Where the motion takes the targets and the start point over one loop, at the tracker's frame
+    times (``Motion.scenario_at``; at most MAX_PATH_POINTS points, evenly spread, the last at the
+    loop's end): ``{"targets": [points, or null for a target that stays], "start": points or null}``.
+    None without a motion."""
+    if motion is None:
+        return None
+    frames = tracking.motion_frames(motion, fps)
+    ks = np.unique(np.round(np.linspace(0, frames, min(frames + 1, MAX_PATH_POINTS))).astype(int))
+    at = [motion.scenario_at(sc, min(int(k) / fps, motion.duration)) for k in ks]
+    targets = np.array([[list(t) for t in s.targets] for s in at], dtype=float)  # time x target x 2
+    starts = np.array([list(s.start) for s in at], dtype=float)
+
+    def moving(points: np.ndarray) -> list[list[float]] | None:
+        return np.round(points, 5).tolist() if np.ptp(points, axis=0).max() > 1e-12 else None
+
+    return {"targets": [moving(targets[:, i]) for i in range(targets.shape[1])], "start": moving(starts)}
+
+
 # ---------------------------------------------------------------- frames
 @dataclass
 class Built:
@@ -203,16 +298,80 @@ class Built:
     scenario: Scenario
     ref: P.ScenarioRef
     motion: dict[str, Any] | None
+    params: dict[str, Any]
+    path: dict[str, Any] | None
 
 
-def frame_payload(tracker: Tracker, lengths: np.ndarray, source: str) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Step the tracker once: (the frames-JSONL row, the ``track_frame`` message with the limb's segments)."""
-    frame = tracker.step()
+def frame_message(
+    tracker: Tracker, frame: TrackFrame, lengths: np.ndarray, source: str, pinned: list[int | str]
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(the frames-JSONL row, the ``track_frame`` message: the row without ``angles``, with the
+    limb's segments, why the frame was made, and the points the page has pinned by dragging)."""
     row = frame.to_dict()
     segments = forward_kinematics(tracker.scenario.paths, lengths, frame.angles, tuple(frame.start))
     msg = {k: finite(v) for k, v in row.items() if k != "angles"}
-    msg.update(type="track_frame", source=source, segments=np.round(segments, 5).tolist(), interrupted=frame.interrupted)
+    msg.update(
+        type="track_frame",
+        source=source,
+        segments=np.round(segments, 5).tolist(),
+        interrupted=frame.interrupted,
+        pinned=list(pinned),
+    )
     return row, msg
+
+
+class Deliver(driver.Watcher):
+    """The driver's observer of a tab's frames (in the worker thread): makes each frame's message,
+    with ``pace`` holds it back until 1/fps after the previous one (a pause wakes it), and hands it
+    to the event loop, waiting until it is kept and sent (so a slow socket slows the tracker, never
+    piles frames up)."""
+
+    def __init__(self, session: TrackSession, epoch: int, source: str, pace: bool = False) -> None:
+        self.session = session
+        self.epoch = epoch
+        self.source = source
+        self.pace = pace
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        s = self.session
+        row, msg = frame_message(engine, stats, s.lengths, self.source, s.pinned())
+        if self.pace:
+            due = s.last_at + 1.0 / engine.fps
+            while not s.token.cancelled and time.monotonic() < due and not s.gone():
+                s.wake.wait(min(0.1, max(0.0, due - time.monotonic())))
+        fut = asyncio.run_coroutine_threadsafe(s.deliver(self.epoch, self.source, row, msg), s.run.loop)
+        while True:
+            try:
+                fut.result(timeout=0.1)
+                return
+            except concurrent.futures.TimeoutError:
+                if s.gone():
+                    s.token.cancel()  # the tab went away: the driver ends after this frame
+                    return
+
+
+def _in_thread(loop: asyncio.AbstractEventLoop, fn: Callable[[], Any], name: str) -> asyncio.Future[Any]:
+    """``fn()`` in a daemon thread of its own; its result as an asyncio future of ``loop``."""
+    fut: asyncio.Future[Any] = loop.create_future()
+
+    def settle(ok: bool, value: Any) -> None:
+        if not fut.done():
+            (fut.set_result if ok else fut.set_exception)(value)
+
+    def body() -> None:
+        try:
+            result = fn()
+        except BaseException as e:  # handed to the awaiting coroutine, never lost in the thread
+            outcome: tuple[bool, Any] = (False, e)
+        else:
+            outcome = (True, result)
+        try:
+            loop.call_soon_threadsafe(settle, *outcome)
+        except RuntimeError:  # the loop is closed: nobody waits any more
+            pass
+
+    threading.Thread(target=body, name=name, daemon=True).start()
+    return fut
 
 
 class TrackSession:
@@ -224,15 +383,21 @@ class TrackSession:
         self.built: Built | None = None
         self.lengths = np.zeros(0)
         self.rows: deque[dict[str, Any]] = deque(maxlen=1)
+        self.last: dict[str, Any] | None = None  # the newest frame's row
+        self.last_at = 0.0  # time.monotonic() when the newest frame was sent
         self.state = "idle"  # idle | playing
         self.remaining = 0
         self.play_task: asyncio.Task[None] | None = None
+        self.token = CancelToken()  # fired by a pause (and a new load, a drag, a release) to end a playback
+        self.wake = threading.Event()  # set with the token: a playback waiting for its next frame's time wakes
         self.pending: tuple[int | str, float, float] | None = None  # the newest drag not yet solved
+        self.pins: dict[int | str, tuple[float, float]] = {}  # points moved by dragging, until released
         self.drag_task: asyncio.Task[None] | None = None
         self.stop_reason: str | None = None  # why playing ends early (paused, drag, ...)
         self.epoch = 0  # bumped by each track_load: work for an older tracker is dropped
         self.drags = 0  # drag messages received for this tracker
         self.solved_drags = 0  # drag frames solved (fewer when positions were coalesced)
+        self.settle_frames = 0  # frames stepped after drags, for the limb to reach the dragged point
 
     def handlers(self) -> dict[str, Any]:
         """Track mode's message handlers, by type."""
@@ -250,6 +415,15 @@ class TrackSession:
     def _alive(self) -> bool:
         return self.run in self.run.bench.runs
 
+    def gone(self) -> bool:
+        """Whether the tab went away (or the server is stopping); safe from any thread."""
+        closing = getattr(self.run, "closing", None)
+        return not self._alive() or (closing is not None and closing.cancelled)
+
+    def pinned(self) -> list[int | str]:
+        """The dragged points, targets by index first, then ``"start"``."""
+        return sorted((k for k in self.pins if k != "start"), key=int) + (["start"] if "start" in self.pins else [])
+
     def _need(self) -> Built:
         if self.built is None:
             raise ProtocolError("load a motion or a scenario in Track mode first (track_load)")
@@ -259,28 +433,31 @@ class TrackSession:
         async with self.lock:
             return await self.run.loop.run_in_executor(self.run.bench.executor, fn, *args)
 
-    async def _step(self, epoch: int, source: str, override: tuple[int | str, float, float] | None = None) -> bool:
-        """One frame in a worker thread (after ``override`` moves a target or the start); sends it. False when stale."""
+    async def deliver(self, epoch: int, source: str, row: dict[str, Any], msg: dict[str, Any]) -> None:
+        """Keep a frame's row and send its message (on the event loop; from ``Deliver``)."""
+        if epoch != self.epoch:
+            return
+        self.rows.append(row)
+        self.last, self.last_at = row, time.monotonic()
+        if source == "play":
+            self.remaining = max(0, self.remaining - 1)
+        self.run.last_activity = time.monotonic()
+        msg["kept"] = len(self.rows)
+        await self.run.send(msg)
+
+    async def _frame(self, epoch: int, source: str, before: Callable[[Tracker], None] | None = None) -> bool:
+        """One frame through the driver in a worker thread (after ``before(tracker)``), delivered. False when stale."""
         built = self.built
         if built is None or epoch != self.epoch:
             return False
 
-        def work() -> tuple[dict[str, Any], dict[str, Any]]:
-            if override is not None:
-                what, x, y = override
-                if what == "start":
-                    built.tracker.set_start((x, y))
-                else:
-                    built.tracker.set_target(int(what), (x, y))
-            return frame_payload(built.tracker, self.lengths, source)
+        def work() -> None:
+            if before is not None:
+                before(built.tracker)
+            tracking.track(built.tracker, 1, [Deliver(self, epoch, source)])
 
-        row, msg = await self._in_worker(work)
-        if epoch != self.epoch:
-            return False
-        self.rows.append(row)
-        msg["kept"] = len(self.rows)
-        await self.run.send(msg)
-        return True
+        await self._in_worker(work)
+        return epoch == self.epoch
 
     def _state_msg(self, reason: str | None = None) -> dict[str, Any]:
         msg: dict[str, Any] = {"type": "track_state", "state": self.state, "remaining": self.remaining}
@@ -291,10 +468,12 @@ class TrackSession:
         return msg
 
     async def halt(self, reason: str = "paused") -> bool:
-        """Stop playing (after the frame in progress); True when something was playing."""
+        """Stop playing: fire the playback's token (the frame under way ends at its next slice) and
+        wait for the playback to end; True when something was playing."""
         if self.state == "playing":
             self.stop_reason = reason
-        self.remaining = 0
+        self.token.cancel()
+        self.wake.set()
         task, self.play_task = self.play_task, None
         if task is None or task.done():
             return False
@@ -309,7 +488,7 @@ class TrackSession:
         motions = await self.run.loop.run_in_executor(self.run.bench.executor, motion_list)
         await self.run.send({"type": "track_motions", "motions": motions, "scenarios": bundled_scenarios(), "limits": limits()})
 
-    def _build(self, msg: TrackLoad) -> Built:
+    def _build(self, msg: Any, params: dict[str, Any]) -> Built:
         motion: Motion | None = None
         info: dict[str, Any] | None = None
         if msg.motion is not None:
@@ -328,88 +507,81 @@ class TrackSession:
         sc = self.run.bench.load(ref)
         if sc.dof > P.MAX_EDGES:
             raise ProtocolError(f"the scenario has {sc.dof} edges; the workbench tracks at most {P.MAX_EDGES}", "scenario")
+        if params["population"] * sc.dof > P.MAX_GENES:
+            raise ProtocolError(
+                f"population x edges must be at most {P.MAX_GENES} in the workbench "
+                f"({params['population']} x {sc.dof} edges); at most {P.MAX_GENES // sc.dof} here",
+                "population",
+            )
         if motion is not None:
             try:
                 motion.check(sc)
             except TreeikError as e:
                 raise ProtocolError(f"motion {msg.motion} does not fit scenario {ref.name}: {e}", "motion") from None
-        if msg.budget_evals is not None and msg.budget_ms is not None:
-            raise ProtocolError("give budget_evals or budget_ms, not both", "budget_ms")
-        budget: dict[str, Any] = {"budget_ms": msg.budget_ms} if msg.budget_ms is not None else {}
-        if not budget:
-            budget["budget_evals"] = msg.budget_evals or DEFAULT_BUDGET_EVALS
-        tracker = Tracker(
-            sc,
-            motion,
-            strategy=msg.strategy,
-            seed=msg.seed,
-            fps=msg.fps,
-            population=msg.population,
-            threads=TRACK_THREADS,
-            **budget,
-        )
-        return Built(tracker, sc, ref, info)
+        tracker = tracking.make_tracker(sc, motion, {**params, "threads": TRACK_THREADS}, seed=msg.seed)
+        return Built(tracker, sc, ref, info, params, motion_path(motion, sc, tracker.fps))
 
-    async def on_load(self, msg: TrackLoad) -> None:
+    async def on_load(self, msg: Any) -> None:
+        params = tracking_params(msg)
         await self.halt("replaced")
         self.pending = None
-        built = await self.run.loop.run_in_executor(self.run.bench.executor, self._build, msg)
+        built = await self.run.loop.run_in_executor(self.run.bench.executor, self._build, msg, params)
         async with self.lock:  # a drag frame of the old tracker may still be running
             self.epoch += 1
             self.built = built
         sc, tracker = built.scenario, built.tracker
         self.lengths = np.array([e.length for e in sc.edges], dtype=float)
-        per_frame = sc.dof + 2 * len(sc.targets) + 2 + 8
+        per_frame = sc.dof + 2 * len(sc.targets) + 2 + 10
         self.rows = deque(maxlen=max(1, min(MAX_KEPT_FRAMES, MAX_KEPT_NUMBERS // per_frame)))
-        self.state, self.remaining, self.drags, self.solved_drags = "idle", 0, 0, 0
+        self.last, self.pins = None, {}
+        self.state, self.remaining, self.drags, self.solved_drags, self.settle_frames = "idle", 0, 0, 0, 0
         motion = built.motion
-        frames = max(1, math.ceil(motion["duration"] * tracker.fps - 1e-9)) if motion else None
         await self.run.send(
             {
                 "type": "track_loaded",
                 "scenario": _summary(sc, built.ref),
                 "motion": motion,
-                "strategy": tracker.strategy,
+                "path": built.path,
+                "planner": tracker.planner,
+                "params": built.params,
                 "budget_evals": tracker.budget_evals,
                 "budget_ms": tracker.budget_ms,
+                "max_joint_speed": tracker.max_joint_speed,
+                "max_step": tracker.max_step,
                 "seed": str(tracker.seed),
                 "fps": tracker.fps,
-                "frames": frames,
+                "frames": tracking.motion_frames(built.tracker.motion, tracker.fps) if motion else None,
                 "kept_frames": self.rows.maxlen,
             }
         )
-        await self._step(self.epoch, "load")
+        await self._frame(self.epoch, "load")
 
     async def on_play(self, msg: TrackPlay) -> None:
         built = self._need()
         if self.state == "playing":
             raise ProtocolError("Track mode is already playing; pause it first")
-        if msg.frames is not None:
-            n = msg.frames
-        elif built.motion is not None:
-            n = max(1, math.ceil(built.motion["duration"] * built.tracker.fps - 1e-9))
-        else:
-            n = max(1, math.ceil(5 * built.tracker.fps))  # a still scenario: five seconds
-        self.state, self.remaining = "playing", n
+        n = msg.frames if msg.frames is not None else tracking.motion_frames(built.tracker.motion, built.tracker.fps)
+        self.pending = None
+        self.state, self.remaining, self.stop_reason = "playing", n, None
+        self.token.reset()
+        self.wake.clear()
         await self.run.send(self._state_msg())
-        self.play_task = asyncio.create_task(self._play(self.epoch))
+        self.play_task = asyncio.create_task(self._play(self.epoch, n))
 
-    async def _play(self, epoch: int) -> None:
+    async def _play(self, epoch: int, n: int) -> None:
         reason = "finished"
+        built = self._need()
         try:
-            interval = 1.0 / self._need().tracker.fps
-            while self.remaining > 0 and self._alive():
-                started = time.monotonic()
-                if not await self._step(epoch, "play"):
-                    reason = "replaced"
-                    break
-                self.remaining -= 1
-                self.run.last_activity = time.monotonic()
-                pause = interval - (time.monotonic() - started)
-                if pause > 0 and self.remaining > 0:
-                    await asyncio.sleep(pause)
-            if self.stop_reason is not None:
-                reason = self.stop_reason
+            async with self.lock:
+                if self.drag_task is not None and not self.drag_task.done():
+                    self.drag_task.cancel()  # the playback moves the limb now
+                outcome = await _in_thread(
+                    self.run.loop,
+                    lambda: tracking.track(built.tracker, n, [Deliver(self, epoch, "play", pace=True)], cancel=self.token),
+                    "treeik-track-play",
+                )
+            if outcome.reason == "cancelled":
+                reason = self.stop_reason or "paused"
         except asyncio.CancelledError:
             raise
         except Exception as e:  # a bug must not end the playback silently
@@ -418,13 +590,13 @@ class TrackSession:
             await self.run.error(f"tracking failed: {type(e).__name__}: {e}", "track_play")
         finally:
             self.state, self.remaining, self.stop_reason = "idle", 0, None
-        if epoch == self.epoch:
+        if epoch == self.epoch and not self.gone():
             await self.run.send(self._state_msg(reason))
 
     async def on_pause(self, msg: TrackPause) -> None:
         self._need()
         if self.state == "playing":
-            await self.halt("paused")  # the play loop ends after its frame and reports why
+            await self.halt("paused")  # the playback ends at its token and reports why
         else:
             await self.run.send(self._state_msg("not playing"))
 
@@ -444,39 +616,77 @@ class TrackSession:
         if self.drag_task is None or self.drag_task.done():
             self.drag_task = asyncio.create_task(self._drag(self.epoch))
 
+    def _settling(self, done: int) -> bool:
+        """Whether the limb should step once more towards the dragged points (``done`` frames after the last drag)."""
+        built, f = self.built, self.last
+        if built is None or f is None or done >= math.ceil(SETTLE_SECONDS * built.tracker.fps):
+            return False
+        reached = f["feasible"] and f["max_distance"] <= tracking.EXACT
+        return not reached and f["step"] > SETTLE_STEP
+
     async def _drag(self, epoch: int) -> None:
+        """Solve the newest dragged position, then settle, one frame at a time at the fps."""
+        built = self._need()
+        interval = min(1.0 / built.tracker.fps, MAX_DRAG_INTERVAL)
+        after = 0  # frames since the last drag position
+        stepped = False
         try:
-            while self.pending is not None and epoch == self.epoch and self._alive():
-                override, self.pending = self.pending, None
-                if await self._step(epoch, "drag", override):
+            while epoch == self.epoch and not self.gone():
+                if self.pending is not None:
+                    (what, x, y), self.pending = self.pending, None
+                    self.pins[what] = (x, y)
+                    source, after = "drag", 0
+
+                    def before(tracker: Tracker, what: int | str = what, x: float = x, y: float = y) -> None:
+                        if what == "start":
+                            tracker.set_start((x, y))
+                        else:
+                            tracker.set_target(int(what), (x, y))
+
+                    step: Callable[[Tracker], None] | None = before
+                elif stepped and self._settling(after):
+                    source, step, after = "settle", None, after + 1
+                else:
+                    break
+                wait = self.last_at + interval - time.monotonic()
+                if wait > 0:
+                    await asyncio.sleep(wait)
+                if not await self._frame(epoch, source, step):
+                    return
+                stepped = True
+                if source == "drag":
                     self.solved_drags += 1
-                self.run.last_activity = time.monotonic()
+                else:
+                    self.settle_frames += 1
         except asyncio.CancelledError:
-            raise
+            return  # a playback took over
         except Exception as e:
             log.exception("treeik gui: a drag frame failed")
             self.pending = None
             await self.run.error(f"tracking failed: {type(e).__name__}: {e}", "track_drag")
+            return
+        if stepped and epoch == self.epoch and not self.gone():
+            await self.run.send(self._state_msg("settled"))
 
     async def on_release(self, msg: TrackRelease) -> None:
-        built = self._need()
+        self._need()
         if self.state == "playing":
             await self.halt("release")
         self.pending = None
-        async with self.lock:
-            built.tracker.clear_overrides()
-        await self._step(self.epoch, "release")
+        self.pins = {}
+        await self._frame(self.epoch, "release", lambda tracker: tracker.clear_overrides())
 
     async def on_export(self, msg: TrackExport) -> None:
         built = self._need()
         rows = list(self.rows)
-        name = exports.stem(built.ref.name) + (f"-{built.motion['name']}" if built.motion else "") + f"-{built.tracker.strategy}"
+        planner = built.tracker.planner
+        name = exports.stem(built.ref.name) + (f"-{built.motion['name']}" if built.motion else "") + f"-{planner}"
         if msg.what == "frames-jsonl":
             text = "".join(json.dumps(r, allow_nan=False) + "\n" for r in rows)
             filename, mime = f"{name}-frames.jsonl", "application/x-ndjson"
         else:
             shown = rows[-MAX_ANIMATION_FRAMES:]
-            title = f"{built.ref.name}" + (f" + {built.motion['name']}" if built.motion else "") + f", {built.tracker.strategy}"
+            title = f"{built.ref.name}" + (f" + {built.motion['name']}" if built.motion else "") + f", {planner}"
             text = await self.run.loop.run_in_executor(
                 self.run.bench.executor, lambda: render.animation(built.scenario, shown, title=title)
             )
