@@ -13,7 +13,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 from test_gui_api import Socket as ApiSocket
-from treeik import schema
+from treeik import driver, schema
 from treeik._core import Motion, Scenario
 from treeik.bundled import bundled_motion_path, bundled_motions, bundled_path
 from treeik.gui import protocol as P
@@ -84,7 +84,11 @@ def test_motions_are_listed_with_their_scenarios(sock: Socket) -> None:
     assert set(rows) == set(table) - {"threads"}
     for name, row in rows.items():
         want = T.CAPS.get(name, table[name].maximum)
-        assert (row["minimum"], row["maximum"], row["exclusive_minimum"]) == (table[name].minimum, want, table[name].exclusive_minimum)
+        assert (row["minimum"], row["maximum"], row["exclusive_minimum"]) == (
+            table[name].minimum,
+            want,
+            table[name].exclusive_minimum,
+        )
         assert row["default"] == table[name].defaults["track"]
 
 
@@ -317,3 +321,179 @@ def test_bad_message_after_load_leaves_the_tracker_untouched(sock: Socket, text:
 
 def test_track_messages_are_in_the_protocol_table() -> None:
     assert set(T.TRACK_TYPES) <= set(P.CLIENT_TYPES) and all(P.MESSAGES[t] is T.MESSAGES[t] for t in T.TRACK_TYPES)
+
+
+# ---------------------------------------------------------------- one set of bounds
+def _edges(p: schema.Parameter) -> list[Any]:
+    """Values just inside and just outside a tracking parameter's bounds (the core's), or its choices and a wrong one."""
+    if p.type == "choice":
+        return [*p.choices, "nonsense"]
+    if p.type == "bool":
+        return [True, False, 1]
+    lo, hi = p.minimum, p.maximum
+    assert lo is not None and hi is not None, p
+    if p.type == "int":
+        return [int(lo) - 1, int(lo), int(lo) + 1, int(hi) - 1, int(hi), int(hi) + 1]
+    low = [float(lo), math.nextafter(lo, math.inf)] if p.exclusive_minimum else [math.nextafter(lo, -math.inf), float(lo)]
+    return [*low, math.nextafter(hi, -math.inf), float(hi), math.nextafter(hi, math.inf)]
+
+
+BOUNDS = [(p.name, v) for p in T.parameters() for v in _edges(next(q for q in schema.track_parameters() if q.name == p.name))]
+
+
+def _workbench(fields: dict[str, Any]) -> tuple[bool, str | None, str]:
+    """The workbench's check of a track_load (the message model, then the core): (accepted, field, message)."""
+    try:
+        T.tracking_params(P.decode(json.dumps({"type": "track_load", "motion": "circle", **fields})))
+    except P.ProtocolError as e:
+        return False, e.field, str(e)
+    return True, None, ""
+
+
+def _core(fields: dict[str, Any]) -> bool:
+    try:
+        schema.core().check_track_config(fields)
+    except schema.ConfigError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize(("name", "value"), BOUNDS)
+def test_track_bounds_agree_with_the_core(name: str, value: Any) -> None:
+    """Each tracking parameter's bounds, just inside and just outside, through the workbench's message
+    check and the core's check_track_config: the same answer (the workbench's caps aside, below)."""
+    ok, field, message = _workbench({name: value})
+    cap = T.CAPS.get(name)
+    if cap is not None and value > cap:
+        assert not ok and field == name and f"{cap:g}" in message, message  # the workbench's deliberate cap
+        return
+    assert ok == _core({name: value}), (name, value, message)
+    if not ok:
+        assert field == name, (field, message)
+
+
+def test_the_workbench_caps_are_stated_and_lower_than_the_core() -> None:
+    caps = T.limits()["caps"]
+    rows = {r["name"]: r for r in T.limits()["params"]}
+    for name, cap in T.CAPS.items():
+        core_max = next(p.maximum for p in schema.track_parameters() if p.name == name)
+        assert caps[name] == {"workbench": cap, "core": core_max} and cap < core_max
+        assert rows[name]["maximum"] == cap and rows[name]["core_maximum"] == core_max
+        assert _core({name: core_max}) and _workbench({name: cap})[0] and not _workbench({name: core_max})[0]
+    # every other offered row has exactly the core's bounds
+    for p in schema.track_parameters():
+        if p.name in rows and p.name not in T.CAPS:
+            assert (rows[p.name]["minimum"], rows[p.name]["maximum"]) == (p.minimum, p.maximum)
+            assert "core_maximum" not in rows[p.name]
+
+
+def test_population_times_edges_is_bounded(monkeypatch: pytest.MonkeyPatch, sock: Socket) -> None:
+    dof = Scenario.load(bundled_path("report-example")).dof
+    monkeypatch.setattr(P, "MAX_GENES", 20 * dof)  # population 20 is then the most on report-example
+    sock.send("track_load", motion="circle", population=21)
+    err = sock.error()
+    assert err["field"] == "population" and "at most 20 here" in err["message"]
+    loaded, _ = sock.load(motion="circle", population=20)
+    assert loaded["params"]["population"] == 20
+
+
+# ---------------------------------------------------------------- through the driver
+@pytest.fixture
+def driven(monkeypatch: pytest.MonkeyPatch) -> list[dict[str, Any]]:
+    """Every driver.run call: the engine's type, the frames asked for, the observers and the outcome."""
+    calls: list[dict[str, Any]] = []
+    real = driver.run
+
+    def run(engine: Any, stop: Any, observers: Any = (), cancel: Any = None, **kw: Any) -> Any:
+        call = {
+            "engine": type(engine).__name__,
+            "frames": stop.max_generations - engine.generation,
+            "observers": [type(o).__name__ for o in observers],
+            "cancel": cancel,
+        }
+        calls.append(call)
+        call["outcome"] = real(engine, stop, observers, cancel, **kw)
+        return call["outcome"]
+
+    monkeypatch.setattr(driver, "run", run)
+    return calls
+
+
+def test_every_frame_goes_through_the_driver(sock: Socket, driven: list[dict[str, Any]]) -> None:
+    sock.load(motion="circle", budget_evals=30)
+    sock.send("track_play", frames=5)
+    play = [sock.until("track_frame", source="play") for _ in range(5)]
+    assert sock.until("track_state", state="idle")["reason"] == "finished"
+    sock.send("track_drag", target=3, x=6.5, y=4.5)
+    settle(sock, sock.until("track_frame", source="drag"))
+    sock.send("track_release")
+    sock.until("track_frame", source="release")
+    assert all(c["engine"] == "Tracker" and c["observers"] == ["Deliver"] for c in driven)
+    load, playing, *drags = driven
+    assert load["frames"] == 1 and playing["frames"] == 5 and playing["outcome"].reason == "max-generations"
+    assert playing["cancel"] is not None  # the playback's token, which a pause fires
+    assert all(c["frames"] == 1 for c in drags) and len(drags) >= 2
+    assert [f["frame"] for f in play] == [1, 2, 3, 4, 5]
+
+
+def test_pause_fires_the_playbacks_token(driven: list[dict[str, Any]]) -> None:
+    async def scenario() -> None:
+        run = FakeRun(asyncio.get_running_loop())
+        session = T.TrackSession(run)  # type: ignore[arg-type]
+        await session.on_load(P.decode(_msg("track_load", motion="circle", seed=2, budget_evals=20)))
+        await session.on_play(P.decode(_msg("track_play", frames=100_000)))  # type: ignore[arg-type]
+        while sum(m["type"] == "track_frame" and m["source"] == "play" for m in run.sent) < 3:
+            await asyncio.sleep(0.01)
+        await session.on_pause(P.decode(_msg("track_pause")))  # type: ignore[arg-type]
+        assert session.token.cancelled and session.play_task is None and session.state == "idle"
+        played = [m for m in run.sent if m["type"] == "track_frame" and m["source"] == "play"]
+        states = [m for m in run.sent if m["type"] == "track_state"]
+        assert states[-1]["reason"] == "paused" and states[-1]["frame"] == played[-1]["frame"]
+        assert driven[-1]["cancel"] is session.token and driven[-1]["outcome"].reason == "cancelled"
+        assert 3 <= len(played) < 100_000 and [m["frame"] for m in played] == list(range(1, len(played) + 1))
+        # playing again continues from the next frame, with the token reset
+        await session.on_play(P.decode(_msg("track_play", frames=2)))  # type: ignore[arg-type]
+        assert session.play_task is not None
+        await session.play_task
+        again = [m for m in run.sent if m["type"] == "track_frame" and m["source"] == "play"][len(played) :]
+        assert [m["frame"] for m in again] == [played[-1]["frame"] + 1, played[-1]["frame"] + 2]
+        assert driven[-1]["outcome"].reason == "max-generations"
+        run.bench.executor.shutdown()
+
+    asyncio.run(scenario())
+
+
+# ---------------------------------------------------------------- the motion's path, continuity
+def test_loaded_carries_the_motions_path(sock: Socket) -> None:
+    loaded, frame = sock.load(motion="circle")
+    path = loaded["path"]
+    assert path["start"] is None and [p is None for p in path["targets"]] == [True, True, True, False]
+    circle = path["targets"][3]
+    assert len(circle) == loaded["frames"] + 1  # one loop at the tracker's frame times, closed
+    assert circle[0] == pytest.approx(frame["targets"][3]) and circle[-1] == pytest.approx(circle[0], abs=1e-6)
+    sc = Scenario.load(bundled_path("report-example"))
+    motion = Motion.load(bundled_motion_path("circle"))
+    k = 17
+    assert circle[k] == pytest.approx(list(motion.scenario_at(sc, k / loaded["fps"]).targets[3]), abs=1e-5)
+    still, _ = sock.load(scenario={"source": "bundled", "name": "report-example"})
+    assert still["path"] is None
+
+
+@pytest.mark.parametrize("speed", [None, 45.0])
+def test_a_far_drag_moves_the_limb_within_its_step_limit(sock: Socket, speed: float | None) -> None:
+    """Dropping target 3 far away at once: the limb goes there over several frames, every step within
+    max_step (speed / fps with a joint-speed limit), every move passing the swept test; it never jumps."""
+    loaded, _ = sock.load(scenario={"source": "bundled", "name": "report-example"}, budget_evals=100, max_joint_speed=speed)
+    limit = loaded["max_step"]
+    assert limit == (10.0 if speed is None else speed / 30.0)
+    sock.send("track_drag", target=3, x=6.0, y=4.0)
+    frames = [sock.until("track_frame", source="drag")]
+    while (msg := sock.recv())["type"] != "track_state":
+        assert msg["type"] == "track_frame" and msg["source"] == "settle", msg
+        frames.append(msg)
+    assert msg["reason"] == "settled"
+    assert len(frames) > 1  # one frame could not get there: the limb moved over several
+    for f in frames:
+        assert f["step"] <= limit + 1e-9 and f["swept"] and f["feasible"], f
+    assert frames[-1]["max_distance"] < 1e-6 and frames[-1]["pinned"] == [3]
+    assert [f["frame"] for f in frames] == list(range(1, len(frames) + 1))
