@@ -1,12 +1,15 @@
 // The workbench's Track mode (docs/gui.md): a tracker follows a bundled motion frame by frame,
-// or the target (or start point) the mouse drags on the board; per-frame tracking-error and
-// feasibility charts; a time slider over the frames kept; frames JSONL and animation exports.
+// or the target (or start point) the mouse or the arrow keys move on the board; the motion's path
+// and the pinned points drawn; per-frame tracking-error, feasibility and joint-step charts; a time
+// slider over the frames kept; frames JSONL and animation exports. The tracking fields' bounds are
+// the tracking parameter table's rows (the server's `limits.params`).
 //
 // Dragging sends `track_drag` with at most one message in flight: while the server solves one
 // position, newer ones only replace the pending one (the server coalesces the same way), so a
-// fast mouse never queues work.
+// fast mouse never queues work. After the last position the server steps on (`settle` frames)
+// until the limb reaches the point, each step within the tracker's step limit.
 
-import { Board } from "./board.js";
+import { Board, COLOURS, dot } from "./board.js";
 import { num } from "./stats.js";
 import { TrackCharts } from "./track-charts.js";
 
@@ -14,6 +17,8 @@ const $ = (id) => document.getElementById(id);
 const GRAB = 14; // CSS pixels: how close to a target or the start point a press grabs it
 const EXACT = 1e-6;
 const CHART_MS = 250; // at most four chart updates a second
+const PATH_COLOUR = "rgba(255, 127, 14, 0.55)";
+const START_PATH_COLOUR = "rgba(44, 160, 44, 0.55)";
 
 const LEFT = `
 <section class="card" aria-labelledby="track-h-motion">
@@ -22,12 +27,14 @@ const LEFT = `
   <label class="field wide"><span>Scenario</span><select id="track-scenario" aria-label="Track scenario"></select></label>
   <ul id="track-motion-list" class="track-motions" aria-label="Bundled motions"></ul>
   <div class="grid">
-    <label class="field"><span>Strategy</span><select id="track-strategy" aria-label="Strategy"></select></label>
+    <label class="field"><span>Planner</span><select id="track-planner" aria-label="Planner"></select></label>
     <label class="field"><span>Seed</span><input type="text" id="track-seed" inputmode="numeric" placeholder="random" autocomplete="off"></label>
     <label class="field"><span>Budget per frame</span><input type="number" id="track-budget" min="1" step="any" value="100"></label>
     <label class="field"><span>Budget unit</span>
       <select id="track-budget-unit" aria-label="Budget unit"><option value="evals">evaluations</option><option value="ms">milliseconds</option></select>
     </label>
+    <label class="field"><span>Frames per second</span><input type="number" id="track-fps" step="any" value="30"></label>
+    <label class="field"><span>Joint speed (°/s)</span><input type="number" id="track-speed" step="any" placeholder="none: 10° a frame" aria-label="Max joint speed"></label>
   </div>
   <div class="row"><button id="track-load" class="primary" disabled>Load</button></div>
   <div id="track-info" class="hint"></div>
@@ -42,8 +49,10 @@ const LEFT = `
     <button id="track-pause" disabled>Pause</button>
   </div>
   <div class="row buttons"><button id="track-release" disabled>Release dragged points</button></div>
-  <p class="hint">Drag a target (orange) or the start point (green) on the board: the limb follows, obstacles respected.
-    <b>Release</b> gives them back to the motion.</p>
+  <p class="hint">Drag a target (orange) or the start point (green) on the board: the limb follows, obstacles respected,
+    never turning a joint faster than its limit. Keyboard: focus the board, <kbd>n</kbd>/<kbd>p</kbd> select a point,
+    arrow keys move it (<kbd>Shift</kbd>: ten times as far), <kbd>Esc</kbd> deselects.
+    Dragged points are ringed (pinned) until <b>Release</b> gives them back to the motion.</p>
 </section>
 <section class="card" aria-labelledby="track-h-export">
   <h2 id="track-h-export">Export</h2>
@@ -63,6 +72,9 @@ const SIDE = `
   <tr><th>Violations</th><td id="track-stat-violations">–</td></tr>
   <tr><th>Evaluations</th><td id="track-stat-evaluations">–</td></tr>
   <tr><th>Milliseconds</th><td id="track-stat-ms">–</td></tr>
+  <tr><th>Largest joint step (°)</th><td id="track-stat-step">–</td></tr>
+  <tr><th>Swept test</th><td id="track-stat-swept">–</td></tr>
+  <tr><th>Transition</th><td id="track-stat-transition">–</td></tr>
 </tbody></table>
 <h2 class="track-sub">All frames</h2>
 <table class="stats"><tbody>
@@ -70,6 +82,9 @@ const SIDE = `
   <tr><th>Mean error</th><td id="track-sum-mean">–</td></tr>
   <tr><th>Feasible</th><td id="track-sum-feasible">–</td></tr>
   <tr><th>Exact (≤ 1e-6)</th><td id="track-sum-exact">–</td></tr>
+  <tr><th>Largest step (°)</th><td id="track-sum-step">–</td></tr>
+  <tr><th>Swept crossings</th><td id="track-sum-swept">–</td></tr>
+  <tr><th>Transition frames</th><td id="track-sum-transition">–</td></tr>
   <tr><th>Drag updates / s</th><td id="track-rate">–</td></tr>
 </tbody></table>`;
 
@@ -81,6 +96,10 @@ const CHARTS = `
 <div class="card chart-card">
   <div class="card-head"><h2>Feasibility per frame</h2></div>
   <div id="track-chart-feasible" class="chart"></div>
+</div>
+<div class="card chart-card track-wide">
+  <div class="card-head"><h2>Largest joint step per frame</h2></div>
+  <div id="track-chart-step" class="chart"></div>
 </div>`;
 
 const TIME = `
@@ -97,6 +116,64 @@ function part(tag, className, html = "") {
   return el;
 }
 
+/** A "nice" keyboard step for a board of this size: 1, 2 or 5 times a power of ten, about a fiftieth of its smaller side. */
+function keyStep(sc) {
+  const raw = Math.min(sc.width, sc.height) / 50;
+  const p = 10 ** Math.floor(Math.log10(raw));
+  return [1, 2, 5, 10].map((m) => m * p).find((v) => v >= raw * 0.7) ?? raw;
+}
+
+/** The Track board: the shared board, then the motion's path, the pinned points and the selection on top. */
+class TrackBoard extends Board {
+  draw() {
+    super.draw();
+    const sc = this.scenario;
+    if (!sc || !this.ctx) return;
+    const v = this.view, ctx = this.ctx;
+    const r = Math.max(4, Math.min(9, v.s * 0.09));
+    const path = this.motionPath;
+    if (path) {
+      ctx.save();
+      ctx.lineWidth = 1.5;
+      ctx.setLineDash([5, 4]);
+      const line = (points, colour) => {
+        if (!points || points.length < 2) return;
+        ctx.strokeStyle = colour;
+        ctx.beginPath();
+        ctx.moveTo(v.x(points[0][0]), v.y(points[0][1]));
+        for (const [x, y] of points.slice(1)) ctx.lineTo(v.x(x), v.y(y));
+        ctx.stroke();
+      };
+      path.targets.forEach((points) => line(points, PATH_COLOUR));
+      line(path.start, START_PATH_COLOUR);
+      ctx.restore();
+    }
+    const at = (what) => (what === "start" ? sc.start : sc.targets[what]);
+    for (const what of this.pins || []) {
+      const p = at(what);
+      if (!p) continue;
+      ctx.strokeStyle = COLOURS.highlight;
+      ctx.lineWidth = 2;
+      ctx.beginPath();
+      ctx.arc(v.x(p[0]), v.y(p[1]), r + 4, 0, 2 * Math.PI);
+      ctx.stroke();
+      dot(ctx, v, p[0], p[1], 2, COLOURS.highlight); // the pin's head
+    }
+    const sel = this.selected;
+    if (sel !== null && sel !== undefined && at(sel)) {
+      const p = at(sel);
+      ctx.save();
+      ctx.strokeStyle = COLOURS.highlight;
+      ctx.lineWidth = 1.5;
+      ctx.setLineDash([3, 3]);
+      ctx.beginPath();
+      ctx.arc(v.x(p[0]), v.y(p[1]), r + 9, 0, 2 * Math.PI);
+      ctx.stroke();
+      ctx.restore();
+    }
+  }
+}
+
 export function mountTrack({ sock }) {
   // --------------------------------------------------------------- page structure
   document.querySelector(".controls").prepend(part("div", "track-only track-left", LEFT));
@@ -104,12 +181,16 @@ export function mountTrack({ sock }) {
   document.querySelector(".main").appendChild(part("div", "track-only track-charts", CHARTS));
   const canvas = part("canvas", "track-only");
   canvas.id = "track-board";
-  canvas.setAttribute("aria-label", "Track board: drag a target or the start point");
+  canvas.setAttribute("aria-label", "Track board: drag a target or the start point, or select one with n and p and move it with the arrow keys");
+  canvas.tabIndex = 0;
   $("board-wrap").appendChild(canvas);
   document.querySelector(".board-card").appendChild(part("div", "track-only replay track-time", TIME));
 
-  const board = new Board(canvas);
-  const chart = new TrackCharts($("track-chart-error"), $("track-chart-feasible"));
+  const board = new TrackBoard(canvas);
+  board.motionPath = null;
+  board.pins = [];
+  board.selected = null;
+  const chart = new TrackCharts($("track-chart-error"), $("track-chart-feasible"), $("track-chart-step"));
 
   // --------------------------------------------------------------- state
   const st = {
@@ -130,9 +211,11 @@ export function mountTrack({ sock }) {
     newFrames: [],
     chartTimer: null,
     chartAt: 0,
-    sum: { n: 0, err: 0, feasible: 0, exact: 0 },
+    sum: { n: 0, err: 0, feasible: 0, exact: 0, step: 0, swept: 0, transition: 0 },
+    settling: false, // the server steps the limb towards a dragged point
+    lastSent: null, // {what, point}: the newest position sent or pending (the keyboard moves from it)
   };
-  window.treeikTrack = { st, board, chart }; // for tests and the console
+  window.treeikTrack = { st, board, chart, keyStep }; // for tests and the console
 
   // --------------------------------------------------------------- mode switch
   let runTitle = null; // the top bar's title of the other modes, given back when Track mode is left
@@ -206,15 +289,23 @@ export function mountTrack({ sock }) {
       o.textContent = name;
       s.appendChild(o);
     }
-    const strat = $("track-strategy");
-    strat.replaceChildren();
-    for (const name of msg.limits.strategies) {
+    const planner = $("track-planner");
+    planner.replaceChildren();
+    for (const name of msg.limits.planners) {
       const o = document.createElement("option");
       o.value = name;
       o.textContent = name;
-      strat.appendChild(o);
+      planner.appendChild(o);
     }
-    strat.value = msg.limits.strategies.includes("predict") ? "predict" : msg.limits.strategies[0];
+    planner.value = row("planner").default;
+    // the numeric fields' bounds and help are the tracking parameter table's rows
+    const fps = row("fps"), speed = row("max_joint_speed");
+    $("track-fps").value = String(fps.default);
+    $("track-fps").max = String(fps.maximum);
+    $("track-fps").title = fps.help;
+    $("track-speed").max = String(speed.maximum);
+    $("track-speed").title = speed.help;
+    $("track-budget").title = row("budget_evals").help;
     const list = $("track-motion-list");
     list.replaceChildren();
     for (const mo of msg.motions) {
@@ -224,6 +315,7 @@ export function mountTrack({ sock }) {
       li.append(b, ` · ${mo.scenario} · ${num(mo.duration)} s${mo.looping ? ", loops" : ""} — ${mo.about}`);
       list.appendChild(li);
     }
+    if (msg.motions.some((mo) => mo.name === msg.limits.default_motion)) m.value = msg.limits.default_motion;
     motionChanged();
     updateControls();
     if (document.body.dataset.mode === "track") syncTabs();
@@ -232,6 +324,29 @@ export function mountTrack({ sock }) {
   function motionChanged() {
     const mo = st.motions.find((x) => x.name === $("track-motion").value);
     if (mo && st.scenarios.includes(mo.scenario)) $("track-scenario").value = mo.scenario;
+  }
+
+  /** The tracking parameter table's row `name` (from the server's limits). */
+  function row(name) {
+    return st.limits.params.find((r) => r.name === name);
+  }
+
+  /** A number field checked against its row's bounds; null when empty and the row is optional. */
+  function readNumber(id, name, label) {
+    const r = row(name), raw = $(id).value.trim();
+    if (raw === "" && r.optional) return null;
+    const v = Number(raw);
+    const low = r.minimum === null || (r.exclusive_minimum ? v > r.minimum : v >= r.minimum);
+    const high = r.maximum === null || v <= r.maximum;
+    const whole = r.type !== "int" || Number.isInteger(v);
+    if (raw === "" || !Number.isFinite(v) || !low || !high || !whole) {
+      const lo = r.minimum === null ? "" : `${r.exclusive_minimum ? "above" : "at least"} ${r.minimum}`;
+      const hi = r.maximum === null ? "" : `at most ${r.maximum}`;
+      const kind = r.type === "int" ? "a whole number" : "a number";
+      const none = r.optional ? " (or leave it empty)" : "";
+      throw new Error(`${label}: enter ${kind} ${[lo, hi].filter(Boolean).join(" and ")}${none}`);
+    }
+    return v;
   }
 
   function readSeed() {
@@ -244,18 +359,11 @@ export function mountTrack({ sock }) {
   function load() {
     let msg;
     try {
-      const budget = Number($("track-budget").value);
-      const unit = $("track-budget-unit").value;
-      msg = { strategy: $("track-strategy").value, seed: readSeed() };
-      if (unit === "ms") {
-        if (!(budget > 0 && budget <= st.limits.max_budget_ms)) throw new Error(`Budget: enter milliseconds above 0 and at most ${st.limits.max_budget_ms}`);
-        msg.budget_ms = budget;
-      } else {
-        if (!Number.isInteger(budget) || budget < 1 || budget > st.limits.max_budget_evals) {
-          throw new Error(`Budget: enter a whole number of evaluations from 1 to ${st.limits.max_budget_evals}`);
-        }
-        msg.budget_evals = budget;
-      }
+      msg = { planner: $("track-planner").value, seed: readSeed() };
+      if ($("track-budget-unit").value === "ms") msg.budget_ms = readNumber("track-budget", "budget_ms", "Budget (milliseconds)");
+      else msg.budget_evals = readNumber("track-budget", "budget_evals", "Budget (evaluations)");
+      msg.fps = readNumber("track-fps", "fps", "Frames per second");
+      msg.max_joint_speed = readNumber("track-speed", "max_joint_speed", "Joint speed");
     } catch (e) {
       toast(e.message);
       return;
@@ -308,6 +416,8 @@ export function mountTrack({ sock }) {
     const obstacles = f && f.obstacles ? f.obstacles.map(([a, b]) => [a[0], a[1], b[0], b[1]]) : sc.obstacles;
     board.scenario = { ...sc, targets, start, obstacles };
     board.individuals = f ? [{ rank: 0, score: f.score, violations: f.violations, feasible: f.feasible, segments: f.segments }] : [];
+    board.pins = f ? f.pinned || [] : [];
+    if (st.drag && st.shown === null && !board.pins.includes(st.drag.what)) board.pins = [...board.pins, st.drag.what];
     board.draw();
     if (f) showStats(f);
     updateControls();
@@ -329,11 +439,17 @@ export function mountTrack({ sock }) {
     set("track-stat-violations", String(f.violations));
     set("track-stat-evaluations", String(f.evaluations));
     set("track-stat-ms", num(f.milliseconds));
+    set("track-stat-step", num(f.step));
+    set("track-stat-swept", f.swept ? "passed" : "crossing");
+    set("track-stat-transition", f.transition ? "yes" : "no");
     const s = st.sum;
     set("track-sum-frames", String(s.n));
     set("track-sum-mean", s.n ? num(s.err / s.n) : "–");
     set("track-sum-feasible", s.n ? `${s.feasible}/${s.n}` : "–");
     set("track-sum-exact", s.n ? `${s.exact}/${s.n}` : "–");
+    set("track-sum-step", s.n ? num(s.step) : "–");
+    set("track-sum-swept", s.n ? String(s.swept) : "–");
+    set("track-sum-transition", s.n ? String(s.transition) : "–");
     const r = st.rate;
     set("track-rate", r.n >= 2 && r.last > r.first ? num(((r.n - 1) * 1000) / (r.last - r.first)) : "–");
   }
@@ -361,17 +477,23 @@ export function mountTrack({ sock }) {
     st.inFlight = false;
     st.pending = null;
     st.rate = { first: 0, last: 0, n: 0 };
-    st.sum = { n: 0, err: 0, feasible: 0, exact: 0 };
+    st.sum = { n: 0, err: 0, feasible: 0, exact: 0, step: 0, swept: 0, transition: 0 };
+    st.settling = false;
+    st.lastSent = null;
     if (msg.frames) $("track-frames").value = String(msg.frames);
     else if (!$("track-frames").value) $("track-frames").value = String(Math.round(5 * msg.fps));
     $("track-frames").max = String(st.limits.max_play_frames);
     const budget = msg.budget_ms !== null ? `${num(msg.budget_ms)} ms` : `${msg.budget_evals} evaluations`;
+    const speed = msg.max_joint_speed !== null ? `joint speed ≤ ${num(msg.max_joint_speed)}°/s, ` : "";
     $("track-info").textContent = `${msg.motion ? msg.motion.name : "no motion"} on ${msg.scenario.label}: ` +
-      `${msg.strategy}, ${budget} per frame, seed ${msg.seed}, ${num(msg.fps)} fps; ` +
-      `${msg.scenario.dof} edges, depth ${msg.scenario.depth}`;
+      `planner ${msg.planner}, ${budget} per frame, seed ${msg.seed}, ${num(msg.fps)} fps, ` +
+      `${speed}step ≤ ${num(msg.max_step)}°; ${msg.scenario.dof} edges, depth ${msg.scenario.depth}`;
     showTitle();
-    board.setScenario(msg.scenario, true);
-    chart.reset();
+    board.setScenario(msg.scenario, msg.params ? msg.params.walls : true);
+    board.motionPath = msg.path;
+    board.pins = [];
+    board.selected = null;
+    chart.reset(msg.max_step);
     schedule();
   });
 
@@ -388,6 +510,10 @@ export function mountTrack({ sock }) {
     s.err += msg.max_distance;
     if (msg.feasible) s.feasible += 1;
     if (msg.feasible && msg.max_distance <= EXACT) s.exact += 1;
+    s.step = Math.max(s.step, msg.step ?? 0);
+    if (msg.swept === false) s.swept += 1;
+    if (msg.transition) s.transition += 1;
+    if (msg.source === "settle") st.settling = true;
     if (msg.source === "drag") {
       const now = performance.now();
       if (st.rate.n === 0) st.rate.first = now;
@@ -401,6 +527,7 @@ export function mountTrack({ sock }) {
 
   sock.on("track_state", (msg) => {
     st.state = msg.state;
+    if (msg.reason === "settled") st.settling = false;
     updateControls();
   });
 
@@ -438,6 +565,7 @@ export function mountTrack({ sock }) {
   }
 
   function sendDrag(what, point) {
+    st.lastSent = { what, point };
     if (st.inFlight) {
       st.pending = { what, point };
       return;
@@ -464,6 +592,8 @@ export function mountTrack({ sock }) {
       // a synthetic event's pointer cannot be captured; the drag works without
     }
     st.shown = null; // dragging works on the live frame
+    board.selected = what;
+    canvas.focus();
     st.drag = { what, point: toBoard(cx, cy) };
     st.rate = { first: 0, last: 0, n: 0 };
     canvas.style.cursor = "grabbing";
@@ -493,6 +623,47 @@ export function mountTrack({ sock }) {
   canvas.addEventListener("pointerup", drop);
   canvas.addEventListener("pointercancel", drop);
 
+  // --------------------------------------------------------------- keyboard: select a point, move it
+  function points() {
+    const sc = st.loaded && st.loaded.scenario;
+    return sc ? [...sc.targets.map((_, i) => i), "start"] : [];
+  }
+  function pointNow(what) {
+    if (st.lastSent && st.lastSent.what === what) return st.lastSent.point;
+    const f = st.frames[st.frames.length - 1], sc = st.loaded.scenario;
+    if (what === "start") return f ? f.start : sc.start;
+    return f ? f.targets[what] : sc.targets[what];
+  }
+  const ARROWS = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, -1], ArrowDown: [0, 1] };
+  canvas.addEventListener("keydown", (e) => {
+    if (!st.loaded || e.ctrlKey || e.metaKey || e.altKey) return;
+    const all = points();
+    if (e.key === "n" || e.key === "p") {
+      const i = all.indexOf(board.selected);
+      const next = e.key === "n" ? (i + 1) % all.length : (i <= 0 ? all.length - 1 : i - 1);
+      board.selected = all[next];
+      e.preventDefault();
+      schedule();
+    } else if (e.key === "Escape") {
+      board.selected = null;
+      schedule();
+    } else if (ARROWS[e.key]) {
+      e.preventDefault();
+      if (board.selected === null) {
+        board.selected = all[0];
+        schedule();
+        return;
+      }
+      const sc = st.loaded.scenario, [dx, dy] = ARROWS[e.key], d = keyStep(sc) * (e.shiftKey ? 10 : 1);
+      const [x, y] = pointNow(board.selected);
+      const clamp = (a, hi) => Math.min(hi, Math.max(0, Math.round(a * 1e6) / 1e6)); // on the board, no float dust
+      st.shown = null;
+      st.rate = { first: 0, last: 0, n: 0 };
+      sendDrag(board.selected, [clamp(x + dx * d, sc.width), clamp(y + dy * d, sc.height)]);
+      schedule();
+    }
+  });
+
   // --------------------------------------------------------------- page events
   $("track-motion").addEventListener("change", motionChanged);
   $("track-load").addEventListener("click", load);
@@ -503,7 +674,10 @@ export function mountTrack({ sock }) {
     sock.send("track_play", fields);
   });
   $("track-pause").addEventListener("click", () => sock.send("track_pause"));
-  $("track-release").addEventListener("click", () => sock.send("track_release"));
+  $("track-release").addEventListener("click", () => {
+    st.lastSent = null;
+    sock.send("track_release");
+  });
   for (const b of document.querySelectorAll("[data-track-export]")) {
     b.addEventListener("click", () => sock.send("track_export", { what: b.dataset.trackExport }));
   }
