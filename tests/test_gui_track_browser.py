@@ -49,6 +49,15 @@ def _leaf_end(page: Any, target: int) -> dict[str, Any]:
     )
 
 
+def _settled(page: Any) -> None:
+    """Wait until the drag is solved and the limb has settled on the dragged point (and is drawn)."""
+    page.wait_for_function(
+        """() => { const st = window.treeikTrack.st, f = st.frames[st.frames.length - 1];
+            return (f.source === "drag" || f.source === "settle") && !st.inFlight && st.pending === null && !st.settling; }"""
+    )
+    page.wait_for_timeout(200)  # let the page draw the last frame
+
+
 def _load(page: Any, motion: str, scenario: str) -> None:
     page.select_option("#track-motion", motion)
     page.select_option("#track-scenario", scenario)
@@ -67,8 +76,10 @@ def test_track_mode_in_chromium(server: str, browser: Any, tmp_path: Path) -> No
         page.click("#mode-track")
         assert page.get_attribute("#mode-track", "aria-selected") == "true"
         assert page.is_visible("#track-board") and not page.is_visible("#board")
-        # the bundled motions are listed, with the scenario each goes with
+        # it opens on circle (report-example); the bundled motions are listed, with the scenario each goes with
         page.wait_for_function("() => window.treeikTrack.st.loaded !== null")
+        opened = page.evaluate("() => window.treeikTrack.st.loaded")
+        assert opened["motion"]["name"] == "circle" and opened["scenario"]["label"] == "report-example"
         listed = page.text_content("#track-motion-list") or ""
         for name in ("circle", "figure-eight", "behind-obstacle"):
             assert name in listed
@@ -84,13 +95,9 @@ def test_track_mode_in_chromium(server: str, browser: Any, tmp_path: Path) -> No
         page.mouse.down()
         page.mouse.move(*drop, steps=25)
         page.mouse.up()
-        page.wait_for_function(
-            """() => { const st = window.treeikTrack.st, f = st.frames[st.frames.length - 1];
-                return f.source === "drag" && !st.inFlight && st.pending === null; }"""
-        )
-        page.wait_for_timeout(200)  # let the page draw the last frame
+        _settled(page)
         after = _leaf_end(page, 3)
-        assert after["source"] == "drag" and after["frame"] > before["frame"] + 1  # several frames followed the mouse
+        assert after["source"] in ("drag", "settle") and after["frame"] > before["frame"] + 1  # several frames followed the mouse
         assert math.dist(after["target"], DROP) < 0.05  # the dropped target is where the mouse let go
         assert after["feasible"]
         assert math.dist((after["x"], after["y"]), drop) < PIXELS, (after, drop)
@@ -133,3 +140,121 @@ def test_track_mode_in_chromium(server: str, browser: Any, tmp_path: Path) -> No
         # back to Run mode: its board shows again
         page.click("#mode-run")
         assert page.is_visible("#board") and not page.is_visible("#track-board")
+
+
+def _path_pixels(page: Any) -> dict[str, int]:
+    """Of the motion path's points on the Track board, how many are drawn in the path's colour (dashed:
+    not every one), and how many points there are."""
+    return page.evaluate(
+        """() => {
+            const b = window.treeikTrack.board, v = b.view, dpr = window.devicePixelRatio || 1;
+            const d = b.ctx.getImageData(0, 0, b.canvas.width, b.canvas.height);
+            let drawn = 0, all = 0;
+            for (const points of b.motionPath.targets) {
+                if (!points) continue;
+                for (const [x, y] of points) {
+                    all += 1;
+                    const i = (Math.round(v.y(y) * dpr) * d.width + Math.round(v.x(x) * dpr)) * 4;
+                    const [r, g, bl] = [d.data[i], d.data[i + 1], d.data[i + 2]];
+                    if (r > 200 && g > 150 && g < 230 && bl < 200) drawn += 1;  // orange over white
+                }
+            }
+            return {drawn, all};
+        }"""
+    )
+
+
+def _steps(page: Any) -> list[dict[str, Any]]:
+    return page.evaluate(
+        "() => window.treeikTrack.st.frames.map((f) => ({frame: f.frame, step: f.step, swept: f.swept, source: f.source,"
+        " pinned: f.pinned, target: f.targets[3]}))"
+    )
+
+
+def test_track_continuity_in_chromium(server: str, browser: Any) -> None:  # noqa: F811
+    """The joint-speed field, the motion's path on the board, the step chart, and a drag (mouse and
+    keyboard) that moves the limb in steps within the limit, never a jump."""
+    with open_page(browser, server) as page:
+        page.wait_for_selector("#conn-state[data-state=open]")
+        page.click("#mode-track")
+        page.wait_for_function("() => window.treeikTrack.st.loaded !== null && window.treeikTrack.st.frames.length > 0")
+        assert (page.text_content("label:has(#track-planner) span") or "").strip() == "Planner"
+        # the fields' bounds are the table's rows
+        rows = page.evaluate("() => window.treeikTrack.st.limits.params")
+        speed_row = next(r for r in rows if r["name"] == "max_joint_speed")
+        assert page.get_attribute("#track-speed", "max") == str(int(speed_row["maximum"]))
+
+        # ---- the motion's path: one loop of the circling target, drawn dashed in the targets' colour
+        path = page.evaluate("() => window.treeikTrack.board.motionPath")
+        assert path["targets"][3] and all(p is None for p in path["targets"][:3])
+        px = _path_pixels(page)
+        assert px["all"] > 100 and px["drawn"] > px["all"] * 0.3, px
+
+        # ---- a joint speed out of the table's bounds is refused in the page, a good one loads
+        page.fill("#track-speed", "0")
+        page.click("#track-load")
+        page.wait_for_selector(".toast.error:has-text('Joint speed')")
+        page.fill("#track-speed", "60")
+        page.select_option("#track-planner", "warm")
+        page.click("#track-load")
+        page.wait_for_function("() => window.treeikTrack.st.loaded.max_joint_speed === 60")
+        loaded = page.evaluate("() => window.treeikTrack.st.loaded")
+        assert loaded["max_step"] == 2.0 and loaded["planner"] == "warm"  # 60 degrees a second at 30 fps
+        assert "planner warm" in (page.text_content("#track-info") or "")
+
+        # ---- the step chart: the largest joint step per frame, the limit, the marker traces
+        page.fill("#track-frames", "30")
+        page.click("#track-play")
+        page.wait_for_function("() => window.treeikTrack.st.state === 'idle' && window.treeikTrack.st.frames.length === 31")
+        page.wait_for_function("() => document.getElementById('track-chart-step').data[0].x.length >= 25")
+        chart = page.evaluate(
+            "() => document.getElementById('track-chart-step').data.map((t) => ({name: t.name, x: t.x.length, y: t.y}))"
+        )
+        assert [t["name"] for t in chart] == ["largest joint step", "step limit", "swept crossing", "forced transition"]
+        assert set(chart[1]["y"]) == {2.0} and max(chart[0]["y"]) <= 2.0 + 1e-9
+        frames = _steps(page)
+        assert chart[2]["x"] == sum(not f["swept"] for f in frames)
+        assert page.text_content("#track-sum-swept") == str(chart[2]["x"])
+
+        # ---- drag continuity: the target dropped far away at once; the limb walks there within 2 degrees a frame
+        _load(page, "", "report-example")  # the joint-speed field still says 60
+        assert page.evaluate("() => window.treeikTrack.st.loaded.max_joint_speed") == 60
+        first = _leaf_end(page, 3)
+        page.mouse.move(*_css(page, 7.0, 5.0))
+        page.mouse.down()
+        page.mouse.move(*_css(page, *DROP), steps=3)
+        page.mouse.up()
+        _settled(page)
+        frames = _steps(page)
+        assert len(frames) > 5  # it took many frames: never a jump
+        assert all(f["step"] <= 2.0 + 1e-9 and f["swept"] for f in frames), frames
+        assert [f["frame"] for f in frames] == list(range(len(frames)))
+        assert frames[-1]["pinned"] == [3] and page.evaluate("() => window.treeikTrack.board.pins") == [3]
+        after = _leaf_end(page, 3)
+        assert after["feasible"] and math.dist((after["x"], after["y"]), _css(page, *DROP)) < PIXELS
+        assert math.dist((after["x"], after["y"]), (first["x"], first["y"])) > 30
+
+        # ---- the keyboard: select target 3 with n, move it with the arrow keys
+        page.focus("#track-board")
+        assert page.evaluate("() => window.treeikTrack.board.selected") == 3  # the dragged target stays selected
+        page.keyboard.press("Escape")
+        assert page.evaluate("() => window.treeikTrack.board.selected") is None
+        for _ in range(4):
+            page.keyboard.press("n")
+        assert page.evaluate("() => window.treeikTrack.board.selected") == 3
+        step = page.evaluate("() => window.treeikTrack.keyStep(window.treeikTrack.st.loaded.scenario)")
+        n0 = len(frames)
+        for _ in range(3):
+            page.keyboard.press("ArrowUp")
+        page.keyboard.press("Shift+ArrowLeft")
+        _settled(page)
+        frames = _steps(page)
+        moved = frames[-1]["target"]
+        assert moved == pytest.approx([DROP[0] - 10 * step, DROP[1] - 3 * step], abs=1e-9)
+        assert len(frames) > n0 and all(f["step"] <= 2.0 + 1e-9 for f in frames[n0:])
+        # release gives the target back: no pin is left
+        page.click("#track-release")
+        page.wait_for_function(
+            "() => { const st = window.treeikTrack.st; return st.frames[st.frames.length - 1].source === 'release'; }"
+        )
+        page.wait_for_function("() => window.treeikTrack.board.pins.length === 0")

@@ -666,7 +666,7 @@ class TrackSession:
             await self.run.error(f"tracking failed: {type(e).__name__}: {e}", "track_drag")
             return
         if stepped and epoch == self.epoch and not self.gone():
-            await self.run.send(self._state_msg("settled"))
+            await self.run.send({**self._state_msg("settled"), "drags": self.drags})
 
     async def on_release(self, msg: TrackRelease) -> None:
         self._need()

@@ -212,7 +212,8 @@ export function mountTrack({ sock }) {
     chartTimer: null,
     chartAt: 0,
     sum: { n: 0, err: 0, feasible: 0, exact: 0, step: 0, swept: 0, transition: 0 },
-    settling: false, // the server steps the limb towards a dragged point
+    settling: false, // the server steps the limb towards a dragged point: it has not settled every drag sent
+    dragsSent: 0, // track_drag messages sent to this tracker
     lastSent: null, // {what, point}: the newest position sent or pending (the keyboard moves from it)
   };
   window.treeikTrack = { st, board, chart, keyStep }; // for tests and the console
@@ -479,6 +480,7 @@ export function mountTrack({ sock }) {
     st.rate = { first: 0, last: 0, n: 0 };
     st.sum = { n: 0, err: 0, feasible: 0, exact: 0, step: 0, swept: 0, transition: 0 };
     st.settling = false;
+    st.dragsSent = 0;
     st.lastSent = null;
     if (msg.frames) $("track-frames").value = String(msg.frames);
     else if (!$("track-frames").value) $("track-frames").value = String(Math.round(5 * msg.fps));
@@ -513,7 +515,6 @@ export function mountTrack({ sock }) {
     s.step = Math.max(s.step, msg.step ?? 0);
     if (msg.swept === false) s.swept += 1;
     if (msg.transition) s.transition += 1;
-    if (msg.source === "settle") st.settling = true;
     if (msg.source === "drag") {
       const now = performance.now();
       if (st.rate.n === 0) st.rate.first = now;
@@ -527,7 +528,7 @@ export function mountTrack({ sock }) {
 
   sock.on("track_state", (msg) => {
     st.state = msg.state;
-    if (msg.reason === "settled") st.settling = false;
+    if (msg.reason === "settled") st.settling = st.dragsSent > msg.drags; // a newer drag is still on its way
     updateControls();
   });
 
@@ -535,6 +536,8 @@ export function mountTrack({ sock }) {
     if (msg.request === "track_drag") {
       st.inFlight = false;
       st.pending = null;
+      st.dragsSent -= 1; // the server did not count it
+      st.settling = false;
     }
   });
 
@@ -570,7 +573,11 @@ export function mountTrack({ sock }) {
       st.pending = { what, point };
       return;
     }
-    if (sock.send("track_drag", { target: what, x: point[0], y: point[1] })) st.inFlight = true;
+    if (sock.send("track_drag", { target: what, x: point[0], y: point[1] })) {
+      st.inFlight = true;
+      st.dragsSent += 1;
+      st.settling = true;
+    }
   }
 
   function flushDrag() {
