@@ -3,7 +3,7 @@ built module by ``mypy.stubtest`` in the test suite)."""
 
 from collections.abc import Sequence
 from os import PathLike
-from typing import Any, final
+from typing import Any, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -31,6 +31,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Statistics",
+    "TRACK_PLANNERS",
     "TRACK_STRATEGIES",
     "TrackFrame",
     "Tracker",
@@ -38,6 +39,7 @@ __all__ = [
     "__version__",
     "_panic_for_tests",
     "check_config",
+    "check_track_config",
     "forward_kinematics",
     "json_rows",
     "operators",
@@ -45,6 +47,7 @@ __all__ = [
     "presets",
     "segment_distances",
     "strategies",
+    "track_parameters",
 ]
 
 PRESETS: list[str]
@@ -55,9 +58,12 @@ SELECTIONS: list[str]
 OBJECTIVES: list[str]
 STATISTICS_FIELDS: list[str]
 STRATEGIES: list[str]
-TRACK_STRATEGIES: list[str]
+TRACK_PLANNERS: list[str]
+TRACK_STRATEGIES: list[str]  # the older name of TRACK_PLANNERS
 
 def parameters() -> list[dict[str, Any]]: ...
+def track_parameters() -> list[dict[str, Any]]: ...
+def check_track_config(params: dict[str, Any] | None = None) -> dict[str, Any]: ...
 def presets() -> list[dict[str, Any]]: ...
 def strategies() -> list[dict[str, Any]]: ...
 def operators(kind: str) -> list[dict[str, Any]]: ...
@@ -345,27 +351,53 @@ class TrackFrame:
     def obstacles(self) -> list[tuple[float, float, float, float]] | None: ...
     @property
     def interrupted(self) -> bool: ...
+    @property
+    def step(self) -> float: ...
+    @property
+    def swept(self) -> bool: ...
+    @property
+    def transition(self) -> bool: ...
     def to_dict(self) -> dict[str, Any]: ...
 
 @final
 class Tracker:
+    """Tracks a scenario's moving targets frame by frame under the continuity contract
+    (docs/algorithm.md); ``step()`` searches the next frame, the caller loops (or
+    ``treeik.tracking.track`` drives it through the one driver).
+
+    Keywords are the tracking parameters (``treeik.track_parameters()`` lists them with their
+    bounds; None keeps the default): ``planner`` (``restart``, ``warm`` or ``predict``;
+    ``strategy`` is its older name), ``budget_evals`` (reproducible) or ``budget_ms`` per
+    frame, ``fps``, ``max_joint_speed`` (degrees per second; None: 10 degrees a frame),
+    ``population`` and ``preset`` of the first frame's evolution stage, ``objective``,
+    ``walls``, ``threads``. ``seed`` (random if None) makes the run reproducible; ``cancel``
+    stops a frame between units. Bad values raise ``ConfigError`` naming the field."""
+
     def __new__(
         cls,
         scenario: Scenario,
         motion: Motion | None = None,
         *,
-        strategy: str = "predict",
+        planner: str | None = None,
+        strategy: str | None = None,
         budget_evals: int | None = None,
         budget_ms: float | None = None,
         seed: int | None = None,
-        fps: float = 30.0,
-        population: int = 16,
-        objective: str = "squared",
-        walls: bool = True,
+        fps: float | None = None,
+        max_joint_speed: float | None = None,
+        population: int | None = None,
+        preset: str | None = None,
+        objective: str | None = None,
+        walls: bool | None = None,
         threads: int | None = None,
         cancel: CancelToken | None = None,
     ) -> Tracker: ...
-    def step(self) -> TrackFrame: ...
+    @overload
+    def step(self, frames: None = None) -> TrackFrame: ...
+    @overload
+    def step(self, frames: int) -> list[TrackFrame]: ...
+    def solved(self, distance: float) -> bool: ...
+    def parameters(self) -> dict[str, Any]: ...
     def set_targets(self, targets: list[tuple[float, float]]) -> None: ...
     def set_target(self, index: int, point: tuple[float, float]) -> None: ...
     def set_start(self, point: tuple[float, float]) -> None: ...
@@ -377,7 +409,19 @@ class Tracker:
     @property
     def motion(self) -> Motion | None: ...
     @property
+    def planner(self) -> str: ...
+    @property
     def strategy(self) -> str: ...
+    @property
+    def transitions(self) -> int: ...
+    @property
+    def max_step(self) -> float: ...
+    @property
+    def max_joint_speed(self) -> float | None: ...
+    @property
+    def generation(self) -> int: ...
+    @property
+    def interrupted(self) -> bool: ...
     @property
     def seed(self) -> int: ...
     @property

@@ -74,6 +74,9 @@ TRACK_THREADS = 1
 #: SETTLE_STEP degrees in a frame (it cannot get closer).
 SETTLE_SECONDS = 5.0
 SETTLE_STEP = 1e-3
+#: ... for this many seconds of frames in a row (a limb planning a change of configuration holds
+#: still for a few frames before it moves off).
+STILL_SECONDS = 1.0
 #: Drag frames are paced at the fps, but never further apart than this (seconds): a tracker at
 #: 0.5 fps must still follow the mouse.
 MAX_DRAG_INTERVAL = 0.1
@@ -398,6 +401,7 @@ class TrackSession:
         self.drags = 0  # drag messages received for this tracker
         self.solved_drags = 0  # drag frames solved (fewer when positions were coalesced)
         self.settle_frames = 0  # frames stepped after drags, for the limb to reach the dragged point
+        self.still = 0  # frames in a row in which the limb did not move
 
     def handlers(self) -> dict[str, Any]:
         """Track mode's message handlers, by type."""
@@ -622,7 +626,8 @@ class TrackSession:
         if built is None or f is None or done >= math.ceil(SETTLE_SECONDS * built.tracker.fps):
             return False
         reached = f["feasible"] and f["max_distance"] <= tracking.EXACT
-        return not reached and f["step"] > SETTLE_STEP
+        self.still = self.still + 1 if f["step"] <= SETTLE_STEP else 0
+        return not reached and self.still < math.ceil(STILL_SECONDS * built.tracker.fps)
 
     async def _drag(self, epoch: int) -> None:
         """Solve the newest dragged position, then settle, one frame at a time at the fps."""
@@ -635,7 +640,7 @@ class TrackSession:
                 if self.pending is not None:
                     (what, x, y), self.pending = self.pending, None
                     self.pins[what] = (x, y)
-                    source, after = "drag", 0
+                    source, after, self.still = "drag", 0, 0
 
                     def before(tracker: Tracker, what: int | str = what, x: float = x, y: float = y) -> None:
                         if what == "start":

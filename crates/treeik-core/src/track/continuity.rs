@@ -3,32 +3,40 @@
 //! speed limit), and the **swept test**: whether the straight joint-space move
 //! from one pose to the next stays clear of the obstacles all the way.
 //!
-//! The swept test is sampled, not exact: the move is cut into sub-steps so
-//! that no point of the limb moves further than [`SWEEP_RESOLUTION`] of the
-//! board's larger side between two of them (and never fewer than
-//! [`MIN_SUBSTEPS`]), and every intermediate pose is evaluated with the
-//! obstacles where they are at its time (moving obstacles interpolated
-//! linearly between the two frames' positions). Every sub-step evaluation is
-//! counted by the frame's problem.
+//! The swept test is exact (conservative), not sampled: it advances along the
+//! move by **conservative advancement**. At a pose on the way, every edge's
+//! clearance (its distance to the nearest obstacle, the board's walls
+//! included when they count) is compared with a bound on how far that edge
+//! can move over the rest of the move (for the edge and each of its
+//! ancestors, the joint's turn times the tree path's length from the joint to
+//! the edge's end, plus how far the obstacles and the start point move). The move is clear up to the share at which some edge
+//! could first touch an obstacle; the test evaluates the pose there and goes
+//! on, until the whole move is covered (clear) or a pose on the way meets an
+//! obstacle, or an edge comes closer to one than [`GRAZE`] of the board's
+//! larger side (blocked). So a move that passes has no intermediate pose that
+//! meets an obstacle, however thin the obstacle or short the crossing. Every
+//! pose evaluated is counted by the frame's problem; a move far from the
+//! obstacles costs one evaluation (its start).
 
 use crate::angle::shortest_difference;
 use crate::evaluate::{Evaluation, Evaluator};
 use crate::evolve::problem::Problem;
-use crate::geometry::{Point, Segment};
+use crate::geometry::{segment_distance, Point, Segment};
 use crate::scenario::Scenario;
 use crate::tree::{Edge, Tree};
 use std::sync::Arc;
 
-/// Fewest pieces a move is cut into (so at least one pose between its ends is
-/// checked; the ends are evaluated as answers anyway).
+/// Evaluations a swept test is expected to need when the limb stays clear of
+/// the obstacles (its start pose and one pose on the way): what a frame keeps
+/// back for it.
 pub const MIN_SUBSTEPS: usize = 2;
-/// Most sub-steps a move is checked at (a move that would need more is cut
-/// into shorter moves by whoever makes it: transitions move at most
-/// [`super::transition::EXTEND_DEGREES`] per piece).
+/// Most poses one swept test evaluates; a move that needs more (it grazes an
+/// obstacle all the way) does not pass.
 pub const MAX_SUBSTEPS: usize = 4096;
-/// Largest distance any point of the limb moves between two sub-steps, as a
-/// share of the board's larger side.
-pub const SWEEP_RESOLUTION: f64 = 0.01;
+/// Clearance, as a share of the board's larger side, under which a pose on
+/// the way counts as touching an obstacle (the advancement would otherwise
+/// crawl along it): such a move does not pass.
+pub const GRAZE: f64 = 1e-9;
 
 /// The change of joint `e` from `from` to `to`, degrees: on the circle (the
 /// shortest way) for a free joint.
@@ -110,36 +118,57 @@ pub fn into_bounds(edges: &[Edge], pose: &[f64], bounds: &[[f64; 2]]) -> Vec<f64
         .collect()
 }
 
-/// Per edge, how far a point of its subtree can be from the edge's origin:
-/// the longest path down from it.
-pub fn reach_down(tree: &Tree) -> Vec<f64> {
-    let n = tree.len();
-    let mut down = vec![0.0; n];
-    for i in (0..n).rev() {
-        let below = tree
-            .children(i)
-            .into_iter()
-            .flatten()
-            .map(|c| down[c])
-            .fold(0.0, f64::max);
-        down[i] = tree.edges()[i].length + below;
-    }
-    down
+/// A bound on how far any point of the limb moves on the straight move from
+/// `from` to `to` (the largest of [`edge_displacements`]).
+pub fn displacement(tree: &Tree, from: &[f64], to: &[f64]) -> f64 {
+    edge_displacements(tree, from, to)
+        .into_iter()
+        .fold(0.0, f64::max)
 }
 
-/// A bound on how far any point of the limb moves on the straight move from
-/// `from` to `to`: along every path from the start, the sum of each joint's
-/// turn (radians) times how far its subtree reaches.
-pub fn displacement(tree: &Tree, down: &[f64], from: &[f64], to: &[f64]) -> f64 {
+/// Per edge, a bound on how far any point of it moves on the straight move
+/// from `from` to `to`. Turning joint `j` by `θ` radians moves a point by at
+/// most `θ` times its distance from the joint, which is at most the length of
+/// the tree path between them; so a point of edge `i` moves by at most the
+/// sum, over `i` and its ancestors `j`, of `θ_j` times the path length from
+/// `j` to the end of `i`. A share `t` of the move moves it by at most `t`
+/// times as much.
+pub fn edge_displacements(tree: &Tree, from: &[f64], to: &[f64]) -> Vec<f64> {
     let edges = tree.edges();
-    let mut along = vec![0.0; tree.len()];
-    let mut most: f64 = 0.0;
-    for i in 0..tree.len() {
-        let turn = joint_change(&edges[i], from[i], to[i]).abs().to_radians() * down[i];
-        along[i] = tree.parent(i).map_or(0.0, |p| along[p]) + turn;
-        most = most.max(along[i]);
+    let n = tree.len();
+    let mut along = vec![0.0; n];
+    let mut turns = vec![0.0; n];
+    for i in 0..n {
+        let turn = joint_change(&edges[i], from[i], to[i]).abs().to_radians();
+        let (a, t) = tree.parent(i).map_or((0.0, 0.0), |p| (along[p], turns[p]));
+        turns[i] = t + turn;
+        along[i] = a + turns[i] * edges[i].length;
     }
-    most
+    along
+}
+
+/// The smallest distance between the axis-aligned boxes of `s` and `t`: a
+/// lower bound on their distance.
+fn box_gap(s: &Segment, t: &Segment) -> f64 {
+    let gap = |a0: f64, a1: f64, b0: f64, b1: f64| {
+        let (lo_a, hi_a) = (a0.min(a1), a0.max(a1));
+        let (lo_b, hi_b) = (b0.min(b1), b0.max(b1));
+        (lo_b - hi_a).max(lo_a - hi_b).max(0.0)
+    };
+    gap(s.a.x, s.b.x, t.a.x, t.b.x).hypot(gap(s.a.y, s.b.y, t.a.y, t.b.y))
+}
+
+/// How far the points of `before` (obstacles) move to `after`, at most.
+fn obstacle_travel(before: &[Segment], after: &[Segment]) -> f64 {
+    before
+        .iter()
+        .zip(after)
+        .map(|(s, u)| {
+            let da = (u.a.x - s.a.x).hypot(u.a.y - s.a.y);
+            let db = (u.b.x - s.b.x).hypot(u.b.y - s.b.y);
+            da.max(db)
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The obstacles a share `t` of the way from `before` to `after`.
@@ -156,8 +185,7 @@ fn obstacles_between(before: &[Segment], after: &[Segment], t: f64) -> Vec<Segme
 /// point (if they moved) and the frame's problem.
 pub struct Sweep<'a> {
     problem: &'a Problem,
-    down: Vec<f64>,
-    resolution: f64,
+    graze: f64,
     /// The previous frame's scenario, when its obstacles or start differ.
     before: Option<Arc<Scenario>>,
     limit: u64,
@@ -171,59 +199,118 @@ impl<'a> Sweep<'a> {
         let before = before.filter(|b| b.obstacles != sc.obstacles || b.start != sc.start);
         Sweep {
             problem,
-            down: reach_down(&sc.tree),
-            resolution: SWEEP_RESOLUTION * sc.width.max(sc.height).max(1e-9),
+            graze: GRAZE * sc.width.max(sc.height).max(1e-9),
             before,
             limit,
         }
     }
 
-    /// Sub-steps the move from `from` to `to` is checked at.
+    /// Evaluations to keep back for the swept test of a move like the one
+    /// from `from` to `to` when the limb stays clear of the obstacles: 0 for no
+    /// move at all, else [`MIN_SUBSTEPS`].
     pub fn substeps(&self, from: &[f64], to: &[f64]) -> usize {
-        let d = displacement(self.problem.tree(), &self.down, from, to);
-        let moved = self.before.is_some();
-        if d <= 0.0 && !moved {
-            return 0;
+        let d = displacement(self.problem.tree(), from, to);
+        if d <= 0.0 && self.before.is_none() {
+            0
+        } else {
+            MIN_SUBSTEPS
         }
-        ((d / self.resolution).ceil() as usize).clamp(MIN_SUBSTEPS, MAX_SUBSTEPS)
     }
 
-    /// Whether every intermediate pose of the straight move from `from`
-    /// (feasible at the previous frame) to `to` (evaluated at this one) is
-    /// free of violations; with `geometry_moves` false the move is taken to be
-    /// within this frame (the obstacles stay where they are now).
+    /// Whether no pose of the straight move from `from` (feasible at the
+    /// previous frame) to `to` (evaluated at this one) meets an obstacle; with
+    /// `geometry_moves` false the move is taken to be within this frame (the
+    /// obstacles stay where they are now).
     pub fn clear(&self, from: &[f64], to: &[f64], geometry_moves: bool) -> bool {
         self.first_blocked(from, to, geometry_moves).is_none()
     }
 
-    /// The first intermediate share of the move (of `substeps`) with a
-    /// violation, or None if the whole move is clear.
+    /// The share of the move at which it is first found blocked (a pose there
+    /// meets or grazes an obstacle, or the budget ran out before the move was
+    /// covered: 0), or None if the whole move is clear. Conservative
+    /// advancement, see the module's description.
     pub fn first_blocked(&self, from: &[f64], to: &[f64], geometry_moves: bool) -> Option<f64> {
-        let n = self.substeps(from, to);
-        if n == 0 {
+        let tree = self.problem.tree();
+        let moving = if geometry_moves {
+            self.before.as_deref()
+        } else {
+            None
+        };
+        let along = edge_displacements(tree, from, to);
+        let now = self.problem.scenario();
+        let extra = match moving {
+            Some(b) => {
+                obstacle_travel(&b.obstacles, &now.obstacles)
+                    + (now.start.x - b.start.x).hypot(now.start.y - b.start.y)
+            }
+            None => 0.0,
+        };
+        if along.iter().all(|&a| a <= 0.0) && extra <= 0.0 {
             return None;
         }
-        if self.problem.evaluations().saturating_add(n as u64 - 1) > self.limit {
-            // Not enough budget left to check the move: it does not pass.
-            return Some(0.0);
-        }
-        let edges = self.problem.tree().edges();
+        let edges = tree.edges();
+        let walls = self.problem.evaluator().walls();
         let mut buf = self.problem.buffer();
-        for k in 1..n {
-            let t = k as f64 / n as f64;
+        let mut t = 0.0;
+        for _ in 0..MAX_SUBSTEPS {
+            if self.problem.evaluations() >= self.limit {
+                return Some(0.0); // not enough budget left to cover the move
+            }
             let pose = interpolate(edges, from, to, t);
-            let violations = match (&self.before, geometry_moves) {
-                (Some(before), true) => self.evaluate_between(before, t, &pose, &mut buf),
-                _ => {
+            let (obstacles, start) = match moving {
+                Some(before) => {
+                    let violations = self.evaluate_between(before, t, &pose, &mut buf);
+                    if violations > 0 {
+                        return Some(t);
+                    }
+                    let o = obstacles_between(&before.obstacles, &now.obstacles, t);
+                    let s = Point::new(
+                        before.start.x + t * (now.start.x - before.start.x),
+                        before.start.y + t * (now.start.y - before.start.y),
+                    );
+                    (o, s)
+                }
+                None => {
                     self.problem.evaluate(&pose, &mut buf);
-                    buf.violations
+                    if buf.violations > 0 {
+                        return Some(t);
+                    }
+                    (now.obstacles.clone(), now.start)
                 }
             };
-            if violations > 0 {
-                return Some(t);
+            let mut blockers = obstacles;
+            if walls {
+                blockers.extend_from_slice(&now.walls());
             }
+            // The largest share of the rest of the move no edge can use up
+            // its clearance in.
+            let rest = 1.0 - t;
+            let mut advance = rest;
+            for (i, &moved) in along.iter().enumerate() {
+                let bound = moved + extra;
+                if bound <= 0.0 {
+                    continue;
+                }
+                let origin = tree.parent(i).map_or(start, |p| buf.ends[p]);
+                let edge = Segment::new(origin, buf.ends[i]);
+                let need = bound * advance;
+                for o in &blockers {
+                    if box_gap(&edge, o) >= need {
+                        continue;
+                    }
+                    let c = segment_distance(&edge, o);
+                    if c <= self.graze {
+                        return Some(t);
+                    }
+                    advance = advance.min(c / bound);
+                }
+            }
+            if advance >= rest {
+                return None;
+            }
+            t += advance;
         }
-        None
+        Some(t)
     }
 
     fn evaluate_between(

@@ -19,6 +19,7 @@ use super::continuity::{self, bounds, into_bounds, step, within, Sweep};
 use super::planner::{Memory, Plan};
 use super::search::{exact, Search};
 use super::transition::{Planning, Transition, RETRY_FRAMES};
+use crate::evolve::breed::draw_initial;
 use crate::evolve::individual::Individual;
 use crate::evolve::state::State;
 use crate::evolve::strategy::Flow;
@@ -69,6 +70,10 @@ fn wrapped(edges: &[Edge], mut ind: Individual) -> Individual {
 /// Degrees beyond twice the last frame's step that an exact pose from a seed
 /// may move before the previous pose is polished as well.
 const PACE_SLACK: f64 = 0.5;
+
+/// Poses drawn at most, in a frame whose limb is stuck, as fallbacks for the
+/// construction (after the limb's own pose).
+const FALLBACK_DRAWS: usize = 4;
 
 /// A candidate answer and where it came from.
 struct Candidate {
@@ -191,8 +196,27 @@ pub(crate) fn follow(
         .unwrap_or_else(|| hold.clone());
     let stuck = !exact(&local) && step(edges, prev, &local.angles) < 0.999 * max_step;
     if stuck && memory.transition.is_none() && planning.is_none() && frame >= memory.retry_after {
-        let found = search.construct(&local.angles);
-        match found.into_iter().find(exact) {
+        // The construction builds what it can and takes the rest from its
+        // fallback: the limb's own pose first, then (if that gives no exact
+        // pose) a pose drawn from the frame's stream, for another way round.
+        let mut found = search.construct(&local.angles).into_iter().find(exact);
+        let mut tries = 0;
+        while found.is_none() && tries < FALLBACK_DRAWS && search.allows(1) {
+            let drawn = draw_initial(
+                problem,
+                Rng::derive(seed, 3, frame).next_u64(),
+                tries..tries + 1,
+            );
+            tries += 1;
+            if let Some(d) = drawn.first() {
+                found = search.construct(&d.angles).into_iter().find(exact);
+                if found.is_none() {
+                    // A random restart of the local solve (TRAC-IK's fallback).
+                    found = search.polish(d).filter(exact);
+                }
+            }
+        }
+        match found {
             Some(g) if step(edges, prev, &g.angles) <= max_step + 1e-9 => cands.push(Candidate {
                 ind: g,
                 transition: false,

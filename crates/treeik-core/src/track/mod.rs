@@ -248,6 +248,7 @@ impl Tracker {
             ));
         }
         self.targets = Some(targets);
+        self.strategy.targets_changed();
         Ok(())
     }
 
@@ -287,6 +288,7 @@ impl Tracker {
             ));
         }
         self.start = Some(point);
+        self.strategy.targets_changed();
         Ok(())
     }
 
@@ -294,6 +296,7 @@ impl Tracker {
     pub fn clear_overrides(&mut self) {
         self.targets = None;
         self.start = None;
+        self.strategy.targets_changed();
     }
 
     /// Whether the cancel token cut the last frame short.

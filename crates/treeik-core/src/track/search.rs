@@ -18,9 +18,9 @@ use std::time::{Duration, Instant};
 pub const EXACT: f64 = crate::evolve::strategy::fast::EXACT;
 /// Levenberg-Marquardt iterations per polish (fewer when the budget is short).
 pub const POLISH_ITERATIONS: usize = 25;
-/// The polish's first damping: a frame starts close to its answer, where
-/// nearly undamped (Gauss-Newton) steps converge fastest; a step that fails
-/// raises the damping as usual.
+/// The first damping of a polish from the previous pose (or a prediction): a
+/// frame starts close to its answer, where nearly undamped (Gauss-Newton)
+/// steps converge fastest; a step that fails raises the damping as usual.
 pub const POLISH_DAMPING: f64 = 1e-7;
 
 /// Whether `ind` is feasible with every leaf on its target.
@@ -101,7 +101,14 @@ impl Search<'_> {
             most,
             bounds,
             settle: EXACT,
-            damping: POLISH_DAMPING,
+            // A bounded polish starts from the previous pose or a prediction,
+            // close to its answer; the construction's and the evolution's
+            // starts may be far, where the fast strategy's damping is safer.
+            damping: if bounds.is_some() {
+                POLISH_DAMPING
+            } else {
+                local::DAMPING
+            },
         };
         Some(local::polish(
             self.problem,

@@ -68,6 +68,15 @@ impl Track {
         &self.memory
     }
 
+    /// The caller moved the targets or the start point: a configuration given
+    /// up on may reach the new ones, so the construction and the transition
+    /// planner may be asked again at once (a plan under way is dropped: it was
+    /// made for the old targets).
+    pub fn targets_changed(&mut self) {
+        self.memory.retry_after = 0;
+        self.planning = None;
+    }
+
     /// The per-frame budget.
     pub fn budget(&self) -> Budget {
         self.budget
