@@ -4,7 +4,9 @@ for memory refused up front with a located message (never an abort)."""
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -67,3 +69,41 @@ def test_scaling_benchmark_writes_its_section(tmp_path: Path, cli: Callable[...,
     except ImportError:
         return
     assert plot.read_bytes().startswith(b"\x89PNG")
+
+
+def test_scaling_benchmark_writes_into_the_out_folder_from_outside_the_checkout(tmp_path: Path) -> None:
+    out = tmp_path / "results"  # a new folder: made
+    r = subprocess.run(
+        [sys.executable, "-m", "treeik.cli", "bench", "--scaling", "--quick", "--scaling-max-edges", "6", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "## Scaling" in (out / "performance.md").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"], "nothing written elsewhere"
+
+
+def test_scaling_benchmark_inside_the_checkout_leaves_git_status_clean() -> None:
+    root = Path(__file__).resolve().parents[1]
+    if not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    status = ["git", "status", "--porcelain", "--untracked-files=all"]
+    before = subprocess.run(status, cwd=root, capture_output=True, text=True, check=True).stdout
+    r = subprocess.run(
+        [sys.executable, "-m", "treeik.cli", "bench", "--scaling", "--quick", "--scaling-max-edges", "6"],
+        capture_output=True,
+        text=True,
+        cwd=root,
+        timeout=300,
+    )
+    made = [line.split()[1] for line in r.stderr.splitlines() if line.startswith("wrote ")]
+    try:
+        assert r.returncode == 0, r.stderr
+        assert made and all(m.startswith("bench-scaling-") for m in made), made
+        after = subprocess.run(status, cwd=root, capture_output=True, text=True, check=True).stdout
+        assert after == before, "the dated folder is ignored and no tracked file is touched"
+    finally:
+        for folder in {Path(m).parts[0] for m in made if m.startswith("bench-scaling-")}:
+            shutil.rmtree(root / folder, ignore_errors=True)

@@ -367,6 +367,7 @@ def test_report_tables_hold_medians_and_quartiles(tmp_path: Path) -> None:
 
 def test_report_of_a_real_sweep_and_bad_folders(local_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "r" / "page.md"
+    (tmp_path / "r").mkdir()  # a missing folder is refused (test_cli_messages)
     assert main(["report", str(local_run), "-o", str(out)]) == 0
     md = out.read_text()
     assert "# Sweep report: small" in md

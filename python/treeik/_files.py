@@ -224,6 +224,33 @@ def check_outputs(
         seen[key] = os.fspath(o)
 
 
+def markdown_output(out: str | os.PathLike[str] | None, prefix: str, name: str = "performance.md") -> Path:
+    """Where a benchmark writes its Markdown: ``name`` inside the folder ``out`` (made if it is new; its
+    parent must exist), ``out`` itself when it names a ``.md`` file (the older spelling), else ``name``
+    in a new folder ``PREFIX-DATE-TIME/`` here (never a tracked file unless named)."""
+    import time
+
+    if out is not None and os.fspath(out).lower().endswith(".md"):
+        return Path(out)
+    if out is None:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        folder, n = Path(f"{prefix}-{stamp}"), 1
+        while folder.exists():
+            n += 1
+            folder = Path(f"{prefix}-{stamp}-{n}")
+    else:
+        folder = Path(out)
+    if not folder.is_dir():
+        parent = folder.absolute().parent
+        if not parent.is_dir():
+            raise OutputError(f"{os.fspath(folder)}: cannot make this folder: {parent} does not exist")
+        try:
+            folder.mkdir()
+        except OSError as e:
+            raise OutputError(f"{os.fspath(folder)}: cannot make this folder: {e.strerror or e}") from None
+    return folder / name
+
+
 #: Longest JSON integer literal read as an ``int``; longer ones are read as floats.
 JSON_INT_DIGITS = 20
 

@@ -30,8 +30,18 @@ class _Parser(argparse.ArgumentParser):
             near = [m for w in message.split()[2:] for m in difflib.get_close_matches(w, flags, n=1)]
             if near:
                 message += f" (did you mean {', '.join(near)}? the run parameters are: {', '.join(flags)})"
+        # the reason first, then this (sub)command's own usage: a long usage must not bury the reason
+        sys.stderr.write(f"{self.prog}: error: {message}\n")
         self.print_usage(sys.stderr)
-        self.exit(EXIT_INPUT, f"{self.prog}: error: {message}\n")
+        self.exit(EXIT_INPUT, f"({self.prog} --help describes every option)\n")
+
+
+class NextStep(KeyboardInterrupt):
+    """Ctrl+C, with the sentence that tells the user what to do next (``main`` prints it)."""
+
+    def __init__(self, next_step: str) -> None:
+        super().__init__(next_step)
+        self.next_step = next_step
 
 
 def _summary(sc: Scenario) -> str:
@@ -46,9 +56,11 @@ def _summary(sc: Scenario) -> str:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     status = EXIT_OK
+    from treeik.bundled import load_scenario
+
     for f in args.files:
         try:
-            sc = Scenario.load(f)
+            sc = load_scenario(f)
         except TreeikError as e:
             print(f"treeik: {for_terminal(str(e))}", file=sys.stderr)
             status = EXIT_INPUT
@@ -75,6 +87,8 @@ def cmd_render(args: argparse.Namespace) -> int:
     from treeik.bundled import load_scenario
     from treeik.solution import read_solution
 
+    if args.frames and args.solution:
+        raise_input("render: --animation draws tracked frames and --solution one pose: give one of them")
     check_outputs([args.output], inputs=[args.file, args.solution, args.frames])
     sc = load_scenario(args.file)
     limbs = []
@@ -231,16 +245,16 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise_input(f"run: {names}: a resumed run keeps the parameters of its checkpoint")
     elif not args.file:
         raise_input("run: give a scenario FILE (or --resume CHECKPOINT)")
-    if args.generations is None:
-        raise_input("run: --generations G is required")
     if args.stats:
         driver.StatisticsFile(args.stats)  # a bad extension is refused before the checkpoint is read
     import time
 
     t0 = time.perf_counter()  # the time limit counts the construction too
     interrupted: driver.Interrupted | None = None
+    from treeik.bundled import load_scenario
+
     if args.resume:
-        on = Scenario.load(args.file) if args.file else None
+        on = load_scenario(args.file) if args.file else None
         try:  # the checkpoint's load (seconds for a huge population) stops at Ctrl+C and at the time limit
             loaded = driver.build(
                 lambda cancel: Engine.load(args.resume, on, cancel=cancel), time_limit=args.time_limit, started=t0
@@ -256,9 +270,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         engine = loaded
         _resume_outputs(args, engine)
     else:
-        sc = Scenario.load(args.file)
+        sc = load_scenario(args.file)
         if args.checkpoint or args.stats:
             check_outputs([args.checkpoint, args.stats], inputs=[args.file])  # before a long construction
+            _refuse_overwrite(args)
         try:
             engine = driver.build(
                 lambda cancel: Engine(sc, preset=args.preset, seed=args.seed, cancel=cancel, **engine_params(args)),
@@ -276,12 +291,45 @@ def cmd_run(args: argparse.Namespace) -> int:
     total = engine.generation + args.generations
     stop = driver.Stop(max_generations=total, time_limit=args.time_limit)
     observers = [driver.Progress("run", total), *observers]
-    if interrupted is not None:
-        driver.run(engine, stop, observers, interrupted.token)  # ends at once: the observers write their files
-        raise KeyboardInterrupt
-    driver.run(engine, stop, observers, started=t0)
+    try:
+        if interrupted is not None:
+            driver.run(engine, stop, observers, interrupted.token)  # ends at once: the observers write their files
+            raise KeyboardInterrupt
+        driver.run(engine, stop, observers, started=t0)
+    except KeyboardInterrupt:
+        raise NextStep(_run_next_step(args, engine, total)) from None
     print(_summary_line(engine))
     return EXIT_OK
+
+
+def _run_next_step(args: argparse.Namespace, engine: Any, total: int) -> str:
+    """What an interrupted ``run`` says: where its checkpoint is and the command that resumes it."""
+    import shlex
+
+    if not args.checkpoint:
+        return f"stopped at generation {engine.generation}; no checkpoint was written (--checkpoint FILE keeps one)"
+    left = max(total - engine.generation, 1)
+    cmd = f"treeik run --resume {shlex.quote(for_terminal(args.checkpoint))} --generations {left}"
+    return f"checkpoint of generation {engine.generation} written to {for_terminal(args.checkpoint)}; resume with: {cmd}"
+
+
+def _refuse_overwrite(args: argparse.Namespace) -> None:
+    """A new run does not silently replace the files of an earlier one: ``--force`` or ``--resume``."""
+    import os
+    import shlex
+
+    if args.force:
+        return
+    taken = [(f, what) for f, what in ((args.checkpoint, "checkpoint"), (args.stats, "statistics file")) if f and os.path.isfile(f)]
+    if not taken:
+        return
+    names = " and ".join(f"{for_terminal(f)} (the {what} of an earlier run)" for f, what in taken)
+    resume = ""
+    if args.checkpoint and os.path.isfile(args.checkpoint):
+        n = args.generations if args.generations is not None else "G"
+        resume = f"to continue that run: treeik run --resume {shlex.quote(for_terminal(args.checkpoint))} --generations {n}; "
+    exist = "exist" if len(taken) > 1 else "exists"
+    raise_input(f"run: {names} already {exist}; {resume}to start over and replace it, add --force")
 
 
 def _load_cut(checkpoint: str, why: str) -> None:
@@ -349,7 +397,6 @@ def _solve_engine(args: argparse.Namespace, sc: Scenario, cancel: Any = None) ->
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    import contextlib
     import time
 
     from treeik._atomic import write_atomic
@@ -360,7 +407,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.stats:
         observers.append(driver.StatisticsFile(args.stats))
     check_outputs([args.output, args.stats], inputs=[args.file])
-    sc = Scenario.load(args.file) if args.file else load_scenario(DEFAULT_SCENARIO)
+    sc = load_scenario(args.file or DEFAULT_SCENARIO)
     stop = driver.Stop(
         max_generations=args.max_generations,
         max_evaluations=args.max_evaluations,
@@ -381,23 +428,29 @@ def cmd_solve(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:  # Ctrl+C: the best pose so far is still written, then exit 130
         if engine is None:
             raise
-    if outcome is None and not args.output:
-        raise KeyboardInterrupt
-    with driver.deferred_interrupt() if args.output else contextlib.nullcontext():  # a Ctrl+C waits until -o is written
+    with driver.deferred_interrupt():  # a second Ctrl+C waits until the best pose is written or printed
         solution = solution_parts(engine)
         text = solution.text()
         if args.output:
             write_atomic(args.output, text)
             print(f"wrote {args.output}", file=sys.stderr)
-    if outcome is None:
-        raise KeyboardInterrupt
+        if outcome is None:  # interrupted: the best pose so far is not lost
+            if not args.output:
+                _print_solution(args, engine, solution, text)
+            kept = f"written to {for_terminal(args.output)}" if args.output else "printed above"
+            raise NextStep(f"the best pose so far (generation {engine.generation}) is {kept}")
+    _print_solution(args, engine, solution, text)
+    return EXIT_OK if outcome.solved else EXIT_UNSOLVED
+
+
+def _print_solution(args: argparse.Namespace, engine: Any, solution: Any, text: str) -> None:
+    """``solve``'s answer on stdout: the solution JSON (``--json``) or a summary and the joint angles."""
     if args.json:
         sys.stdout.write(text)
     else:
         print(_summary_line(engine, args.target_distance))
         for e in solution.document()["edges"]:
             print(f"  {e['path']:<8} angle {e['angle']:12.6f}   end ({e['end'][0]:.6f}, {e['end'][1]:.6f})")
-    return EXIT_OK if outcome.solved else EXIT_UNSOLVED
 
 
 def cmd_config(args: argparse.Namespace) -> int:
@@ -431,20 +484,27 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     v = sub.add_parser("validate", help="check scenario files and summarise them")
-    v.add_argument("files", nargs="+", metavar="FILE")
+    v.add_argument("files", nargs="+", metavar="FILE", help="scenario files or bundled scenario names")
     v.set_defaults(func=cmd_validate)
 
     r = sub.add_parser("render", help="draw a scenario (and a solution) as SVG")
-    r.add_argument("file", metavar="FILE")
+    r.add_argument("file", metavar="FILE", help="scenario file or bundled scenario name")
     r.add_argument("--solution", metavar="SOLUTION.json", help="a solution JSON to draw on the board")
-    r.add_argument("--frames", metavar="FRAMES.jsonl", help="tracked frames (treeik track -o): write an animated SVG")
+    r.add_argument(
+        "--animation",
+        "--frames",  # its older spelling (--frames is a count in treeik track)
+        dest="frames",
+        metavar="FRAMES.jsonl",
+        help="tracked frames (treeik track -o): write an animated SVG (older spelling: --frames)",
+    )
     r.add_argument("-o", "--output", required=True, metavar="OUT.svg")
     r.add_argument("--no-walls", action="store_true", help="do not count the board's borders as obstacles")
     r.set_defaults(func=cmd_render)
 
     run = sub.add_parser("run", help="evolve a fixed number of generations, with statistics and checkpoints")
-    run.add_argument("file", nargs="?", metavar="FILE", help="scenario file (optional with --resume)")
-    run.add_argument("--generations", type=_nonneg_int, metavar="G", help="generations to run")
+    run.add_argument("file", nargs="?", metavar="FILE", help="scenario file or bundled name (optional with --resume)")
+    run.add_argument("--generations", type=_nonneg_int, required=True, metavar="G", help="generations to run (required)")
+    run.add_argument("--force", action="store_true", help="replace an existing --checkpoint or --stats file")
     run.add_argument("--stats", metavar="OUT.csv|OUT.jsonl", help="per-generation statistics file")
     run.add_argument("--checkpoint", metavar="FILE", help="write a checkpoint here (at the end and every G)")
     run.add_argument("--checkpoint-every", type=_nonneg_int, metavar="G", help="checkpoint every G generations")
@@ -462,8 +522,18 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
     run.set_defaults(func=cmd_run)
 
     so = sub.add_parser("solve", help="run until every leaf touches its target (default: the report example)")
-    so.add_argument("file", nargs="?", metavar="FILE", help="scenario file (default: the bundled report example)")
-    so.add_argument("--max-generations", type=_nonneg_int, default=2000, metavar="G", help="stop after G generations (2000)")
+    so.add_argument(
+        "file", nargs="?", metavar="FILE", help="scenario file or bundled name (default: the bundled report example)"
+    )
+    so.add_argument(
+        "--max-generations",
+        "--generations",  # run's spelling, same meaning: the generations this command runs at most
+        dest="max_generations",
+        type=_nonneg_int,
+        default=2000,
+        metavar="G",
+        help="stop after G generations (2000; --generations is the same option)",
+    )
     so.add_argument("--max-evaluations", type=_nonneg_int, default=None, metavar="E", help="stop after E evaluations")
     so.add_argument("--time-limit", type=_positive_float, default=None, metavar="S", help="stop after S seconds")
     so.add_argument(
@@ -501,6 +571,7 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
 
     runner.add_parser(sub)
     report.add_parser(sub)
+    p.set_defaults(_subcommands=sub.choices)
     return p
 
 
@@ -514,14 +585,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``treeik`` command."""
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser(_preset_in(argv))
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # refused by the subcommand's parser, so that its own usage is shown
+        args._subcommands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return int(args.func(args))
     except TreeikError as e:
         print(f"treeik: {for_terminal(str(e))}", file=sys.stderr)
         return EXIT_INPUT
-    except KeyboardInterrupt:
-        print("treeik: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as e:
+        step = getattr(e, "next_step", None)
+        print(f"treeik: interrupted{'; ' + step if step else ''}", file=sys.stderr)
         return 130
     except BrokenPipeError:
         return EXIT_OK

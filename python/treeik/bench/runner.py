@@ -234,15 +234,9 @@ DEFAULT_MAX_SECONDS = 30.0
 def default_outputs(out: str | None, plot: str | None) -> tuple[str, str]:
     """Where the Markdown and the plot go: as given, else a new ``bench-DATE-TIME/`` folder (never the tracked
     docs/ unless ``--out`` names them); the plot defaults to ``bench.png`` beside the Markdown."""
-    if out is None:
-        stamp = time.strftime("%Y%m%d-%H%M%S")
-        folder = Path(f"bench-{stamp}")
-        n = 1
-        while folder.exists():
-            n += 1
-            folder = Path(f"bench-{stamp}-{n}")
-        folder.mkdir()
-        out = str(folder / "performance.md")
+    from treeik._files import markdown_output
+
+    out = str(markdown_output(out, "bench"))  # --out: a folder, as in sweep (a .md file: the older spelling)
     if plot is None:
         plot = str(Path(out).with_name("bench.png"))
     return out, plot
@@ -332,9 +326,9 @@ def add_parser(sub: Any) -> None:
     )
     b.add_argument(
         "--out",
-        metavar="FILE.md",
-        help="Markdown file whose 'Solver comparison' section is (re)written (default: performance.md in a new "
-        "folder bench-DATE-TIME/; the project's page is docs/performance.md)",
+        metavar="DIR",
+        help="folder whose performance.md gets the 'Solver comparison' section (made if new; default: a new "
+        "folder bench-DATE-TIME/); a FILE.md is written itself (the older spelling; the project's page is docs/performance.md)",
     )
     b.add_argument("--plot", metavar="FILE.png", help="plot of success against time (default: bench.png beside --out)")
     b.add_argument("--raw", metavar="FILE.json", help="also write every run as JSON")

@@ -5,7 +5,8 @@ one has an exact pose), each run in a fresh process so that its peak memory is i
 records the engine's creation time, the time of every generation, the time to the exact pose
 (every leaf within 1e-6 of its target, no violations; creation included) and the peak resident
 memory of the process (the Python interpreter's own ~60 MB included). The results go into the
-"Scaling" section of docs/performance.md, with a log-log plot.
+"Scaling" section of a Markdown file, with a log-log plot: into ``--out`` (a folder, or a ``.md``
+file), else a new ``bench-scaling-DATE-TIME/`` folder; never into the checkout's docs/ unless named.
 """
 
 from __future__ import annotations
@@ -349,15 +350,15 @@ def cmd_scaling(args: argparse.Namespace) -> int:
     shapes = sizes(args.scaling_max_edges, args.quick)
     if not shapes:
         raise BenchError(f"--scaling-max-edges {args.scaling_max_edges} leaves no scenario (the smallest has 6 edges)")
-    plot_path = args.scaling_plot
+    from treeik._files import check_outputs
+
+    args.out, args.scaling_plot = outputs(args.out, args.scaling_plot)
+    plot_path: str | None = args.scaling_plot
     try:
         import matplotlib  # noqa: F401
     except ImportError:
         plot_path = None
-    for target in (args.out, plot_path, args.raw):
-        folder = Path(target).parent if target else None
-        if folder is not None and not folder.is_dir():
-            raise BenchError(f"{target}: cannot write: folder {folder} does not exist")
+    check_outputs([args.out, plot_path, args.raw])
     t0 = time.perf_counter()
     runs = run_all(shapes, progress=lambda s: print(s, file=sys.stderr))
     wall = time.perf_counter() - t0
@@ -378,20 +379,30 @@ def cmd_scaling(args: argparse.Namespace) -> int:
     return 0
 
 
+def outputs(out: str | None, plot: str | None) -> tuple[str, str]:
+    """The Markdown file and the plot of a scaling run: ``performance.md`` in ``--out`` (a folder; a
+    ``.md`` file is the older spelling) or in a new ``bench-scaling-DATE-TIME/``, the plot ``scaling.png``
+    beside it unless ``--scaling-plot`` names one."""
+    from treeik._files import markdown_output
+
+    md = markdown_output(out, "bench-scaling")
+    return str(md), plot if plot is not None else str(md.with_name("scaling.png"))
+
+
 def add_arguments(b: argparse.ArgumentParser) -> None:
     """The ``--scaling`` options of ``treeik bench``."""
     b.add_argument(
         "--scaling",
         action="store_true",
         help="instead: time and peak memory against the tree's size, 6 to 65,534 edges, fast and report "
-        "(writes the 'Scaling' section of --out; with --quick only up to 126 edges)",
+        "(writes the 'Scaling' section of performance.md in --out DIR, else in a new bench-scaling-DATE-TIME/; "
+        "with --quick only up to 126 edges)",
     )
     b.add_argument("--scaling-max-edges", type=int, metavar="E", help="--scaling: only the scenarios with at most E edges")
     b.add_argument(
         "--scaling-plot",
-        default="docs/scaling.png",
         metavar="FILE.png",
-        help="--scaling: the log-log plot (default docs/scaling.png)",
+        help="--scaling: the log-log plot (default: scaling.png beside the Markdown)",
     )
 
 

@@ -66,6 +66,7 @@ def cmd_gui(args: argparse.Namespace) -> int:
             allow_hosts=args.allow_host,
         )
     except OSError as e:
-        print(f"treeik gui: cannot listen on {args.host}:{args.port}: {e.strerror or e}", file=sys.stderr)
+        hint = " (is another workbench running? --port 0 picks any free port)" if args.port else ""
+        print(f"treeik gui: cannot listen on {args.host}:{args.port}: {e.strerror or e}{hint}", file=sys.stderr)
         return 2
     return 0

@@ -377,11 +377,7 @@ def write_report(
         why = f" ({len(problems)} damaged rows skipped)" if problems else ""
         raise StoreError(f"{folder / RUNS}: no finished runs yet{why}")
     out = Path(output) if output is not None else folder / "report.md"
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise StoreError(f"{out}: cannot write: {e.strerror or e}") from None
-    check_output(out)
+    check_output(out)  # a missing folder is refused, as by every other command
     bad_rows = len(problems)
     plots = _have_matplotlib()
     name, description = _spec_info(folder)
