@@ -135,7 +135,8 @@ def test_ctrl_c_on_run_names_the_checkpoint_and_the_resume_command(
 ) -> None:
     _interrupt_after(monkeypatch, 3)
     ckpt = tmp_path / "r.ckpt"
-    assert cli.main(["run", "report-example", "--preset", "report", "--seed", "1", "--generations", "10", "--checkpoint", str(ckpt)]) == 130
+    argv = ["run", "report-example", "--preset", "report", "--seed", "1", "--generations", "10", "--checkpoint", str(ckpt)]
+    assert cli.main(argv) == 130
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert err == (
         f"treeik: interrupted; checkpoint of generation 3 written to {ckpt}; "

@@ -320,7 +320,8 @@ def _refuse_overwrite(args: argparse.Namespace) -> None:
 
     if args.force:
         return
-    taken = [(f, what) for f, what in ((args.checkpoint, "checkpoint"), (args.stats, "statistics file")) if f and os.path.isfile(f)]
+    files = ((args.checkpoint, "checkpoint"), (args.stats, "statistics file"))
+    taken = [(f, what) for f, what in files if f and os.path.isfile(f)]
     if not taken:
         return
     names = " and ".join(f"{for_terminal(f)} (the {what} of an earlier run)" for f, what in taken)
