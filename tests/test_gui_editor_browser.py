@@ -88,13 +88,17 @@ def _editing(browser: Any, server: str) -> Iterator[tuple[Any, Editor]]:  # noqa
 
 def test_build_a_depth_2_scenario_from_an_empty_board(server: str, browser: Any, tmp_path: Path) -> None:  # noqa: F811 (fixtures from test_gui_browser)
     with _editing(browser, server) as (page, ed):
-        ed.wait_text("#editor-solve", "exact pose")  # the loaded report example opened first
+        ed.wait_text("#editor-status", "exact pose")  # the loaded report example opened first
 
         # an empty 8 x 6 board: the start point in the middle, no tree yet (the core says so, at the tree)
         page.fill("#editor-new-width", "8")
         page.fill("#editor-new-height", "6")
         page.click("#editor-new")
-        ed.wait_text("#editor-problems", "Tree: no edge lines")
+        # an empty tree is a start, not an error: a hint instead of the file format's wording
+        ed.wait_text("#editor-tree-hint", "An empty tree: Add L child")
+        ed.wait_text("#editor-status", "Empty tree: add the first edge")
+        assert "no edge lines" not in ed.text("#editor-problems")
+        assert page.is_enabled("#editor-add-l"), "with nothing selected, the first edge grows from the start point"
         assert ed.model() == {"width": 8, "height": 6, "start": [4, 3], "targets": [], "edges": [], "obstacles": []}
         assert page.is_disabled("#editor-save") and page.is_disabled("#editor-run")
 
@@ -130,15 +134,14 @@ def test_build_a_depth_2_scenario_from_an_empty_board(server: str, browser: Any,
         ed.tool("select")
         assert ed.model()["obstacles"] == [[1, 2, 2, 2], [4, 2, 4, 4]]
 
-        ed.wait_text("#editor-validity", "Valid: 6 edges, 4 leaves, depth 2, 2 obstacles")
-        ed.wait_text("#editor-solve", "exact pose")
-        ed.wait_text("#editor-pose", "exact")
+        ed.wait_text("#editor-status", "Valid: 6 edges, 4 leaves, depth 2, 2 obstacles")
+        ed.wait_text("#editor-status", "exact pose")
 
         # undo the second obstacle (Ctrl+Z), redo it (Ctrl+Shift+Z), undo and redo once more (button, Ctrl+Y)
         page.focus("#editor-board")
         page.keyboard.press("Control+z")
         assert ed.model()["obstacles"] == [[1, 2, 2, 2]]
-        ed.wait_text("#editor-validity", "1 obstacles")
+        ed.wait_text("#editor-status", "1 obstacles")
         page.keyboard.press("Control+Shift+z")
         assert len(ed.model()["obstacles"]) == 2
         page.click("#editor-undo")
@@ -146,12 +149,12 @@ def test_build_a_depth_2_scenario_from_an_empty_board(server: str, browser: Any,
         page.focus("#editor-board")
         page.keyboard.press("Control+y")
         assert ed.model()["obstacles"] == [[1, 2, 2, 2], [4, 2, 4, 4]]
-        ed.wait_text("#editor-solve", "exact pose")
+        ed.wait_text("#editor-status", "exact pose")
 
         # save: the file passes `treeik validate` and `treeik solve` solves it exactly
         page.fill("#editor-label", "built")
         page.press("#editor-label", "Enter")
-        ed.wait_text("#editor-solve", "exact pose")
+        ed.wait_text("#editor-status", "exact pose")
         page.wait_for_selector("#editor-save:not([disabled])")
         with page.expect_download() as info:
             page.click("#editor-save")
@@ -182,8 +185,8 @@ def test_build_a_depth_2_scenario_from_an_empty_board(server: str, browser: Any,
 
 def test_an_obstacle_moved_onto_the_pose_is_reported_then_moved_away(server: str, browser: Any) -> None:  # noqa: F811 (fixtures from test_gui_browser)
     with _editing(browser, server) as (page, ed):
-        ed.wait_text("#editor-solve", "exact pose")
-        ed.wait_text("#editor-pose", "no violations")
+        ed.wait_text("#editor-status", "exact pose")
+        ed.wait_text("#editor-status", "no violations")
         assert len(ed.model()["obstacles"]) == 11  # the report example, the loaded scenario
         page.uncheck("#editor-snap")
 
@@ -195,19 +198,19 @@ def test_an_obstacle_moved_onto_the_pose_is_reported_then_moved_away(server: str
         onto = ((edge["x1"] + edge["x2"]) / 2, (edge["y1"] + edge["y2"]) / 2)
         ed.drag(home, onto, release=False)
         # while it is held there, the current pose is evaluated against it: the violation is reported
-        ed.wait_text("#editor-pose", r"[1-9]\d* violations?.*edges[^.]*\bL\b")
+        ed.wait_text("#editor-status", r"^Moving: .*[1-9]\d* violations?.*edges[^.]*\bL\b")
         page.mouse.up()
         page.wait_for_function("window.treeikEditor.state.model.obstacles[0][0] !== 1")
         # no pose avoids it (edge L must run straight up to the joint both LL and LR reach): the solve says so
-        ed.wait_text("#editor-solve", "Live solve: best pose")
+        ed.wait_text("#editor-status", "Live solve: best pose")
 
         # moved away again (snapped back onto the grid): the scenario solves exactly with no violation
         page.check("#editor-snap")
         moved = ed.model()["obstacles"][0]
         ed.drag(((moved[0] + moved[2]) / 2, (moved[1] + moved[3]) / 2), home)
         page.wait_for_function("window.treeikEditor.state.model.obstacles[0][0] === 1")
-        ed.wait_text("#editor-solve", "exact pose")
-        ed.wait_text("#editor-pose", "no violations")
+        ed.wait_text("#editor-status", "exact pose")
+        ed.wait_text("#editor-status", "no violations")
         assert ed.model()["obstacles"][0] == [x1, y1, x2, y2]
 
 
@@ -226,7 +229,7 @@ def test_adding_and_deleting_leaves_adds_and_removes_their_targets(server: str, 
         m = ed.model()
         assert len(m["targets"]) == 3 and m["targets"][2] == r_target
         assert "→ target 3" in ed.text("#editor-tree [data-node='R']")
-        ed.wait_text("#editor-validity", "Valid: 4 edges, 3 leaves")
+        ed.wait_text("#editor-status", "Valid: 4 edges, 3 leaves")
         # deleting L's subtree removes the targets of LL and LR; R keeps its own
         ed.node("L")
         page.click("#editor-delete-subtree")
@@ -240,7 +243,7 @@ def test_adding_and_deleting_leaves_adds_and_removes_their_targets(server: str, 
         assert "→ no target" in ed.text("#editor-tree [data-node='R']")
         assert page.get_attribute("#editor-tree [data-node='']", "aria-invalid") == "true"
         page.keyboard.press("Control+z")
-        ed.wait_text("#editor-validity", "Valid: 1 edges, 1 leaves")
+        ed.wait_text("#editor-status", "Valid: 1 edges, 1 leaves")
         # by keyboard on the board: n selects the start point, then the target; arrows move it a grid step
         page.keyboard.press("n")
         assert ed.text("#editor-selected-name") == "start point"

@@ -7,6 +7,7 @@ import { ParamForm } from "./form.js";
 import { RunSocket } from "./socket.js";
 import { StatsTable, num } from "./stats.js";
 import { mountTrack } from "./track.js";
+import { mountTrackKeys } from "./track-keys.js";
 
 const $ = (id) => document.getElementById(id);
 const SPEEDS = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000];
@@ -27,13 +28,17 @@ const app = {
   replayInFlight: false,
   replayPending: null,
   pendingLoad: null, // the reference of a load in flight (its errors go to the scenario box)
+  loading: null, // the label of the scenario being loaded, null when none is
   paramsChanged: false,
+  loadedValues: null, // the form's raw values of the loaded run, to mark what changed since
+  progress: null, // the Evolve under way: {g0, end, t0, seen} (+ finished, why once it ended)
+  runTitle: "no scenario loaded", // the top bar's title in Run mode
 };
 window.treeikApp = app; // for debugging in the console
 
 const sock = new RunSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`);
 const board = new Board($("board"));
-const charts = new Charts($("chart-score"), $("chart-diversity"));
+const charts = new Charts($("chart-score"), $("chart-diversity"), $("chart-floor-note"));
 const stats = new StatsTable($("stats"));
 app.board = board;
 let form = null;
@@ -89,10 +94,14 @@ function clearScenarioError() {
 
 // ------------------------------------------------------------------ controls state
 function updateControls() {
-  const loaded = app.loaded !== null && sock.open;
+  const loading = app.loading !== null;
+  const loaded = app.loaded !== null && sock.open && !loading;
   const running = app.runState === "running";
   const paused = app.runState === "paused";
-  $("load-button").disabled = !sock.open;
+  $("load-button").disabled = !sock.open || loading;
+  $("upload-button").disabled = loading;
+  $("config-button").disabled = loading;
+  $("apply-button").disabled = !sock.open || loading;
   $("evolve-button").disabled = !loaded || running || paused;
   $("step-button").disabled = !loaded || running;
   $("pause-button").disabled = !loaded || !(running || paused);
@@ -101,11 +110,85 @@ function updateControls() {
   for (const b of document.querySelectorAll("[data-export]")) b.disabled = !loaded;
   $("export-png").disabled = !loaded;
   const pill = $("run-state");
-  pill.dataset.state = app.runState;
-  pill.textContent = app.runState;
-  $("params-note").hidden = !(app.paramsChanged && app.loaded);
+  const state = loading ? "loading" : app.runState;
+  pill.dataset.state = state;
+  pill.textContent = state;
+  markChanged();
   $("seed-reuse").disabled = app.seed === null;
+  showProgress();
 }
+
+// ------------------------------------------------------------------ changed parameters
+/** The raw values of every field that configures a run (the scenario choice included). */
+function formValues() {
+  const out = { scenario: $("scenario-select").value, visible: $("visible").value.trim(), seed: $("seed").value.trim() };
+  for (const el of $("params").querySelectorAll("input, select")) out[el.name] = el.value.trim();
+  return out;
+}
+
+/** Mark each field that differs from the loaded run (a mark and the word "changed", not colour alone). */
+function markChanged() {
+  const was = app.loadedValues;
+  let n = 0;
+  const now = was ? formValues() : {};
+  const fieldOf = (name) =>
+    name === "scenario" ? $("scenario-select").closest(".field") : name === "visible" ? $("visible-field") : name === "seed" ? $("seed-field") : $(`param-${name}`)?.closest(".field");
+  for (const name of Object.keys(now)) {
+    // an empty seed means a random one: it changes the run only when a seed was typed before
+    const differs = name === "seed" ? now.seed !== "" && now.seed !== was.seed && now.seed !== app.seed : now[name] !== was[name];
+    const field = fieldOf(name);
+    if (field) field.classList.toggle("changed", differs);
+    if (differs) n += 1;
+  }
+  app.paramsChanged = n > 0;
+  $("params-note").hidden = !(n > 0 && app.loaded);
+  $("params-note-text").textContent =
+    `${n} changed setting${n === 1 ? "" : "s"} (marked • changed) apply to a new run only: Evolve still continues the current one.`;
+}
+
+// ------------------------------------------------------------------ progress of an Evolve
+function duration(seconds) {
+  if (seconds < 1) return `${Math.round(seconds * 1000)} ms`;
+  if (seconds < 60) return `${seconds.toFixed(seconds < 10 ? 1 : 0)} s`;
+  const m = Math.floor(seconds / 60), sec = Math.round(seconds % 60);
+  if (m < 60) return `${m} min ${sec} s`;
+  return `${Math.floor(m / 60)} h ${m % 60} min`;
+}
+
+/** "generation N of M", the time per generation and the time left, while an Evolve runs. */
+function showProgress() {
+  const p = app.progress;
+  const box = $("progress");
+  if (!p || app.loading !== null) {
+    box.hidden = true;
+    return;
+  }
+  box.hidden = false;
+  const total = p.end - p.g0;
+  const done = Math.max(0, Math.min(total, app.generation - p.g0));
+  const bar = $("progress-bar");
+  bar.max = Math.max(1, total);
+  bar.value = done;
+  const fmt = (n) => n.toLocaleString("en-US");
+  let text = `generation ${fmt(done)} of ${fmt(total)}`;
+  if (p.finished !== undefined) {
+    text = `Last Evolve: ${fmt(done)} of ${fmt(total)} generations in ${duration(p.finished)}` + (p.why ? ` (${p.why})` : "");
+  } else if (app.runState === "paused") {
+    text += " · paused";
+  } else if (done > 0 && p.seen) {
+    const each = (p.seen - p.t0) / 1000 / done; // the mean pace of this Evolve so far
+    text += ` · ${duration(each)} per generation · about ${duration(each * Math.max(0, p.end - app.generation))} left`;
+  } else {
+    text += ` · ${duration((performance.now() - p.t0) / 1000)} in the first generation…`;
+  }
+  $("progress-text").textContent = text;
+  bar.setAttribute("aria-valuetext", text);
+}
+
+// a generation that takes seconds still shows that time passes
+setInterval(() => {
+  if (app.progress && app.progress.finished === undefined && app.runState === "running") showProgress();
+}, 500);
 
 function updateEvolveLabel() {
   const n = Number($("generations").value);
@@ -179,6 +262,7 @@ async function upload(file) {
   const value = addChoice({ source: "upload", name: doc.scenario.label, text }, `${doc.scenario.label} (uploaded)`);
   $("scenario-select").value = value;
   $("scenario-info").textContent = summaryText(doc.scenario) + " — press Load scenario";
+  updateControls();
 }
 
 function summaryText(sc) {
@@ -217,7 +301,18 @@ function loadScenario() {
   }
   clearScenarioError();
   app.pendingLoad = ref;
-  sock.send("load", msg);
+  if (sock.send("load", msg)) {
+    app.loading = ref.name;
+    app.progress = null;
+    setRunTitle(`loading ${ref.name}…`);
+    updateControls();
+  }
+}
+
+/** The top bar's title in Run mode (Edit and Track mode show their own). */
+function setRunTitle(text) {
+  app.runTitle = text;
+  if ((document.body.dataset.mode || "run") === "run") $("scenario-title").textContent = text;
 }
 
 function evolve() {
@@ -228,7 +323,10 @@ function evolve() {
     toast(e.message);
     return;
   }
-  sock.send("evolve", { generations: n, continue_after_exact: $("continue-exact").checked });
+  if (sock.send("evolve", { generations: n, continue_after_exact: $("continue-exact").checked })) {
+    app.progress = { g0: app.generation, end: app.generation + n, t0: performance.now(), seen: null };
+    showProgress();
+  }
 }
 
 function requestReplay(g) {
@@ -251,6 +349,7 @@ sock.on("close", (ev) => {
   $("conn-state").dataset.state = "closed";
   $("conn-state").textContent = "disconnected";
   app.runState = "idle";
+  app.loading = null;
   const banner = $("banner");
   banner.textContent = `The connection to the server closed${ev.reason ? ` (${ev.reason})` : ""}. ` +
     "Reload the page to start a new run.";
@@ -274,11 +373,13 @@ sock.on("loaded", (msg) => {
   app.paramsChanged = false;
   app.loadedRef = app.pendingLoad; // the Edit mode opens the loaded scenario from it
   app.pendingLoad = null;
+  app.loading = null;
+  app.progress = null;
   form.set(msg.config);
-  for (const el of document.querySelectorAll(".field.changed")) el.classList.remove("changed");
   $("visible").value = String(msg.visible);
   $("seed-used").textContent = msg.seed;
-  $("scenario-title").textContent = `${msg.scenario.label} · ${summaryText(msg.scenario)}`;
+  app.loadedValues = formValues();
+  setRunTitle(`${msg.scenario.label} · ${summaryText(msg.scenario)}`);
   $("scenario-info").textContent = summaryText(msg.scenario);
   $("picked").textContent = "Hover or click a limb to see its score and violations.";
   pendingStats = [];
@@ -297,6 +398,11 @@ let drawScheduled = false;
 
 sock.on("frame", (msg) => {
   app.generation = msg.generation;
+  const p = app.progress;
+  if (p && msg.state === "running") {
+    p.end = msg.generation + msg.remaining; // the server's count: a stop or an exact pose ends it early
+    if (msg.generation > p.g0) p.seen = performance.now();
+  }
   app.kept = msg.kept;
   app.live = msg.individuals;
   app.runState = msg.state;
@@ -321,6 +427,10 @@ function drawFrame() {
 
 sock.on("state", (msg) => {
   app.runState = msg.state;
+  if (app.progress && msg.state === "idle" && msg.reason && app.progress.finished === undefined) {
+    app.progress.finished = (performance.now() - app.progress.t0) / 1000;
+    app.progress.why = { exact: "exact pose", stopped: "stopped", failed: "failed" }[msg.reason] || "";
+  }
   if (msg.reason === "exact") showRunNote(msg.message); // "exact pose at generation G (T ms)"
   else if (msg.state === "running") showRunNote(null);
   updateControls();
@@ -363,6 +473,11 @@ sock.on("error", (msg) => {
     app.replayInFlight = false;
     goLive();
   }
+  if (msg.request === "load" || msg.request === "configure") {
+    app.loading = null;
+    setRunTitle(app.loaded ? `${app.loaded.label} · ${summaryText(app.loaded)}` : "no scenario loaded");
+    updateControls();
+  }
   if (msg.request === "load" && (String(msg.field || "").startsWith("scenario") || msg.line !== undefined)) {
     scenarioError(msg.message, msg.line);
     app.pendingLoad = null;
@@ -385,6 +500,10 @@ function goLive() {
 // ------------------------------------------------------------------ page events
 function wire() {
   $("load-button").addEventListener("click", loadScenario);
+  $("apply-button").addEventListener("click", loadScenario);
+  // the file inputs are hidden; their buttons are the keyboard's (and the mouse's) way to them
+  $("upload-button").addEventListener("click", () => $("upload-input").click());
+  $("config-button").addEventListener("click", () => $("config-input").click());
   $("evolve-button").addEventListener("click", evolve);
   $("step-button").addEventListener("click", () => sock.send("step"));
   $("pause-button").addEventListener("click", () => sock.send(app.runState === "paused" ? "resume" : "pause"));
@@ -392,7 +511,7 @@ function wire() {
   $("generations").addEventListener("input", updateEvolveLabel);
   $("speed").addEventListener("input", () => {
     const gpf = SPEEDS[Number($("speed").value)];
-    $("speed-label").textContent = String(gpf);
+    showSpeed(gpf);
     sock.send("speed", { generations_per_frame: gpf });
   });
   $("log-toggle").addEventListener("change", (e) => charts.setLog(e.target.checked));
@@ -408,21 +527,17 @@ function wire() {
   });
   $("scenario-select").addEventListener("change", () => {
     clearScenarioError();
-    app.paramsChanged = true;
     updateControls();
   });
   $("seed-reuse").addEventListener("click", () => {
     if (app.seed !== null) $("seed").value = app.seed;
+    updateControls();
   });
   $("seed-random").addEventListener("click", () => {
     $("seed").value = "";
+    updateControls();
   });
-  for (const id of ["seed", "visible"]) {
-    $(id).addEventListener("input", () => {
-      app.paramsChanged = true;
-      updateControls();
-    });
-  }
+  for (const id of ["seed", "visible"]) $(id).addEventListener("input", updateControls);
   for (const b of document.querySelectorAll("[data-export]")) {
     b.addEventListener("click", () => {
       const fields = { what: b.dataset.export };
@@ -485,6 +600,44 @@ function wire() {
   });
 }
 
+function showSpeed(gpf) {
+  $("speed-label").textContent = String(gpf);
+  $("speed").setAttribute("aria-valuetext", `${gpf} generation${gpf === 1 ? "" : "s"} per frame`);
+}
+
+// ------------------------------------------------------------------ the mode tabs
+/** Run, Edit and Track are tabs of one panel (the sidebar and the main area): arrow keys, Home and End
+ *  move between them; only the selected tab is in the tab order. The modes' own code switches the page. */
+function wireTabs() {
+  const tabs = [...document.querySelectorAll(".mode-tabs [role=tab]")];
+  const sync = () => {
+    const mode = document.body.dataset.mode || "run";
+    for (const t of tabs) {
+      const on = t.id === `mode-${mode}`;
+      t.setAttribute("aria-selected", String(on));
+      t.tabIndex = on ? 0 : -1;
+    }
+    $("workspace").setAttribute("aria-labelledby", `mode-${mode}`);
+    if (mode === "run") $("scenario-title").textContent = app.runTitle;
+    else if (mode === "edit" && window.treeikEditor) $("scenario-title").textContent = window.treeikEditor.title();
+  };
+  // created after the modes' own observers, so this one has the last word on the tabs and the title
+  new MutationObserver(sync).observe(document.body, { attributes: true, attributeFilter: ["data-mode"] });
+  $("mode-run").addEventListener("click", () => { document.body.dataset.mode = "run"; });
+  for (const t of tabs) {
+    t.addEventListener("keydown", (e) => {
+      const i = tabs.indexOf(t);
+      const to = { ArrowRight: i + 1, ArrowLeft: i - 1, Home: 0, End: tabs.length - 1 }[e.key];
+      if (to === undefined) return;
+      e.preventDefault();
+      const next = tabs[(to + tabs.length) % tabs.length];
+      next.focus();
+      next.click();
+    });
+  }
+  sync();
+}
+
 async function loadConfig(file) {
   let doc;
   try {
@@ -516,7 +669,7 @@ async function loadConfig(file) {
     const i = SPEEDS.indexOf(doc.generations_per_frame);
     if (i >= 0) {
       $("speed").value = String(i);
-      $("speed-label").textContent = String(SPEEDS[i]);
+      showSpeed(SPEEDS[i]);
       sock.send("speed", { generations_per_frame: SPEEDS[i] });
     }
   }
@@ -528,7 +681,6 @@ async function main() {
   app.defaults = defaults;
   app.limits = defaults.limits;
   form = new ParamForm($("params"), defaults.params, (name) => {
-    app.paramsChanged = true;
     if (name === "preset") {
       const preset = $("param-preset").value;
       const values = { ...(defaults.presets[preset] || {}) };
@@ -552,6 +704,8 @@ async function main() {
     loadScenario();
   } });
   mountTrack({ sock }); // the Track mode (track.js)
+  mountTrackKeys({ sock }); // its keyboard moves (track-keys.js)
+  wireTabs();
   updateControls();
   sock.connect();
 }

@@ -16,7 +16,17 @@ export const COLOURS = {
   surround: "#f7f8fa",
   grid: "#eef1f5",
   highlight: "#18202d",
+  label: "#3b2a12",
 };
+
+/** The board's background colours from the page's theme (style.css: light, or dark by prefers-color-scheme). */
+function themeColours() {
+  const css = getComputedStyle(document.documentElement);
+  for (const [key, name] of [["board", "--board-bg"], ["surround", "--board-surround"], ["grid", "--board-grid"], ["label", "--board-ink"]]) {
+    const v = css.getPropertyValue(name).trim();
+    if (v) COLOURS[key] = v;
+  }
+}
 
 const PAD = 18; // CSS pixels around the board
 
@@ -45,6 +55,7 @@ export function boardView({ cssW, cssH }, width, height, pad, zoom = 1, panX = 0
 
 /** The surround over the whole canvas, then the board in white with grid lines every `step` (none for 0). */
 export function drawGround(ctx, { cssW, cssH, dpr }, v, width, height, step) {
+  themeColours();
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   ctx.fillStyle = COLOURS.surround;
   ctx.fillRect(0, 0, cssW, cssH);
@@ -101,6 +112,7 @@ export class Board {
     this.walls = true;
     this.highlight = null; // rank of the hovered or picked individual
     this.pinned = null;
+    this.selected = null; // {kind: "target", index} or {kind: "start"}: ringed (a keyboard selection)
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
   }
@@ -177,6 +189,15 @@ export class Board {
     const r = Math.max(4, Math.min(9, v.s * 0.09));
     for (const [tx, ty] of sc.targets) dot(ctx, v, tx, ty, r, COLOURS.target);
     dot(ctx, v, sc.start[0], sc.start[1], r * 1.2, COLOURS.start);
+    const sel = this.selected;
+    const at = sel ? (sel.kind === "start" ? sc.start : sc.targets[sel.index]) : null;
+    if (at) {
+      ctx.strokeStyle = COLOURS.highlight;
+      ctx.lineWidth = 2.5;
+      ctx.beginPath();
+      ctx.arc(v.x(at[0]), v.y(at[1]), (sel.kind === "start" ? r * 1.2 : r) + 4, 0, 2 * Math.PI);
+      ctx.stroke();
+    }
   }
 
   /** The topmost drawn individual within a few pixels of (cssX, cssY), or null. */

@@ -34,6 +34,12 @@ export class EditorBoard {
     canvas.addEventListener("pointermove", (e) => this.move(e));
     canvas.addEventListener("pointerup", (e) => this.up(e));
     canvas.addEventListener("pointercancel", () => this.cancel());
+    canvas.addEventListener("pointerleave", () => {
+      if (this.hover !== null && this.hover !== undefined && !this.drag) {
+        this.hover = null;
+        this.draw();
+      }
+    });
     canvas.addEventListener("wheel", (e) => this.wheel(e), { passive: false });
     canvas.addEventListener("contextmenu", (e) => e.preventDefault());
     window.addEventListener("keydown", (e) => {
@@ -149,6 +155,11 @@ export class EditorBoard {
     const d = this.drag;
     if (!d) {
       const h = this.hooks.tool() === "select" ? this.hit(px, py) : null;
+      const over = h && h.kind === "target" ? h.index : null;
+      if (over !== this.hover) {
+        this.hover = over; // a hovered target shows its label when the labels are on hover
+        this.draw();
+      }
       this.canvas.style.cursor = this.hooks.tool() === "pan" ? "grab" : h ? (h.kind === "edge" ? "pointer" : "move") : "crosshair";
       return;
     }
@@ -318,7 +329,10 @@ export class EditorBoard {
     const r = Math.max(5, Math.min(9, v.s * 0.09));
     ctx.font = "600 11px system-ui, sans-serif";
     ctx.textBaseline = "middle";
-    const labelled = m.targets.length <= 300; // beyond that the labels would only cover each other
+    // labels: all, none, or only the hovered and the selected target's ("auto": all up to 12 targets,
+    // beyond that they would cover each other)
+    const mode = st.labels === "auto" || !st.labels ? (m.targets.length <= 12 ? "all" : "hover") : st.labels;
+    const labelled = (i) => mode === "all" || (mode === "hover" && (i === this.hover || (sel && sel.kind === "target" && sel.index === i)));
     ctx.fillStyle = COLOURS.target;
     ctx.beginPath();
     m.targets.forEach(([tx, ty], i) => {
@@ -334,9 +348,11 @@ export class EditorBoard {
       ctx.arc(v.x(tx), v.y(ty), r, 0, 2 * Math.PI);
     });
     ctx.fill();
-    if (labelled) {
-      ctx.fillStyle = "#3b2a12";
-      m.targets.forEach(([tx, ty], i) => ctx.fillText(`${i + 1}${leaves[i] ? " " + leaves[i] : ""}`, v.x(tx) + r + 4, v.y(ty) - r));
+    if (mode !== "none") {
+      ctx.fillStyle = COLOURS.label;
+      m.targets.forEach(([tx, ty], i) => {
+        if (labelled(i)) ctx.fillText(`${i + 1}${leaves[i] ? " " + leaves[i] : ""}`, v.x(tx) + r + 4, v.y(ty) - r);
+      });
     }
     const sf = flags.get("start");
     if (sf || (sel && sel.kind === "start")) ring(ctx, v.x(m.start[0]), v.y(m.start[1]), r * 1.2 + 4, sf ? EDITOR[sf] : EDITOR.selected);

@@ -18,8 +18,8 @@ const LEFT = `
 <section class="card editor-card" aria-labelledby="editor-h-scenario">
   <h2 id="editor-h-scenario">Edit scenario</h2>
   <div class="grid">
-    <label class="field"><span>Board width</span><input type="number" id="editor-new-width" min="0.001" step="any" value="10"></label>
-    <label class="field"><span>Board height</span><input type="number" id="editor-new-height" min="0.001" step="any" value="8"></label>
+    <label class="field"><span>New board width</span><input type="number" id="editor-new-width" min="0.001" step="any" value="10"></label>
+    <label class="field"><span>New board height</span><input type="number" id="editor-new-height" min="0.001" step="any" value="8"></label>
   </div>
   <div class="row buttons wrap">
     <button id="editor-new">New empty board</button>
@@ -43,6 +43,13 @@ const LEFT = `
     <label><input type="radio" name="editor-tool" value="target"> <span>Add target <kbd>T</kbd></span></label>
     <label><input type="radio" name="editor-tool" value="obstacle"> <span>Draw obstacle <kbd>O</kbd></span></label>
     <label><input type="radio" name="editor-tool" value="pan"> <span>Pan <kbd>H</kbd></span></label>
+  </div>
+  <div class="row">
+    <label class="field compact"><span>Target labels</span>
+      <select id="editor-labels">
+        <option value="auto" selected>auto (on hover beyond 12)</option><option value="all">all</option><option value="hover">on hover or selected</option><option value="none">none</option>
+      </select>
+    </label>
   </div>
   <div class="row">
     <label class="toggle"><input type="checkbox" id="editor-snap" checked> snap to grid</label>
@@ -75,11 +82,10 @@ const SIDE = `
   <button id="editor-add-r" title="r">Add R child</button>
   <button id="editor-delete-subtree" title="Delete">Delete subtree</button>
 </div>
+<p id="editor-tree-hint" class="editor-hint" hidden></p>
 <h2 class="editor-sub">Live check</h2>
-<div id="editor-validity" class="editor-status" role="status" aria-live="polite">–</div>
-<ul id="editor-problems" class="editor-problems"></ul>
-<div id="editor-solve" class="editor-status" role="status" aria-live="polite">–</div>
-<div id="editor-pose" class="editor-status">–</div>`;
+<div id="editor-status" class="editor-status" role="status" aria-live="polite">–</div>
+<ul id="editor-problems" class="editor-problems" aria-label="Problems and warnings"></ul>`;
 
 export function mountEditor({ sock, app, runScenario }) {
   // --------------------------------------------------------------- page structure
@@ -114,11 +120,14 @@ export function mountEditor({ sock, app, runScenario }) {
     solved: null, // newest editor_solved
     angles: new Map(), // path -> angle of the newest solved pose (kept across edits)
     tool: "select",
+    labels: "auto", // target labels: auto | all | hover | none
     snapOn: true,
     gridStep: 1,
     opened: false,
     fresh: true,
     solving: false,
+    modelSeq: 0, // the seq of the newest check of the model itself (a drag's checks are of a preview)
+    note: null, // a message of the page's own (a refused edit, no connection), shown in the status line
   };
   let solveTimer = null;
   let previewTimer = null;
@@ -159,6 +168,7 @@ export function mountEditor({ sock, app, runScenario }) {
         ...d,
         selection: st.selection,
         gridStep: st.snapOn ? st.gridStep : 1,
+        labels: st.labels,
         walls: walls(),
         clone: () => clone(st.model),
       };
@@ -189,8 +199,15 @@ export function mountEditor({ sock, app, runScenario }) {
 
   function preview(m) {
     st.preview = m;
+    if (m === null) {
+      // a cancelled drag (Escape): the model is what it was, and so must be its check, the pose and
+      // what Save writes; the preview's answers no longer count
+      clearTimeout(previewTimer);
+      previewTimer = null;
+      changed();
+      return;
+    }
     render();
-    if (m === null) return;
     if (previewTimer === null) {
       previewTimer = setTimeout(() => {
         previewTimer = null;
@@ -212,14 +229,19 @@ export function mountEditor({ sock, app, runScenario }) {
 
   function changed() {
     st.seq += 1; // answers to earlier states no longer count (Save and Run wait for this one's)
+    st.note = null;
+    st.waiting = true;
     render();
     clearTimeout(solveTimer);
-    setText("editor-solve", "Live solve: waiting for the edit to settle…");
     solveTimer = setTimeout(() => sendCheck(st.model, true), SOLVE_DELAY);
   }
 
   function sendCheck(m, solve) {
     st.seq += 1;
+    if (m === st.model) {
+      st.modelSeq = st.seq;
+      st.waiting = false;
+    }
     st.solving = solve;
     const ok = sock.send("editor_check", {
       seq: st.seq,
@@ -229,8 +251,8 @@ export function mountEditor({ sock, app, runScenario }) {
       walls: walls(),
       objective: objective(),
     });
-    if (!ok) setText("editor-validity", "Not connected to the server: edits are not checked.");
-    else if (solve) setText("editor-solve", "Live solve: solving…");
+    if (!ok) st.note = "Not connected to the server: edits are not checked.";
+    render();
   }
 
   function fixSelection() {
@@ -270,7 +292,8 @@ export function mountEditor({ sock, app, runScenario }) {
       st.selection = { kind: "edge", path: node + side };
       commit(m, { keepSelection: true });
     } catch (e) {
-      setText("editor-validity", e.message);
+      st.note = e.message;
+      render();
     }
   }
 
@@ -314,7 +337,7 @@ export function mountEditor({ sock, app, runScenario }) {
     if (msg.seq !== st.seq) return; // an older edit's answer
     st.checked = msg;
     if (msg.pose) msg.pose.seq = msg.seq;
-    if (!msg.ok) setText("editor-solve", "Live solve: not run while the scenario has a problem.");
+    if (!msg.ok && msg.seq === st.modelSeq) st.solving = false; // a problem stops the solve
     render();
   });
 
@@ -327,7 +350,10 @@ export function mountEditor({ sock, app, runScenario }) {
   });
 
   sock.on("error", (msg) => {
-    if (String(msg.request || "").startsWith("editor_")) setText("editor-validity", `The server refused the edit: ${msg.message}`);
+    if (String(msg.request || "").startsWith("editor_")) {
+      st.note = `The server refused the edit: ${msg.message}`;
+      render();
+    }
   });
 
   // --------------------------------------------------------------- drawing the panels
@@ -335,7 +361,9 @@ export function mountEditor({ sock, app, runScenario }) {
     const d = derived();
     board.draw();
     const sel = st.selection;
-    const node = sel ? (sel.kind === "edge" ? sel.path : sel.kind === "start" ? "" : sel.kind === "target" ? d.leaves[sel.index] ?? null : null) : null;
+    const node = sel
+      ? sel.kind === "edge" ? sel.path : sel.kind === "start" ? "" : sel.kind === "target" ? d.leaves[sel.index] ?? null : null
+      : st.model.edges.length === 0 ? "" : null; // an empty tree grows from the start point
     // while dragging, the outline (coordinates of the start point and targets) waits for the drop
     if (st.preview === null) tree.render(shown(), node, d.flags);
     const hasNode = node !== null && node !== undefined;
@@ -345,7 +373,8 @@ export function mountEditor({ sock, app, runScenario }) {
     $("editor-delete-subtree").disabled = !hasNode || node === "";
     $("editor-undo").disabled = st.undo.length === 0;
     $("editor-redo").disabled = st.redo.length === 0;
-    const valid = st.checked && st.checked.ok && st.checked.seq === st.seq && !st.preview;
+    // Save and Run write what the board shows: the newest check must be of the model, not of a drag's preview
+    const valid = st.checked && st.checked.ok && st.checked.seq === st.seq && st.seq === st.modelSeq && !st.preview;
     $("editor-save").disabled = !valid;
     $("editor-run").disabled = !valid;
     $("editor-save-note").hidden = !!valid;
@@ -353,51 +382,81 @@ export function mountEditor({ sock, app, runScenario }) {
     renderForm();
   }
 
+  /** One status line, the newest word on the scenario as the board shows it: the page's own note, a
+   *  problem, a drag's re-evaluated pose, or the check and the live solve's pose together. */
   function renderStatus(d) {
-    const c = st.checked;
+    const c = st.checked && st.checked.seq === st.seq ? st.checked : null; // the newest edit's answer only
+    const m = shown();
     const list = $("editor-problems");
     list.replaceChildren();
-    if (c) {
-      if (c.ok) {
-        const s = c.summary;
-        setText("editor-validity", `Valid: ${s.edges} edges, ${s.leaves.length} leaves, depth ${s.depth}, ${s.obstacles} obstacles.`);
-      } else setText("editor-validity", "Problem:");
-      for (const [kind, items] of [["problem", c.problems || []], ["warning", c.warnings || []]]) {
-        for (const p of items) {
-          const li = document.createElement("li");
-          li.className = kind;
-          const b = document.createElement("button");
-          b.className = "link";
-          b.textContent = elementName(p.element);
-          b.addEventListener("click", () => select(selectionOf(p.element)));
-          li.append(b, `: ${p.message}`);
-          list.appendChild(li);
-        }
+    const empty = m.edges.length === 0;
+    // an empty tree is a start, not an error: a hint replaces the format's wording
+    const onboarding = (p) => empty && (p.element.kind === "tree" || p.element.kind === "targets");
+    const problems = c ? (c.problems || []).filter((p) => !onboarding(p)) : [];
+    for (const [kind, items] of [["problem", problems], ["warning", c ? c.warnings || [] : []]]) {
+      for (const p of items) {
+        const li = document.createElement("li");
+        li.className = kind;
+        const b = document.createElement("button");
+        b.className = "link";
+        b.textContent = elementName(p.element);
+        b.addEventListener("click", () => select(selectionOf(p.element)));
+        li.append(b, `: ${p.message}`);
+        list.appendChild(li);
       }
     }
-    const s = st.solved;
-    if (s && s.seq === st.seq) {
-      if (s.status === "too-large" || s.status === "failed") setText("editor-solve", `Live solve: ${s.message}`);
-      else {
-        const how = `${plural(s.evaluations, "evaluation").replace(String(s.evaluations), s.evaluations.toLocaleString("en-US"))}, ${plural(s.generations, "generation")}`;
-        const stop = { "max-evaluations": ", evaluation budget reached", "time-limit": ", time budget reached" }[s.reason] || "";
-        setText(
-          "editor-solve",
-          s.status === "exact" ? `Live solve: exact pose (${how}).` : `Live solve: best pose, score ${fmt(s.score)}, ${plural(s.violations, "violation")} (${how}${stop}).`,
-        );
-      }
-    }
+    const hint = $("editor-tree-hint");
+    hint.hidden = !empty;
+    hint.textContent = empty
+      ? "An empty tree: Add L child (or press l in the outline) gives the start point its first edge; a new leaf gets its target " +
+        "where the edge ends. Drag the target where the leaf must reach."
+      : "";
+    let text, level = "";
+    const s = st.solved && st.solved.seq === st.seq ? st.solved : null;
     const r = d.result;
-    if (c && c.pose_problem && c.seq === st.seq) setText("editor-pose", `Pose: ${c.pose_problem}`);
-    else if (r) {
-      const crossing = r.paths.filter((_, i) => r.edge_violations[i] > 0);
-      setText(
-        "editor-pose",
-        r.exact
-          ? "Pose: exact, every leaf on its target, no violations."
-          : `Pose: score ${fmt(r.score)}, ${plural(r.violations, "violation")}${crossing.length ? ` (edges ${crossing.join(", ")})` : ""}, max distance ${fmt(r.max_distance)}.`,
-      );
-    } else setText("editor-pose", "Pose: none yet (the tree is sketched grey).");
+    if (st.note) {
+      text = st.note;
+      level = "problem";
+    } else if (st.preview) {
+      text = c && c.pose_problem ? `Moving: ${c.pose_problem}` : r && !r.exact ? `Moving: the pose has ${poseText(r)}.` : "Moving…";
+    } else if (st.waiting || !c) {
+      text = "Checking the edit…";
+    } else if (empty) {
+      text = "Empty tree: add the first edge (see the hint above).";
+    } else if (!c.ok) {
+      text = `${plural(problems.length || 1, "problem")}: not solved until fixed (listed below).`;
+      level = "problem";
+    } else {
+      const sum = c.summary;
+      const valid = `Valid: ${sum.edges} edges, ${sum.leaves.length} leaves, depth ${sum.depth}, ${sum.obstacles} obstacles`;
+      if (s && (s.status === "too-large" || s.status === "failed")) text = `${valid}. ${s.message}`;
+      else if (s) {
+        const how = `${s.evaluations.toLocaleString("en-US")} evaluation${s.evaluations === 1 ? "" : "s"}, ${plural(s.generations, "generation")}`;
+        const stop = { "max-evaluations": ", evaluation budget reached", "time-limit": ", time budget reached" }[s.reason] || "";
+        if (s.status === "exact") {
+          text = `${valid}. Live solve: exact pose, every leaf on its target, no violations (${how}).`;
+          level = "good";
+        } else text = `${valid}. Live solve: best pose, ${poseText(r || s)} (${how}${stop}).`;
+      } else text = `${valid}. Live solve: solving…`;
+    }
+    $("editor-status").textContent = text;
+    $("editor-status").dataset.level = level;
+    if (document.body.dataset.mode === "edit") $("scenario-title").textContent = title();
+  }
+
+  /** "score S, N violations (edges …), max distance D" of an evaluated pose. */
+  function poseText(r) {
+    const crossing = r.paths && r.edge_violations ? r.paths.filter((_, i) => r.edge_violations[i] > 0) : [];
+    const dist = r.max_distance !== undefined ? `, max distance ${fmt(r.max_distance)}` : "";
+    return `score ${fmt(r.score)}, ${plural(r.violations, "violation")}${crossing.length ? ` (edges ${crossing.join(", ")})` : ""}${dist}`;
+  }
+
+  /** The top bar's title in Edit mode: the file being edited and its size, as the board shows it. */
+  function title() {
+    const m = st.model;
+    const c = st.checked && st.checked.seq === st.seq ? st.checked : null;
+    const state = c ? (c.ok ? "valid" : "has problems") : "checking";
+    return `Editing ${st.label} · ${m.edges.length} edges, ${m.targets.length} targets, ${m.obstacles.length} obstacles · ${state}`;
   }
 
   function renderForm() {
@@ -526,7 +585,8 @@ export function mountEditor({ sock, app, runScenario }) {
   $("editor-new").addEventListener("click", () => {
     const w = Number($("editor-new-width").value), h = Number($("editor-new-height").value);
     if (!(w > 0 && h > 0)) {
-      setText("editor-validity", "New board: enter a width and a height above 0.");
+      st.note = "New board: enter a width and a height above 0.";
+      render();
       return;
     }
     open(emptyModel(w, h), "edited.txt");
@@ -570,6 +630,10 @@ export function mountEditor({ sock, app, runScenario }) {
     st.snapOn = e.target.checked;
     board.draw();
   });
+  $("editor-labels").addEventListener("change", (e) => {
+    st.labels = e.target.value;
+    board.draw();
+  });
   $("editor-step").addEventListener("change", (e) => {
     st.gridStep = Number(e.target.value);
     board.draw();
@@ -580,7 +644,7 @@ export function mountEditor({ sock, app, runScenario }) {
 
   function treeNode() {
     const s = st.selection;
-    if (!s) return null;
+    if (!s) return st.model.edges.length === 0 ? "" : null; // an empty tree grows from the start point
     if (s.kind === "edge") return s.path;
     if (s.kind === "start") return "";
     if (s.kind === "target") return leafOrder(st.model.edges)[s.index] ?? null;
@@ -632,10 +696,6 @@ export function mountEditor({ sock, app, runScenario }) {
     e.preventDefault();
   });
 
-  function setText(id, text) {
-    $(id).textContent = text;
-  }
-
   const api = {
     state: st,
     board,
@@ -646,6 +706,7 @@ export function mountEditor({ sock, app, runScenario }) {
     },
     limb: () => Object.fromEntries(derived().limb),
     setMode,
+    title,
   };
   window.treeikEditor = api;
   render();
