@@ -400,7 +400,8 @@ sock.on("frame", (msg) => {
   app.generation = msg.generation;
   const p = app.progress;
   if (p && msg.state === "running") {
-    p.end = msg.generation + msg.remaining; // the server's count: a stop or an exact pose ends it early
+    // the server's count of what is left (0 once stopped: the Evolve's length stays what was asked)
+    if (msg.remaining > 0) p.end = msg.generation + msg.remaining;
     if (msg.generation > p.g0) p.seen = performance.now();
   }
   app.kept = msg.kept;
