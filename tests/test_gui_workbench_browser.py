@@ -341,3 +341,23 @@ def test_escape_cancels_a_drag_and_save_writes_what_the_board_shows(server: str,
         wait_text(page, "#editor-status", "exact pose, every leaf on its target, no violations")
         assert "violation (edges" not in (page.text_content("#editor-status") or "")
         assert saved() == original, "the abandoned position is not saved"
+
+
+def test_a_big_tree_labels_its_targets_on_hover_and_labels_can_be_hidden(server: str, browser: Any) -> None:  # noqa: F811
+    with page_at(browser, server, 1280, 800) as page:
+        mode(page, "edit")
+        assert page.evaluate("window.treeikEditor.board.labelMode") == "all"  # the report example: 4 targets
+        page.click("#mode-run")
+        page.select_option("#scenario-select", "bundled:deep-tree")
+        page.click("#load-button")
+        wait_text(page, "#scenario-title", "^deep-tree · 62 edges")
+        page.click("#mode-edit")
+        page.click("#editor-open")
+        page.wait_for_function("window.treeikEditor.state.model.targets.length === 32")
+        # 32 labels would cover each other: only the hovered or selected target's
+        assert page.evaluate("window.treeikEditor.board.labelMode") == "hover"
+        page.select_option("#editor-labels", "none")
+        assert page.evaluate("window.treeikEditor.board.labelMode") == "none"
+        page.select_option("#editor-labels", "all")
+        assert page.evaluate("window.treeikEditor.board.labelMode") == "all"
+        wait_text(page, "#scenario-title", "^Editing deep-tree.txt · 62 edges, 32 targets")

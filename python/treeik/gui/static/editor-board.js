@@ -332,6 +332,7 @@ export class EditorBoard {
     // labels: all, none, or only the hovered and the selected target's ("auto": all up to 12 targets,
     // beyond that they would cover each other)
     const mode = st.labels === "auto" || !st.labels ? (m.targets.length <= 12 ? "all" : "hover") : st.labels;
+    this.labelMode = mode;
     const labelled = (i) => mode === "all" || (mode === "hover" && (i === this.hover || (sel && sel.kind === "target" && sel.index === i)));
     ctx.fillStyle = COLOURS.target;
     ctx.beginPath();
