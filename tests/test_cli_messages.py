@@ -161,3 +161,9 @@ def test_a_busy_port_suggests_port_0(cli: Cli) -> None:
         r = cli("gui", "--no-browser", "--host", "127.0.0.1", "--port", str(port), timeout=60)
     assert r.returncode == 2
     assert "--port 0 picks any free port" in r.stderr
+
+
+def test_gui_takes_a_bundled_name_and_lists_the_names_for_an_unknown_one(cli: Cli) -> None:
+    r = cli("gui", "no-such-scenario", "--no-browser", "--port", "0", timeout=60)
+    assert r.returncode == 2
+    assert "no bundled scenario named 'no-such-scenario'" in r.stderr and "deep-tree" in r.stderr

@@ -141,6 +141,13 @@ def test_scenarios_include_the_command_line_file(tmp_path: Path) -> None:
             assert loaded["scenario"]["dof"] == treeik.load_scenario("narrow-passage").dof
 
 
+def test_a_bundled_name_on_the_command_line_opens_that_scenario() -> None:
+    with TestClient(create_app("deep-tree"), base_url=BASE) as c:
+        doc = c.get("/api/scenarios").json()
+        assert doc["default"] == {"source": "bundled", "name": "deep-tree"}
+        assert not [s for s in doc["scenarios"] if s["source"] == "cli"]
+
+
 def test_defaults_come_from_the_parameter_table(client: TestClient) -> None:
     doc = client.get("/api/defaults").json()
     rows = {p["name"]: p for p in doc["params"]}

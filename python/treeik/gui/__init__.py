@@ -10,7 +10,9 @@ import sys
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Register the ``gui`` subcommand on the CLI's subparsers."""
     g = sub.add_parser("gui", help="open the workbench in the browser")
-    g.add_argument("file", nargs="?", metavar="FILE", help="a scenario file to offer besides the bundled ones")
+    g.add_argument(
+        "file", nargs="?", metavar="FILE", help="a scenario file to offer besides the bundled ones, or a bundled name to open on"
+    )
     g.add_argument("--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1, this machine only)")
     g.add_argument("--port", type=int, default=8000, help="port to listen on (default: 8000; 0: any free port)")
     g.add_argument(

@@ -18,7 +18,7 @@ from starlette.websockets import WebSocketDisconnect
 import treeik
 from treeik import schema
 from treeik._core import Scenario, ScenarioError
-from treeik.bundled import DEFAULT_SCENARIO, bundled_path, bundled_scenarios
+from treeik.bundled import DEFAULT_SCENARIO, bundled_path, bundled_scenarios, load_scenario
 from treeik.gui import protocol as P
 from treeik.gui.guards import Access, GuardMiddleware
 from treeik.gui.pool import Pool, cores
@@ -49,9 +49,12 @@ class Workbench:
     def __init__(self, cli_file: str | None, max_runs: int, idle_timeout: float) -> None:
         self.cli_name: str | None = None
         self.cli_text: str | None = None
-        if cli_file is not None:
+        self.default = DEFAULT_SCENARIO  # the bundled scenario the page opens on without a file
+        if cli_file is not None and not Path(cli_file).exists() and cli_file in bundled_scenarios():
+            self.default = cli_file  # a bundled name, as every command takes one
+        elif cli_file is not None:
             path = Path(cli_file)
-            sc = Scenario.load(path)  # refuses a bad file now, with its line
+            sc = load_scenario(path)  # refuses a bad file now, with its line (an unknown name: the names)
             self.cli_text = sc.to_text()
             self.cli_name = path.name
         self.max_runs = max_runs
@@ -117,7 +120,7 @@ def create_app(
         items = [{"source": "bundled", "name": n} for n in bench.bundled()]
         if bench.cli_name is not None:
             items.insert(0, {"source": "cli", "name": bench.cli_name})
-        default = items[0] if bench.cli_name is not None else {"source": "bundled", "name": DEFAULT_SCENARIO}
+        default = items[0] if bench.cli_name is not None else {"source": "bundled", "name": bench.default}
         return {"scenarios": items, "default": default}
 
     @app.get("/api/defaults")

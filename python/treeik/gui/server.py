@@ -15,7 +15,7 @@ import threading
 from collections.abc import Iterable
 from typing import Any
 
-from treeik._core import Scenario
+from treeik.bundled import load_scenario
 from treeik.gui import protocol as P
 from treeik.gui.app import DEFAULT_IDLE_TIMEOUT, DEFAULT_MAX_RUNS, Workbench, create_app, plotly_js
 from treeik.gui.guards import Access, GuardMiddleware, is_loopback, is_wildcard, new_token
@@ -74,7 +74,7 @@ def serve(
     import uvicorn
 
     if cli_file is not None:
-        Scenario.load(cli_file)  # a malformed file is refused (with its line) before anything listens
+        load_scenario(cli_file)  # a malformed file or unknown name is refused (with its line) before anything listens
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     try:
