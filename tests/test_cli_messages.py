@@ -167,3 +167,17 @@ def test_gui_takes_a_bundled_name_and_lists_the_names_for_an_unknown_one(cli: Cl
     r = cli("gui", "no-such-scenario", "--no-browser", "--port", "0", timeout=60)
     assert r.returncode == 2
     assert "no bundled scenario named 'no-such-scenario'" in r.stderr and "deep-tree" in r.stderr
+
+
+def test_bench_out_is_a_folder_as_in_sweep(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from treeik._files import OutputError
+    from treeik.bench.runner import default_outputs
+
+    monkeypatch.chdir(tmp_path)
+    assert default_outputs("results", None) == (str(Path("results/performance.md")), str(Path("results/bench.png")))
+    assert (tmp_path / "results").is_dir(), "a new folder is made"
+    assert default_outputs("docs/performance.md", "b.png") == ("docs/performance.md", "b.png"), "the older spelling: a file"
+    with pytest.raises(OutputError, match="nodir/deeper: cannot make this folder"):
+        default_outputs("nodir/deeper", None)
+    md, plot = default_outputs(None, None)
+    assert Path(md).parent.name.startswith("bench-") and Path(plot).name == "bench.png"
