@@ -8,7 +8,7 @@ Playwright in Debian's headless Chromium against a ``treeik gui`` server on a fr
 - Run (docs/gui.png): narrow-passage, the report preset, seed 2012, 200 visible individuals, log
   scale on, Stop pressed during an Evolve of 1,000 generations (so the progress line shows).
 - Edit (docs/gui-editor.png): joint-limits loaded, Edit, edge LLR selected.
-- Track (docs/gui-track.png): motion circle on report-example, strategy restart, seed 1, 10
+- Track (docs/gui-track.png): motion circle on report-example, planner restart, seed 1, 10
   evaluations a frame, 105 frames played.
 """
 
@@ -100,7 +100,7 @@ def track(pg: Any, path: Path) -> None:
     pg.wait_for_function("window.treeikTrack.st.loaded !== null")
     pg.select_option("#track-motion", "circle")
     pg.select_option("#track-scenario", "report-example")
-    pg.select_option("#track-strategy", "restart")
+    pg.select_option("#track-planner", "restart")
     pg.fill("#track-seed", "1")
     pg.fill("#track-budget", "10")
     pg.click("#track-load")

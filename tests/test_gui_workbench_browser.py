@@ -226,8 +226,8 @@ def test_keyboard_only_upload_tabs_and_target_moves(server: str, browser: Any) -
         assert page.evaluate("[...document.querySelectorAll('[role=tab]')].map((t) => t.tabIndex)") == [-1, -1, 0]
         page.wait_for_function("window.treeikTrack.st.loaded !== null && window.treeikTrack.st.frames.length > 0")
 
-        # Track mode: the board takes the focus, N selects the targets in turn, an arrow key moves target 4 (leaf RR,
-        # on a circle of radius 1 around (6, 5)) a step up, to (7, 4.9): it is within 0.005 of a point the leaf reaches
+        # Track mode: the board takes the focus, n selects the targets in turn, an arrow key moves target 4 (leaf RR,
+        # on a circle of radius 1 around (6, 5)) a step (0.1) up, to (7, 4.9), within 0.005 of a point the leaf reaches
         page.select_option("#track-motion", "")
         page.select_option("#track-scenario", "report-example")
         page.click("#track-load")
@@ -237,24 +237,20 @@ def test_keyboard_only_upload_tabs_and_target_moves(server: str, browser: Any) -
         )
         tab_to("track-board")
         page.keyboard.press("n")
-        wait_text(page, "#track-key-status", r"^Selected target 1 at \(1\.000, 1\.000\)")
+        assert page.evaluate("window.treeikTrack.board.selected") == 0
         for _ in range(3):
             page.keyboard.press("n")
-        wait_text(page, "#track-key-status", r"^Selected target 4 at \(7\.000, 5\.000\)")
-        assert page.evaluate("window.treeikTrack.board.selected") == {"kind": "target", "index": 3}, "ringed on the board"
+        assert page.evaluate("window.treeikTrack.board.selected") == 3
         before = page.evaluate("() => { const fs = window.treeikTrack.st.frames; return fs[fs.length - 1]; }")
         page.keyboard.press("ArrowUp")
-        wait_text(page, "#track-key-status", r"at \(7\.000, 4\.900\)")
         page.wait_for_function(
             """() => { const st = window.treeikTrack.st, f = st.frames[st.frames.length - 1];
-                 return f.source === 'drag' && f.targets[3][0] === 7 && Math.abs(f.targets[3][1] - 4.9) < 1e-9
-                        && !st.inFlight && st.pending === null; }"""
+                 return f.source !== 'load' && f.targets[3][0] === 7 && Math.abs(f.targets[3][1] - 4.9) < 1e-9
+                        && !st.inFlight && st.pending === null && f.max_distance < 0.01; }"""
         )
         after = page.evaluate("() => { const fs = window.treeikTrack.st.frames; return fs[fs.length - 1]; }")
-        assert after["feasible"] and after["max_distance"] < 0.01, "the leaf followed its target"
+        assert after["feasible"], "the leaf followed its target"
         assert after["segments"][5] != before["segments"][5], "edge RR turned"
-        page.keyboard.press("Shift+ArrowLeft")  # Shift: ten steps
-        wait_text(page, "#track-key-status", r"at \(6\.000, 4\.900\)")
 
 
 def test_every_control_is_named_in_the_accessibility_tree(server: str, browser: Any) -> None:  # noqa: F811

@@ -7,7 +7,6 @@ import { ParamForm } from "./form.js";
 import { RunSocket } from "./socket.js";
 import { StatsTable, num } from "./stats.js";
 import { mountTrack } from "./track.js";
-import { mountTrackKeys } from "./track-keys.js";
 
 const $ = (id) => document.getElementById(id);
 const SPEEDS = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000];
@@ -705,7 +704,6 @@ async function main() {
     loadScenario();
   } });
   mountTrack({ sock }); // the Track mode (track.js)
-  mountTrackKeys({ sock }); // its keyboard moves (track-keys.js)
   wireTabs();
   updateControls();
   sock.connect();

@@ -112,7 +112,6 @@ export class Board {
     this.walls = true;
     this.highlight = null; // rank of the hovered or picked individual
     this.pinned = null;
-    this.selected = null; // {kind: "target", index} or {kind: "start"}: ringed (a keyboard selection)
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
   }
@@ -189,15 +188,6 @@ export class Board {
     const r = Math.max(4, Math.min(9, v.s * 0.09));
     for (const [tx, ty] of sc.targets) dot(ctx, v, tx, ty, r, COLOURS.target);
     dot(ctx, v, sc.start[0], sc.start[1], r * 1.2, COLOURS.start);
-    const sel = this.selected;
-    const at = sel ? (sel.kind === "start" ? sc.start : sc.targets[sel.index]) : null;
-    if (at) {
-      ctx.strokeStyle = COLOURS.highlight;
-      ctx.lineWidth = 2.5;
-      ctx.beginPath();
-      ctx.arc(v.x(at[0]), v.y(at[1]), (sel.kind === "start" ? r * 1.2 : r) + 4, 0, 2 * Math.PI);
-      ctx.stroke();
-    }
   }
 
   /** The topmost drawn individual within a few pixels of (cssX, cssY), or null. */
