@@ -190,3 +190,13 @@ def test_a_time_limit_stops_the_run_and_keeps_its_frames(cli: Any, tmp_path: Pat
     rows = _rows(tmp_path / "f.jsonl")
     assert 1 <= len(rows) < 100000
     assert f"stopped at the time limit after {len(rows)} of 100000 frames" in r.stderr
+
+
+def test_rows_carry_the_documented_fields_in_order() -> None:
+    from treeik.frames import FRAME_FIELDS
+
+    t = treeik.Tracker(treeik.load_scenario("report-example"), treeik.Motion.load("circle"), seed=1)
+    rows = [t.step().to_dict() for _ in range(3)]
+    assert all(list(r) == FRAME_FIELDS for r in rows)
+    assert rows[0]["step"] == 0 and rows[0]["swept"] is True and rows[0]["transition"] is False
+    assert rows[2]["step"] == pytest.approx(3.0)  # the circle turns RR by 3 degrees a frame
