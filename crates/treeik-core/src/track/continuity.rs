@@ -3,8 +3,9 @@
 //! speed limit), and the **swept test**: whether the straight joint-space move
 //! from one pose to the next stays clear of the obstacles all the way.
 //!
-//! The swept test is exact (conservative), not sampled: it advances along the
-//! move by **conservative advancement**. At a pose on the way, every edge's
+//! The swept test advances along the move by **conservative advancement**,
+//! exact where the limb keeps clear of the obstacles and sampled at 16
+//! sub-steps a frame where it passes close to one. At a pose on the way, every edge's
 //! clearance (its distance to the nearest obstacle, the board's walls
 //! included when they count) is compared with a bound on how far that edge
 //! can move over the rest of the move (for the edge and each of its
@@ -13,8 +14,12 @@
 //! could first touch an obstacle; the test evaluates the pose there and goes
 //! on, until the whole move is covered (clear) or a pose on the way meets an
 //! obstacle, or an edge comes closer to one than [`GRAZE`] of the board's
-//! larger side (blocked). So a move that passes has no intermediate pose that
-//! meets an obstacle, however thin the obstacle or short the crossing. Every
+//! larger side (blocked). Where the advance would be shorter than
+//! [`MIN_ADVANCE`] (a limb resting on an obstacle, or passing very close), it
+//! steps by that share instead: there the test is a sampled one, at 16
+//! sub-steps of the move, twice as fine as eight. Elsewhere a move that passes
+//! has no intermediate pose that meets an obstacle, however thin the obstacle
+//! or short the crossing. Every
 //! pose evaluated is counted by the frame's problem; a move far from the
 //! obstacles costs one evaluation (its start).
 
@@ -33,6 +38,9 @@ pub const MIN_SUBSTEPS: usize = 2;
 /// Most poses one swept test evaluates; a move that needs more (it grazes an
 /// obstacle all the way) does not pass.
 pub const MAX_SUBSTEPS: usize = 4096;
+/// The smallest share of a move the advancement takes: where clearances
+/// would allow less, the move is sampled at this spacing instead.
+pub const MIN_ADVANCE: f64 = 1.0 / 16.0;
 /// Clearance, as a share of the board's larger side, under which a pose on
 /// the way counts as touching an obstacle (the advancement would otherwise
 /// crawl along it): such a move does not pass.
@@ -147,6 +155,15 @@ pub fn edge_displacements(tree: &Tree, from: &[f64], to: &[f64]) -> Vec<f64> {
     along
 }
 
+/// Each joint's turn on the straight move from `from` to `to`, radians.
+fn edges_turns(tree: &Tree, from: &[f64], to: &[f64]) -> Vec<f64> {
+    tree.edges()
+        .iter()
+        .zip(from.iter().zip(to))
+        .map(|(e, (&a, &b))| joint_change(e, a, b).abs().to_radians())
+        .collect()
+}
+
 /// The smallest distance between the axis-aligned boxes of `s` and `t`: a
 /// lower bound on their distance.
 fn box_gap(s: &Segment, t: &Segment) -> f64 {
@@ -237,6 +254,7 @@ impl<'a> Sweep<'a> {
             None
         };
         let along = edge_displacements(tree, from, to);
+        let turns: Vec<f64> = edges_turns(tree, from, to);
         let now = self.problem.scenario();
         let extra = match moving {
             Some(b) => {
@@ -287,11 +305,25 @@ impl<'a> Sweep<'a> {
             let rest = 1.0 - t;
             let mut advance = rest;
             for (i, &moved) in along.iter().enumerate() {
-                let bound = moved + extra;
-                if bound <= 0.0 {
+                if moved + extra <= 0.0 {
                     continue;
                 }
                 let origin = tree.parent(i).map_or(start, |p| buf.ends[p]);
+                // Tighter where the limb is folded: each joint's turn times the
+                // point's present distance from the joint, which can grow by
+                // at most twice the edge's own bound over the rest of the move.
+                let mut near = 0.0;
+                let mut j = Some(i);
+                while let Some(k) = j {
+                    let at = tree.parent(k).map_or(start, |p| buf.ends[p]);
+                    let r = at.distance(origin).max(at.distance(buf.ends[i]));
+                    near += turns[k] * (r + 2.0 * rest * moved);
+                    j = tree.parent(k);
+                }
+                let bound = moved.min(near) + extra;
+                if bound <= 0.0 {
+                    continue;
+                }
                 let edge = Segment::new(origin, buf.ends[i]);
                 let need = bound * advance;
                 for o in &blockers {
@@ -308,7 +340,13 @@ impl<'a> Sweep<'a> {
             if advance >= rest {
                 return None;
             }
-            t += advance;
+            // Near an obstacle (a limb resting on one, or passing close) the
+            // advance would crawl: it is never less than a sixteenth of the
+            // move there, which then is sampled at 16 sub-steps a frame.
+            t += advance.max(MIN_ADVANCE);
+            if t >= 1.0 {
+                return None;
+            }
         }
         Some(t)
     }
