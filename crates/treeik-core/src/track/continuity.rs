@@ -4,7 +4,7 @@
 //! from one pose to the next stays clear of the obstacles all the way.
 //!
 //! The swept test advances along the move by **conservative advancement**,
-//! exact where the limb keeps clear of the obstacles and sampled at 16
+//! exact where the limb keeps clear of the obstacles and sampled at 64
 //! sub-steps a frame where it passes close to one. At a pose on the way, every edge's
 //! clearance (its distance to the nearest obstacle, the board's walls
 //! included when they count) is compared with a bound on how far that edge
@@ -13,11 +13,11 @@
 //! the edge's end, plus how far the obstacles and the start point move). The move is clear up to the share at which some edge
 //! could first touch an obstacle; the test evaluates the pose there and goes
 //! on, until the whole move is covered (clear) or a pose on the way meets an
-//! obstacle, or an edge comes closer to one than [`GRAZE`] of the board's
-//! larger side (blocked). Where the advance would be shorter than
+//! obstacle (blocked). Where the advance would be shorter than
 //! [`MIN_ADVANCE`] (a limb resting on an obstacle, or passing very close), it
-//! steps by that share instead: there the test is a sampled one, at 16
-//! sub-steps of the move, twice as fine as eight. Elsewhere a move that passes
+//! steps by that share instead: there the test is a sampled one, at 64
+//! sub-steps of the move (eight times as fine as eight), and a crossing
+//! shorter than that share of a move that grazes an obstacle can be missed. Elsewhere a move that passes
 //! has no intermediate pose that meets an obstacle, however thin the obstacle
 //! or short the crossing. Every
 //! pose evaluated is counted by the frame's problem; a move far from the
@@ -40,11 +40,7 @@ pub const MIN_SUBSTEPS: usize = 2;
 pub const MAX_SUBSTEPS: usize = 4096;
 /// The smallest share of a move the advancement takes: where clearances
 /// would allow less, the move is sampled at this spacing instead.
-pub const MIN_ADVANCE: f64 = 1.0 / 16.0;
-/// Clearance, as a share of the board's larger side, under which a pose on
-/// the way counts as touching an obstacle (the advancement would otherwise
-/// crawl along it): such a move does not pass.
-pub const GRAZE: f64 = 1e-9;
+pub const MIN_ADVANCE: f64 = 1.0 / 64.0;
 
 /// The change of joint `e` from `from` to `to`, degrees: on the circle (the
 /// shortest way) for a free joint.
@@ -202,7 +198,6 @@ fn obstacles_between(before: &[Segment], after: &[Segment], t: f64) -> Vec<Segme
 /// point (if they moved) and the frame's problem.
 pub struct Sweep<'a> {
     problem: &'a Problem,
-    graze: f64,
     /// The previous frame's scenario, when its obstacles or start differ.
     before: Option<Arc<Scenario>>,
     limit: u64,
@@ -216,7 +211,6 @@ impl<'a> Sweep<'a> {
         let before = before.filter(|b| b.obstacles != sc.obstacles || b.start != sc.start);
         Sweep {
             problem,
-            graze: GRAZE * sc.width.max(sc.height).max(1e-9),
             before,
             limit,
         }
@@ -330,19 +324,15 @@ impl<'a> Sweep<'a> {
                     if box_gap(&edge, o) >= need {
                         continue;
                     }
-                    let c = segment_distance(&edge, o);
-                    if c <= self.graze {
-                        return Some(t);
-                    }
-                    advance = advance.min(c / bound);
+                    advance = advance.min(segment_distance(&edge, o) / bound);
                 }
             }
             if advance >= rest {
                 return None;
             }
             // Near an obstacle (a limb resting on one, or passing close) the
-            // advance would crawl: it is never less than a sixteenth of the
-            // move there, which then is sampled at 16 sub-steps a frame.
+            // advance would crawl: it is never less than a 64th of the move
+            // there, which then is sampled at 64 sub-steps a frame.
             t += advance.max(MIN_ADVANCE);
             if t >= 1.0 {
                 return None;

@@ -6,9 +6,14 @@
 //! it at the frame's speed limit.
 //!
 //! The path is found by RRT-Connect in joint space (two trees of poses, one
-//! grown from each end, each new pose joined to its tree by a straight move
-//! that passes the swept test). Only the joints that differ between the two
-//! ends are sampled; the others follow the straight line. Planning spends what
+//! grown from each end, each new pose feasible and joined to its tree by a
+//! straight move of at most [`EXTEND_DEGREES`]). Edges are checked lazily:
+//! the swept test runs only on the moves of a path once the trees meet; a
+//! move that fails it cuts its pose (and every pose grown from it) out of its
+//! tree, and the trees grow on. So the swept test is paid only on the moves a
+//! path might use, and every move of a path returned has passed it. Only the
+//! joints that differ between the two ends are sampled; the others follow the
+//! straight line. Planning spends what
 //! a frame's budget leaves and goes on in the next frames; while it runs the
 //! limb keeps following the targets in its own configuration.
 
@@ -42,6 +47,10 @@ pub struct Transition {
 pub struct Planning {
     nodes: [Vec<Vec<f64>>; 2],
     parents: [Vec<usize>; 2],
+    /// Whether the move from a pose's parent to it passed the swept test.
+    checked: [Vec<bool>; 2],
+    /// Poses cut out of their tree (a move on their way failed the test).
+    dead: [Vec<bool>; 2],
     /// The joints sampled.
     joints: Vec<usize>,
     /// Per joint, the range sampled `[low, high]`.
@@ -74,6 +83,8 @@ impl Planning {
         Planning {
             nodes: [vec![from], vec![goal]],
             parents: [vec![usize::MAX], vec![usize::MAX]],
+            checked: [vec![true], vec![true]],
+            dead: [vec![false], vec![false]],
             joints,
             range,
             history: Vec::new(),
@@ -98,6 +109,9 @@ impl Planning {
     fn nearest(&self, edges: &[Edge], side: usize, q: &[f64]) -> usize {
         let mut best = (f64::INFINITY, 0);
         for (i, n) in self.nodes[side].iter().enumerate() {
+            if self.dead[side][i] {
+                continue;
+            }
             let d = step(edges, n, q);
             if d < best.0 {
                 best = (d, i);
@@ -106,12 +120,12 @@ impl Planning {
         best.1
     }
 
-    /// Grow tree `side` from its pose nearest `q` towards `q` by one move;
-    /// the new pose's index, `Ok(None)` if the move is blocked, `Err(())` if
-    /// the budget does not allow the check.
+    /// Grow tree `side` from its pose nearest `q` towards `q` by one move to a
+    /// feasible pose (the move itself is checked later, if a path uses it);
+    /// the new pose's index, `Ok(None)` if that pose meets an obstacle,
+    /// `Err(())` if the budget does not allow its evaluation.
     fn extend(
         &mut self,
-        sweep: &Sweep<'_>,
         problem: &Problem,
         most: u64,
         side: usize,
@@ -126,18 +140,63 @@ impl Planning {
         } else {
             interpolate(edges, from, q, EXTEND_DEGREES / d)
         };
-        let cost = 1 + sweep.substeps(from, &to) as u64;
-        if problem.evaluations().saturating_add(cost) > most {
+        if problem.evaluations() >= most {
             return Err(());
         }
         let mut buf = problem.buffer();
         problem.evaluate(&to, &mut buf);
-        if buf.violations > 0 || !sweep.clear(from, &to, false) {
+        if buf.violations > 0 {
             return Ok(None);
         }
         self.nodes[side].push(to);
         self.parents[side].push(near);
+        self.checked[side].push(false);
+        self.dead[side].push(false);
         Ok(Some(self.nodes[side].len() - 1))
+    }
+
+    /// Check the unchecked moves from tree `side`'s root to pose `i`:
+    /// `Ok(true)` if all pass, `Ok(false)` if one failed (its pose and every
+    /// pose grown from it are cut out), `Err(())` if the budget ran out.
+    fn verify(
+        &mut self,
+        sweep: &Sweep<'_>,
+        problem: &Problem,
+        most: u64,
+        side: usize,
+        mut i: usize,
+    ) -> Result<bool, ()> {
+        while i != 0 {
+            let parent = self.parents[side][i];
+            if !self.checked[side][i] {
+                if problem.evaluations() >= most {
+                    return Err(());
+                }
+                let (a, b) = (&self.nodes[side][parent], &self.nodes[side][i]);
+                match sweep.first_blocked(a, b, false) {
+                    None => self.checked[side][i] = true,
+                    Some(_) if problem.evaluations() >= most => return Err(()),
+                    Some(_) => {
+                        self.cut(side, i);
+                        return Ok(false);
+                    }
+                }
+            }
+            i = parent;
+        }
+        Ok(true)
+    }
+
+    /// Cut pose `i` and every pose grown from it out of tree `side`.
+    fn cut(&mut self, side: usize, i: usize) {
+        self.dead[side][i] = true;
+        // Parents come before their children.
+        for k in i + 1..self.nodes[side].len() {
+            let p = self.parents[side][k];
+            if self.dead[side][p] {
+                self.dead[side][k] = true;
+            }
+        }
     }
 
     fn branch(&self, side: usize, mut i: usize) -> Vec<Vec<f64>> {
@@ -167,23 +226,30 @@ impl Planning {
             } else {
                 self.sample(edges, rng)
             };
-            let Ok(grown) = self.extend(sweep, problem, most, side, &q) else {
+            let Ok(grown) = self.extend(problem, most, side, &q) else {
                 break;
             };
             if let Some(new) = grown {
                 let target = self.nodes[side][new].clone();
                 // Connect: grow the other tree towards the new pose while it can.
                 loop {
-                    match self.extend(sweep, problem, most, 1 - side, &target) {
+                    match self.extend(problem, most, 1 - side, &target) {
                         Ok(Some(k)) if step(edges, &self.nodes[1 - side][k], &target) <= 1e-12 => {
-                            let (mut a, b) = if side == 0 {
-                                (self.branch(0, new), self.branch(1, k))
-                            } else {
-                                (self.branch(0, k), self.branch(1, new))
-                            };
-                            a.reverse();
-                            a.extend(b.into_iter().skip(1));
-                            return Some(a);
+                            let (n0, n1) = if side == 0 { (new, k) } else { (k, new) };
+                            // The trees meet: check the path's moves.
+                            match (
+                                self.verify(sweep, problem, most, 0, n0),
+                                self.verify(sweep, problem, most, 1, n1),
+                            ) {
+                                (Ok(true), Ok(true)) => {
+                                    let mut a = self.branch(0, n0);
+                                    a.reverse();
+                                    a.extend(self.branch(1, n1).into_iter().skip(1));
+                                    return Some(a);
+                                }
+                                (Err(()), _) | (_, Err(())) => return None,
+                                _ => break,
+                            }
                         }
                         Ok(Some(_)) => continue,
                         Ok(None) | Err(()) => break,
