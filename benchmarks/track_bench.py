@@ -51,30 +51,13 @@ QUICK_FRAMES = 120  # generated motions only; the bundled ones run one loop
 
 
 def planners() -> list[str]:
-    """The tracker's planner names (``TRACK_PLANNERS``, or the older ``TRACK_STRATEGIES``)."""
-    return list(getattr(treeik, "TRACK_PLANNERS", None) or treeik.TRACK_STRATEGIES)
-
-
-_KEYWORD: list[str] = ["planner" if hasattr(treeik, "TRACK_PLANNERS") else "strategy"]
-
-
-def tracker(scenario: treeik.Scenario, motion: treeik.Motion, planner: str | None, **kw: Any) -> treeik.Tracker:
-    """A tracker with ``planner`` (keyword ``planner=``, or the older ``strategy=``; None: the default)."""
-    if planner is None:
-        return treeik.Tracker(scenario, motion, **kw)
-    try:
-        return treeik.Tracker(scenario, motion, **{_KEYWORD[0]: planner}, **kw)
-    except TypeError as e:
-        if _KEYWORD[0] not in str(e):
-            raise
-    _KEYWORD[0] = "strategy" if _KEYWORD[0] == "planner" else "planner"
-    return treeik.Tracker(scenario, motion, **{_KEYWORD[0]: planner}, **kw)
+    """The tracker's planner names."""
+    return list(treeik.TRACK_PLANNERS)
 
 
 def default_planner() -> str:
     """The planner a Tracker uses when none is named."""
-    t = tracker(treeik.load_scenario("report-example"), treeik.Motion.load("circle"), None, budget_evals=1)
-    return str(getattr(t, "planner", None) or t.strategy)
+    return str(treeik.Tracker(treeik.load_scenario("report-example"), budget_evals=1).planner)
 
 
 @dataclass(frozen=True)
@@ -87,6 +70,7 @@ class Case:
     frames: int
     reference_step: float | None
     generated: bool
+    initial: list[float] | None = None  # the reference's first pose (generated motions)
 
 
 def cases(names: list[str], seed: int, frames: int | None, generated_frames: int | None = None) -> list[Case]:
@@ -96,7 +80,8 @@ def cases(names: list[str], seed: int, frames: int | None, generated_frames: int
     for n in names:
         if n in motions.CLASSES:
             inst = motions.instance(n, seed, frames=frames or generated_frames)
-            out.append(Case(n, inst.scenario, inst.motion, inst.frames, inst.reference_step, True))
+            first = [float(a) for a in inst.reference[0]]
+            out.append(Case(n, inst.scenario, inst.motion, inst.frames, inst.reference_step, True, first))
         elif n in BUNDLED:
             m = treeik.Motion.load(n)
             count = math.ceil(m.duration * motions.FPS - 1e-9)
@@ -107,9 +92,14 @@ def cases(names: list[str], seed: int, frames: int | None, generated_frames: int
     return out
 
 
-def run(case: Case, planner: str, seed: int, budget: int, substeps: int) -> dict[str, Any]:
-    """Track ``case`` once and re-check every row; per-frame figures."""
-    t = tracker(case.scenario, case.motion, planner, budget_evals=budget, seed=seed, threads=1, fps=motions.FPS)
+def run(case: Case, planner: str, seed: int, budget: int, substeps: int, cold: bool = False) -> dict[str, Any]:
+    """Track ``case`` once and re-check every row; per-frame figures. A generated motion starts from
+    its reference's first pose (the limb's known configuration) unless ``cold``."""
+    initial = None if cold else case.initial
+    t = treeik.Tracker(
+        case.scenario, case.motion, planner=planner, budget_evals=budget, seed=seed, threads=1, fps=motions.FPS,
+        initial_pose=initial,
+    )  # fmt: skip
     rows = [t.step().to_dict() for _ in range(case.frames)]
     r = motions.recheck(case.scenario, case.motion, rows, substeps=substeps)
     return {
@@ -120,7 +110,8 @@ def run(case: Case, planner: str, seed: int, budget: int, substeps: int) -> dict
         "feasible": (r.violations == 0).tolist(),
         "steps": r.steps.tolist(),
         "swept": r.swept.tolist(),
-        "transitions": sum(1 for row in rows if row.get("transition") is True),
+        "transitions": int(t.transitions),
+        "transition_frames": sum(1 for row in rows if row["transition"]),
         "milliseconds": [float(row["milliseconds"]) for row in rows],
         "evaluations": [int(row["evaluations"]) for row in rows],
         "mismatches": r.mismatches,
@@ -204,6 +195,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--planners", help="comma-separated planners (default: all)")
     p.add_argument("--quick", action="store_true", help=f"small classes ({QUICK_FRAMES} frames) and the bundled motions")
     p.add_argument("--json", metavar="OUT", help="write the summaries and every run's per-frame figures here")
+    p.add_argument(
+        "--cold",
+        action="store_true",
+        help="generated motions start from scratch (the first frame searches) instead of from the reference's first pose",
+    )
     a = p.parse_args(argv)
     names = a.classes.split(",") if a.classes else (QUICK if a.quick else [*motions.CLASSES, *BUNDLED])
     names_p = a.planners.split(",") if a.planners else planners()
@@ -212,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     summaries, raw = [], []
     for case in cases([n.strip() for n in names if n.strip()], a.instance_seed, a.frames, QUICK_FRAMES if a.quick else None):
         for planner in names_p:
-            runs = [run(case, planner, seed, a.budget_evals, a.substeps) for seed in range(a.seeds)]
+            runs = [run(case, planner, seed, a.budget_evals, a.substeps, a.cold) for seed in range(a.seeds)]
             s = summary(case, runs)
             summaries.append(s)
             raw.append({"case": case.name, "planner": planner, "runs": runs})
@@ -224,6 +220,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     print(
         f"Tracking, {a.budget_evals} evaluations a frame, 1 thread, {a.seeds} seed(s), swept check {a.substeps} sub-steps, "
+        f"generated motions started {'from scratch' if a.cold else 'from the reference pose'}, "
         f"generated instances of seed {a.instance_seed}; treeik {treeik.__version__}; "
         f"{time.perf_counter() - began:.0f} s\n"
     )

@@ -167,7 +167,7 @@ def _path_pixels(page: Any) -> dict[str, int]:
 def _steps(page: Any) -> list[dict[str, Any]]:
     return page.evaluate(
         "() => window.treeikTrack.st.frames.map((f) => ({frame: f.frame, step: f.step, swept: f.swept, source: f.source,"
-        " pinned: f.pinned, target: f.targets[3], max_distance: f.max_distance, transition: f.transition, ev: f.evaluations, intr: f.interrupted}))"
+        " pinned: f.pinned, target: f.targets[3]}))"
     )
 
 

@@ -200,3 +200,43 @@ def test_rows_carry_the_documented_fields_in_order() -> None:
     assert all(list(r) == FRAME_FIELDS for r in rows)
     assert rows[0]["step"] == 0 and rows[0]["swept"] is True and rows[0]["transition"] is False
     assert rows[2]["step"] == pytest.approx(3.0)  # the circle turns RR by 3 degrees a frame
+
+
+def test_a_known_initial_pose_is_followed_from_the_first_frame(cli: Any, tmp_path: Path) -> None:
+    sc = treeik.load_scenario("report-example")
+    solved = cli("solve", "report-example", "--seed", "1", "-o", "sol.json")
+    assert solved.returncode == 0, solved.stderr
+    start = [e["angle"] for e in json.loads((tmp_path / "sol.json").read_text())["edges"]]
+    t = treeik.Tracker(sc, treeik.Motion.load("circle"), seed=1, initial_pose=start)
+    first = t.step()
+    # the first frame moves from the given pose under the contract, within the step limit
+    assert first.swept and first.step <= t.max_step + 1e-9 and first.feasible
+    r = cli("track", "report-example", "circle", "--initial-pose", "sol.json", "--frames", "5", "--seed", "1", "-o", "f.jsonl")
+    assert r.returncode == 0, r.stderr
+    assert _rows(tmp_path / "f.jsonl")[0]["step"] == pytest.approx(first.step)
+
+
+@pytest.mark.parametrize(
+    ("pose", "message"),
+    [
+        ([0.0] * 5, "needs 6 angles (one per edge), got 5"),
+        ([float("nan")] + [0.0] * 5, "is not a finite number"),
+    ],
+)
+def test_a_bad_initial_pose_is_refused_naming_the_field(pose: list[float], message: str) -> None:
+    with pytest.raises(treeik.ConfigError) as e:
+        treeik.Tracker(treeik.load_scenario("report-example"), initial_pose=pose)
+    assert e.value.field == "initial_pose" and message in str(e.value)  # type: ignore[attr-defined]
+
+
+def test_an_initial_pose_is_refused_after_the_first_frame_or_when_infeasible() -> None:
+    sc = treeik.load_scenario("report-example")
+    t = treeik.Tracker(sc, seed=1)
+    t.step()
+    with pytest.raises(treeik.ConfigError, match="initial_pose: only before the first frame"):
+        t.set_initial_pose([0.0] * sc.dof)
+    blocked = next(  # a pose of the fan of straight poses that meets an obstacle
+        [float(a)] * sc.dof for a in range(0, 360, 5) if sc.evaluate([float(a)] * sc.dof).violations > 0
+    )
+    with pytest.raises(treeik.ConfigError, match="infeasible in the first frame"):
+        treeik.Tracker(sc, initial_pose=blocked)

@@ -12,6 +12,7 @@ from treeik._core import (
     PRESETS,
     SELECTIONS,
     STATISTICS_FIELDS,
+    TRACK_PLANNERS,
     TRACK_STRATEGIES,
     ConfigError,
     DocumentError,
@@ -28,6 +29,7 @@ from treeik._core import (
     TrackFrame,
     TreeikError,
     __version__,
+    track_parameters,
 )
 from treeik.bundled import bundled_motion_path, bundled_motions, bundled_path, bundled_scenarios, load_motion, load_scenario
 from treeik.engine import Engine
@@ -51,6 +53,7 @@ __all__ = [
     "PoseError",
     "Scenario",
     "ScenarioError",
+    "TRACK_PLANNERS",
     "TRACK_STRATEGIES",
     "TrackFrame",
     "Tracker",
@@ -62,4 +65,5 @@ __all__ = [
     "bundled_scenarios",
     "load_motion",
     "load_scenario",
+    "track_parameters",
 ]

@@ -391,7 +391,9 @@ class Tracker:
         walls: bool | None = None,
         threads: int | None = None,
         cancel: CancelToken | None = None,
+        initial_pose: Sequence[float] | None = None,
     ) -> Tracker: ...
+    def set_initial_pose(self, angles: Sequence[float]) -> None: ...
     @overload
     def step(self, frames: None = None) -> TrackFrame: ...
     @overload

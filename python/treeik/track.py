@@ -57,7 +57,7 @@ def cmd_track(args: argparse.Namespace) -> int:
 
     to_stdout = args.output == "-"
     path = None if to_stdout or args.output is None else args.output
-    check_outputs([path], inputs=[args.scenario, args.motion])
+    check_outputs([path], inputs=[args.scenario, args.motion, *([args.initial_pose] if args.initial_pose else [])])
     sc = load_scenario(args.scenario)
     motion = load_motion(args.motion)
     motion.check(sc)
@@ -75,7 +75,12 @@ def cmd_track(args: argparse.Namespace) -> int:
         rows_out = None
     else:
         rows_out = sys.stdout if (to_stdout or args.output is None) else None
-    tracker = tracking.make_tracker(sc, motion, _params(args), seed=args.seed)
+    initial = None
+    if args.initial_pose is not None:
+        from treeik.solution import read_solution
+
+        initial = read_solution(args.initial_pose, sc)
+    tracker = tracking.make_tracker(sc, motion, _params(args), seed=args.seed, initial_pose=initial)
     n = args.frames if args.frames is not None else tracking.motion_frames(motion, tracker.fps)
     frames = tracking.Frames(rows_out)
     observers = [frames, tracking.Progress("track", n)]
@@ -155,6 +160,12 @@ def add_parser(sub: Any) -> None:
             help=f"{p.help} (default {shown}{bounds}{extra})",
         )
     t.add_argument("--seed", type=_seed, help="64-bit seed (random if omitted; always reported)")
+    t.add_argument(
+        "--initial-pose",
+        metavar="SOLUTION.json",
+        help="start the limb from this pose (a solution file, e.g. treeik solve -o): the first frame follows it "
+        "instead of searching from scratch",
+    )
     t.add_argument("--no-walls", action="store_true", help="do not count the board's borders as obstacles")
     t.add_argument(
         "--any-scenario",

@@ -29,11 +29,14 @@ def make_tracker(
     *,
     seed: int | None = None,
     cancel: Any = None,
+    initial_pose: Sequence[float] | None = None,
 ) -> Tracker:
     """A tracker with the tracking parameters ``params`` (names of ``schema.track_parameters()``;
-    a None value keeps the default). The core checks every value (ConfigError naming the field)."""
+    a None value keeps the default), started from ``initial_pose`` if given (the limb's known
+    configuration). The core checks every value (ConfigError naming the field)."""
     given = {k: v for k, v in params.items() if v is not None}
-    return Tracker(scenario, motion, seed=seed, cancel=cancel, **given)
+    pose = None if initial_pose is None else [float(a) for a in initial_pose]
+    return Tracker(scenario, motion, seed=seed, cancel=cancel, initial_pose=pose, **given)
 
 
 def motion_frames(motion: Motion | None, fps: float, still_seconds: float = 5.0) -> int:

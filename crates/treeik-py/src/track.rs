@@ -183,12 +183,16 @@ impl Tracker {
     /// `max_joint_speed` (degrees per second; none: 10 degrees a frame),
     /// `population` and `preset` of the first frame's evolution stage,
     /// `objective`, `walls`, `threads`. `seed` (random if None) makes the run
-    /// reproducible; `cancel` (a `CancelToken`) stops a frame between units.
+    /// reproducible; `cancel` (a `CancelToken`) stops a frame between units;
+    /// `initial_pose` (joint angles) starts the limb from a known
+    /// configuration, so the first frame follows it instead of searching
+    /// from scratch.
     #[new]
     #[pyo3(signature = (
         scenario, motion = None, *, planner = None, strategy = None, budget_evals = None,
         budget_ms = None, seed = None, fps = None, max_joint_speed = None, population = None,
-        preset = None, objective = None, walls = None, threads = None, cancel = None
+        preset = None, objective = None, walls = None, threads = None, cancel = None,
+        initial_pose = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -208,6 +212,7 @@ impl Tracker {
         walls: Option<&Bound<'_, PyAny>>,
         threads: Option<&Bound<'_, PyAny>>,
         cancel: Option<PyRef<'_, CancelToken>>,
+        initial_pose: Option<Vec<f64>>,
     ) -> PyResult<Tracker> {
         if planner.is_some() && strategy.is_some() {
             return Err(crate::errors::to_py(core::Error::Config {
@@ -243,6 +248,9 @@ impl Tracker {
         })?;
         if let Some(t) = cancel {
             inner.set_cancel(t.inner.clone());
+        }
+        if let Some(a) = initial_pose {
+            inner.set_initial_pose(a).py_err()?;
         }
         Ok(Tracker {
             inner,
@@ -317,6 +325,12 @@ impl Tracker {
     /// Set the start point for the frames from now on (on the board).
     fn set_start(&mut self, point: (f64, f64)) -> PyResult<()> {
         self.inner.set_start(to_point(point)).py_err()
+    }
+
+    /// Start the limb from `angles` before the first frame (see `initial_pose`);
+    /// raises `ConfigError` (field `initial_pose`).
+    fn set_initial_pose(&mut self, angles: Vec<f64>) -> PyResult<()> {
+        self.inner.set_initial_pose(angles).py_err()
     }
 
     /// Let the motion (or the scenario) place the targets and start again.

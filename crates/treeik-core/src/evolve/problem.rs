@@ -196,6 +196,17 @@ impl Problem {
         self.evaluator.evaluate(angles, buf);
     }
 
+    /// Evaluate `angles` into `buf` in `scenario` (counted): the same limb
+    /// with other obstacles or another start point, as a tracker's swept test
+    /// sees them between two frames. The scenario's tree must be this
+    /// problem's.
+    pub fn evaluate_in(&self, scenario: Arc<Scenario>, angles: &[f64], buf: &mut Evaluation) {
+        debug_assert_eq!(scenario.tree.len(), self.tree().len());
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
+        let ev = Evaluator::new(scenario, self.evaluator.objective(), self.evaluator.walls());
+        ev.evaluate(angles, buf);
+    }
+
     /// A new evaluated individual (counted).
     pub fn individual(&self, angles: Vec<f64>, buf: &mut Evaluation) -> Individual {
         self.evaluations.fetch_add(1, Ordering::Relaxed);

@@ -24,7 +24,7 @@
 //! obstacles costs one evaluation (its start).
 
 use crate::angle::shortest_difference;
-use crate::evaluate::{Evaluation, Evaluator};
+use crate::evaluate::Evaluation;
 use crate::evolve::problem::Problem;
 use crate::geometry::{segment_distance, Point, Segment};
 use crate::scenario::Scenario;
@@ -348,17 +348,14 @@ impl<'a> Sweep<'a> {
         pose: &[f64],
         buf: &mut Evaluation,
     ) -> u32 {
-        let now = self.problem.evaluator();
-        let sc = now.scenario();
+        let sc = self.problem.scenario();
         let mut mid = (**sc).clone();
         mid.obstacles = obstacles_between(&before.obstacles, &sc.obstacles, t);
         mid.start = Point::new(
             before.start.x + t * (sc.start.x - before.start.x),
             before.start.y + t * (sc.start.y - before.start.y),
         );
-        let ev = Evaluator::new(Arc::new(mid), now.objective(), now.walls());
-        self.problem.record(1);
-        ev.evaluate(pose, buf);
+        self.problem.evaluate_in(Arc::new(mid), pose, buf);
         buf.violations
     }
 }

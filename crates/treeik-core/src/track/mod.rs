@@ -292,6 +292,54 @@ impl Tracker {
         Ok(())
     }
 
+    /// Start the limb from `angles` (one per edge, depth-first order, within
+    /// the joints' limits, feasible in the first frame's scenario): the first
+    /// frame then moves from there under the continuity contract instead of
+    /// searching from scratch. Only before the first frame; `ConfigError`
+    /// (field `initial_pose`) otherwise.
+    pub fn set_initial_pose(&mut self, angles: Vec<f64>) -> Result<()> {
+        let bad = |m: String| Err(config_error("initial_pose", m));
+        if self.frame > 0 {
+            return bad("only before the first frame".into());
+        }
+        let edges = self.scenario.tree.edges();
+        if angles.len() != edges.len() {
+            return bad(format!(
+                "needs {} angles (one per edge), got {}",
+                edges.len(),
+                angles.len()
+            ));
+        }
+        for (e, &a) in edges.iter().zip(&angles) {
+            if !a.is_finite() {
+                return bad(format!("edge {}: {a} is not a finite number", e.path));
+            }
+            if !e.is_free() && !(e.min..=e.max).contains(&a) {
+                return bad(format!(
+                    "edge {}: {a} is outside the joint's limits [{}, {}]",
+                    e.path, e.min, e.max
+                ));
+            }
+        }
+        let angles: Vec<f64> = edges
+            .iter()
+            .zip(&angles)
+            .map(|(e, &a)| e.clamp_angle(a))
+            .collect();
+        let sc = Arc::new(self.scenario_at_frame(0));
+        let ev = Evaluator::new(sc, self.config.objective, self.config.walls);
+        let mut buf = ev.buffer();
+        ev.evaluate(&angles, &mut buf);
+        if buf.violations > 0 {
+            return bad(format!(
+                "the pose is infeasible in the first frame ({} violations): a limb starts clear of the obstacles",
+                buf.violations
+            ));
+        }
+        self.strategy.set_initial(angles);
+        Ok(())
+    }
+
     /// Let the motion (or the scenario) place the targets and the start again.
     pub fn clear_overrides(&mut self) {
         self.targets = None;

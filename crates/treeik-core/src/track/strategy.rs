@@ -68,6 +68,13 @@ impl Track {
         &self.memory
     }
 
+    /// Start from `angles` (the limb's known configuration): the first frame
+    /// then follows it under the continuity contract instead of searching
+    /// from scratch. Only before the first frame.
+    pub fn set_initial(&mut self, angles: Vec<f64>) {
+        self.memory.answers = vec![angles];
+    }
+
     /// The caller moved the targets or the start point: a configuration given
     /// up on may reach the new ones, so the construction and the transition
     /// planner may be asked again at once (a plan under way is dropped: it was
