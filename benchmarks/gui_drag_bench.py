@@ -118,12 +118,12 @@ async def bench(url: str, scenarios: list[str], budgets: list[int], updates: int
             for strategy in STRATEGIES:
                 for budget in budgets:
                     load = {"type": "track_load", "motion": None, "scenario": {"source": "bundled", "name": name}}
-                    await ws.send(json.dumps({**load, "strategy": strategy, "budget_evals": budget, "seed": 1}))
+                    await ws.send(json.dumps({**load, "planner": strategy, "budget_evals": budget, "seed": 1}))
                     loaded = await until(ws, "track_loaded")
                     await until(ws, "track_frame", source="load")
                     pts = path(loaded, updates)
                     p = await paced(ws, pts)
-                    await ws.send(json.dumps({**load, "strategy": strategy, "budget_evals": budget, "seed": 1}))
+                    await ws.send(json.dumps({**load, "planner": strategy, "budget_evals": budget, "seed": 1}))
                     await until(ws, "track_frame", source="load")
                     f = await flood(ws, pts)
                     sc = loaded["scenario"]
@@ -197,7 +197,7 @@ def browser(url: str, scenarios: list[str], seconds: float = 3.0) -> None:
             loaded = page.evaluate("() => window.treeikTrack.st.loaded")
             sc = loaded["scenario"]
             print(
-                f"| {name} ({sc['dof']}, {sc['depth']}) | {loaded['strategy']} | {loaded['budget_evals']} | "
+                f"| {name} ({sc['dof']}, {sc['depth']}) | {loaded['planner']} | {loaded['budget_evals']} | "
                 f"{moves:.0f} | {rate:.0f} |",
                 flush=True,
             )
