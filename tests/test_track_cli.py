@@ -240,3 +240,18 @@ def test_an_initial_pose_is_refused_after_the_first_frame_or_when_infeasible() -
     )
     with pytest.raises(treeik.ConfigError, match="infeasible in the first frame"):
         treeik.Tracker(sc, initial_pose=blocked)
+
+
+def test_help_on_the_tracker_types_and_describes_every_argument() -> None:
+    import inspect
+    import re
+
+    doc = treeik.Tracker.__doc__ or ""
+    end = doc.index(")\n")
+    typed, described = doc[doc.index("Tracker(") : end], doc[end:]
+    for name in inspect.signature(treeik.Tracker).parameters:
+        if name == "strategy":  # the older name of planner, described with it
+            assert "`strategy` is its older name" in described
+            continue
+        assert f"{name}: " in typed, name
+        assert re.search(rf"^(\S+( / |, ))?{name}(( / |, )\S+)?: ", described, re.MULTILINE), name

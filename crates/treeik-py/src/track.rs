@@ -158,8 +158,41 @@ impl TrackFrame {
     }
 }
 
-/// Tracks a scenario's moving targets frame by frame; `step()` searches the
-/// next frame under the per-frame budget; the caller loops.
+/// Tracks a scenario's moving targets frame by frame under the continuity
+/// contract (docs/algorithm.md): every frame's answer is feasible, reachable
+/// from the previous one by a move that clears the obstacles, within the
+/// joint-speed limit, then as close to the targets as possible.
+///
+/// Tracker(scenario: Scenario, motion: Motion | None = None, *,
+///         planner: str | None = None, budget_evals: int | None = None,
+///         budget_ms: float | None = None, seed: int | None = None,
+///         fps: float | None = None, max_joint_speed: float | None = None,
+///         population: int | None = None, preset: str | None = None,
+///         objective: str | None = None, walls: bool | None = None,
+///         threads: int | None = None, cancel: CancelToken | None = None,
+///         initial_pose: list[float] | None = None)
+///
+/// scenario: the limb, targets and obstacles.
+/// motion: moves targets, obstacles and the start over time (must fit the scenario).
+/// planner: where each frame's search starts: "restart", "warm" or "predict"
+///     (the default); `strategy` is its older name.
+/// budget_evals / budget_ms: the per-frame budget, evaluations (reproducible;
+///     100 if neither is given) or milliseconds (depends on the machine).
+/// seed: 64-bit seed (random if None; `Tracker.seed` reports it).
+/// fps: frames per second (30): frame k is at time k / fps.
+/// max_joint_speed: degrees per second; no joint turns more than
+///     max_joint_speed / fps in a frame (None: 10 degrees a frame).
+/// population, preset: the first frame's evolution stage (16, "fast").
+/// objective: "squared" (default) or "linear".
+/// walls: whether the board's borders are obstacles (True).
+/// threads: worker threads (None: all cores; results do not depend on it).
+/// cancel: a CancelToken that stops a frame between units.
+/// initial_pose: joint angles the limb starts from (its known configuration).
+///
+/// Every keyword's bounds come from `treeik.track_parameters()`; a bad value
+/// raises ConfigError naming the field. `step()` searches the next frame
+/// (`step(n)`: n frames, as a list); the caller loops, or
+/// `treeik.tracking.track` drives it through the one driver.
 #[pyclass(module = "treeik._core")]
 pub struct Tracker {
     inner: core::Tracker,
