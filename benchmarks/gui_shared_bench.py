@@ -23,22 +23,10 @@ import time
 import urllib.request
 
 import websockets
+from treeik.generate import breadth_first_tree
 
 EDGES = 4094
 ROUNDS = 10
-
-
-def tree(edges: int) -> str:
-    """A scenario text: the first ``edges`` edge paths of a full binary tree, breadth first."""
-    paths = ["L", "R"]
-    i = 0
-    while len(paths) < edges:
-        paths += [paths[i] + "L", paths[i] + "R"]
-        i += 1
-    paths = paths[:edges]
-    inner = {p[:-1] for p in paths}
-    leaves = sum(p not in inner for p in paths)
-    return "\n".join(["1000", "1000", "500 500"] + ["500 600"] * leaves + [f"{p} 1 -10 10" for p in paths]) + "\n"
 
 
 def rss_mib(pid: int) -> float:
@@ -63,7 +51,7 @@ async def heavy(port: int) -> None:
     origin = f"http://127.0.0.1:{port}"
     async with websockets.connect(f"ws://127.0.0.1:{port}/ws", origin=origin, max_size=2**26) as ws:
         await ws.recv()
-        scenario = {"source": "upload", "name": "big.txt", "text": tree(EDGES)}
+        scenario = {"source": "upload", "name": "big.txt", "text": breadth_first_tree(EDGES)}
         await ws.send(json.dumps({"type": "load", "scenario": scenario, "params": {"preset": "fast"}, "visible": 1}))
         while json.loads(await ws.recv())["type"] != "frame":
             pass

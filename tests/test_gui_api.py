@@ -19,6 +19,7 @@ from starlette.testclient import WebSocketDenialResponse
 from starlette.websockets import WebSocketDisconnect
 from treeik import cli, schema
 from treeik.bundled import bundled_path
+from treeik.generate import breadth_first_tree
 from treeik.gui import protocol as P
 from treeik.gui.server import create_app
 from treeik.solution import parse_solution
@@ -29,20 +30,6 @@ BASE = "http://127.0.0.1:8000"
 ORIGIN = {"origin": BASE}
 WS = "ws://127.0.0.1:8000/ws"
 BROKEN = "8\n6\n3 5\n1 1\nL 4 0 360\nLX 2 0 360\n"  # line 6: a path with a letter other than L and R
-
-
-def tree(edges: int) -> str:
-    """A scenario text: the first ``edges`` edge paths of a full binary tree, breadth first."""
-    paths = ["L", "R"]
-    i = 0
-    while len(paths) < edges:
-        paths += [paths[i] + "L", paths[i] + "R"]
-        i += 1
-    paths = paths[:edges]
-    inner = {p[:-1] for p in paths}
-    leaves = sum(p not in inner for p in paths)
-    lines = ["1000", "1000", "500 500"] + ["500 600"] * leaves + [f"{p} 1 -10 10" for p in paths]
-    return "\n".join(lines) + "\n"
 
 
 class Socket:
@@ -535,15 +522,15 @@ def test_uploads_are_bounded_and_broken_ones_report_their_line(sock: Socket) -> 
     big = "#" * (P.MAX_UPLOAD_BYTES + 1)
     sock.send("load", scenario={"source": "upload", "name": "big.txt", "text": big})
     assert sock.error()["field"] == "scenario.text"
-    sock.send("load", scenario={"source": "upload", "name": "wide.txt", "text": tree(P.MAX_EDGES + 1)})
+    sock.send("load", scenario={"source": "upload", "name": "wide.txt", "text": breadth_first_tree(P.MAX_EDGES + 1)})
     assert "at most" in sock.error()["message"]
     sock.send(
         "load",
-        scenario={"source": "upload", "name": "long.txt", "text": tree(300)},
+        scenario={"source": "upload", "name": "long.txt", "text": breadth_first_tree(300)},
         params={"population": P.MAX_POPULATION},
     )
     assert sock.error()["field"] == "params.population"  # 20000 x 300 genes is over the limit
-    sock.send("load", scenario={"source": "upload", "name": "long.txt", "text": tree(300)}, visible=200)
+    sock.send("load", scenario={"source": "upload", "name": "long.txt", "text": breadth_first_tree(300)}, visible=200)
     assert sock.error()["field"] == "visible"  # 200 x 300 segments per frame is over the limit
     sock.usable()
 

@@ -29,8 +29,8 @@ import uvicorn
 import websockets
 from fastapi.testclient import TestClient
 from starlette.testclient import WebSocketDenialResponse
-from test_gui_api import tree
 from treeik import driver
+from treeik.generate import breadth_first_tree as tree
 from treeik.gui import protocol as P
 from treeik.gui.server import create_app
 

@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 import pytest
 import treeik
-from test_gui_api import tree
 from treeik import _core, cli, driver
 from treeik._core import CancelToken, Scenario
+from treeik.generate import breadth_first_tree as tree
 from treeik.solution import Solution, read_solution, solution_document, solution_text
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -17,8 +17,8 @@ from typing import Any
 
 import pytest
 import websockets
-from test_gui_api import tree
 from test_gui_hardening import Server
+from treeik.generate import breadth_first_tree as tree
 
 pytestmark = pytest.mark.timeout(240)
 

@@ -7,18 +7,16 @@ Exit status: 0 success, 1 a run ended without meeting its goal, 2 bad input
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from treeik import driver, schema
+from treeik import _args, driver, schema
+from treeik._args import EXIT_INPUT as EXIT_INPUT  # the exit statuses, re-exported: treeik.cli.EXIT_*
+from treeik._args import EXIT_OK as EXIT_OK
+from treeik._args import EXIT_UNSOLVED as EXIT_UNSOLVED
 from treeik._core import Scenario, TreeikError
 from treeik._files import check_outputs, for_terminal
-
-EXIT_OK = 0
-EXIT_UNSOLVED = 1
-EXIT_INPUT = 2
 
 
 class _Parser(argparse.ArgumentParser):
@@ -111,31 +109,6 @@ def cmd_render(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _nonneg_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must not be negative")
-    return v
-
-
-def _seed(text: str) -> int:
-    v = _nonneg_int(text)
-    if v >= 2**64:
-        raise argparse.ArgumentTypeError("a seed must be below 2**64")
-    return v
-
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
-    return v
 
 
 def _param_type(p: schema.Parameter, preset: str) -> Callable[[str], Any]:
@@ -194,7 +167,7 @@ def add_engine_options(p: argparse.ArgumentParser, preset: str = schema.DEFAULT_
         default=schema.DEFAULT_PRESET,
         help=f"{presets}; default {schema.DEFAULT_PRESET}",
     )
-    g.add_argument("--seed", type=_seed, help="64-bit seed (random if omitted; always reported)")
+    g.add_argument("--seed", type=_args.seed, help="64-bit seed (random if omitted; always reported)")
     for par in schema.parameters():
         default = _show_default(par.default(shown))
         bounds = f"; range {par.bounds_text()}" if par.bounds_text() else ""
@@ -504,17 +477,17 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
 
     run = sub.add_parser("run", help="evolve a fixed number of generations, with statistics and checkpoints")
     run.add_argument("file", nargs="?", metavar="FILE", help="scenario file or bundled name (optional with --resume)")
-    run.add_argument("--generations", type=_nonneg_int, required=True, metavar="G", help="generations to run (required)")
+    run.add_argument("--generations", type=_args.nonneg_int, required=True, metavar="G", help="generations to run (required)")
     run.add_argument("--force", action="store_true", help="replace an existing --checkpoint or --stats file")
     run.add_argument("--stats", metavar="OUT.csv|OUT.jsonl", help="per-generation statistics file")
     run.add_argument("--checkpoint", metavar="FILE", help="write a checkpoint here (at the end and every G)")
-    run.add_argument("--checkpoint-every", type=_nonneg_int, metavar="G", help="checkpoint every G generations")
+    run.add_argument("--checkpoint-every", type=_args.nonneg_int, metavar="G", help="checkpoint every G generations")
     run.add_argument("--resume", metavar="CHECKPOINT", help="continue a checkpointed run (writing its files again)")
     run.add_argument("--no-checkpoint", action="store_true", help="with --resume: do not write the checkpoint")
     run.add_argument("--no-stats", action="store_true", help="with --resume: do not write the statistics file")
     run.add_argument(
         "--time-limit",
-        type=_positive_float,
+        type=_args.positive_float,
         default=None,
         metavar="S",
         help="stop after S seconds (the checkpoint then resumes from the generation reached)",
@@ -530,16 +503,16 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
         "--max-generations",
         "--generations",  # run's spelling, same meaning: the generations this command runs at most
         dest="max_generations",
-        type=_nonneg_int,
+        type=_args.nonneg_int,
         default=2000,
         metavar="G",
         help="stop after G generations (2000; --generations is the same option)",
     )
-    so.add_argument("--max-evaluations", type=_nonneg_int, default=None, metavar="E", help="stop after E evaluations")
-    so.add_argument("--time-limit", type=_positive_float, default=None, metavar="S", help="stop after S seconds")
+    so.add_argument("--max-evaluations", type=_args.nonneg_int, default=None, metavar="E", help="stop after E evaluations")
+    so.add_argument("--time-limit", type=_args.positive_float, default=None, metavar="S", help="stop after S seconds")
     so.add_argument(
         "--target-distance",
-        type=_positive_float,
+        type=_args.positive_float,
         default=1e-6,
         metavar="D",
         help="solved when every leaf is within D of its target (1e-6)",

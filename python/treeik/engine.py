@@ -14,6 +14,7 @@ from treeik import _core, _runfiles
 from treeik._atomic import write_atomic
 from treeik._core import CancelToken, Individual, Population, Scenario, Statistics
 from treeik._files import ReadCancelled, read_input
+from treeik._seed import SEED_RANGE, is_seed
 from treeik.solution import Solution
 
 #: Most bytes read from a checkpoint file (the report preset's default population on a 65,534-edge
@@ -81,8 +82,8 @@ def solution_of(engine: Any, scenario_name: str | None = None) -> dict[str, Any]
 
 
 def _check_seed(seed: Any) -> None:
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64):
-        err = _core.ConfigError(f"seed: must be an integer in [0, 2**64), got {seed!r}")
+    if seed is not None and not is_seed(seed):
+        err = _core.ConfigError(f"seed: must be {SEED_RANGE}, got {seed!r}")
         err.field = "seed"  # type: ignore[attr-defined]
         raise err
 

@@ -58,6 +58,21 @@ def _full_tree(depth: int) -> list[str]:
     return paths
 
 
+def breadth_first_tree(edges: int) -> str:
+    """A scenario text for load tests: the first ``edges`` edge paths of a full binary tree, breadth
+    first, on a 1000 x 1000 board with every target at one point (a heavy upload, not a puzzle)."""
+    paths = ["L", "R"]
+    i = 0
+    while len(paths) < edges:
+        paths += [paths[i] + "L", paths[i] + "R"]
+        i += 1
+    paths = paths[:edges]
+    inner = {p[:-1] for p in paths}
+    leaves = sum(p not in inner for p in paths)
+    lines = ["1000", "1000", "500 500"] + ["500 600"] * leaves + [f"{p} 1 -10 10" for p in paths]
+    return "\n".join(lines) + "\n"
+
+
 def _random_tree(leaves: int, rng: np.random.Generator) -> set[str]:
     """A random binary tree with ``leaves`` leaves: split random leaves until there are enough.
 

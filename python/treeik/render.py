@@ -17,6 +17,37 @@ FEASIBLE = "#2ca02c"
 INFEASIBLE = "#1f77b4"
 
 
+class _Board:
+    """The board's place in the picture: ``scale`` pixels per unit inside a 10-pixel margin, y
+    growing downward as in the original; the line width and marker radius that go with the scale."""
+
+    PAD = 10.0
+
+    def __init__(self, scenario: Scenario, scale: float | None) -> None:
+        self.w, self.h = scenario.board
+        self.scale = 600.0 / max(self.w, self.h) if scale is None else scale
+        self.width = self.w * self.scale + 2 * self.PAD
+        self.height = self.h * self.scale + 2 * self.PAD
+        self.line = max(1.0, self.scale * 0.03)
+        self.radius = max(2.5, self.scale * 0.08)
+
+    def at(self, v: float) -> float:
+        """A board coordinate (x or y) in pixels."""
+        return self.PAD + v * self.scale
+
+    def head(self, title: str, walls: bool) -> list[str]:
+        """The document's first lines: the ``<svg>`` element, its title, the white page and the border
+        (red when the walls count, grey when they do not)."""
+        W, H, X = self.width, self.height, self.at
+        return [
+            f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:.1f}" height="{H:.1f}" viewBox="0 0 {W:.1f} {H:.1f}">',
+            f"<title>{escape(title)}</title>",
+            f'<rect x="0" y="0" width="{W:.1f}" height="{H:.1f}" fill="white"/>',
+            f'<rect x="{X(0):.2f}" y="{X(0):.2f}" width="{self.w * self.scale:.2f}" height="{self.h * self.scale:.2f}" '
+            f'fill="none" stroke="{OBSTACLE if walls else "#999999"}" stroke-width="{self.line:.2f}"/>',
+        ]
+
+
 def svg(
     scenario: Scenario,
     limbs: Iterable[tuple[Sequence[Sequence[float]], bool]] = (),
@@ -30,30 +61,10 @@ def svg(
     ``limbs`` are ``(segments, feasible)`` pairs, segments as ``x1 y1 x2 y2``;
     infeasible limbs are drawn first so feasible ones lie on top.
     """
-    w, h = scenario.board
-    if scale is None:
-        scale = 600.0 / max(w, h)
-    pad = 10.0
-    W, H = w * scale + 2 * pad, h * scale + 2 * pad
-
-    def X(v: float) -> float:
-        return pad + v * scale
-
-    def Y(v: float) -> float:
-        return pad + v * scale  # y grows downward, as in the original
-
-    lw = max(1.0, scale * 0.03)
-    out = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:.1f}" height="{H:.1f}" '
-        f'viewBox="0 0 {W:.1f} {H:.1f}">',
-        f"<title>{escape(title or scenario.name)}</title>",
-        f'<rect x="0" y="0" width="{W:.1f}" height="{H:.1f}" fill="white"/>',
-    ]
-    border = "#d62728" if walls else "#999999"
-    out.append(
-        f'<rect x="{X(0):.2f}" y="{Y(0):.2f}" width="{w * scale:.2f}" height="{h * scale:.2f}" '
-        f'fill="none" stroke="{border}" stroke-width="{lw:.2f}"/>'
-    )
+    board = _Board(scenario, scale)
+    X = Y = board.at
+    lw = board.line
+    out = board.head(title or scenario.name, walls)
     out.append(f'<g stroke="{OBSTACLE}" stroke-width="{lw * 1.5:.2f}" stroke-linecap="round">')
     for x1, y1, x2, y2 in scenario.obstacles:
         out.append(f'<line x1="{X(x1):.2f}" y1="{Y(y1):.2f}" x2="{X(x2):.2f}" y2="{Y(y2):.2f}"/>')
@@ -65,7 +76,7 @@ def svg(
         for x1, y1, x2, y2 in segments:
             out.append(f'<line x1="{X(x1):.2f}" y1="{Y(y1):.2f}" x2="{X(x2):.2f}" y2="{Y(y2):.2f}"/>')
         out.append("</g>")
-    r = max(2.5, scale * 0.08)
+    r = board.radius
     for tx, ty in scenario.targets:
         out.append(f'<circle cx="{X(tx):.2f}" cy="{Y(ty):.2f}" r="{r:.2f}" fill="{TARGET}"/>')
     sx, sy = scenario.start
@@ -95,16 +106,8 @@ def animation(
     blue when not; targets, the start point and obstacles move when the rows
     carry ``targets``, ``start`` and ``obstacles``.
     """
-    w, h = scenario.board
-    if scale is None:
-        scale = 600.0 / max(w, h)
-    pad = 10.0
-    W, H = w * scale + 2 * pad, h * scale + 2 * pad
-
-    def X(v: float) -> float:
-        return pad + v * scale
-
-    Y = X  # y grows downward, as in the original
+    board = _Board(scenario, scale)
+    X = Y = board.at
     n = len(frames)
     times = [float(f.get("time", i / 30.0)) for i, f in enumerate(frames)]
     steps = sorted(b - a for a, b in zip(times, times[1:], strict=False) if b > a)
@@ -129,14 +132,8 @@ def animation(
         limbs.append(_path_d(segs, X, Y))
         colours.append(FEASIBLE if f.get("feasible", ev.feasible) else INFEASIBLE)
         starts.append((X(sx), Y(sy)))
-    lw = max(1.0, scale * 0.03)
-    out = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{W:.1f}" height="{H:.1f}" viewBox="0 0 {W:.1f} {H:.1f}">',
-        f"<title>{escape(title or scenario.name)}: {n} frames, {n * interval:.3g} s</title>",
-        f'<rect x="0" y="0" width="{W:.1f}" height="{H:.1f}" fill="white"/>',
-        f'<rect x="{X(0):.2f}" y="{Y(0):.2f}" width="{w * scale:.2f}" height="{h * scale:.2f}" '
-        f'fill="none" stroke="{OBSTACLE if walls else "#999999"}" stroke-width="{lw:.2f}"/>',
-    ]
+    lw = board.line
+    out = board.head(f"{title or scenario.name}: {n} frames, {n * interval:.3g} s", walls)
     obstacles = [
         _path_d([(a[0], a[1], b[0], b[1]) for a, b in f["obstacles"]], X, Y) if "obstacles" in f else None for f in frames
     ]
@@ -150,7 +147,7 @@ def animation(
         f'<path class="limb" d="{limbs[0]}" stroke="{colours[0]}" stroke-width="{lw:.2f}" stroke-linecap="round" fill="none">'
         f"{anim('d', limbs)}{anim('stroke', colours)}</path>"
     )
-    r = max(2.5, scale * 0.08)
+    r = board.radius
     for k, (tx0, ty0) in enumerate(scenario.targets):
         pts = [f["targets"][k] if "targets" in f else (tx0, ty0) for f in frames]
         cx = [f"{X(p[0]):.2f}" for p in pts]

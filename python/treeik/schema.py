@@ -15,12 +15,12 @@ from typing import Annotated, Any, Literal, get_args, get_origin
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints, ValidationError, create_model
 
 from treeik._core import DEFAULT_PRESET, ConfigError
+from treeik._seed import MAX_SEED as MAX_SEED  # re-exported: schema.MAX_SEED
+from treeik._seed import SEED_RANGE, is_seed
 
 # DEFAULT_PRESET, the preset used when none is named, comes from the core's preset registry.
 #: Parameters every run takes besides the table's: the preset and the random seed.
 RUN_KEYS = ("preset", "seed")
-#: Largest seed (seeds are unsigned 64-bit integers).
-MAX_SEED = 2**64 - 1
 
 
 def core() -> ModuleType:
@@ -290,8 +290,8 @@ def check_seed(v: Any) -> int | None:
     """A seed: None (random) or an integer in ``[0, 2**64 - 1]``; ConfigError naming ``seed`` otherwise."""
     if v is None:
         return None
-    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= MAX_SEED:
-        raise config_error("seed", f"must be an integer in [0, 2**64 - 1], got {_show(v)}")
+    if not is_seed(v):
+        raise config_error("seed", f"must be {SEED_RANGE}, got {_show(v)}")
     return v
 
 

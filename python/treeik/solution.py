@@ -7,7 +7,7 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
@@ -15,8 +15,45 @@ from treeik import _core
 from treeik._core import DocumentError, Scenario
 from treeik._files import cut, finite_json, json_int, read_input
 
+if TYPE_CHECKING:
+    from typing_extensions import Unpack
+
 #: Most bytes read from a solution file (a depth-16 tree's solution is ~15 MiB).
 MAX_SOLUTION_BYTES = 64 * 1024 * 1024
+
+
+class RunFacts(TypedDict, total=False):
+    """What a solution records beside the pose, each optional (:data:`RUN_DEFAULTS`): the objective
+    and walls it is scored with, and the run that found it."""
+
+    objective: str
+    walls: bool
+    seed: int
+    preset: str
+    generations: int
+    evaluations: int
+    seconds: float
+    scenario_name: str | None  # None: the scenario's own name
+
+
+#: Each :class:`RunFacts` field's value when it is not given (a pose made by hand: ``preset="reference"``).
+RUN_DEFAULTS: RunFacts = {
+    "objective": "linear",
+    "walls": True,
+    "seed": 0,
+    "preset": "reference",
+    "generations": 0,
+    "evaluations": 0,
+    "seconds": 0.0,
+    "scenario_name": None,
+}
+
+
+def _run_facts(run: Mapping[str, Any]) -> dict[str, Any]:
+    unknown = set(run) - set(RUN_DEFAULTS)
+    if unknown:
+        raise TypeError(f"unexpected keyword argument(s): {', '.join(sorted(unknown))}")
+    return {**RUN_DEFAULTS, **run}
 
 
 class Solution:
@@ -24,20 +61,9 @@ class Solution:
     asked for: :meth:`document` builds the dict, :meth:`text` its JSON text straight from the columns
     (the text of ``json.dumps(document, indent=2)``, without a Python object per edge or number)."""
 
-    def __init__(
-        self,
-        scenario: Scenario,
-        angles: Sequence[float],
-        *,
-        objective: str = "linear",
-        walls: bool = True,
-        seed: int = 0,
-        preset: str = "reference",
-        generations: int = 0,
-        evaluations: int = 0,
-        seconds: float = 0.0,
-        scenario_name: str | None = None,
-    ) -> None:
+    def __init__(self, scenario: Scenario, angles: Sequence[float], **run: Unpack[RunFacts]) -> None:
+        facts = _run_facts(run)
+        objective, walls, scenario_name = facts["objective"], facts["walls"], facts["scenario_name"]
         angle_array = np.asarray(angles, dtype=np.float64)
         ev = scenario.evaluate(angle_array, objective=objective, walls=walls)
         self.paths = scenario.paths
@@ -49,16 +75,16 @@ class Solution:
         self.head = finite_json(
             {
                 "scenario": scenario_name if scenario_name is not None else scenario.name,
-                "seed": int(seed),
-                "preset": preset,
+                "seed": int(facts["seed"]),
+                "preset": facts["preset"],
                 "objective": objective,
                 "score": float(ev.score),
                 "violations": int(ev.violations),
                 "feasible": bool(ev.feasible),
                 "max_distance": float(ev.max_distance),
-                "generations": int(generations),
-                "evaluations": int(evaluations),
-                "seconds": float(seconds),
+                "generations": int(facts["generations"]),
+                "evaluations": int(facts["evaluations"]),
+                "seconds": float(facts["seconds"]),
             }
         )
 
@@ -99,32 +125,9 @@ class Solution:
         return _join(self.head, body)
 
 
-def solution_document(
-    scenario: Scenario,
-    angles: Sequence[float],
-    *,
-    objective: str = "linear",
-    walls: bool = True,
-    seed: int = 0,
-    preset: str = "reference",
-    generations: int = 0,
-    evaluations: int = 0,
-    seconds: float = 0.0,
-    scenario_name: str | None = None,
-) -> dict[str, Any]:
-    """The solution JSON document (a dict) for ``angles`` in ``scenario``."""
-    return Solution(
-        scenario,
-        angles,
-        objective=objective,
-        walls=walls,
-        seed=seed,
-        preset=preset,
-        generations=generations,
-        evaluations=evaluations,
-        seconds=seconds,
-        scenario_name=scenario_name,
-    ).document()
+def solution_document(scenario: Scenario, angles: Sequence[float], **run: Unpack[RunFacts]) -> dict[str, Any]:
+    """The solution JSON document (a dict) for ``angles`` in ``scenario`` (``run``: :class:`RunFacts`)."""
+    return Solution(scenario, angles, **run).document()
 
 
 _EDGE = (

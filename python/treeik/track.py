@@ -50,10 +50,10 @@ def _params(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_track(args: argparse.Namespace) -> int:
+    from treeik._args import EXIT_INPUT, EXIT_OK
     from treeik._atomic import write_atomic
     from treeik._files import check_outputs, for_terminal
     from treeik.bundled import load_motion, load_scenario
-    from treeik.cli import EXIT_INPUT, EXIT_OK
 
     to_stdout = args.output == "-"
     path = None if to_stdout or args.output is None else args.output
@@ -104,10 +104,10 @@ def cmd_track(args: argparse.Namespace) -> int:
 def add_parser(sub: Any) -> None:
     """Register the ``track`` subcommand on the CLI's subparsers; its tracking flags and their
     bounds come from the tracking parameter table (``treeik.schema.track_parameters()``)."""
-    from treeik.cli import _nonneg_int, _positive_float, _seed
+    from treeik import _args
 
     def _at_least_one(text: str) -> int:
-        v = _nonneg_int(text)
+        v = _args.nonneg_int(text)
         if v < 1:
             raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
         return v
@@ -124,7 +124,9 @@ def add_parser(sub: Any) -> None:
     t.add_argument("scenario", metavar="SCENARIO")
     t.add_argument("motion", metavar="MOTION")
     t.add_argument("--frames", type=_at_least_one, metavar="N", help="frames to track (default: the motion's duration)")
-    t.add_argument("--time-limit", type=_positive_float, metavar="S", help="stop after S seconds (the frames so far are kept)")
+    t.add_argument(
+        "--time-limit", type=_args.positive_float, metavar="S", help="stop after S seconds (the frames so far are kept)"
+    )
     table = {p.name: p for p in schema.track_parameters()}
     b = t.add_mutually_exclusive_group()
     for name in _BUDGET:
@@ -154,7 +156,7 @@ def add_parser(sub: Any) -> None:
             metavar=metavar,
             help=f"{p.help} (default {shown}{bounds}{extra})",
         )
-    t.add_argument("--seed", type=_seed, help="64-bit seed (random if omitted; always reported)")
+    t.add_argument("--seed", type=_args.seed, help="64-bit seed (random if omitted; always reported)")
     t.add_argument("--no-walls", action="store_true", help="do not count the board's borders as obstacles")
     t.add_argument(
         "--any-scenario",

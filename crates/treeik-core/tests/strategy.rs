@@ -51,10 +51,12 @@ fn every_preset_names_a_registered_strategy_and_a_valid_config() {
 #[test]
 fn every_strategy_steps_and_resumes_bit_identically() {
     for entry in strategy::REGISTRY {
+        // docs/extending.md promises that every strategy has a preset: a strategy without one fails here.
         let preset = preset::REGISTRY
             .iter()
             .find(|p| p.build.strategy == entry.name)
-            .map_or("report", |p| p.name);
+            .unwrap_or_else(|| panic!("strategy {:?} has no preset", entry.name))
+            .name;
         for text in [DEEP, UNREACHABLE] {
             let make = || {
                 Engine::with_strategy(scenario(text), small(preset), (entry.build)(), 5).unwrap()
@@ -312,7 +314,7 @@ fn every_parameter_is_checked_by_the_table_at_its_bounds() {
             }
         }
         if let Some(choices) = p.choices() {
-            for c in choices {
+            for c in &choices {
                 let mut o = serde_json::Map::new();
                 o.insert(p.name.into(), serde_json::json!(c));
                 params::config_from("fast", &o).unwrap();
@@ -324,6 +326,8 @@ fn every_parameter_is_checked_by_the_table_at_its_bounds() {
                 err.starts_with(p.name) && err.contains("choose one of"),
                 "{err}"
             );
+            // refused against its own registry: the message lists that registry's names
+            assert!(choices.iter().all(|c| err.contains(c)), "{err}");
         }
         let mut wrong = serde_json::Map::new();
         wrong.insert(p.name.into(), serde_json::json!({"a": 1}));
@@ -356,4 +360,25 @@ fn the_table_lists_every_config_field_once_in_order() {
     sorted.sort();
     names.sort();
     assert_eq!(sorted, names);
+}
+
+#[test]
+fn every_choice_parameter_checks_names_against_its_own_registry() {
+    for p in params::PARAMETERS.iter().chain(params::TRACK_PARAMETERS) {
+        let params::Kind::Choice(registry) = p.kind else {
+            continue;
+        };
+        let own = registry.names();
+        assert!(!own.is_empty(), "{}: an empty registry", p.name);
+        for name in &own {
+            assert_eq!(p.check(&serde_json::json!(name)).unwrap(), *name);
+        }
+        // a name of every other choice registry is refused unless this one has it too
+        for other in params::PARAMETERS.iter().chain(params::TRACK_PARAMETERS) {
+            for name in other.choices().unwrap_or_default() {
+                let r = p.check(&serde_json::json!(name));
+                assert_eq!(r.is_ok(), own.contains(&name), "{} = {name}: {r:?}", p.name);
+            }
+        }
+    }
 }

@@ -24,8 +24,9 @@ def quantile(values: Sequence[float], q: float) -> float:
     return v[max(0, math.ceil(q * len(v)) - 1)]
 
 
-def _time(s: float) -> str:
-    if not math.isfinite(s):
+def duration(s: float | None) -> str:
+    """A time for a table: µs, ms or s with three digits; a dash for none (an unsolved run)."""
+    if s is None or not math.isfinite(s):
         return "—"
     if s < 1e-3:
         return f"{s * 1e6:.0f} µs"
@@ -147,8 +148,8 @@ def markdown(
         st = _stats([r for r in records if r.solver == s and r.solvable])
         if st["runs"]:
             out.append(
-                f"| {s} | {st['runs']} | {100 * st['solved'] / st['runs']:.0f}% | {_time(st['t50'])} | "
-                f"{_time(st['t90'])} | {_count(st['e50'])} | {_count(st['e90'])} |"
+                f"| {s} | {st['runs']} | {100 * st['solved'] / st['runs']:.0f}% | {duration(st['t50'])} | "
+                f"{duration(st['t90'])} | {_count(st['e50'])} | {_count(st['e90'])} |"
             )
     out.append("")
 
@@ -171,7 +172,7 @@ def markdown(
                 out.append(
                     f"| {n} | {edges} | {obst} | {_count(by_case[n].budget)} | {s} | "
                     f"{st['solved']}/{st['runs']} | "
-                    f"{_time(st['t50'])} | {_time(st['t90'])} | {_count(st['e50'])} | {_count(st['e90'])} | "
+                    f"{duration(st['t50'])} | {duration(st['t90'])} | {_count(st['e50'])} | {_count(st['e90'])} | "
                     f"{_score(st['d50'])} |"
                 )
         out.append("")

@@ -6,7 +6,6 @@ import argparse
 import json
 import math
 import os
-import platform
 import shlex
 import sys
 import time
@@ -18,6 +17,8 @@ from typing import Any
 from treeik import schema
 from treeik._core import PRESETS, Scenario, TreeikError
 from treeik.bench.baselines import TARGET_DISTANCE, Outcome
+from treeik.bench.common import BenchError as BenchError  # re-exported: runner.BenchError
+from treeik.bench.common import environment
 from treeik.bench.suite import Case, full_suite, quick_suite
 
 #: The generic optimisers treeik's presets are compared with.
@@ -28,10 +29,6 @@ SOLVERS = (*PRESETS, *BASELINES)
 
 #: A solver: (scenario, seed, evaluation budget, seconds allowed) -> outcome.
 Solver = Callable[[Scenario, int, int, float], Outcome]
-
-
-class BenchError(TreeikError):
-    """The benchmark cannot run as asked (unknown solver, missing package or engine)."""
 
 
 @dataclass
@@ -210,22 +207,6 @@ def command(args: argparse.Namespace) -> str:
     if args.raw:
         parts += ["--raw", str(args.raw)]
     return " ".join(shlex.quote(p) for p in parts)
-
-
-def environment() -> str:
-    """One line about the machine and the package versions."""
-    import numpy
-
-    import treeik
-
-    versions = [f"treeik {treeik.__version__}", f"numpy {numpy.__version__}"]
-    for mod in ("cma", "scipy"):
-        try:
-            versions.append(f"{mod} {__import__(mod).__version__}")
-        except ImportError:
-            pass
-    cpu = platform.processor() or platform.machine()
-    return f"{os.cpu_count()} CPUs ({cpu}), Python {platform.python_version()}, " + ", ".join(versions)
 
 
 DEFAULT_MAX_SECONDS = 30.0

@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from treeik.bench.report import command_block, save_png
+from treeik.bench.report import command_block, duration, save_png
 
 #: The heading of the section this module writes in docs/performance.md.
 HEADING = "## Scaling"
@@ -171,7 +171,7 @@ def run_one(size: Size, path: str, preset: str, label: str, seed: int) -> Run:
         check=False,
     )
     if out.returncode != 0:
-        from treeik.bench.runner import BenchError
+        from treeik.bench.common import BenchError
 
         raise BenchError(f"{size.name}, {label}, seed {seed}: the run failed: {out.stderr.strip()[-500:]}")
     m = json.loads(out.stdout)
@@ -208,16 +208,6 @@ def run_all(shapes: Sequence[Size], progress: Callable[[str], None] | None = Non
 
 def _median(values: Sequence[float]) -> float | None:
     return statistics.median(values) if values else None
-
-
-def _time(s: float | None) -> str:
-    if s is None or not math.isfinite(s):
-        return "—"
-    if s < 1e-3:
-        return f"{s * 1e6:.0f} µs"
-    if s < 1:
-        return f"{s * 1e3:.3g} ms"
-    return f"{s:.3g} s"
 
 
 def summary(runs: Sequence[Run]) -> list[dict[str, Any]]:
@@ -281,8 +271,8 @@ def markdown(runs: Sequence[Run], *, command: str, environment: str, wall_second
     for r in rows:
         out.append(
             f"| {r['shape']} | {r['edges']:,} | {r['obstacles']} | {r['preset']} | {r['runs']} "
-            f"| {r['solved']}/{r['runs']} | {_time(r['to_exact'])} | {_time(r['max_to_exact'])} "
-            f"| {_time(r['creation'])} | {_time(r['first'])} | {_time(r['later'])} | {r['peak_mb']:,.0f} MB |"
+            f"| {r['solved']}/{r['runs']} | {duration(r['to_exact'])} | {duration(r['max_to_exact'])} "
+            f"| {duration(r['creation'])} | {duration(r['first'])} | {duration(r['later'])} | {r['peak_mb']:,.0f} MB |"
         )
     if plot:
         out += ["", f"![Time and peak memory against the number of edges, log-log]({plot})"]
@@ -345,7 +335,7 @@ def command(args: argparse.Namespace) -> str:
 def cmd_scaling(args: argparse.Namespace) -> int:
     """Run ``treeik bench --scaling``: every run, then the Markdown section, the plot and (optionally) raw JSON."""
     from treeik.bench import report
-    from treeik.bench.runner import BenchError, environment
+    from treeik.bench.common import BenchError, environment
 
     shapes = sizes(args.scaling_max_edges, args.quick)
     if not shapes:

@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, PlainValidator, ValidationErr
 
 from treeik import schema
 from treeik._files import json_int
+from treeik._seed import is_seed
 
 # ---------------------------------------------------------------- limits
 #: Longest text message accepted on the WebSocket (an upload travels in one message).
@@ -197,10 +198,10 @@ def _seed(v: Any) -> int | None:
         if not re.fullmatch(r"[0-9]{1,20}", v):
             raise ValueError(f"must be a whole number from 0 to {MAX_SEED}, got {_show(v)}")
         v = int(v)
-    if isinstance(v, bool) or not isinstance(v, int):
+    if not is_seed(v):
+        if isinstance(v, int) and not isinstance(v, bool):
+            raise ValueError(f"must be between 0 and {MAX_SEED}, got {_show(v)}")
         raise ValueError(f"must be an integer (or a decimal string), got {_show(v)}")
-    if not 0 <= v <= MAX_SEED:
-        raise ValueError(f"must be between 0 and {MAX_SEED}, got {_show(v)}")
     return v
 
 

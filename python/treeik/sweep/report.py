@@ -19,6 +19,7 @@ import numpy as np
 
 from treeik._atomic import write_atomic
 from treeik._files import MAX_SPEC_BYTES, InputError, check_output, cut, read_input
+from treeik._seed import is_seed
 from treeik.sweep.store import RUNS, SPEC_COPY, StoreError, history_path, read_history, scan_rows
 
 #: Table cell of a key the combination leaves to its preset.
@@ -123,7 +124,7 @@ _RUN_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,127}")
 _ROW_FIELDS: dict[str, tuple[Any, str]] = {
     "run_id": (lambda v: isinstance(v, str) and _RUN_ID.fullmatch(v) is not None, "a run id (letters, digits, . _ -)"),
     "scenario": (lambda v: isinstance(v, str) and v != "", "a scenario name (a string)"),
-    "seed": (lambda v: isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**64, "an integer seed"),
+    "seed": (is_seed, "an integer seed"),
     "combination": (lambda v: isinstance(v, dict), "an object of parameter values"),
     "stop": (lambda v: isinstance(v, dict), "an object (the stopping rule)"),
     "solved": (lambda v: isinstance(v, bool), "true or false"),

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from treeik import schema
 from treeik._core import Scenario, TreeikError
+from treeik._seed import is_seed
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -454,7 +455,7 @@ def _seeds(ck: _Checker, raw: Any, path: list[str | int]) -> Sequence[int]:
     else:
         seeds = _as_list(raw)
         for s in seeds:
-            if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= schema.MAX_SEED:
+            if not is_seed(s):
                 raise ck.fail(path, f"a seed must be a whole number in 0..2**64-1, not {_short(s)}")
         seeds = list(dict.fromkeys(seeds))
     if not seeds:

@@ -21,7 +21,7 @@ pub enum Kind {
     /// `true` or `false`.
     Bool,
     /// One of the names of a registry (aliases accepted and replaced by the name).
-    Choice,
+    Choice(Registry),
     /// A list of subtree paths.
     Paths,
 }
@@ -33,8 +33,53 @@ impl Kind {
             Kind::Int => "int",
             Kind::Float => "float",
             Kind::Bool => "bool",
-            Kind::Choice => "choice",
+            Kind::Choice(_) => "choice",
             Kind::Paths => "paths",
+        }
+    }
+}
+
+/// The registry a choice parameter's names come from. A new choice parameter names its
+/// registry here, so the checks below cannot fall back to another registry's names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Registry {
+    /// The mutation operators ([`mutation::names`]).
+    Mutation,
+    /// The crossover operators ([`crossover::names`]).
+    Crossover,
+    /// The survivor selections ([`selection::names`]).
+    Selection,
+    /// The score functions ([`Objective::NAMES`]).
+    Objective,
+    /// The tracker's planners ([`crate::track::registry::names`]).
+    Planner,
+    /// The presets ([`preset::names`]).
+    Preset,
+}
+
+impl Registry {
+    /// The names this registry accepts, in order.
+    pub fn names(self) -> Vec<&'static str> {
+        match self {
+            Registry::Mutation => mutation::names(),
+            Registry::Crossover => crossover::names(),
+            Registry::Selection => selection::names(),
+            Registry::Objective => Objective::NAMES.to_vec(),
+            Registry::Planner => crate::track::registry::names(),
+            Registry::Preset => preset::names(),
+        }
+    }
+
+    /// The name this registry stores for `name` (aliases replaced); an unknown name is refused
+    /// with the valid list.
+    pub fn canonical(self, name: &str) -> Result<&'static str> {
+        match self {
+            Registry::Mutation => mutation::canonical(name),
+            Registry::Crossover => crossover::canonical(name),
+            Registry::Selection => selection::canonical(name),
+            Registry::Objective => Objective::from_name(name).map(Objective::name),
+            Registry::Planner => Ok(crate::track::registry::planner(name)?.name()),
+            Registry::Preset => Ok(preset::find(name)?.name),
         }
     }
 }
@@ -95,7 +140,7 @@ pub const PARAMETERS: &[Parameter] = &[
         "population size N: individuals kept each generation, and children bred per generation"),
     number("infeasible_share", Kind::Float, 0.0, 1.0,
         "share of the N places reserved for infeasible individuals (IDEA's alpha); either group fills in if the other runs short"),
-    param("mutation", Kind::Choice,
+    param("mutation", Kind::Choice(Registry::Mutation),
         "mutation operator applied to every child after crossover"),
     number("mutation_chance", Kind::Float, 0.0, 1.0,
         "mutation probability p_mut: per angle (uniform), per subtree at the chosen depth (one-depth), per child (random-subtree)"),
@@ -106,7 +151,7 @@ pub const PARAMETERS: &[Parameter] = &[
     },
     number("generations_per_level", Kind::Int, 1.0, u32::MAX as f64,
         "one-depth: generations before the mutated depth moves one tree level deeper (other mutations ignore it)"),
-    param("crossover", Kind::Choice,
+    param("crossover", Kind::Choice(Registry::Crossover),
         "crossover operator: how each crossed subtree of a child is rebuilt from a sample of tournament parents"),
     Parameter {
         optional: true,
@@ -117,9 +162,9 @@ pub const PARAMETERS: &[Parameter] = &[
         "sample size T drawn for each child (at most the population); its best member on a subtree is the first parent"),
     number("direct_inheritance", Kind::Float, 0.0, 1.0,
         "random-child: probability that a crossed subtree is copied whole from the sample's best on it instead of blended (best-child ignores it)"),
-    param("objective", Kind::Choice,
+    param("objective", Kind::Choice(Registry::Objective),
         "score of a pose: linear (sum of leaf-to-target distances) or squared (sum of their squares)"),
-    param("selection", Kind::Choice,
+    param("selection", Kind::Choice(Registry::Selection),
         "survivor selection: how the infeasible survivors are ranked ('seed' is an older name of idea)"),
     param("walls", Kind::Bool, "whether the board's four borders count as obstacles"),
     Parameter {
@@ -144,7 +189,7 @@ pub const MAX_JOINT_SPEED: f64 = 1e6;
 /// workbench's Track mode), in the documented order. `objective`, `walls` and
 /// `threads` mean what they mean for a run.
 pub const TRACK_PARAMETERS: &[Parameter] = &[
-    param("planner", Kind::Choice,
+    param("planner", Kind::Choice(Registry::Planner),
         "where each frame's search starts: restart, warm or predict ('strategy' is the older name of this parameter)"),
     Parameter {
         optional: true,
@@ -169,7 +214,7 @@ pub const TRACK_PARAMETERS: &[Parameter] = &[
     },
     number("population", Kind::Int, 2.0, MAX_TRACK_POPULATION as f64,
         "population of the first frame's evolution stage (reached only with budgets of at least three times this many evaluations)"),
-    param("preset", Kind::Choice,
+    param("preset", Kind::Choice(Registry::Preset),
         "the preset whose operators breed the first frame's evolution stage"),
     PARAMETERS[10],
     PARAMETERS[12],
@@ -194,26 +239,9 @@ pub fn names() -> Vec<&'static str> {
 impl Parameter {
     /// The names a choice parameter accepts (its registry's names, in order).
     pub fn choices(&self) -> Option<Vec<&'static str>> {
-        match self.name {
-            "mutation" => Some(mutation::names()),
-            "crossover" => Some(crossover::names()),
-            "selection" => Some(selection::names()),
-            "objective" => Some(Objective::NAMES.to_vec()),
-            "planner" => Some(crate::track::registry::names()),
-            "preset" => Some(preset::names()),
+        match self.kind {
+            Kind::Choice(registry) => Some(registry.names()),
             _ => None,
-        }
-    }
-
-    /// The name a choice parameter stores for `name` (aliases replaced).
-    fn canonical_choice(&self, name: &str) -> Result<&'static str> {
-        match self.name {
-            "mutation" => mutation::canonical(name),
-            "crossover" => crossover::canonical(name),
-            "selection" => selection::canonical(name),
-            "planner" => Ok(crate::track::registry::planner(name)?.name()),
-            "preset" => Ok(preset::find(name)?.name),
-            _ => Objective::from_name(name).map(Objective::name),
         }
     }
 
@@ -292,14 +320,14 @@ impl Parameter {
                 Value::Bool(_) => Ok(value.clone()),
                 _ => Err(err(format!("must be true or false, got {value}"))),
             },
-            Kind::Choice => {
+            Kind::Choice(registry) => {
                 let name = value.as_str().ok_or_else(|| {
                     err(format!(
                         "must be a name ({}), got {value}",
-                        self.choices().unwrap_or_default().join(", ")
+                        registry.names().join(", ")
                     ))
                 })?;
-                Ok(Value::from(self.canonical_choice(name)?))
+                Ok(Value::from(registry.canonical(name)?))
             }
             Kind::Paths => {
                 let list = value.as_array().filter(|a| a.iter().all(Value::is_string));
