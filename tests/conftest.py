@@ -3,12 +3,31 @@ refusals every reader of it must report, and a runner for the ``treeik`` command
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Ctrl+C raises KeyboardInterrupt in this process whatever disposition it inherited: a shell
+    starts ``pytest &`` with SIGINT ignored, and a child process inherits an ignored signal but
+    not a handler, so the tests that send SIGINT to themselves or to a ``treeik`` they start would
+    otherwise wait for an interrupt that never comes."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+@pytest.fixture(autouse=True)
+def _default_sigint() -> Iterator[None]:
+    """Every test starts with Python's own SIGINT handler and leaves it behind, whatever an
+    earlier test (or the shell) set."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
 
 #: The report's example, compact: 1 width, 2 height, 3 start, 4-7 targets,
 #: 8-13 edges, 14-15 obstacles.

@@ -114,6 +114,11 @@ class FakeEngine:
         self.evaluations = self.POPULATION
         self.ref = self.references.get(scenario.to_text())
 
+    interrupted = False
+
+    def set_cancel(self, cancel: object) -> None:
+        pass
+
     def step(self, n: int = 1) -> list[object]:
         self.generation += n
         self.evaluations += n * self.POPULATION

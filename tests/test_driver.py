@@ -111,7 +111,10 @@ def test_sigint_during_a_step_stops_the_core_and_raises() -> None:
     import os
     import signal
 
-    # SIGINT reaches Python only between steps; the driver's watchdog fires the engine's token
+    # SIGINT reaches Python only between steps; the driver's watchdog fires the engine's token.
+    # Python's own handler, whatever this process inherited (a shell starts `pytest &` with SIGINT
+    # ignored, and then the signal below would never arrive).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     engine = _report_engine()
     seen = threading.Event()
     stepper = driver.OnStep(lambda e, s: seen.set())

@@ -19,9 +19,9 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, TextIO
+from typing import Any, Protocol, TextIO, runtime_checkable
 
-from treeik._core import ConfigError
+from treeik._core import CancelToken, ConfigError
 
 #: Why a run ended, in the order the rules are checked before each generation.
 REASONS = ("cancelled", "target-distance", "max-generations", "max-evaluations", "time-limit")
@@ -79,6 +79,35 @@ class Outcome:
         }
 
 
+@runtime_checkable
+class Steppable(Protocol):
+    """What the driver runs: the core's ``treeik.Engine``, a Python strategy's
+    ``treeik.strategy.PythonEngine`` and the tracker (``treeik.Tracker``, one frame a step) all are one.
+
+    ``step(n)`` advances ``n`` steps and returns what each produced (statistics, frames);
+    ``set_cancel(token)`` makes the steps look at ``token`` (a ``CancelToken``, or None for
+    none) so that a long one stops within a slice, and ``interrupted`` says whether the last
+    step was cut short that way; ``solved(distance)`` whether every leaf is within ``distance``."""
+
+    @property
+    def generation(self) -> int: ...
+    @property
+    def evaluations(self) -> int: ...
+    @property
+    def interrupted(self) -> bool: ...
+    def step(self, n: int, /) -> Sequence[Any]: ...
+    def solved(self, target_distance: float, /) -> bool: ...
+    def set_cancel(self, cancel: CancelToken | None, /) -> None: ...
+
+
+def _steppable(engine: Any) -> Steppable:
+    if not isinstance(engine, Steppable):
+        members = ("generation", "evaluations", "interrupted", "step", "solved", "set_cancel")
+        missing = [m for m in members if not hasattr(engine, m)]
+        raise ConfigError(f"engine: {type(engine).__name__} cannot be driven: it has no {', '.join(missing)}")
+    return engine
+
+
 class Observer(Protocol):
     """What a run tells its watchers; subclass :class:`Watcher` to implement only some."""
 
@@ -100,7 +129,7 @@ class Watcher:
         """Called once when the run ends (also when it is interrupted by Ctrl+C)."""
 
 
-def _reason(engine: Any, stop: Stop, cancel: Any, t0: float) -> str | None:
+def _reason(engine: Steppable, stop: Stop, cancel: Any, t0: float) -> str | None:
     if cancel is not None and cancel.cancelled:
         return "cancelled"
     if stop.target_distance is not None and engine.solved(stop.target_distance):
@@ -115,7 +144,7 @@ def _reason(engine: Any, stop: Stop, cancel: Any, t0: float) -> str | None:
 
 
 def run(
-    engine: Any,
+    engine: Steppable,
     stop: Stop,
     observers: Sequence[Observer] = (),
     cancel: Any = None,
@@ -133,12 +162,11 @@ def run(
         raise ConfigError(
             "stop: give max_generations, max_evaluations or time_limit (or a cancel token), else the run may never end"
         )
+    engine = _steppable(engine)
     t0 = time.perf_counter() if started is None else started
-    set_cancel = getattr(engine, "set_cancel", None)
-    watch = _Watchdog(cancel, None if stop.time_limit is None else t0 + stop.time_limit) if set_cancel is not None else None
-    if set_cancel is not None:
-        # the core's engine then also stops inside a long step (at its next slice)
-        set_cancel(watch.token if watch is not None and watch.token is not None else cancel)
+    watch = _Watchdog(cancel, None if stop.time_limit is None else t0 + stop.time_limit)
+    # the engine then also stops inside a long step (at its next slice)
+    engine.set_cancel(watch.token if watch.token is not None else cancel)
     for o in observers:
         o.on_start(engine)
     steps = 0
@@ -152,16 +180,15 @@ def run(
                 for o in observers:
                     o.on_step(engine, stats)
             steps += 1
-            if getattr(engine, "interrupted", False):
-                reason = "time-limit" if watch is not None and watch.timed_out else "cancelled"
+            if engine.interrupted:
+                reason = "time-limit" if watch.timed_out else "cancelled"
     except KeyboardInterrupt:
         _end(engine, observers, "cancelled", stop, t0, steps)
         raise
     finally:
-        if watch is not None:
-            watch.close()
-            if watch.token is not None and set_cancel is not None:
-                set_cancel(cancel)  # later steps look at the caller's token again, not the spent watchdog's
+        watch.close()
+        if watch.token is not None:
+            engine.set_cancel(cancel)  # later steps look at the caller's token again, not the spent watchdog's
     return _end(engine, observers, reason, stop, t0, steps)
 
 
@@ -203,9 +230,8 @@ def build(make: Callable[[Any], Any], *, time_limit: float | None = None, starte
         watch.close()
         if old is not None:
             signal.signal(signal.SIGINT, old)
-    set_cancel = getattr(engine, "set_cancel", None)
-    if set_cancel is not None and watch.token is not None:
-        set_cancel(None)
+    if engine is not None and watch.token is not None:
+        _steppable(engine).set_cancel(None)
     if hits:
         raise Interrupted(engine, watch.token)
     return engine
@@ -302,7 +328,7 @@ class _Watchdog:
         self._pair = None
 
 
-def _end(engine: Any, observers: Sequence[Observer], reason: str, stop: Stop, t0: float, steps: int) -> Outcome:
+def _end(engine: Steppable, observers: Sequence[Observer], reason: str, stop: Stop, t0: float, steps: int) -> Outcome:
     solved = stop.target_distance is not None and bool(engine.solved(stop.target_distance))
     outcome = Outcome(reason, int(engine.generation), int(engine.evaluations), time.perf_counter() - t0, steps, solved)
     for o in observers:

@@ -1,9 +1,13 @@
 """Strategies written in Python: a :class:`Strategy` proposes poses, a :class:`Problem`
 evaluates them in batches through the core (``Scenario.evaluate_many``) and counts every
-evaluation, and :class:`PythonEngine` gives the pair the Engine's surface so that the one
-driver (``treeik.driver.run``), the CLI (``treeik solve --strategy module:Class``) and
-anything else that runs an Engine run it too. See docs/extending.md and
-examples/python_strategy.py.
+evaluation, and :class:`PythonEngine` gives the pair the Engine's surface (the driver's
+``treeik.driver.Steppable``) so that the one driver (``treeik.driver.run``), the CLI
+(``treeik solve --strategy module:Class``) and anything else that runs an Engine run it too.
+See docs/extending.md and examples/python_strategy.py.
+
+A strategy's population is a :class:`PoseBatch` and one of its members a :class:`ScoredPose`
+(plain Python values; the core's ``treeik.Population`` and ``treeik.Individual`` are the
+engine's). ``Population`` and ``Individual`` are their older names here, kept as aliases.
 """
 
 from __future__ import annotations
@@ -20,12 +24,12 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from treeik._core import ConfigError, Scenario
+from treeik._core import CancelToken, ConfigError, Scenario
 from treeik.schema import DEFAULT_PRESET, check_seed, config_error, core
 
 
 @dataclass(frozen=True)
-class Population:
+class PoseBatch:
     """Poses and their evaluation: ``angles`` (k, edges) in degrees, ``scores`` (k,), ``violations`` (k,)."""
 
     angles: np.ndarray
@@ -35,22 +39,26 @@ class Population:
     def __len__(self) -> int:
         return len(self.scores)
 
-    def ranked(self) -> Population:
+    def ranked(self) -> PoseBatch:
         """The same individuals best first: feasible before infeasible, then by score (ties keep their order)."""
         order = np.lexsort((self.scores, self.violations > 0))
-        return Population(self.angles[order], self.scores[order], self.violations[order])
+        return PoseBatch(self.angles[order], self.scores[order], self.violations[order])
 
-    def best(self, k: int) -> Population:
+    def best(self, k: int) -> PoseBatch:
         """The ``k`` best individuals (see ``ranked``)."""
         r = self.ranked()
-        return Population(r.angles[:k], r.scores[:k], r.violations[:k])
+        return PoseBatch(r.angles[:k], r.scores[:k], r.violations[:k])
 
-    def __add__(self, other: Population) -> Population:
-        return Population(
+    def __add__(self, other: PoseBatch) -> PoseBatch:
+        return PoseBatch(
             np.concatenate([self.angles, other.angles]),
             np.concatenate([self.scores, other.scores]),
             np.concatenate([self.violations, other.violations]),
         )
+
+
+#: Older names of :class:`PoseBatch` and :class:`ScoredPose` (kept for strategies written against them).
+Population = PoseBatch
 
 
 class Problem:
@@ -72,12 +80,17 @@ class Problem:
         """Edges (one angle each)."""
         return self.scenario.dof
 
-    def evaluate(self, angles: Any) -> Population:
+    def evaluate(self, angles: Any) -> PoseBatch:
         """Score the poses ``angles`` (k, edges) in one call into the core (threads, no Python loop)."""
         a = np.ascontiguousarray(angles, dtype=np.float64).reshape(-1, self.dof)
         scores, violations = self.scenario.evaluate_many(a, objective=self.objective, walls=self.walls)
         self.evaluations += len(a)
-        return Population(a, np.asarray(scores), np.asarray(violations))
+        return PoseBatch(a, np.asarray(scores), np.asarray(violations))
+
+    def evaluate_one(self, angles: np.ndarray) -> Any:
+        """The core's full evaluation of one pose (leaf distances, segments), counted like any other."""
+        self.evaluations += 1
+        return self.scenario.evaluate(angles.tolist(), objective=self.objective, walls=self.walls)
 
     def clip(self, angles: np.ndarray) -> np.ndarray:
         """Angles brought inside the joint limits: free joints wrap to [0, 360), limited ones are clamped."""
@@ -97,13 +110,13 @@ class Strategy(Protocol):
     population to keep; randomness comes only from ``rng`` (seeded by the run's seed).
     """
 
-    def start(self, problem: Problem, rng: np.random.Generator) -> Population: ...
-    def next(self, problem: Problem, population: Population, rng: np.random.Generator) -> Population: ...
+    def start(self, problem: Problem, rng: np.random.Generator) -> PoseBatch: ...
+    def next(self, problem: Problem, population: PoseBatch, rng: np.random.Generator) -> PoseBatch: ...
 
 
 @dataclass(frozen=True)
-class Individual:
-    """One pose of a Python strategy's population (the same fields as ``treeik.Individual``)."""
+class ScoredPose:
+    """One pose of a Python strategy's population (the same fields as ``treeik.ScoredPose``)."""
 
     angles: np.ndarray
     score: float
@@ -114,6 +127,10 @@ class Individual:
     def feasible(self) -> bool:
         """No violations."""
         return self.violations == 0
+
+
+#: Older name of :class:`ScoredPose`.
+Individual = ScoredPose
 
 
 class PythonEngine:
@@ -147,13 +164,16 @@ class PythonEngine:
         self.rng = np.random.default_rng(self.seed)
         self.generation = 0
         self.seconds = 0.0
+        self._cancel: CancelToken | None = None
+        self._interrupted = False
+        self._best: ScoredPose | None = None  # the current population's best, evaluated once
         self._population = self._checked(strategy.start(self.problem, self.rng))
         self.history = [self.statistics()]
 
-    def _checked(self, pop: Any) -> Population:
-        if not isinstance(pop, Population) or len(pop) == 0:
+    def _checked(self, pop: Any) -> PoseBatch:
+        if not isinstance(pop, PoseBatch) or len(pop) == 0:
             raise ConfigError(
-                f"strategy {self.name}: must return a non-empty treeik.strategy.Population, got {type(pop).__name__}"
+                f"strategy {self.name}: must return a non-empty treeik.strategy.PoseBatch, got {type(pop).__name__}"
             )
         if pop.angles.shape != (len(pop), self.problem.dof):
             raise ConfigError(
@@ -161,12 +181,26 @@ class PythonEngine:
             )
         return pop.ranked()
 
+    def set_cancel(self, cancel: CancelToken | None) -> None:
+        """Look at ``cancel`` between generations (a strategy's own generation is not cut short)."""
+        self._cancel = cancel
+
+    @property
+    def interrupted(self) -> bool:
+        """Whether the last ``step`` stopped early because the cancel token fired."""
+        return self._interrupted
+
     def step(self, n: int = 1) -> list[Any]:
-        """Advance ``n`` generations; returns their statistics."""
+        """Advance ``n`` generations (fewer when the cancel token fires); returns their statistics."""
         out = []
+        self._interrupted = False
         for _ in range(n):
+            if self._cancel is not None and self._cancel.cancelled:
+                self._interrupted = True
+                break
             t0 = time.perf_counter()
             self._population = self._checked(self.strategy.next(self.problem, self._population, self.rng))
+            self._best = None
             self.seconds += time.perf_counter() - t0
             self.generation += 1
             out.append(self.statistics())
@@ -194,7 +228,7 @@ class PythonEngine:
         return {"strategy": self.name, "objective": self.problem.objective, "walls": self.problem.walls, "seed": self.seed}
 
     @property
-    def population(self) -> Population:
+    def population(self) -> PoseBatch:
         """The current population, best first."""
         return self._population
 
@@ -211,20 +245,20 @@ class PythonEngine:
             walls=self.problem.walls,
         )
 
-    def _individual(self, i: int) -> Individual:
-        p = self._population
-        ev = self.scenario.evaluate(p.angles[i].tolist(), objective=self.problem.objective, walls=self.problem.walls)
-        return Individual(p.angles[i].copy(), float(p.scores[i]), int(p.violations[i]), float(ev.max_distance))
+    @property
+    def best(self) -> ScoredPose:
+        """The best individual (feasible ones rank first). Its largest leaf distance takes one
+        evaluation, counted, once per population."""
+        if self._best is None:
+            p = self._population
+            ev = self.problem.evaluate_one(p.angles[0])
+            self._best = ScoredPose(p.angles[0].copy(), float(p.scores[0]), int(p.violations[0]), float(ev.max_distance))
+        return self._best
 
     @property
-    def best(self) -> Individual:
-        """The best individual (feasible ones rank first)."""
-        return self._individual(0)
-
-    @property
-    def best_feasible(self) -> Individual | None:
+    def best_feasible(self) -> ScoredPose | None:
         """The best feasible individual, or None."""
-        return self._individual(0) if self._population.violations[0] == 0 else None
+        return self.best if self._population.violations[0] == 0 else None
 
     def solved(self, target_distance: float = 1e-6) -> bool:
         """Whether the best feasible pose has every leaf within ``target_distance`` of its target."""

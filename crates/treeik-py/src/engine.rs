@@ -39,39 +39,42 @@ pub struct Statistics {
     pub diversity: f64,
 }
 
-/// Names of the statistics fields, in order (the CSV header).
-pub const STAT_FIELDS: [&str; 13] = [
-    "generation",
-    "evaluations",
-    "seconds",
-    "best_score",
-    "best_violations",
-    "best_feasible_score",
-    "best_max_distance",
-    "mean_score",
-    "mean_violations",
-    "var_score",
-    "var_violations",
-    "originality",
-    "diversity",
-];
+/// Names of the statistics fields, in order (the CSV header): the core's list.
+pub const STAT_FIELDS: [&str; 13] = core::Statistics::FIELDS;
 
 impl From<&core::Statistics> for Statistics {
     fn from(s: &core::Statistics) -> Self {
+        // No `..`: a field added to the core's Statistics fails to compile here until the binding
+        // has it too (tests/test_stubs.py then checks the stub and FIELDS against this class).
+        let core::Statistics {
+            generation,
+            evaluations,
+            seconds,
+            best_score,
+            best_violations,
+            best_feasible_score,
+            best_max_distance,
+            mean_score,
+            mean_violations,
+            var_score,
+            var_violations,
+            originality,
+            diversity,
+        } = *s;
         Statistics {
-            generation: s.generation,
-            evaluations: s.evaluations,
-            seconds: s.seconds,
-            best_score: s.best_score,
-            best_violations: s.best_violations,
-            best_feasible_score: s.best_feasible_score,
-            best_max_distance: s.best_max_distance,
-            mean_score: s.mean_score,
-            mean_violations: s.mean_violations,
-            var_score: s.var_score,
-            var_violations: s.var_violations,
-            originality: s.originality,
-            diversity: s.diversity,
+            generation,
+            evaluations,
+            seconds,
+            best_score,
+            best_violations,
+            best_feasible_score,
+            best_max_distance,
+            mean_score,
+            mean_violations,
+            var_score,
+            var_violations,
+            originality,
+            diversity,
         }
     }
 }

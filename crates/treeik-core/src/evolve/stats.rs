@@ -158,6 +158,24 @@ fn diversity(
 }
 
 impl Statistics {
+    /// The fields' names in declaration order: the statistics CSV's columns, the JSON's keys, and
+    /// `treeik.Statistics.FIELDS` (the binding and the stubs are checked against this list).
+    pub const FIELDS: [&'static str; 13] = [
+        "generation",
+        "evaluations",
+        "seconds",
+        "best_score",
+        "best_violations",
+        "best_feasible_score",
+        "best_max_distance",
+        "mean_score",
+        "mean_violations",
+        "var_score",
+        "var_violations",
+        "originality",
+        "diversity",
+    ];
+
     /// Statistics of `population` (sorted best first).
     pub fn of(
         population: &[Individual],
@@ -265,5 +283,37 @@ impl Statistics {
             evaluations,
             seconds,
         ))
+    }
+}
+
+#[cfg(test)]
+mod fields {
+    use super::Statistics;
+
+    #[test]
+    fn the_field_list_is_the_struct_in_declaration_order() {
+        let s = Statistics {
+            generation: 1,
+            evaluations: 2,
+            seconds: 3.0,
+            best_score: 4.0,
+            best_violations: 5,
+            best_feasible_score: Some(6.0),
+            best_max_distance: 7.0,
+            mean_score: 8.0,
+            mean_violations: 9.0,
+            var_score: 10.0,
+            var_violations: 11.0,
+            originality: 0.5,
+            diversity: 0.25,
+        };
+        // serde writes the fields in declaration order: the keys of the JSON object, in order
+        let text = serde_json::to_string(&s).unwrap();
+        let keys: Vec<&str> = text
+            .trim_matches(|c| c == '{' || c == '}')
+            .split(',')
+            .map(|kv| kv.split(':').next().unwrap().trim_matches('"'))
+            .collect();
+        assert_eq!(keys, Statistics::FIELDS);
     }
 }
