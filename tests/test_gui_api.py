@@ -659,3 +659,25 @@ def test_messages_during_a_streaming_run_never_race_the_engine(sock: Socket) -> 
     assert answers == {"state": 40, "export": 40, "replay": 40}
     sock.send("stop")
     sock.until("state", state="idle")
+
+
+def test_the_message_registry_names_each_type_by_its_model_and_refuses_a_second_claim() -> None:
+    from typing import Literal
+
+    assert all(P.message_type(model) == kind for kind, model in P.MESSAGES.items())
+    assert P.CLIENT_TYPES == tuple(P.MESSAGES)
+
+    class Other(P._Message):
+        type: Literal["ping"]
+
+    with pytest.raises(TypeError, match="already registered"):
+        P.register([Other])
+    with pytest.raises(TypeError, match="accepts type 'ping'"):
+        P.register({"pong": Other})
+
+    class Untyped(P._Message):
+        kind: str
+
+    with pytest.raises(TypeError, match="needs a field type"):
+        P.register([Untyped])
+    assert P.MESSAGES["ping"] is P.Ping

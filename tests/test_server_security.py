@@ -30,9 +30,21 @@ pytestmark = pytest.mark.timeout(180)
 BASE = "http://127.0.0.1:8000"
 WS = "ws://127.0.0.1:8000/ws"
 ORIGIN = {"origin": BASE}
-#: The types the server may send (docs/gui.md).
-SERVER_TYPES = {"hello", "loaded", "frame", "state", "replay", "export", "error", "closed", "pong"}
-CLIENT_TYPES = ["load", "configure", "evolve", "step", "pause", "resume", "stop", "speed", "replay", "export", "ping"]
+#: The types the server may send (docs/gui.md): the run view's, the Edit mode's and Track mode's.
+SERVER_TYPES = {"hello", "loaded", "frame", "state", "replay", "export", "error", "closed", "pong"} | {
+    "editor_opened",
+    "editor_checked",
+    "editor_solved",
+    "track_motions",
+    "track_loaded",
+    "track_frame",
+    "track_state",
+}
+#: Every message type a client may send, from the one registry (create_app registers the Edit
+#: and Track modes' types): a mode's new message is fuzzed without touching this file.
+CLIENT_TYPES = list(P.CLIENT_TYPES)
+#: Every field any registered message has (and a few it has not), for the fuzzed messages' keys.
+FIELDS = sorted({f for model in P.MESSAGES.values() for f in model.model_fields} - {"type"})
 
 
 class Session:
@@ -85,24 +97,7 @@ values = st.recursive(
     lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=4),
     max_leaves=12,
 )
-field_names = st.sampled_from(
-    [
-        "scenario",
-        "params",
-        "seed",
-        "visible",
-        "generations",
-        "generations_per_frame",
-        "generation",
-        "what",
-        "id",
-        "source",
-        "name",
-        "text",
-        "population",
-        "tournament",
-    ]
-) | st.text(max_size=6)
+field_names = st.sampled_from(FIELDS) | st.text(max_size=6)
 messages = st.fixed_dictionaries(
     {"type": st.sampled_from(CLIENT_TYPES) | st.text(max_size=6) | values},
     optional={"_": st.dictionaries(field_names, values, max_size=4)},
@@ -309,3 +304,9 @@ def test_http_api_conforms_to_its_openapi(case: schemathesis.Case) -> None:
     assert response.status_code < 500, response.text
     # A schema-valid string need not be a valid scenario: 422 with its line is the right answer.
     case.validate_response(response, excluded_checks=[positive_data_acceptance])
+
+
+def test_the_fuzzed_types_are_every_registered_type() -> None:
+    # the Edit and Track modes' messages are fuzzed too: they come from the same registry
+    assert {"editor_open", "editor_check", "track_load", "track_drag"} <= set(CLIENT_TYPES)
+    assert CLIENT_TYPES == list(P.MESSAGES) and len(CLIENT_TYPES) == len(set(CLIENT_TYPES))

@@ -32,7 +32,6 @@ log = logging.getLogger("treeik.gui.editor")
 
 # ---------------------------------------------------------------- limits
 #: Message types of the editor a client may send.
-EDITOR_TYPES = ("editor_open", "editor_check")
 #: Largest absolute coordinate, board size or edge length the editor accepts.
 MAX_COORD = 1e6
 #: Largest absolute joint limit, degrees.
@@ -126,9 +125,9 @@ class EditorCheck(_Model):
     objective: Literal["linear", "squared"] = "linear"
 
 
-#: The editor's messages, checked by protocol.decode like every other message.
-MESSAGES: dict[str, type[_Model]] = {"editor_open": EditorOpen, "editor_check": EditorCheck}
-P.register(MESSAGES)  # type: ignore[arg-type]
+#: The editor's messages, checked by protocol.decode like every other message (named by their models).
+MESSAGES: dict[str, type[BaseModel]] = {P.message_type(m): m for m in (EditorOpen, EditorCheck)}
+P.register(MESSAGES)
 
 
 # ---------------------------------------------------------------- parts <-> text

@@ -12,9 +12,10 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator, ValidationError
 
@@ -59,20 +60,6 @@ MAX_WAITING = 64
 MAX_SEED = schema.MAX_SEED
 #: Export kinds.
 EXPORTS = ("statistics-csv", "statistics-json", "board-svg", "solution", "config")
-#: Message types a client may send.
-CLIENT_TYPES = (
-    "load",
-    "configure",
-    "evolve",
-    "step",
-    "pause",
-    "resume",
-    "stop",
-    "speed",
-    "replay",
-    "export",
-    "ping",
-)
 
 
 class ProtocolError(ValueError):
@@ -333,27 +320,39 @@ class Ping(_Message):
     id: Annotated[Any, PlainValidator(_ident)] = None
 
 
-MESSAGES: dict[str, type[_Message]] = {
-    "load": Load,
-    "configure": Configure,
-    "evolve": Evolve,
-    "step": Step,
-    "pause": Pause,
-    "resume": Resume,
-    "stop": Stop,
-    "speed": Speed,
-    "replay": Replay,
-    "export": Export,
-    "ping": Ping,
-}
-assert tuple(MESSAGES) == CLIENT_TYPES
+#: The one registry of the messages a client may send: each type and the model that checks it.
+#: The run view's types are registered below, the Edit mode's by gui/editor.py and Track mode's
+#: by gui/track.py; :data:`CLIENT_TYPES` and ``decode`` read it, and so does the protocol fuzz test.
+MESSAGES: dict[str, type[BaseModel]] = {}
+#: Message types a client may send, in registration order (rebuilt by :func:`register`).
+CLIENT_TYPES: tuple[str, ...] = ()
 
 
-def register(models: dict[str, type[_Message]]) -> None:
-    """Accept more message types, validated by their own models (the Edit mode's gui/editor.py, Track mode's gui/track.py)."""
+def message_type(model: type[BaseModel]) -> str:
+    """The type a message model accepts: the one value of its ``type: Literal[...]`` field."""
+    field = model.model_fields.get("type")
+    values = get_args(field.annotation) if field is not None and get_origin(field.annotation) is Literal else ()
+    if len(values) != 1 or not isinstance(values[0], str):
+        raise TypeError(f"{model.__name__}: a message model needs a field type: Literal[\"its_type\"]")
+    return values[0]
+
+
+def register(models: Iterable[type[BaseModel]] | Mapping[str, type[BaseModel]]) -> None:
+    """Accept more message types, each validated by its own model and named by the model's
+    ``type`` literal (a mapping's keys must be those names). A type registered twice with another
+    model is refused: two modes must not claim one message."""
     global CLIENT_TYPES
-    MESSAGES.update(models)
+    pairs = list(models.items()) if isinstance(models, Mapping) else [(message_type(m), m) for m in models]
+    for kind, model in pairs:
+        if kind != message_type(model):
+            raise TypeError(f"message {kind!r}: its model {model.__name__} accepts type {message_type(model)!r}")
+        if MESSAGES.get(kind, model) is not model:
+            raise TypeError(f"message {kind!r}: already registered by {MESSAGES[kind].__name__}")
+        MESSAGES[kind] = model
     CLIENT_TYPES = tuple(MESSAGES)
+
+
+register([Load, Configure, Evolve, Step, Pause, Resume, Stop, Speed, Replay, Export, Ping])
 
 
 def _message(e: ValidationError, prefix: str = "", model: type[BaseModel] | None = None) -> tuple[str, str]:
