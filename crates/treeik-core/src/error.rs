@@ -2,6 +2,9 @@
 
 use std::fmt;
 
+mod motion;
+pub use motion::MotionErrorKind;
+
 /// Result alias used throughout the crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
@@ -249,7 +252,7 @@ pub enum ParseErrorKind {
     /// A data line is not valid UTF-8 text.
     NotText,
     /// A motion file (or a motion for a scenario) is wrong in a way of its own.
-    Motion(crate::motion::MotionErrorKind),
+    Motion(MotionErrorKind),
 }
 
 /// Longest token (in characters) repeated whole in a message; longer ones are cut.

@@ -8,6 +8,7 @@ mod errors;
 mod motion;
 mod params;
 mod scenario;
+mod stats;
 mod text;
 mod track;
 
@@ -21,7 +22,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::Edge>()?;
     m.add_class::<scenario::Evaluation>()?;
     m.add_class::<engine::Engine>()?;
-    m.add_class::<engine::Statistics>()?;
+    m.add_class::<stats::Statistics>()?;
     m.add_class::<engine::Population>()?;
     m.add_class::<engine::Individual>()?;
     m.add_class::<engine::CancelToken>()?;

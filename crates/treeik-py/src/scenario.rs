@@ -447,7 +447,7 @@ impl Scenario {
         seconds: f64,
         objective: &str,
         walls: bool,
-    ) -> PyResult<crate::engine::Statistics> {
+    ) -> PyResult<crate::stats::Statistics> {
         let obj = core::Objective::from_name(objective).py_err()?;
         let angles = poses(py, angles, self.inner.dof())?;
         let arr = angles.as_array();
@@ -457,7 +457,7 @@ impl Scenario {
             py.detach(|| core::Statistics::of_poses(&ev, poses, generation, evaluations, seconds))
                 .py_err()
         })?;
-        Ok(crate::engine::Statistics::from(&st))
+        Ok(crate::stats::Statistics::from(&st))
     }
 
     /// Evaluate one pose: a mapping path -> angle or a sequence of angles in

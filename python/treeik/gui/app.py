@@ -22,7 +22,9 @@ from treeik.bundled import DEFAULT_SCENARIO, bundled_path, bundled_scenarios, lo
 from treeik.gui import protocol as P
 from treeik.gui.guards import Access, GuardMiddleware
 from treeik.gui.pool import Pool, cores
-from treeik.gui.session import Run, limits, scenario_summary
+from treeik.gui.protocol import scenario_summary
+from treeik.gui.session import Run
+from treeik.gui.tab import limits
 
 STATIC = Path(__file__).with_name("static")
 #: Default cap on simultaneous runs (open sockets).

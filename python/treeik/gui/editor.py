@@ -26,7 +26,7 @@ from treeik.driver import OnStep, Stop
 from treeik.gui import protocol as P
 
 if TYPE_CHECKING:
-    from treeik.gui.session import Run
+    from treeik.gui.tab import Tab
 
 log = logging.getLogger("treeik.gui.editor")
 
@@ -248,7 +248,7 @@ def pose_report(sc: Scenario, angles: list[float], objective: str, walls: bool) 
 class EditorSession:
     """One socket's editor: the pose kept from the last live solve and the live solve in flight."""
 
-    def __init__(self, run: Run) -> None:
+    def __init__(self, run: Tab) -> None:
         self.run = run
         self.latest = -1  # seq of the newest check; an older solve stops at its next generation
         self.pose: tuple[tuple[str, ...], list[float]] | None = None  # paths, angles of the last solve
@@ -376,6 +376,6 @@ class EditorSession:
         return report
 
 
-def attach(run: Run) -> None:
+def attach(run: Tab) -> None:
     """Give a run's socket the editor's message handlers."""
     run.handlers.update(EditorSession(run).handlers())

@@ -456,3 +456,20 @@ def upload_label(raw: Any) -> str:
     base = re.split(r"[\\/]", raw)[-1]
     base = "".join(ch for ch in base if ch.isprintable())[:MAX_NAME_CHARS].strip()
     return base or "upload.txt"
+
+
+def scenario_summary(sc: Any, ref: ScenarioRef) -> dict[str, Any]:
+    """What the page needs to draw a scenario (``sc`` a ``treeik.Scenario``): the ``scenario`` of ``loaded``."""
+    return {
+        "label": ref.name,
+        "source": ref.source,
+        "width": sc.width,
+        "height": sc.height,
+        "start": list(sc.start),
+        "targets": [list(t) for t in sc.targets],
+        "obstacles": [list(o) for o in sc.obstacles],
+        "paths": list(sc.paths),
+        "leaves": list(sc.leaves),
+        "dof": sc.dof,
+        "depth": sc.depth,
+    }

@@ -1,70 +1,32 @@
-"""One browser tab's run: the state machine behind its WebSocket (idle, running, paused),
-the handlers of its messages, and the frames it streams. Engine work goes to the
-worker threads (``treeik.gui.worker``) and always through the one driver; a cancel
-token stops a run's work when the tab asks to stop or goes away."""
+"""One browser tab's run: the state machine behind the run view (idle, running, paused), the
+handlers of its messages and the frames it streams. The connection is ``treeik.gui.tab.Tab``'s;
+engine work goes to the worker threads (``treeik.gui.worker``) and always through the one
+driver; exports are ``treeik.gui.exports``'. A cancel token stops a run's work when the tab asks
+to stop or goes away."""
 
 from __future__ import annotations
 
 import asyncio
 import json
-import logging
 import time
-from collections.abc import Awaitable, Callable
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from starlette.websockets import WebSocket, WebSocketDisconnect, WebSocketState
+from starlette.websockets import WebSocket, WebSocketDisconnect
 
-import treeik
 from treeik import schema
-from treeik._core import Scenario, ScenarioError, TreeikError
+from treeik._core import Scenario, TreeikError
 from treeik.gui import editor, exports, track, worker
 from treeik.gui import protocol as P
-from treeik.gui.protocol import ProtocolError
+from treeik.gui.protocol import ProtocolError, scenario_summary
+from treeik.gui.tab import Tab, limits, log, settle
 
 if TYPE_CHECKING:
     from treeik.gui.app import Workbench
 
-log = logging.getLogger("treeik.gui")
+__all__ = ["Run", "engine_config", "limits", "scenario_summary"]  # limits and scenario_summary: their older home
 #: Shortest time between two frames of a streaming run (at most ~30 frames a second).
 FRAME_INTERVAL = 1.0 / 30.0
-
-
-def limits() -> dict[str, Any]:
-    """The protocol's bounds, as the page and docs/gui.md show them."""
-    return {
-        "max_message_chars": P.MAX_MESSAGE_CHARS,
-        "max_upload_bytes": P.MAX_UPLOAD_BYTES,
-        "max_population": P.MAX_POPULATION,
-        "max_genes": P.MAX_GENES,
-        "max_edges": P.MAX_EDGES,
-        "max_visible": P.MAX_VISIBLE,
-        "max_frame_segments": P.MAX_FRAME_SEGMENTS,
-        "max_generations": P.MAX_GENERATIONS,
-        "max_generations_per_frame": P.MAX_GENERATIONS_PER_FRAME,
-        "max_replay_generations": P.MAX_REPLAY_GENERATIONS,
-        "max_replay_floats": P.MAX_REPLAY_FLOATS,
-        "max_run_generations": P.MAX_RUN_GENERATIONS,
-        "max_export_generations": P.MAX_EXPORT_GENERATIONS,
-        "max_export_chars": P.MAX_EXPORT_CHARS,
-        "max_waiting": P.MAX_WAITING,
-    }
-
-
-def scenario_summary(sc: Scenario, ref: P.ScenarioRef) -> dict[str, Any]:
-    """What the page needs to draw a scenario."""
-    return {
-        "label": ref.name,
-        "source": ref.source,
-        "width": sc.width,
-        "height": sc.height,
-        "start": list(sc.start),
-        "targets": [list(t) for t in sc.targets],
-        "obstacles": [list(o) for o in sc.obstacles],
-        "paths": list(sc.paths),
-        "leaves": list(sc.leaves),
-        "dof": sc.dof,
-        "depth": sc.depth,
-    }
 
 
 def engine_config(engine: Any) -> dict[str, Any]:
@@ -73,16 +35,12 @@ def engine_config(engine: Any) -> dict[str, Any]:
     return {k: v for k, v in engine.config.items() if k in names}
 
 
-class Run:
+class Run(Tab):
     """One browser tab's run: its scenario, engine, replay memory and streaming state."""
 
     def __init__(self, ws: WebSocket, bench: Workbench) -> None:
-        self.ws = ws
-        self.bench = bench
-        self.loop = asyncio.get_running_loop()
+        super().__init__(ws, bench)
         self.engine_lock = asyncio.Lock()  # one engine call at a time
-        self.send_lock = asyncio.Lock()
-        self.cancel = schema.core().CancelToken()
         # fired only when the tab goes away (or the server stops): cuts an engine's construction short
         self.closing = schema.core().CancelToken()
         self.scenario: Scenario | None = None
@@ -102,8 +60,6 @@ class Run:
         self.generation = 0
         self.end_reason: str | None = None
         self.resume_event = asyncio.Event()
-        self.last_activity = time.monotonic()
-        self.handling = False
         # stops received and handled: the token is reset only once every stop received is handled
         self.stops_requested = 0
         self.stops_handled = 0
@@ -111,134 +67,33 @@ class Run:
         self.exact: dict[str, Any] | None = None  # where the run first reached an exact pose
         self.record = worker.Record()  # the statistics kept for export (bounded)
         self.continue_after_exact = False
-        self.handlers: dict[str, Callable[[Any], Awaitable[None]]] = {
-            "load": self.on_load,
-            "configure": self.on_configure,
-            "evolve": self.on_evolve,
-            "step": self.on_step,
-            "pause": self.on_pause,
-            "resume": self.on_resume,
-            "stop": self.on_stop,
-            "speed": self.on_speed,
-            "replay": self.on_replay,
-            "export": self.on_export,
-            "ping": self.on_ping,
-        }
+        self.handlers.update(
+            {
+                "load": self.on_load,
+                "configure": self.on_configure,
+                "evolve": self.on_evolve,
+                "step": self.on_step,
+                "pause": self.on_pause,
+                "resume": self.on_resume,
+                "stop": self.on_stop,
+                "speed": self.on_speed,
+                "replay": self.on_replay,
+                "export": self.on_export,
+                "ping": self.on_ping,
+            }
+        )
         editor.attach(self)  # the scenario editor's messages (gui/editor.py)
         self.track = track.attach(self)  # Track mode's messages (gui/track.py)
 
-    # ------------------------------------------------------------ transport
-    async def send(self, msg: dict[str, Any]) -> None:
-        """Send one JSON message (never NaN: ``allow_nan=False``)."""
-        await self.send_text(json.dumps(msg, allow_nan=False, separators=(",", ":")))
-
-    async def send_text(self, text: str) -> None:
-        """Send one message already encoded as JSON text."""
-        async with self.send_lock:
-            if self.ws.client_state == WebSocketState.CONNECTED:
-                await self.ws.send_text(text)
-
-    async def error(self, message: str, request: str | None = None, field: str | None = None, **extra: Any) -> None:
-        """Answer a bad message; the socket stays open."""
-        msg: dict[str, Any] = {"type": "error", "message": message}
-        if request is not None:
-            msg["request"] = request
-        if field is not None:
-            msg["field"] = field
-        msg.update(extra)
-        await self.send(msg)
-
-    async def serve(self) -> None:
-        """Receive messages until the socket closes or the run is idle too long.
-
-        Messages are handled in order by a separate task (``_dispatch``), so a long generation
-        never keeps this loop from noticing a closed socket (the run's cancel token then fires,
-        see ``close``) or a ``stop``, which fires the token at once: the engine ends its step at
-        the next slice. At most ``P.MAX_WAITING`` messages wait; more are answered with an error."""
-        await self.send({"type": "hello", "version": treeik.__version__, "limits": limits()})
-        inbox: asyncio.Queue[str] = asyncio.Queue()
-        dispatcher = asyncio.create_task(self._dispatch(inbox))
-        try:
-            while True:
-                timeout = self.bench.idle_timeout - (time.monotonic() - self.last_activity)
-                receiving = asyncio.ensure_future(self.ws.receive())
-                done, _ = await asyncio.wait(
-                    {receiving, dispatcher}, timeout=max(timeout, 0.01), return_when=asyncio.FIRST_COMPLETED
-                )
-                if dispatcher in done:  # it only ends on a failure of the socket
-                    receiving.cancel()
-                    dispatcher.result()
-                    return
-                if receiving not in done:
-                    receiving.cancel()
-                    if self.busy():
-                        self.last_activity = time.monotonic()  # working is not idling
-                    elif time.monotonic() - self.last_activity >= self.bench.idle_timeout:
-                        await self.send({"type": "closed", "reason": "idle"})
-                        await self.ws.close(code=1001, reason="idle timeout")
-                        return
-                    continue
-                message = receiving.result()
-                if message["type"] == "websocket.disconnect":
-                    return
-                self.last_activity = time.monotonic()
-                text = message.get("text")
-                if text is None:
-                    await self.error("messages must be JSON text, not binary")
-                    continue
-                kind = P.peek_type(text)
-                # a stop still gets through a full queue (up to twice the bound), so a flood never hides it
-                if inbox.qsize() >= P.MAX_WAITING * (2 if kind == "stop" else 1):
-                    await self.error(
-                        f"too many messages waiting (at most {P.MAX_WAITING} while the run works); this one was dropped",
-                        kind,
-                    )
-                    continue
-                if kind == "stop":
-                    self.stops_requested += 1
-                    self.remaining = 0
-                    self.cancel.cancel()  # the running step ends at its next slice
-                inbox.put_nowait(text)
-        finally:
-            dispatcher.cancel()
-            try:
-                await dispatcher
-            except (asyncio.CancelledError, Exception):
-                pass
-
-    async def _dispatch(self, inbox: asyncio.Queue[str]) -> None:
-        """Handle the received messages one at a time, in order."""
-        while True:
-            text = await inbox.get()
-            self.handling = True
-            try:
-                await self.handle(text)
-            finally:
-                self.handling = False
-
     def busy(self) -> bool:
         """Whether the run is handling a message or evolving."""
-        return self.handling or (self.task is not None and not self.task.done())
+        return super().busy() or (self.task is not None and not self.task.done())
 
-    async def handle(self, text: str) -> None:
-        """Decode, validate and dispatch one message; every failure becomes an error answer."""
-        kind: str | None = None
-        try:
-            msg = P.decode(text)
-            kind = msg.type  # type: ignore[attr-defined]
-            await self.handlers[kind](msg)
-        except ProtocolError as e:
-            await self.error(str(e), kind or e.request, e.field)
-        except ScenarioError as e:
-            await self.error(str(e), kind, "scenario", line=e.line)
-        except TreeikError as e:
-            field = getattr(e, "field", None)
-            await self.error(str(e), kind, f"params.{field}" if field in schema.parameter_names() else field)
-        except (WebSocketDisconnect, asyncio.CancelledError):
-            raise
-        except Exception as e:  # a bug must not kill the socket: report it and carry on
-            log.exception("treeik gui: %s message failed", kind)
-            await self.error(f"internal error while handling {kind}: {type(e).__name__}: {e}", kind)
+    def stop_received(self) -> None:
+        """A stop also ends the streaming and is counted (the token is reset once every stop is handled)."""
+        self.stops_requested += 1
+        self.remaining = 0
+        super().stop_received()
 
     async def close(self) -> None:
         """Free the run: stop its work (at the next generation, or the next slice inside one) and drop the engine."""
@@ -248,10 +103,7 @@ class Run:
         self.resume_event.set()
         if self.task is not None:
             self.task.cancel()
-            try:
-                await self.task
-            except (asyncio.CancelledError, Exception):
-                pass
+            await settle(self.task, "a closed tab's evolution")
         self.engine = None
         self.replay.clear()
 

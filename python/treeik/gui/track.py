@@ -39,7 +39,7 @@ from treeik.gui.protocol import ProtocolError
 from treeik.gui.worker import finite
 
 if TYPE_CHECKING:
-    from treeik.gui.session import Run
+    from treeik.gui.tab import Tab as Run
 
 log = logging.getLogger("treeik.gui.track")
 
@@ -700,7 +700,7 @@ class TrackSession:
 
 
 def _summary(sc: Scenario, ref: P.ScenarioRef) -> dict[str, Any]:
-    from treeik.gui.session import scenario_summary
+    from treeik.gui.protocol import scenario_summary
 
     return scenario_summary(sc, ref)
 

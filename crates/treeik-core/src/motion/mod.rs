@@ -4,11 +4,10 @@
 //! it is used with ([`Motion::check_fits`]) and gives that scenario at any time
 //! ([`Motion::scenario_at`]).
 
-mod error;
 mod parse;
 mod trajectory;
 
-pub use error::MotionErrorKind;
+pub use crate::error::MotionErrorKind;
 pub use parse::{parse_bytes, parse_file};
 pub use trajectory::{Interpolation, Key, Trajectory};
 
