@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import treeik
 from treeik import driver, schema
+from treeik._core import CancelToken
 from treeik.cli import main
 from treeik.driver import REASONS, Outcome, Stop, Watcher
 from treeik.statsio import COLUMNS, stats_text, write_stats
@@ -272,3 +273,56 @@ def test_bad_strategies_exit_2_with_a_message(args: list[str], message: str, cap
 def test_load_strategy_names_module_and_class() -> None:
     name, cls = load_strategy(f"{EXAMPLE}:OnePlusLambda")
     assert name == "python_strategy:OnePlusLambda" and cls.__name__ == "OnePlusLambda"
+
+
+# ---------------------------------------------------------------- the protocol the driver runs
+def test_the_engine_a_python_strategy_and_the_tracker_are_one_protocol() -> None:
+    engines = [
+        treeik.Engine(SC, seed=1),
+        PythonEngine(SC, RandomSearch(), seed=1),
+        treeik.Tracker(SC, budget_evals=30, seed=1),
+    ]
+    for engine in engines:
+        assert isinstance(engine, driver.Steppable), type(engine).__name__
+        out = driver.run(engine, Stop(max_generations=2))
+        assert out.generation == 2 and not engine.interrupted
+
+
+def test_what_lacks_the_protocol_is_refused_by_the_members_it_lacks() -> None:
+    class Half:
+        generation = 0
+        evaluations = 0
+
+        def step(self, n: int) -> list[Any]:
+            return []
+
+    with pytest.raises(treeik.ConfigError, match="engine: Half cannot be driven: it has no interrupted, solved, set_cancel"):
+        driver.run(Half(), Stop(max_generations=1))
+
+
+def test_a_python_strategy_counts_the_evaluation_of_its_best_pose_once_a_generation() -> None:
+    engine = PythonEngine(SC, RandomSearch(), seed=3)
+    before = engine.evaluations
+    best = engine.best
+    assert engine.evaluations == before + 1  # its largest leaf distance: one evaluation, counted
+    for _ in range(3):
+        assert engine.best is best  # asked again: not evaluated again
+    feasible = engine.best_feasible
+    engine.solved(1e-6)
+    assert engine.evaluations == before + 1 + (feasible is not None and feasible is not best)
+    engine.step(1)
+    counted = engine.evaluations
+    assert engine.best is not best and engine.evaluations == counted + 1  # a new population: counted again
+    p = engine.population
+    lowest = min(range(len(p)), key=lambda i: (p.scores[i], p.violations[i]))
+    assert engine.best.score == p.scores[lowest]  # best: the lowest score, feasible or not
+
+
+def test_a_python_strategy_stops_between_generations_when_its_token_fires() -> None:
+    engine = PythonEngine(SC, RandomSearch(), seed=3)
+    token = CancelToken()
+    engine.set_cancel(token)
+    token.cancel()
+    assert engine.step(5) == [] and engine.interrupted and engine.generation == 0
+    out = driver.run(engine, Stop(max_generations=3), cancel=token)
+    assert out.reason == "cancelled" and engine.generation == 0

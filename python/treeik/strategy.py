@@ -166,7 +166,7 @@ class PythonEngine:
         self.seconds = 0.0
         self._cancel: CancelToken | None = None
         self._interrupted = False
-        self._best: ScoredPose | None = None  # the current population's best, evaluated once
+        self._scored: dict[int, ScoredPose] = {}  # members of the current population asked for, evaluated once
         self._population = self._checked(strategy.start(self.problem, self.rng))
         self.history = [self.statistics()]
 
@@ -200,7 +200,7 @@ class PythonEngine:
                 break
             t0 = time.perf_counter()
             self._population = self._checked(self.strategy.next(self.problem, self._population, self.rng))
-            self._best = None
+            self._scored = {}
             self.seconds += time.perf_counter() - t0
             self.generation += 1
             out.append(self.statistics())
@@ -245,20 +245,25 @@ class PythonEngine:
             walls=self.problem.walls,
         )
 
+    def _member(self, i: int) -> ScoredPose:
+        # its largest leaf distance takes one evaluation, counted, once per population
+        if i not in self._scored:
+            p = self._population
+            ev = self.problem.evaluate_one(p.angles[i])
+            self._scored[i] = ScoredPose(p.angles[i].copy(), float(p.scores[i]), int(p.violations[i]), float(ev.max_distance))
+        return self._scored[i]
+
     @property
     def best(self) -> ScoredPose:
-        """The best individual (feasible ones rank first). Its largest leaf distance takes one
-        evaluation, counted, once per population."""
-        if self._best is None:
-            p = self._population
-            ev = self.problem.evaluate_one(p.angles[0])
-            self._best = ScoredPose(p.angles[0].copy(), float(p.scores[0]), int(p.violations[0]), float(ev.max_distance))
-        return self._best
+        """The best individual: the lowest score, feasible or not (ties: fewer violations), as the
+        Engine's ``best`` (docs/algorithm.md, "Glossary")."""
+        p = self._population
+        return self._member(int(np.lexsort((p.violations, p.scores))[0]))
 
     @property
     def best_feasible(self) -> ScoredPose | None:
-        """The best feasible individual, or None."""
-        return self.best if self._population.violations[0] == 0 else None
+        """The lowest-scoring feasible individual, or None (the population is ranked feasible first)."""
+        return self._member(0) if self._population.violations[0] == 0 else None
 
     def solved(self, target_distance: float = 1e-6) -> bool:
         """Whether the best feasible pose has every leaf within ``target_distance`` of its target."""

@@ -110,7 +110,7 @@ impl Evaluator {
         Self::with_epsilon(scenario, objective, walls, DEFAULT_EPSILON)
     }
 
-    /// As [`Evaluator::new`], with an explicit contact tolerance.
+    /// As [`Evaluator::new`], with an explicit tolerance for when an edge touching an obstacle counts as a violation.
     pub fn with_epsilon(
         scenario: Arc<Scenario>,
         objective: Objective,

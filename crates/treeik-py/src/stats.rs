@@ -130,4 +130,3 @@ impl Statistics {
             && a.diversity.to_bits() == b.diversity.to_bits()
     }
 }
-

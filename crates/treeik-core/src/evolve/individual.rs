@@ -4,14 +4,14 @@
 use crate::evaluate::{Evaluation, Evaluator};
 use serde::{Deserialize, Serialize};
 
-/// A chromosome and its evaluation.
+/// A pose and its evaluation (docs/algorithm.md, "Glossary").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Individual {
     /// Joint angles, degrees, depth-first edge order.
     pub angles: Vec<f64>,
     /// Objective value of the whole pose.
     pub score: f64,
-    /// Obstacle contacts of the whole pose.
+    /// Violations of the whole pose: crossings of an edge with an obstacle (or a wall).
     pub violations: u32,
     /// Largest leaf-to-target distance.
     pub max_distance: f64,

@@ -2,9 +2,9 @@
 //! reader's habits: comments, blank lines, CRLF, a BOM, tabs and decimal commas
 //! are accepted; everything else wrong is refused with `FILE:LINE: message`.
 
-use crate::error::MotionErrorKind as M;
 use super::trajectory::{Interpolation, Key, Trajectory};
 use super::{End, Motion, MotionLimits, Moving, Part, MAX_COORDINATE, MAX_DURATION, MIN_PERIOD};
+use crate::error::MotionErrorKind as M;
 use crate::error::{ParseError, ParseErrorKind as K};
 use crate::geometry::Point;
 use crate::scenario::{number, prologue, read_regular};
