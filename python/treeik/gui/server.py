@@ -17,9 +17,10 @@ from typing import Any
 
 from treeik.bundled import load_scenario
 from treeik.gui import protocol as P
-from treeik.gui.app import DEFAULT_IDLE_TIMEOUT, DEFAULT_MAX_RUNS, Workbench, create_app, plotly_js
+from treeik.gui.app import DEFAULT_IDLE_TIMEOUT, DEFAULT_MAX_RUNS, create_app, plotly_js
 from treeik.gui.guards import Access, GuardMiddleware, is_loopback, is_wildcard, new_token
 from treeik.gui.session import FRAME_INTERVAL, Run, limits, scenario_summary
+from treeik.gui.workbench import Workbench
 
 __all__ = [
     "DEFAULT_IDLE_TIMEOUT",

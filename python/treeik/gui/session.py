@@ -22,7 +22,7 @@ from treeik.gui.protocol import ProtocolError, scenario_summary
 from treeik.gui.tab import Tab, limits, log, settle
 
 if TYPE_CHECKING:
-    from treeik.gui.app import Workbench
+    from treeik.gui.workbench import Workbench
 
 __all__ = ["Run", "engine_config", "limits", "scenario_summary"]  # limits and scenario_summary: their older home
 #: Shortest time between two frames of a streaming run (at most ~30 frames a second).
@@ -88,6 +88,12 @@ class Run(Tab):
     def busy(self) -> bool:
         """Whether the run is handling a message or evolving."""
         return super().busy() or (self.task is not None and not self.task.done())
+
+    def abort(self) -> None:
+        """The server stops: no more generations, and an engine's construction is cut short too."""
+        self.remaining = 0
+        super().abort()
+        self.closing.cancel()
 
     def stop_received(self) -> None:
         """A stop also ends the streaming and is counted (the token is reset once every stop is handled)."""

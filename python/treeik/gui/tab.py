@@ -22,7 +22,7 @@ from treeik.gui import protocol as P
 from treeik.gui.protocol import ProtocolError
 
 if TYPE_CHECKING:
-    from treeik.gui.app import Workbench
+    from treeik.gui.workbench import Workbench
 
 log = logging.getLogger("treeik.gui")
 
@@ -160,6 +160,10 @@ class Tab:
     def busy(self) -> bool:
         """Whether the tab is working (handling a message; a mode adds its own work): working is not idling."""
         return self.handling
+
+    def abort(self) -> None:
+        """The server stops: fire the token (the work under way ends at its next slice)."""
+        self.cancel.cancel()
 
     def stop_received(self) -> None:
         """A ``stop`` arrived: called at once, before the messages waiting ahead of it are handled;
