@@ -529,7 +529,7 @@ def test_uploads_are_bounded_and_broken_ones_report_their_line(sock: Socket) -> 
         scenario={"source": "upload", "name": "long.txt", "text": breadth_first_tree(300)},
         params={"population": P.MAX_POPULATION},
     )
-    assert sock.error()["field"] == "params.population"  # 20000 x 300 genes is over the limit
+    assert sock.error()["field"] == "params.population"  # 20000 x 300 angles is over the limit
     sock.send("load", scenario={"source": "upload", "name": "long.txt", "text": breadth_first_tree(300)}, visible=200)
     assert sock.error()["field"] == "visible"  # 200 x 300 segments per frame is over the limit
     sock.usable()

@@ -138,7 +138,7 @@ async def _heavy_and_light(port: int) -> dict[str, Any]:
     out: dict[str, Any] = {"load": [], "defaults": []}
     async with websockets.connect(url, origin=origin, max_size=2**26) as heavy:
         await _until(heavy, "hello")
-        # 4094 edges, the report's algorithm at population 900 (3.7 million genes, inside the limits):
+        # 4094 edges, the report's algorithm at population 900 (3.7 million joint angles, inside the limits):
         # every generation takes about a second of both cores
         await heavy.send(
             json.dumps(

@@ -32,8 +32,10 @@ MAX_UPLOAD_BYTES = 1024 * 1024
 MAX_NAME_CHARS = 200
 #: Population bounds.
 MAX_POPULATION = 20_000
-#: Population size x edges: the genes one run may hold.
-MAX_GENES = 4_000_000
+#: Population size x edges: the joint angles one run may hold.
+MAX_ANGLES = 4_000_000
+#: The older name of MAX_ANGLES (Track mode's limits still send it as ``max_genes``).
+MAX_GENES = MAX_ANGLES
 #: Edges of a scenario run in the workbench.
 MAX_EDGES = 4096
 #: Visible individuals (drawn and streamed per frame).

@@ -188,9 +188,9 @@ class Run(Tab):
             raise ProtocolError(f"the scenario has {sc.dof} edges; the workbench runs at most {P.MAX_EDGES}", "scenario")
         preset = params.get("preset") or schema.DEFAULT_PRESET
         population = int(params.get("population") or schema.parameter("population").default(preset))
-        if population * sc.dof > P.MAX_GENES:
+        if population * sc.dof > P.MAX_ANGLES:
             raise ProtocolError(
-                f"population {population} x {sc.dof} edges is over the {P.MAX_GENES} gene limit; choose a smaller population",
+                f"population {population} x {sc.dof} edges is over the {P.MAX_ANGLES} angle limit; choose a smaller population",
                 "params.population",
             )
         if visible * sc.dof > P.MAX_FRAME_SEGMENTS:
@@ -399,13 +399,7 @@ class Run(Tab):
             filename, mime, text = exports.solution(self.ref, doc)
         else:
             filename, mime, text = exports.config(self.ref, self.config_document())
-        # a long file travels in parts of at most P.MAX_EXPORT_CHARS characters (docs/gui.md)
-        parts = exports.parts(text, P.MAX_EXPORT_CHARS)
-        for i, part in enumerate(parts):
-            out: dict[str, Any] = {"type": "export", "what": what, "filename": filename, "mime": mime, "text": part}
-            if len(parts) > 1:
-                out.update(part=i, parts=len(parts))
-            await self.send(out)
+        await self.send_file(what, filename, mime, text)
 
     def config_document(self) -> dict[str, Any]:
         """The run's whole configuration, loadable again by the page (docs/gui.md)."""

@@ -18,6 +18,7 @@ from starlette.websockets import WebSocket, WebSocketDisconnect, WebSocketState
 import treeik
 from treeik import schema
 from treeik._core import ScenarioError, TreeikError
+from treeik.gui import exports
 from treeik.gui import protocol as P
 from treeik.gui.protocol import ProtocolError
 
@@ -33,7 +34,7 @@ def limits() -> dict[str, Any]:
         "max_message_chars": P.MAX_MESSAGE_CHARS,
         "max_upload_bytes": P.MAX_UPLOAD_BYTES,
         "max_population": P.MAX_POPULATION,
-        "max_genes": P.MAX_GENES,
+        "max_genes": P.MAX_ANGLES,  # the name the page and docs/gui.md know: population x edges angles
         "max_edges": P.MAX_EDGES,
         "max_visible": P.MAX_VISIBLE,
         "max_frame_segments": P.MAX_FRAME_SEGMENTS,
@@ -84,6 +85,16 @@ class Tab:
         async with self.send_lock:
             if self.ws.client_state == WebSocketState.CONNECTED:
                 await self.ws.send_text(text)
+
+    async def send_file(self, what: str, filename: str, mime: str, text: str) -> None:
+        """Send a file as ``export`` messages: a long one in parts of at most ``P.MAX_EXPORT_CHARS``
+        characters (docs/gui.md)."""
+        pieces = exports.parts(text, P.MAX_EXPORT_CHARS)
+        for i, piece in enumerate(pieces):
+            out: dict[str, Any] = {"type": "export", "what": what, "filename": filename, "mime": mime, "text": piece}
+            if len(pieces) > 1:
+                out.update(part=i, parts=len(pieces))
+            await self.send(out)
 
     async def error(self, message: str, request: str | None = None, field: str | None = None, **extra: Any) -> None:
         """Answer a bad message; the socket stays open."""

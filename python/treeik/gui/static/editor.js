@@ -7,6 +7,8 @@
 // `editor_solved` (the live solve's best pose).
 
 import { EditorBoard } from "./editor-board.js";
+import { History } from "./editor-history.js";
+import { elementName, selectionOf, statusLine } from "./editor-status.js";
 import { TreeOutline, addEdge, clone, deleteSubtree, depthFirst, isFree, kinematics, leafOrder, round3 } from "./editor-tree.js";
 
 const $ = (id) => document.getElementById(id);
@@ -113,8 +115,6 @@ export function mountEditor({ sock, app, runScenario }) {
     preview: null, // the model while a drag is under way
     label: "edited.txt",
     selection: null,
-    undo: [],
-    redo: [],
     seq: 0,
     checked: null, // newest editor_checked
     solved: null, // newest editor_solved
@@ -129,6 +129,7 @@ export function mountEditor({ sock, app, runScenario }) {
     modelSeq: 0, // the seq of the newest check of the model itself (a drag's checks are of a preview)
     note: null, // a message of the page's own (a refused edit, no connection), shown in the status line
   };
+  const history = new History(HISTORY);
   let solveTimer = null;
   let previewTimer = null;
 
@@ -188,9 +189,7 @@ export function mountEditor({ sock, app, runScenario }) {
 
   // --------------------------------------------------------------- edits and history
   function commit(m, { keepSelection = false } = {}) {
-    st.undo.push(st.model);
-    if (st.undo.length > HISTORY) st.undo.shift();
-    st.redo = [];
+    history.push(st.model);
     st.model = m;
     st.preview = null;
     if (!keepSelection) fixSelection();
@@ -216,16 +215,15 @@ export function mountEditor({ sock, app, runScenario }) {
     }
   }
 
-  /** Undo (`from` the undo stack `to` the redo stack) or redo (the other way round). */
-  function travel(from, to) {
-    if (from.length === 0) return;
-    to.push(st.model);
-    st.model = from.pop();
+  /** Go to `m`, a model of the history (nothing when there is none that way). */
+  function travel(m) {
+    if (m === null) return;
+    st.model = m;
     fixSelection();
     changed();
   }
-  const undo = () => travel(st.undo, st.redo);
-  const redo = () => travel(st.redo, st.undo);
+  const undo = () => travel(history.undo(st.model));
+  const redo = () => travel(history.redo(st.model));
 
   function changed() {
     st.seq += 1; // answers to earlier states no longer count (Save and Run wait for this one's)
@@ -371,8 +369,8 @@ export function mountEditor({ sock, app, runScenario }) {
     $("editor-add-l").disabled = !hasNode || paths.has(node + "L");
     $("editor-add-r").disabled = !hasNode || paths.has(node + "R");
     $("editor-delete-subtree").disabled = !hasNode || node === "";
-    $("editor-undo").disabled = st.undo.length === 0;
-    $("editor-redo").disabled = st.redo.length === 0;
+    $("editor-undo").disabled = !history.canUndo;
+    $("editor-redo").disabled = !history.canRedo;
     // Save and Run write what the board shows: the newest check must be of the model, not of a drag's preview
     const valid = st.checked && st.checked.ok && st.checked.seq === st.seq && st.seq === st.modelSeq && !st.preview;
     $("editor-save").disabled = !valid;
@@ -411,44 +409,10 @@ export function mountEditor({ sock, app, runScenario }) {
       ? "An empty tree: Add L child (or press l in the outline) gives the start point its first edge; a new leaf gets its target " +
         "where the edge ends. Drag the target where the leaf must reach."
       : "";
-    let text, level = "";
-    const s = st.solved && st.solved.seq === st.seq ? st.solved : null;
-    const r = d.result;
-    if (st.note) {
-      text = st.note;
-      level = "problem";
-    } else if (st.preview) {
-      text = c && c.pose_problem ? `Moving: ${c.pose_problem}` : r && !r.exact ? `Moving: the pose has ${poseText(r)}.` : "Moving…";
-    } else if (st.waiting || !c) {
-      text = "Checking the edit…";
-    } else if (empty) {
-      text = "Empty tree: add the first edge (see the hint above).";
-    } else if (!c.ok) {
-      text = `${plural(problems.length || 1, "problem")}: not solved until fixed (listed below).`;
-      level = "problem";
-    } else {
-      const sum = c.summary;
-      const valid = `Valid: ${sum.edges} edges, ${sum.leaves.length} leaves, depth ${sum.depth}, ${sum.obstacles} obstacles`;
-      if (s && (s.status === "too-large" || s.status === "failed")) text = `${valid}. ${s.message}`;
-      else if (s) {
-        const how = `${s.evaluations.toLocaleString("en-US")} evaluation${s.evaluations === 1 ? "" : "s"}, ${plural(s.generations, "generation")}`;
-        const stop = { "max-evaluations": ", evaluation budget reached", "time-limit": ", time budget reached" }[s.reason] || "";
-        if (s.status === "exact") {
-          text = `${valid}. Live solve: exact pose, every leaf on its target, no violations (${how}).`;
-          level = "good";
-        } else text = `${valid}. Live solve: best pose, ${poseText(r || s)} (${how}${stop}).`;
-      } else text = `${valid}. Live solve: solving…`;
-    }
+    const { text, level } = statusLine({ st, checked: c, result: d.result, empty, problems });
     $("editor-status").textContent = text;
     $("editor-status").dataset.level = level;
     if (document.body.dataset.mode === "edit") $("scenario-title").textContent = title();
-  }
-
-  /** "score S, N violations (edges …), max distance D" of an evaluated pose. */
-  function poseText(r) {
-    const crossing = r.paths && r.edge_violations ? r.paths.filter((_, i) => r.edge_violations[i] > 0) : [];
-    const dist = r.max_distance !== undefined ? `, max distance ${fmt(r.max_distance)}` : "";
-    return `score ${fmt(r.score)}, ${plural(r.violations, "violation")}${crossing.length ? ` (edges ${crossing.join(", ")})` : ""}${dist}`;
   }
 
   /** The top bar's title in Edit mode: the file being edited and its size, as the board shows it. */
@@ -734,46 +698,8 @@ function sameElement(el, sel) {
   return key(el) === key(sel);
 }
 
-function selectionOf(el) {
-  if (el.kind === "target" || el.kind === "obstacle") return { kind: el.kind, index: el.index };
-  if (el.kind === "edge") return { kind: "edge", path: el.path };
-  if (el.kind === "start" || el.kind === "targets" || el.kind === "tree") return { kind: "start" };
-  return null;
-}
-
-function elementName(el) {
-  switch (el.kind) {
-    case "board":
-      return `Board ${el.field}`;
-    case "start":
-      return "Start point";
-    case "target":
-      return `Target ${el.index + 1}`;
-    case "targets":
-      return "Targets";
-    case "obstacle":
-      return `Obstacle ${el.index + 1}`;
-    case "edge":
-      return `Edge ${el.path}`;
-    case "tree":
-      return "Tree";
-    default:
-      return "Scenario";
-  }
-}
-
 function sameList(a, b) {
   return a.length === b.length && a.every((x, i) => x === b[i]);
-}
-
-function plural(n, word) {
-  return `${n} ${word}${n === 1 ? "" : "s"}`;
-}
-
-function fmt(v) {
-  if (v === null || v === undefined) return "–";
-  if (v === 0) return "0";
-  return Math.abs(v) >= 1e-3 ? String(Number(v.toPrecision(6))) : v.toExponential(3);
 }
 
 function round6(v) {
