@@ -7,9 +7,10 @@
 // `editor_solved` (the live solve's best pose).
 
 import { EditorBoard } from "./editor-board.js";
+import { key, renderForm } from "./editor-form.js";
 import { History } from "./editor-history.js";
 import { elementName, selectionOf, statusLine } from "./editor-status.js";
-import { TreeOutline, addEdge, clone, deleteSubtree, depthFirst, isFree, kinematics, leafOrder, round3 } from "./editor-tree.js";
+import { TreeOutline, addEdge, clone, deleteSubtree, depthFirst, kinematics, leafOrder, round3 } from "./editor-tree.js";
 
 const $ = (id) => document.getElementById(id);
 const SOLVE_DELAY = 250; // ms after the last edit before the live solve is asked for
@@ -186,6 +187,15 @@ export function mountEditor({ sock, app, runScenario }) {
     addChild: (node, side) => addChild(node, side),
     deleteSubtree: (path) => removeSubtree(path),
   });
+
+  const formHooks = {
+    st,
+    shown,
+    commit: (m, opts) => commit(m, opts),
+    editEdge: (path, change) => editEdge(path, change),
+    deleteSelected: () => deleteSelected(),
+    removeSubtree: (path) => removeSubtree(path),
+  };
 
   // --------------------------------------------------------------- edits and history
   function commit(m, { keepSelection = false } = {}) {
@@ -377,7 +387,7 @@ export function mountEditor({ sock, app, runScenario }) {
     $("editor-run").disabled = !valid;
     $("editor-save-note").hidden = !!valid;
     renderStatus(d);
-    renderForm();
+    renderForm(formHooks);
   }
 
   /** One status line, the newest word on the scenario as the board shows it: the page's own note, a
@@ -421,105 +431,6 @@ export function mountEditor({ sock, app, runScenario }) {
     const c = st.checked && st.checked.seq === st.seq ? st.checked : null;
     const state = c ? (c.ok ? "valid" : "has problems") : "checking";
     return `Editing ${st.label} · ${m.edges.length} edges, ${m.targets.length} targets, ${m.obstacles.length} obstacles · ${state}`;
-  }
-
-  function renderForm() {
-    const sel = st.selection;
-    const m = shown();
-    const f = $("editor-form");
-    const actions = $("editor-form-actions");
-    if (f.contains(document.activeElement) && st.preview === null && f.dataset.for === selKey(sel)) {
-      // keep the field being typed in; only refresh the problem line
-    } else if (st.preview !== null && f.dataset.for === selKey(sel)) {
-      // a drag: the dragged element's fields follow it
-      for (const input of f.querySelectorAll("input")) {
-        const v = fieldValue(m, sel, input.name);
-        if (v !== undefined) input.value = String(v);
-      }
-    } else {
-      f.replaceChildren();
-      actions.replaceChildren();
-      f.dataset.for = selKey(sel);
-      const fields = [];
-      let title = "board";
-      if (!sel) fields.push(["width", "Board width", m.width], ["height", "Board height", m.height]);
-      else if (sel.kind === "start") {
-        title = "start point";
-        fields.push(["x", "Start x", m.start[0]], ["y", "Start y", m.start[1]]);
-      } else if (sel.kind === "target") {
-        const leaf = leafOrder(m.edges)[sel.index];
-        title = `target ${sel.index + 1}${leaf ? ` (leaf ${leaf})` : " (no leaf)"}`;
-        fields.push(["x", "Target x", m.targets[sel.index][0]], ["y", "Target y", m.targets[sel.index][1]]);
-        actions.append(button("Delete target", deleteSelected));
-      } else if (sel.kind === "obstacle") {
-        title = `obstacle ${sel.index + 1}`;
-        const o = m.obstacles[sel.index];
-        fields.push(["x1", "x1", o[0]], ["y1", "y1", o[1]], ["x2", "x2", o[2]], ["y2", "y2", o[3]]);
-        actions.append(button("Delete obstacle", deleteSelected));
-      } else if (sel.kind === "edge") {
-        const e = m.edges.find((x) => x.path === sel.path);
-        title = `edge ${sel.path}`;
-        fields.push(["length", "Length", e.length], ["min", "Joint min (°)", e.min], ["max", "Joint max (°)", e.max]);
-        actions.append(
-          button("Free joint (0…360)", () => editEdge(sel.path, { min: 0, max: 360 })),
-          button("Delete subtree", () => removeSubtree(sel.path)),
-        );
-      }
-      $("editor-selected-name").textContent = title;
-      for (const [name, label, value] of fields) {
-        const l = document.createElement("label");
-        l.className = "field";
-        const span = document.createElement("span");
-        span.textContent = label;
-        const input = document.createElement("input");
-        input.type = "number";
-        input.step = "any";
-        input.id = `editor-field-${name}`;
-        input.name = name;
-        input.value = String(value);
-        input.addEventListener("change", () => formChanged(sel, name, input, l));
-        l.append(span, input);
-        f.appendChild(l);
-      }
-      if (sel && sel.kind === "edge") {
-        const e = m.edges.find((x) => x.path === sel.path);
-        const p = document.createElement("p");
-        p.className = "hint field wide";
-        p.textContent = isFree(e)
-          ? "A free joint: any angle. Angle 0 continues the parent's direction (the dashed line at the joint)."
-          : "The wedge at the joint is the allowed range; angle 0 continues the parent's direction (dashed).";
-        f.appendChild(p);
-      }
-    }
-    const problem = (st.checked?.problems || []).concat(st.checked?.warnings || []).find((p) => sameElement(p.element, sel));
-    const box = $("editor-form-problem");
-    box.hidden = !problem;
-    box.textContent = problem ? problem.message : "";
-  }
-
-  function fieldValue(m, sel, name) {
-    if (!sel) return m[name];
-    const xy = { x: 0, y: 1 }[name];
-    if (sel.kind === "start") return m.start[xy];
-    if (sel.kind === "target") return m.targets[sel.index]?.[xy];
-    if (sel.kind === "obstacle") return m.obstacles[sel.index]?.[["x1", "y1", "x2", "y2"].indexOf(name)];
-    return undefined;
-  }
-
-  function formChanged(sel, name, input, label) {
-    const v = Number(input.value);
-    if (input.value.trim() === "" || !Number.isFinite(v)) {
-      label.classList.add("invalid");
-      return;
-    }
-    label.classList.remove("invalid");
-    const m = clone(st.model);
-    if (!sel) m[name] = v;
-    else if (sel.kind === "start") m.start[name === "x" ? 0 : 1] = v;
-    else if (sel.kind === "target") m.targets[sel.index][name === "x" ? 0 : 1] = v;
-    else if (sel.kind === "obstacle") m.obstacles[sel.index][["x1", "y1", "x2", "y2"].indexOf(name)] = v;
-    else if (sel.kind === "edge") return editEdge(sel.path, { [name]: v });
-    commit(m, { keepSelection: true });
   }
 
   function editEdge(path, change) {
@@ -682,21 +593,8 @@ function emptyModel(w, h) {
   return { width: w, height: h, start: [round3(w / 2), round3(h / 2)], targets: [], edges: [], obstacles: [] };
 }
 
-function key(el) {
-  if (el.kind === "target" || el.kind === "obstacle") return `${el.kind}:${el.index}`;
-  if (el.kind === "edge") return `edge:${el.path}`;
-  return el.kind;
-}
 
-function selKey(sel) {
-  return sel ? key(sel) : "board";
-}
 
-function sameElement(el, sel) {
-  if (!sel) return el.kind === "board";
-  if (el.kind === "targets" && sel.kind === "target") return true;
-  return key(el) === key(sel);
-}
 
 function sameList(a, b) {
   return a.length === b.length && a.every((x, i) => x === b[i]);
@@ -706,10 +604,3 @@ function round6(v) {
   return Math.round(v * 1e6) / 1e6;
 }
 
-function button(text, fn) {
-  const b = document.createElement("button");
-  b.type = "button";
-  b.textContent = text;
-  b.addEventListener("click", fn);
-  return b;
-}
