@@ -26,13 +26,12 @@ from treeik.driver import OnStep, Stop
 from treeik.gui import protocol as P
 
 if TYPE_CHECKING:
-    from treeik.gui.session import Run
+    from treeik.gui.tab import Tab
 
 log = logging.getLogger("treeik.gui.editor")
 
 # ---------------------------------------------------------------- limits
 #: Message types of the editor a client may send.
-EDITOR_TYPES = ("editor_open", "editor_check")
 #: Largest absolute coordinate, board size or edge length the editor accepts.
 MAX_COORD = 1e6
 #: Largest absolute joint limit, degrees.
@@ -126,9 +125,9 @@ class EditorCheck(_Model):
     objective: Literal["linear", "squared"] = "linear"
 
 
-#: The editor's messages, checked by protocol.decode like every other message.
-MESSAGES: dict[str, type[_Model]] = {"editor_open": EditorOpen, "editor_check": EditorCheck}
-P.register(MESSAGES)  # type: ignore[arg-type]
+#: The editor's messages, checked by protocol.decode like every other message (named by their models).
+MESSAGES: dict[str, type[BaseModel]] = {P.message_type(m): m for m in (EditorOpen, EditorCheck)}
+P.register(MESSAGES)
 
 
 # ---------------------------------------------------------------- parts <-> text
@@ -249,7 +248,7 @@ def pose_report(sc: Scenario, angles: list[float], objective: str, walls: bool) 
 class EditorSession:
     """One socket's editor: the pose kept from the last live solve and the live solve in flight."""
 
-    def __init__(self, run: Run) -> None:
+    def __init__(self, run: Tab) -> None:
         self.run = run
         self.latest = -1  # seq of the newest check; an older solve stops at its next generation
         self.pose: tuple[tuple[str, ...], list[float]] | None = None  # paths, angles of the last solve
@@ -377,6 +376,6 @@ class EditorSession:
         return report
 
 
-def attach(run: Run) -> None:
+def attach(run: Tab) -> None:
     """Give a run's socket the editor's message handlers."""
     run.handlers.update(EditorSession(run).handlers())

@@ -12,14 +12,16 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator, ValidationError
 
 from treeik import schema
 from treeik._files import json_int
+from treeik._seed import is_seed
 
 # ---------------------------------------------------------------- limits
 #: Longest text message accepted on the WebSocket (an upload travels in one message).
@@ -30,8 +32,10 @@ MAX_UPLOAD_BYTES = 1024 * 1024
 MAX_NAME_CHARS = 200
 #: Population bounds.
 MAX_POPULATION = 20_000
-#: Population size x edges: the genes one run may hold.
-MAX_GENES = 4_000_000
+#: Population size x edges: the joint angles one run may hold.
+MAX_ANGLES = 4_000_000
+#: The older name of MAX_ANGLES (Track mode's limits still send it as ``max_genes``).
+MAX_GENES = MAX_ANGLES
 #: Edges of a scenario run in the workbench.
 MAX_EDGES = 4096
 #: Visible individuals (drawn and streamed per frame).
@@ -58,20 +62,6 @@ MAX_WAITING = 64
 MAX_SEED = schema.MAX_SEED
 #: Export kinds.
 EXPORTS = ("statistics-csv", "statistics-json", "board-svg", "solution", "config")
-#: Message types a client may send.
-CLIENT_TYPES = (
-    "load",
-    "configure",
-    "evolve",
-    "step",
-    "pause",
-    "resume",
-    "stop",
-    "speed",
-    "replay",
-    "export",
-    "ping",
-)
 
 
 class ProtocolError(ValueError):
@@ -197,10 +187,10 @@ def _seed(v: Any) -> int | None:
         if not re.fullmatch(r"[0-9]{1,20}", v):
             raise ValueError(f"must be a whole number from 0 to {MAX_SEED}, got {_show(v)}")
         v = int(v)
-    if isinstance(v, bool) or not isinstance(v, int):
+    if not is_seed(v):
+        if isinstance(v, int) and not isinstance(v, bool):
+            raise ValueError(f"must be between 0 and {MAX_SEED}, got {_show(v)}")
         raise ValueError(f"must be an integer (or a decimal string), got {_show(v)}")
-    if not 0 <= v <= MAX_SEED:
-        raise ValueError(f"must be between 0 and {MAX_SEED}, got {_show(v)}")
     return v
 
 
@@ -332,27 +322,39 @@ class Ping(_Message):
     id: Annotated[Any, PlainValidator(_ident)] = None
 
 
-MESSAGES: dict[str, type[_Message]] = {
-    "load": Load,
-    "configure": Configure,
-    "evolve": Evolve,
-    "step": Step,
-    "pause": Pause,
-    "resume": Resume,
-    "stop": Stop,
-    "speed": Speed,
-    "replay": Replay,
-    "export": Export,
-    "ping": Ping,
-}
-assert tuple(MESSAGES) == CLIENT_TYPES
+#: The one registry of the messages a client may send: each type and the model that checks it.
+#: The run view's types are registered below, the Edit mode's by gui/editor.py and Track mode's
+#: by gui/track.py; :data:`CLIENT_TYPES` and ``decode`` read it, and so does the protocol fuzz test.
+MESSAGES: dict[str, type[BaseModel]] = {}
+#: Message types a client may send, in registration order (rebuilt by :func:`register`).
+CLIENT_TYPES: tuple[str, ...] = ()
 
 
-def register(models: dict[str, type[_Message]]) -> None:
-    """Accept more message types, validated by their own models (the Edit mode's gui/editor.py, Track mode's gui/track.py)."""
+def message_type(model: type[BaseModel]) -> str:
+    """The type a message model accepts: the one value of its ``type: Literal[...]`` field."""
+    field = model.model_fields.get("type")
+    values = get_args(field.annotation) if field is not None and get_origin(field.annotation) is Literal else ()
+    if len(values) != 1 or not isinstance(values[0], str):
+        raise TypeError(f"{model.__name__}: a message model needs a field type: Literal[\"its_type\"]")
+    return values[0]
+
+
+def register(models: Iterable[type[BaseModel]] | Mapping[str, type[BaseModel]]) -> None:
+    """Accept more message types, each validated by its own model and named by the model's
+    ``type`` literal (a mapping's keys must be those names). A type registered twice with another
+    model is refused: two modes must not claim one message."""
     global CLIENT_TYPES
-    MESSAGES.update(models)
+    pairs = list(models.items()) if isinstance(models, Mapping) else [(message_type(m), m) for m in models]
+    for kind, model in pairs:
+        if kind != message_type(model):
+            raise TypeError(f"message {kind!r}: its model {model.__name__} accepts type {message_type(model)!r}")
+        if MESSAGES.get(kind, model) is not model:
+            raise TypeError(f"message {kind!r}: already registered by {MESSAGES[kind].__name__}")
+        MESSAGES[kind] = model
     CLIENT_TYPES = tuple(MESSAGES)
+
+
+register([Load, Configure, Evolve, Step, Pause, Resume, Stop, Speed, Replay, Export, Ping])
 
 
 def _message(e: ValidationError, prefix: str = "", model: type[BaseModel] | None = None) -> tuple[str, str]:
@@ -456,3 +458,20 @@ def upload_label(raw: Any) -> str:
     base = re.split(r"[\\/]", raw)[-1]
     base = "".join(ch for ch in base if ch.isprintable())[:MAX_NAME_CHARS].strip()
     return base or "upload.txt"
+
+
+def scenario_summary(sc: Any, ref: ScenarioRef) -> dict[str, Any]:
+    """What the page needs to draw a scenario (``sc`` a ``treeik.Scenario``): the ``scenario`` of ``loaded``."""
+    return {
+        "label": ref.name,
+        "source": ref.source,
+        "width": sc.width,
+        "height": sc.height,
+        "start": list(sc.start),
+        "targets": [list(t) for t in sc.targets],
+        "obstacles": [list(o) for o in sc.obstacles],
+        "paths": list(sc.paths),
+        "leaves": list(sc.leaves),
+        "dof": sc.dof,
+        "depth": sc.depth,
+    }

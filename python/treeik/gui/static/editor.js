@@ -7,7 +7,10 @@
 // `editor_solved` (the live solve's best pose).
 
 import { EditorBoard } from "./editor-board.js";
-import { TreeOutline, addEdge, clone, deleteSubtree, depthFirst, isFree, kinematics, leafOrder, round3 } from "./editor-tree.js";
+import { key, renderForm } from "./editor-form.js";
+import { History } from "./editor-history.js";
+import { elementName, selectionOf, statusLine } from "./editor-status.js";
+import { TreeOutline, addEdge, clone, deleteSubtree, depthFirst, kinematics, leafOrder, round3 } from "./editor-tree.js";
 
 const $ = (id) => document.getElementById(id);
 const SOLVE_DELAY = 250; // ms after the last edit before the live solve is asked for
@@ -113,8 +116,6 @@ export function mountEditor({ sock, app, runScenario }) {
     preview: null, // the model while a drag is under way
     label: "edited.txt",
     selection: null,
-    undo: [],
-    redo: [],
     seq: 0,
     checked: null, // newest editor_checked
     solved: null, // newest editor_solved
@@ -129,6 +130,7 @@ export function mountEditor({ sock, app, runScenario }) {
     modelSeq: 0, // the seq of the newest check of the model itself (a drag's checks are of a preview)
     note: null, // a message of the page's own (a refused edit, no connection), shown in the status line
   };
+  const history = new History(HISTORY);
   let solveTimer = null;
   let previewTimer = null;
 
@@ -186,11 +188,18 @@ export function mountEditor({ sock, app, runScenario }) {
     deleteSubtree: (path) => removeSubtree(path),
   });
 
+  const formHooks = {
+    st,
+    shown,
+    commit: (m, opts) => commit(m, opts),
+    editEdge: (path, change) => editEdge(path, change),
+    deleteSelected: () => deleteSelected(),
+    removeSubtree: (path) => removeSubtree(path),
+  };
+
   // --------------------------------------------------------------- edits and history
   function commit(m, { keepSelection = false } = {}) {
-    st.undo.push(st.model);
-    if (st.undo.length > HISTORY) st.undo.shift();
-    st.redo = [];
+    history.push(st.model);
     st.model = m;
     st.preview = null;
     if (!keepSelection) fixSelection();
@@ -216,16 +225,15 @@ export function mountEditor({ sock, app, runScenario }) {
     }
   }
 
-  /** Undo (`from` the undo stack `to` the redo stack) or redo (the other way round). */
-  function travel(from, to) {
-    if (from.length === 0) return;
-    to.push(st.model);
-    st.model = from.pop();
+  /** Go to `m`, a model of the history (nothing when there is none that way). */
+  function travel(m) {
+    if (m === null) return;
+    st.model = m;
     fixSelection();
     changed();
   }
-  const undo = () => travel(st.undo, st.redo);
-  const redo = () => travel(st.redo, st.undo);
+  const undo = () => travel(history.undo(st.model));
+  const redo = () => travel(history.redo(st.model));
 
   function changed() {
     st.seq += 1; // answers to earlier states no longer count (Save and Run wait for this one's)
@@ -371,15 +379,15 @@ export function mountEditor({ sock, app, runScenario }) {
     $("editor-add-l").disabled = !hasNode || paths.has(node + "L");
     $("editor-add-r").disabled = !hasNode || paths.has(node + "R");
     $("editor-delete-subtree").disabled = !hasNode || node === "";
-    $("editor-undo").disabled = st.undo.length === 0;
-    $("editor-redo").disabled = st.redo.length === 0;
+    $("editor-undo").disabled = !history.canUndo;
+    $("editor-redo").disabled = !history.canRedo;
     // Save and Run write what the board shows: the newest check must be of the model, not of a drag's preview
     const valid = st.checked && st.checked.ok && st.checked.seq === st.seq && st.seq === st.modelSeq && !st.preview;
     $("editor-save").disabled = !valid;
     $("editor-run").disabled = !valid;
     $("editor-save-note").hidden = !!valid;
     renderStatus(d);
-    renderForm();
+    renderForm(formHooks);
   }
 
   /** One status line, the newest word on the scenario as the board shows it: the page's own note, a
@@ -411,44 +419,10 @@ export function mountEditor({ sock, app, runScenario }) {
       ? "An empty tree: Add L child (or press l in the outline) gives the start point its first edge; a new leaf gets its target " +
         "where the edge ends. Drag the target where the leaf must reach."
       : "";
-    let text, level = "";
-    const s = st.solved && st.solved.seq === st.seq ? st.solved : null;
-    const r = d.result;
-    if (st.note) {
-      text = st.note;
-      level = "problem";
-    } else if (st.preview) {
-      text = c && c.pose_problem ? `Moving: ${c.pose_problem}` : r && !r.exact ? `Moving: the pose has ${poseText(r)}.` : "Moving…";
-    } else if (st.waiting || !c) {
-      text = "Checking the edit…";
-    } else if (empty) {
-      text = "Empty tree: add the first edge (see the hint above).";
-    } else if (!c.ok) {
-      text = `${plural(problems.length || 1, "problem")}: not solved until fixed (listed below).`;
-      level = "problem";
-    } else {
-      const sum = c.summary;
-      const valid = `Valid: ${sum.edges} edges, ${sum.leaves.length} leaves, depth ${sum.depth}, ${sum.obstacles} obstacles`;
-      if (s && (s.status === "too-large" || s.status === "failed")) text = `${valid}. ${s.message}`;
-      else if (s) {
-        const how = `${s.evaluations.toLocaleString("en-US")} evaluation${s.evaluations === 1 ? "" : "s"}, ${plural(s.generations, "generation")}`;
-        const stop = { "max-evaluations": ", evaluation budget reached", "time-limit": ", time budget reached" }[s.reason] || "";
-        if (s.status === "exact") {
-          text = `${valid}. Live solve: exact pose, every leaf on its target, no violations (${how}).`;
-          level = "good";
-        } else text = `${valid}. Live solve: best pose, ${poseText(r || s)} (${how}${stop}).`;
-      } else text = `${valid}. Live solve: solving…`;
-    }
+    const { text, level } = statusLine({ st, checked: c, result: d.result, empty, problems });
     $("editor-status").textContent = text;
     $("editor-status").dataset.level = level;
     if (document.body.dataset.mode === "edit") $("scenario-title").textContent = title();
-  }
-
-  /** "score S, N violations (edges …), max distance D" of an evaluated pose. */
-  function poseText(r) {
-    const crossing = r.paths && r.edge_violations ? r.paths.filter((_, i) => r.edge_violations[i] > 0) : [];
-    const dist = r.max_distance !== undefined ? `, max distance ${fmt(r.max_distance)}` : "";
-    return `score ${fmt(r.score)}, ${plural(r.violations, "violation")}${crossing.length ? ` (edges ${crossing.join(", ")})` : ""}${dist}`;
   }
 
   /** The top bar's title in Edit mode: the file being edited and its size, as the board shows it. */
@@ -457,105 +431,6 @@ export function mountEditor({ sock, app, runScenario }) {
     const c = st.checked && st.checked.seq === st.seq ? st.checked : null;
     const state = c ? (c.ok ? "valid" : "has problems") : "checking";
     return `Editing ${st.label} · ${m.edges.length} edges, ${m.targets.length} targets, ${m.obstacles.length} obstacles · ${state}`;
-  }
-
-  function renderForm() {
-    const sel = st.selection;
-    const m = shown();
-    const f = $("editor-form");
-    const actions = $("editor-form-actions");
-    if (f.contains(document.activeElement) && st.preview === null && f.dataset.for === selKey(sel)) {
-      // keep the field being typed in; only refresh the problem line
-    } else if (st.preview !== null && f.dataset.for === selKey(sel)) {
-      // a drag: the dragged element's fields follow it
-      for (const input of f.querySelectorAll("input")) {
-        const v = fieldValue(m, sel, input.name);
-        if (v !== undefined) input.value = String(v);
-      }
-    } else {
-      f.replaceChildren();
-      actions.replaceChildren();
-      f.dataset.for = selKey(sel);
-      const fields = [];
-      let title = "board";
-      if (!sel) fields.push(["width", "Board width", m.width], ["height", "Board height", m.height]);
-      else if (sel.kind === "start") {
-        title = "start point";
-        fields.push(["x", "Start x", m.start[0]], ["y", "Start y", m.start[1]]);
-      } else if (sel.kind === "target") {
-        const leaf = leafOrder(m.edges)[sel.index];
-        title = `target ${sel.index + 1}${leaf ? ` (leaf ${leaf})` : " (no leaf)"}`;
-        fields.push(["x", "Target x", m.targets[sel.index][0]], ["y", "Target y", m.targets[sel.index][1]]);
-        actions.append(button("Delete target", deleteSelected));
-      } else if (sel.kind === "obstacle") {
-        title = `obstacle ${sel.index + 1}`;
-        const o = m.obstacles[sel.index];
-        fields.push(["x1", "x1", o[0]], ["y1", "y1", o[1]], ["x2", "x2", o[2]], ["y2", "y2", o[3]]);
-        actions.append(button("Delete obstacle", deleteSelected));
-      } else if (sel.kind === "edge") {
-        const e = m.edges.find((x) => x.path === sel.path);
-        title = `edge ${sel.path}`;
-        fields.push(["length", "Length", e.length], ["min", "Joint min (°)", e.min], ["max", "Joint max (°)", e.max]);
-        actions.append(
-          button("Free joint (0…360)", () => editEdge(sel.path, { min: 0, max: 360 })),
-          button("Delete subtree", () => removeSubtree(sel.path)),
-        );
-      }
-      $("editor-selected-name").textContent = title;
-      for (const [name, label, value] of fields) {
-        const l = document.createElement("label");
-        l.className = "field";
-        const span = document.createElement("span");
-        span.textContent = label;
-        const input = document.createElement("input");
-        input.type = "number";
-        input.step = "any";
-        input.id = `editor-field-${name}`;
-        input.name = name;
-        input.value = String(value);
-        input.addEventListener("change", () => formChanged(sel, name, input, l));
-        l.append(span, input);
-        f.appendChild(l);
-      }
-      if (sel && sel.kind === "edge") {
-        const e = m.edges.find((x) => x.path === sel.path);
-        const p = document.createElement("p");
-        p.className = "hint field wide";
-        p.textContent = isFree(e)
-          ? "A free joint: any angle. Angle 0 continues the parent's direction (the dashed line at the joint)."
-          : "The wedge at the joint is the allowed range; angle 0 continues the parent's direction (dashed).";
-        f.appendChild(p);
-      }
-    }
-    const problem = (st.checked?.problems || []).concat(st.checked?.warnings || []).find((p) => sameElement(p.element, sel));
-    const box = $("editor-form-problem");
-    box.hidden = !problem;
-    box.textContent = problem ? problem.message : "";
-  }
-
-  function fieldValue(m, sel, name) {
-    if (!sel) return m[name];
-    const xy = { x: 0, y: 1 }[name];
-    if (sel.kind === "start") return m.start[xy];
-    if (sel.kind === "target") return m.targets[sel.index]?.[xy];
-    if (sel.kind === "obstacle") return m.obstacles[sel.index]?.[["x1", "y1", "x2", "y2"].indexOf(name)];
-    return undefined;
-  }
-
-  function formChanged(sel, name, input, label) {
-    const v = Number(input.value);
-    if (input.value.trim() === "" || !Number.isFinite(v)) {
-      label.classList.add("invalid");
-      return;
-    }
-    label.classList.remove("invalid");
-    const m = clone(st.model);
-    if (!sel) m[name] = v;
-    else if (sel.kind === "start") m.start[name === "x" ? 0 : 1] = v;
-    else if (sel.kind === "target") m.targets[sel.index][name === "x" ? 0 : 1] = v;
-    else if (sel.kind === "obstacle") m.obstacles[sel.index][["x1", "y1", "x2", "y2"].indexOf(name)] = v;
-    else if (sel.kind === "edge") return editEdge(sel.path, { [name]: v });
-    commit(m, { keepSelection: true });
   }
 
   function editEdge(path, change) {
@@ -718,72 +593,14 @@ function emptyModel(w, h) {
   return { width: w, height: h, start: [round3(w / 2), round3(h / 2)], targets: [], edges: [], obstacles: [] };
 }
 
-function key(el) {
-  if (el.kind === "target" || el.kind === "obstacle") return `${el.kind}:${el.index}`;
-  if (el.kind === "edge") return `edge:${el.path}`;
-  return el.kind;
-}
 
-function selKey(sel) {
-  return sel ? key(sel) : "board";
-}
 
-function sameElement(el, sel) {
-  if (!sel) return el.kind === "board";
-  if (el.kind === "targets" && sel.kind === "target") return true;
-  return key(el) === key(sel);
-}
-
-function selectionOf(el) {
-  if (el.kind === "target" || el.kind === "obstacle") return { kind: el.kind, index: el.index };
-  if (el.kind === "edge") return { kind: "edge", path: el.path };
-  if (el.kind === "start" || el.kind === "targets" || el.kind === "tree") return { kind: "start" };
-  return null;
-}
-
-function elementName(el) {
-  switch (el.kind) {
-    case "board":
-      return `Board ${el.field}`;
-    case "start":
-      return "Start point";
-    case "target":
-      return `Target ${el.index + 1}`;
-    case "targets":
-      return "Targets";
-    case "obstacle":
-      return `Obstacle ${el.index + 1}`;
-    case "edge":
-      return `Edge ${el.path}`;
-    case "tree":
-      return "Tree";
-    default:
-      return "Scenario";
-  }
-}
 
 function sameList(a, b) {
   return a.length === b.length && a.every((x, i) => x === b[i]);
-}
-
-function plural(n, word) {
-  return `${n} ${word}${n === 1 ? "" : "s"}`;
-}
-
-function fmt(v) {
-  if (v === null || v === undefined) return "–";
-  if (v === 0) return "0";
-  return Math.abs(v) >= 1e-3 ? String(Number(v.toPrecision(6))) : v.toExponential(3);
 }
 
 function round6(v) {
   return Math.round(v * 1e6) / 1e6;
 }
 
-function button(text, fn) {
-  const b = document.createElement("button");
-  b.type = "button";
-  b.textContent = text;
-  b.addEventListener("click", fn);
-  return b;
-}
