@@ -496,6 +496,9 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
     bench.add_parser(sub)
     track.add_parser(sub)
     add_gui_parser(sub)
+    from treeik.suite.cli import add_parser as add_suite_parser
+
+    add_suite_parser(sub)
 
     from treeik.sweep import report, runner
 

@@ -102,23 +102,50 @@ def command_line(
     seed: int,
     limits: float | None = None,
     unreachable: float | None = None,
+    hand: int | None = None,
+    bend: float | None = None,
 ) -> str:
     """The ``treeik generate`` command (without ``-o``) that makes this scenario."""
-    parts = [f"treeik generate --{mode} {size} --obstacles {obstacles}"]
+    parts = [f"treeik generate --{mode} {size}"]
+    if hand is not None:
+        parts.append(f"--hand {hand}")
+    parts.append(f"--obstacles {obstacles}")
     if limits is not None:
         parts.append(f"--limits {limits:g}")
+    if bend is not None:
+        parts.append(f"--bend {bend:g}")
     if unreachable is not None:
         parts.append(f"--unreachable {unreachable:g}")
     parts.append(f"--seed {seed}")
     return " ".join(parts)
 
 
-def _check(mode: str, size: int, obstacles: int, seed: int, limits: float | None, unreachable: float | None) -> None:
+def _check(
+    mode: str,
+    size: int,
+    obstacles: int,
+    seed: int,
+    limits: float | None,
+    unreachable: float | None,
+    hand: int | None = None,
+    bend: float | None = None,
+) -> None:
     if mode not in MODES:
         raise GeneratorError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
     if isinstance(size, bool) or not isinstance(size, int) or size < 1:
         raise GeneratorError(f"--{mode} must be a whole number >= 1, not {size!r}")
+    if hand is not None:
+        if mode != "chain":
+            raise GeneratorError("--hand goes with --chain only (a hand on the chain's last edge)")
+        if isinstance(hand, bool) or not isinstance(hand, int) or not 1 <= hand <= 10:
+            raise GeneratorError(f"--hand must be a whole number in 1..10, not {hand!r}")
+    if bend is not None:
+        if limits is not None:
+            raise GeneratorError("--bend and --limits cannot be combined (--bend is for free joints)")
+        if not (math.isfinite(bend) and 0 < bend < 180):
+            raise GeneratorError(f"--bend must be a number of degrees in (0, 180), not {bend!r}")
     edges = {"depth": 2 ** (size + 1) - 2 if size < 20 else MAX_EDGES + 1, "leaves": 2 * size, "chain": size}[mode]
+    edges += 0 if hand is None else 2 ** (hand + 1) - 2
     if edges > MAX_EDGES:
         raise GeneratorError(f"--{mode} {size} makes more than {MAX_EDGES} edges")
     if isinstance(obstacles, bool) or not isinstance(obstacles, int) or not 0 <= obstacles <= MAX_OBSTACLES:
@@ -131,16 +158,33 @@ def _check(mode: str, size: int, obstacles: int, seed: int, limits: float | None
         raise GeneratorError(f"--unreachable must be a number in (0, 10], not {unreachable!r}")
 
 
-def _limb(mode: str, size: int, limits: float | None, rng: np.random.Generator) -> _Limb:
+def _limb(
+    mode: str,
+    size: int,
+    limits: float | None,
+    rng: np.random.Generator,
+    hand: int | None = None,
+    bend: float | None = None,
+) -> _Limb:
     if mode == "depth":
         paths = _full_tree(size)
     elif mode == "leaves":
         paths = _depth_first(_random_tree(size, rng))
     else:
         paths = ["L" * n for n in range(1, size + 1)]
+        if hand is not None:  # a full tree of depth ``hand`` on the chain's tip
+            tip = paths[-1]
+            paths += [tip + p for p in _full_tree(hand)]
     e = len(paths)
     lengths = np.round(rng.uniform(0.5, 2.0, e), 2)
-    if limits is None:
+    if limits is None and bend is not None:
+        # Nearly stretched: a root edge points anywhere, every other joint bends at most ``bend`` degrees.
+        mins = np.zeros(e)
+        maxs = np.full(e, 360.0)
+        turns = rng.uniform(-bend, bend, e)
+        roots = np.array([len(p) == 1 for p in paths])
+        angles = np.round(np.where(roots, rng.uniform(0.0, 360.0, e), turns), 2) % 360.0
+    elif limits is None:
         mins = np.zeros(e)
         maxs = np.full(e, 360.0)
         angles = np.round(rng.uniform(0.0, 360.0, e), 2) % 360.0
@@ -164,6 +208,8 @@ def generate(
     unreachable: float | None = None,
     clearance: float | None = None,
     scenario_name: str = "<generated>",
+    hand: int | None = None,
+    bend: float | None = None,
 ) -> tuple[str, dict[str, Any] | None]:
     """A random scenario as text, and its reference pose as a solution document.
 
@@ -174,13 +220,16 @@ def generate(
     document holds the pose from before the move, with its score (> 0) in the
     moved scenario. Obstacles keep at least ``clearance`` from every edge of the
     reference pose (default: a quarter of the shortest edge, at least 0.05).
+    With ``mode="chain"``, ``hand`` puts a full tree of that depth on the chain's
+    last edge; ``bend`` (free joints only) makes the reference pose nearly
+    stretched: every joint but a root edge's bends at most ``bend`` degrees.
     The result is the same for the same arguments.
     """
-    _check(mode, size, obstacles, seed, limits, unreachable)
+    _check(mode, size, obstacles, seed, limits, unreachable, hand, bend)
     if clearance is not None and not (math.isfinite(clearance) and clearance > 0):
         raise GeneratorError(f"clearance must be a positive number, not {clearance!r}")
     rng = np.random.Generator(np.random.PCG64(seed))
-    limb = _limb(mode, size, limits, rng)
+    limb = _limb(mode, size, limits, rng, hand, bend)
     paths = limb.paths
     segs = forward_kinematics(paths, list(limb.lengths), list(limb.angles))
     known = set(paths)
@@ -211,9 +260,10 @@ def generate(
     final_targets = segs_abs[leaves, 2:4] + (targets - leaf_ends)
 
     header = [
-        f"treeik scenario generated by: {command_line(mode, size, obstacles, seed, limits, unreachable)}",
+        f"treeik scenario generated by: {command_line(mode, size, obstacles, seed, limits, unreachable, hand, bend)}",
         f"{len(paths)} edges, {len(leaves)} leaves, {obstacles} obstacles; "
-        + ("free joints" if limits is None else f"joints limited to +-{limits:g} degrees (root edges about a random direction)"),
+        + ("free joints" + ("" if bend is None else f", reference pose bent at most {bend:g} degrees per joint")
+           if limits is None else f"joints limited to +-{limits:g} degrees (root edges about a random direction)"),
         f"Obstacles keep at least {clearance:.3g} from every edge of the generator's reference pose.",
     ]
     if unreachable is None:
@@ -369,6 +419,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
         limits=args.limits,
         unreachable=args.unreachable,
         scenario_name=str(args.output),
+        hand=args.hand,
+        bend=args.bend,
     )
     files = [(Path(args.output), text)]
     if doc is not None:
@@ -400,6 +452,13 @@ def add_parser(sub: Any) -> None:
         type=float,
         metavar="DEG",
         help="limit every joint to +-DEG degrees (default: free joints)",
+    )
+    g.add_argument("--hand", type=int, metavar="H", help="with --chain: a full tree of depth H on the chain's last edge")
+    g.add_argument(
+        "--bend",
+        type=float,
+        metavar="DEG",
+        help="free joints, nearly stretched: every joint but the roots bends at most DEG degrees in the reference pose",
     )
     g.add_argument(
         "--unreachable",
