@@ -31,6 +31,7 @@ from treeik._core import (
 )
 from treeik.bundled import bundled_motion_path, bundled_motions, bundled_path, bundled_scenarios, load_motion, load_scenario
 from treeik.engine import Engine
+from treeik.objective import Objective
 
 __all__ = [
     "CROSSOVERS",
@@ -42,6 +43,7 @@ __all__ = [
     "Engine",
     "Individual",
     "Motion",
+    "Objective",
     "Population",
     "Statistics",
     "ConfigError",

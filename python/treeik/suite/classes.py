@@ -96,25 +96,61 @@ CLASSES: tuple[SuiteClass, ...] = (
     _c("full-d6", "full tree of depth 6 (126 edges), 60 obstacles", "depth", 6, obstacles=60),
     _c("full-d7", "full tree of depth 7 (254 edges), 70 obstacles", "depth", 7, obstacles=70),
     _c("full-d8", "full tree of depth 8 (510 edges), 80 obstacles", "depth", 8, obstacles=80),
-    _c("unbalanced-32", "random unbalanced tree, 32 leaves, joints within +-90, 40 obstacles", "leaves", 32,
-       obstacles=40, limits=90.0),
-    _c("unbalanced-64", "random unbalanced tree, 64 leaves, joints within +-90, 60 obstacles", "leaves", 64,
-       obstacles=60, limits=90.0),
+    _c(
+        "unbalanced-32",
+        "random unbalanced tree, 32 leaves, joints within +-90, 40 obstacles",
+        "leaves",
+        32,
+        obstacles=40,
+        limits=90.0,
+    ),
+    _c(
+        "unbalanced-64",
+        "random unbalanced tree, 64 leaves, joints within +-90, 60 obstacles",
+        "leaves",
+        64,
+        obstacles=60,
+        limits=90.0,
+    ),
     _c("limited-d4", "full tree of depth 4, joints within +-30, 20 obstacles", "depth", 4, obstacles=20, limits=30.0),
     _c("chain-12", "chain of 12 edges, 10 obstacles", "chain", 12, obstacles=10),
     _c("chain-50", "chain of 50 edges, 30 obstacles", "chain", 50, obstacles=30),
     _c("chain-100", "chain of 100 edges, 50 obstacles", "chain", 100, obstacles=50),
-    _c("chain-hand", "chain of 10 edges with a hand (a full tree of depth 2), 20 obstacles", "chain", 10,
-       obstacles=20, hand=2),
-    _c("stretched-d3", "full tree of depth 3, nearly stretched (every joint within 5 of straight), 10 obstacles",
-       "depth", 3, obstacles=10, bend=5.0),
-    _c("stretched-chain-20", "chain of 20 edges, nearly stretched (within 3 of straight), 10 obstacles", "chain", 20,
-       obstacles=10, bend=3.0),
+    _c("chain-hand", "chain of 10 edges with a hand (a full tree of depth 2), 20 obstacles", "chain", 10, obstacles=20, hand=2),
+    _c(
+        "stretched-d3",
+        "full tree of depth 3, nearly stretched (every joint within 5 of straight), 10 obstacles",
+        "depth",
+        3,
+        obstacles=10,
+        bend=5.0,
+    ),
+    _c(
+        "stretched-chain-20",
+        "chain of 20 edges, nearly stretched (within 3 of straight), 10 obstacles",
+        "chain",
+        20,
+        obstacles=10,
+        bend=3.0,
+    ),
     _c("dense-d4", "full tree of depth 4 among 400 obstacles", "depth", 4, obstacles=400),
-    _c("no-exact-d4", "full tree of depth 4, 30 obstacles, targets moved out of reach (no exact pose)", "depth", 4,
-       obstacles=30, unreachable=0.2),
-    _c("no-exact-leaves-16", "unbalanced tree of 16 leaves within +-90, 40 obstacles, no exact pose", "leaves", 16,
-       obstacles=40, limits=90.0, unreachable=0.2),
+    _c(
+        "no-exact-d4",
+        "full tree of depth 4, 30 obstacles, targets moved out of reach (no exact pose)",
+        "depth",
+        4,
+        obstacles=30,
+        unreachable=0.2,
+    ),
+    _c(
+        "no-exact-leaves-16",
+        "unbalanced tree of 16 leaves within +-90, 40 obstacles, no exact pose",
+        "leaves",
+        16,
+        obstacles=40,
+        limits=90.0,
+        unreachable=0.2,
+    ),
 )
 
 #: Suite version name -> its classes.
@@ -151,9 +187,7 @@ class Instance:
         return self.cls.instance_name(self.seed)
 
 
-def instances(
-    version: str = VERSION, classes: list[str] | None = None, per_class: int | None = None
-) -> list[Instance]:
+def instances(version: str = VERSION, classes: list[str] | None = None, per_class: int | None = None) -> list[Instance]:
     """The suite's instances in order (class by class, seeds 1..INSTANCES); ``classes`` keeps only those
     classes (names or unambiguous prefixes are not guessed: exact names), ``per_class`` only the first
     ``per_class`` of each."""

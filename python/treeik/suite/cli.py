@@ -18,8 +18,7 @@ def cmd_list(args: argparse.Namespace) -> int:
             "suite": args.suite,
             "instances_per_class": INSTANCES,
             "classes": [
-                {"name": c.name, "help": c.help, "reachable": c.reachable, "command": c.command(1) + " -o FILE"}
-                for c in classes
+                {"name": c.name, "help": c.help, "reachable": c.reachable, "command": c.command(1) + " -o FILE"} for c in classes
             ],
         }
         print(json.dumps(doc, indent=1))

@@ -30,8 +30,19 @@ SUITE_HASHES = {
 
 #: Columns of ``manifest.csv`` (the JSON manifest has the same fields per instance).
 CSV_FIELDS = (
-    "name", "class", "seed", "file", "edges", "leaves", "obstacles", "limits", "exact",
-    "reference_file", "reference_score", "command", "sha256",
+    "name",
+    "class",
+    "seed",
+    "file",
+    "edges",
+    "leaves",
+    "obstacles",
+    "limits",
+    "exact",
+    "reference_file",
+    "reference_score",
+    "command",
+    "sha256",
 )
 
 
@@ -117,8 +128,7 @@ def build(version: str = VERSION, progress: Callable[[str], None] | None = None)
         "score": "squared: the sum of squared leaf distances, walls counted as obstacles",
         "exact_within": EXACT,
         "classes": [
-            {"name": c.name, "help": c.help, "reachable": c.reachable, "instances": INSTANCES}
-            for c in suite_classes(version)
+            {"name": c.name, "help": c.help, "reachable": c.reachable, "instances": INSTANCES} for c in suite_classes(version)
         ],
         "instances": entries,
     }
