@@ -25,7 +25,7 @@ EXACT = 1e-9
 
 #: The pinned content hash of each suite version (see the module's docstring).
 SUITE_HASHES = {
-    VERSION: "2de1bc61acee77065e1a44c89a0b659644488b0f94c447d6b3c96f9d8ca7c4b2",
+    VERSION: "8762dab0ec534088a97553ed35a0e74787c8aba6cc657cabac86f9121d24d630",
 }
 
 #: Columns of ``manifest.csv`` (the JSON manifest has the same fields per instance).
@@ -88,6 +88,7 @@ def instance_files(inst: Instance) -> tuple[dict[str, Any], str, str]:
         "exact": exact,
         "reference_file": f"{folder}/{ref_name}",
         "reference_score": float(ev.score),
+        "reference_max_distance": float(ev.max_distance),
         "command": inst.cls.command(inst.seed) + f" -o {inst.name}.txt",
         "sha256": _sha(text),
         "reference_sha256": _sha(ref_text),

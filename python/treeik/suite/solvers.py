@@ -1,0 +1,195 @@
+"""The solvers ``treeik bench --suite`` runs, named by a SPEC: a preset (``fast``, ``report``), a Python
+strategy (``module:Class`` or ``file.py:Class``), an adapter with its algorithm (``cma``, ``pymoo:DE``,
+``nevergrad:NGOpt``) or scipy's differential evolution (``scipy-de``).
+
+Every solver runs one instance under the same protocol (TRAC-IK style): an evaluation budget and a time
+limit, in-process, one thread, engine construction included; it stops early once a feasible pose has every
+leaf within the tightest tolerance. What it reached and when is recorded per tolerance (``Result``), so
+a failure's time is the whole run's.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from treeik._core import ConfigError, Scenario, TreeikError
+from treeik.objective import TOLERANCES, Objective
+
+#: The adapters' SPEC prefixes and their extras (presets and strategies need none).
+ADAPTERS = {"cma": "cma", "pymoo": "pymoo", "nevergrad": "nevergrad", "scipy-de": "bench"}
+
+
+@dataclass
+class Result:
+    """How one run of a solver on one instance ended."""
+
+    reached: dict[float, tuple[int, float]] = field(default_factory=dict)  # tolerance -> (evaluations, seconds)
+    evaluations: int = 0
+    seconds: float = 0.0
+    best_score: float | None = None  # squared score of the best feasible pose, None if none was feasible
+    best_max_distance: float | None = None
+    note: str = ""
+
+
+class _Stop(Exception):
+    """Ends an adapter's run from inside the objective (budget, time or the tightest tolerance)."""
+
+
+class _Budgeted(Objective):
+    """An objective that ends the run (``_Stop``) at the budget, the deadline or the tightest tolerance."""
+
+    def __init__(self, scenario: Scenario, budget: int, seconds: float) -> None:
+        super().__init__(scenario)
+        self.budget = budget
+        self.deadline = time.perf_counter() + seconds
+
+    def __call__(self, x: Any) -> tuple[np.ndarray, np.ndarray]:
+        if self.evaluations >= self.budget or time.perf_counter() > self.deadline:
+            raise _Stop
+        a = np.asarray(x, dtype=np.float64)
+        if a.ndim == 2 and len(a) > self.budget - self.evaluations:
+            a = a[: self.budget - self.evaluations]
+        out = super().__call__(a)
+        if self.tolerances[-1] in self.reached:
+            raise _Stop
+        if a.ndim == 2 and len(a) < np.shape(x)[0]:
+            raise _Stop  # the budget ran out inside this batch
+        return out
+
+
+def _finish(scenario: Scenario, angles: np.ndarray | None, result: Result) -> Result:
+    if angles is not None:
+        ev = scenario.evaluate(np.asarray(angles, dtype=np.float64), objective="squared")
+        if ev.feasible:
+            result.best_score, result.best_max_distance = float(ev.score), float(ev.max_distance)
+    return result
+
+
+def _adapter(run: Callable[[Objective, int], Any]) -> Callable[[Scenario, int, int, float], Result]:
+    def solve(scenario: Scenario, seed: int, budget: int, seconds: float) -> Result:
+        t0 = time.perf_counter()
+        obj = _Budgeted(scenario, budget, seconds)
+        note = ""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # optimisers warn on restarts, flat fitness and the like
+            try:
+                run(obj, seed)
+            except _Stop:
+                pass
+        result = Result(dict(obj.reached), obj.evaluations, time.perf_counter() - t0, note=note)
+        return _finish(scenario, obj.best_angles, result)
+
+    return solve
+
+
+def _scipy_de(obj: Objective, seed: int) -> None:
+    from scipy.optimize import differential_evolution
+
+    rng = np.random.default_rng(seed)
+    dim = obj.dof
+    popsize = 15 if dim <= 20 else max(2, 300 // dim)
+    while True:  # restarted when it converges, until the objective stops it
+        differential_evolution(
+            lambda u: obj.penalised(obj.decode(u.T)),
+            [(0.0, 1.0)] * dim,
+            popsize=popsize,
+            maxiter=10**9,
+            tol=1e-10,
+            atol=0.0,
+            polish=False,
+            vectorized=True,
+            updating="deferred",
+            rng=np.random.default_rng(int(rng.integers(2**63))),
+        )
+
+
+def _engine(make: Callable[[Scenario, int], Any]) -> Callable[[Scenario, int, int, float], Result]:
+    def solve(scenario: Scenario, seed: int, budget: int, seconds: float) -> Result:
+        from treeik.driver import Stop, Watcher, run
+
+        t0 = time.perf_counter()
+        engine = make(scenario, seed)
+        reached: dict[float, tuple[int, float]] = {}
+
+        class Reached(Watcher):
+            def on_step(self, engine: Any, stats: Any) -> None:
+                best = engine.best_feasible
+                if best is None:
+                    return
+                for t in TOLERANCES:
+                    if t not in reached and best.max_distance <= t:
+                        reached[t] = (int(engine.evaluations), time.perf_counter() - t0)
+
+        stop = Stop(max_evaluations=budget, time_limit=seconds, target_distance=min(TOLERANCES))
+        run(engine, stop, [Reached()], started=t0)
+        result = Result(reached, int(engine.evaluations), time.perf_counter() - t0, note=f"{engine.generation} generations")
+        best = engine.best_feasible
+        return _finish(scenario, None if best is None else np.asarray(best.angles), result)
+
+    return solve
+
+
+def solver(spec: str) -> Callable[[Scenario, int, int, float], Result]:
+    """The solver named by ``spec``: ``(scenario, seed, budget, seconds) -> Result``; an unknown or
+    unavailable one is refused (``ConfigError``) with the valid forms or the extra to install."""
+    from treeik import schema
+
+    name, _, algo = spec.partition(":")
+    if spec in schema.preset_choices():
+        from treeik.engine import Engine
+
+        return _engine(lambda sc, seed: Engine(sc, preset=spec, seed=seed, threads=1))
+    if spec == "cma":
+        from treeik.adapters import cma, need
+
+        need("cma", "cma")
+        return _adapter(lambda o, seed: cma.minimize(o, seed=seed, budget=o.budget))  # type: ignore[attr-defined]
+    if spec == "scipy-de":
+        from treeik.adapters import need
+
+        need("scipy.optimize", "bench")
+        return _adapter(_scipy_de)
+    if name in ("pymoo", "nevergrad") and algo:
+        from treeik.adapters import need
+        from treeik.adapters import nevergrad as ngad
+        from treeik.adapters import pymoo as pmad
+
+        if name == "pymoo":
+            need("pymoo", "pymoo")
+            pmad.algorithm(algo)  # refuse an unknown name now, not inside the first run
+            return _adapter(lambda o, seed: pmad.minimize(o, algo, seed=seed, budget=o.budget))  # type: ignore[attr-defined]
+        need("nevergrad", "nevergrad")
+        return _adapter(lambda o, seed: ngad.minimize(o, algo, seed=seed, budget=o.budget, batch=8))  # type: ignore[attr-defined]
+    if ":" in spec and name not in ADAPTERS:
+        from treeik.strategy import PythonEngine, load_strategy
+
+        label, cls = load_strategy(spec)
+        try:
+            cls()
+        except Exception as e:  # a strategy class that cannot be built without arguments
+            raise ConfigError(f"--solver {spec}: {label}() failed: {type(e).__name__}: {e}") from None
+        return _engine(lambda sc, seed: PythonEngine(sc, cls(), seed=seed, name=label))
+    presets = ", ".join(schema.preset_choices())
+    raise ConfigError(
+        f"--solver {spec!r}: not a solver; write a preset ({presets}), MODULE:CLASS or FILE.py:CLASS (a Python "
+        "strategy), cma, pymoo:ALGORITHM (DE, GA, PSO), nevergrad:OPTIMIZER (e.g. NGOpt) or scipy-de"
+    )
+
+
+def run_one(
+    spec: str, solve: Callable[[Scenario, int, int, float], Result], scenario: Scenario, seed: int, budget: int, seconds: float
+) -> Result:
+    """``solve`` on ``scenario``; a solver that raises is a failed run with the error as its note."""
+    t0 = time.perf_counter()
+    try:
+        return solve(scenario, seed, budget, seconds)
+    except TreeikError:
+        raise
+    except Exception as e:  # an optimiser's own failure is that run's failure, not the report's
+        return Result(seconds=time.perf_counter() - t0, note=f"{spec} failed: {type(e).__name__}: {e}")
