@@ -19,8 +19,10 @@ const OLD_SEED_RESUMED: (u64, u64, f64, f64) = (15, 14031, 0.03827078395177953, 
 /// differs from the old dense solve's, with the first restart's grid programme (a scenario with no
 /// exact pose), obstacle contacts in the polish and six random individuals polished per generation
 /// instead of two: the same best score (to the last bit but one), 777 more evaluations, a lower
-/// mean (the old release: 2,653, mean score 43.63028322141229).
-const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 3430, 11.219039327976875, 37.497745128959274);
+/// mean (the old release: 2,653, mean score 43.63028322141229); and with the polynomial sine and
+/// cosine of the batch evaluation (issue 24), whose last bits differ from the C library's: the same
+/// best score to the last bit, 9 fewer evaluations (3,430 before), the mean 4e-10 off.
+const OLD_FAST_RESUMED: (u64, u64, f64, f64) = (15, 3421, 11.219039327976875, 37.497745129315575);
 
 #[test]
 fn old_checkpoints_are_migrated_and_continue_as_the_old_release_did() {

@@ -266,6 +266,24 @@ fn pose_checks() {
     assert!(
         matches!(ev.evaluate_many(&poses, &mut s, &mut v), Err(Error::NonFiniteAngle { ref path }) if path == "LL")
     );
+    // Free joints far from their range (directions beyond 1e14 degrees are reduced
+    // modulo 360 first) give the same bits in a batch as one by one.
+    let rows: Vec<[f64; 6]> = vec![
+        [1e300, -1e300, 3.6e16 + 90.0, 450.0, 90.0, 1e15],
+        [540.0, -270.0, 270.0, 450.0, 90.0, 360.0],
+        [-1e200, 1e200, 0.0, -0.0, 720.5, -360.25],
+    ];
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    let (mut s, mut v) = (vec![0.0; rows.len()], vec![0u32; rows.len()]);
+    ev.evaluate_many(&flat, &mut s, &mut v).unwrap();
+    for (k, pose) in rows.iter().enumerate() {
+        let one = ev.try_evaluate(pose).unwrap();
+        assert_eq!(
+            (s[k].to_bits(), v[k]),
+            (one.score.to_bits(), one.violations),
+            "row {k}"
+        );
+    }
 }
 
 #[test]

@@ -13,6 +13,22 @@ pub struct ObstacleIndex {
     segments: Vec<Segment>,
     epsilon: f64,
     grid: Option<Grid>,
+    boxes: Boxes,
+}
+
+/// The obstacles' bounding boxes as columns, for the batch scan
+/// ([`ObstacleIndex::scan_boxes`]): `min_x`, `min_y`, and `max_x + epsilon`,
+/// `max_y + epsilon` (the same sums [`segments_meet`] rejects with).
+#[derive(Debug, Clone, Default)]
+pub struct Boxes {
+    /// Smallest x of each obstacle.
+    pub min_x: Vec<f64>,
+    /// Smallest y of each obstacle.
+    pub min_y: Vec<f64>,
+    /// Largest x of each obstacle, plus epsilon.
+    pub max_x_eps: Vec<f64>,
+    /// Largest y of each obstacle, plus epsilon.
+    pub max_y_eps: Vec<f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -43,11 +59,26 @@ impl ObstacleIndex {
         } else {
             None
         };
+        let mut boxes = Boxes::default();
+        for s in &segments {
+            let (x0, y0, x1, y1) = s.bbox();
+            boxes.min_x.push(x0);
+            boxes.min_y.push(y0);
+            boxes.max_x_eps.push(x1 + epsilon);
+            boxes.max_y_eps.push(y1 + epsilon);
+        }
         ObstacleIndex {
             segments,
             epsilon,
             grid,
+            boxes,
         }
+    }
+
+    /// The obstacles' bounding boxes when the index scans every obstacle (few
+    /// of them), `None` when it uses the grid.
+    pub fn scan_boxes(&self) -> Option<&Boxes> {
+        self.grid.is_none().then_some(&self.boxes)
     }
 
     /// The indexed segments.

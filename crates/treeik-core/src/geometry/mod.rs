@@ -8,7 +8,7 @@ mod segment;
 mod segment_segment;
 
 pub use circle_circle::circle_intersections;
-pub use grid::{IndexScratch, ObstacleIndex};
+pub use grid::{Boxes, IndexScratch, ObstacleIndex};
 pub use segment::{Point, Segment};
 pub use segment_segment::{
     closest_point, segment_distance, segment_segment, segments_meet, Intersection,

@@ -11,6 +11,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+mod batch;
+pub use batch::{Block, LANES};
+
 /// How a leaf's distance to its target enters the score.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -273,8 +276,9 @@ impl Evaluator {
     }
 
     /// Evaluate a population stored row-major (`rows x edges`) into `scores` and
-    /// `violations`, in parallel. Each pose is evaluated independently, so the
-    /// result does not depend on the number of threads.
+    /// `violations`, in parallel, in blocks of poses side by side (equal to
+    /// [`Evaluator::evaluate`] pose by pose, to the last bit). Each pose is
+    /// evaluated independently, so the result does not depend on the number of threads.
     pub fn evaluate_many(
         &self,
         angles: &[f64],
@@ -297,20 +301,16 @@ impl Evaluator {
                 path: self.scenario.tree.edges()[i % n].path.clone(),
             });
         }
-        const CHUNK: usize = 64;
+        // Blocks of poses evaluated side by side (batch.rs); each pose's result is
+        // independent of the block it falls in, so of the number of threads too.
+        let lanes = self.block_lanes();
         angles
-            .par_chunks(n * CHUNK)
-            .zip(scores.par_chunks_mut(CHUNK))
-            .zip(violations.par_chunks_mut(CHUNK))
+            .par_chunks(n * lanes)
+            .zip(scores.par_chunks_mut(lanes))
+            .zip(violations.par_chunks_mut(lanes))
             .for_each_init(
-                || self.buffer(),
-                |buf, ((a, s), v)| {
-                    for (j, pose) in a.chunks_exact(n).enumerate() {
-                        self.evaluate(pose, buf);
-                        s[j] = buf.score;
-                        v[j] = buf.violations;
-                    }
-                },
+                || self.block(),
+                |block, ((a, s), v)| self.evaluate_block(a, s, v, block),
             );
         Ok(())
     }
