@@ -254,6 +254,10 @@ def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | Non
 
     if getattr(args, "scaling", False):
         return scaling.cmd_scaling(args)
+    if getattr(args, "suite", None) or getattr(args, "compare", None):
+        from treeik.suite import bench as suite_bench
+
+        return suite_bench.cmd_compare(args) if args.compare else suite_bench.cmd_suite(args)
 
     if args.seeds is None:
         args.seeds = 2 if args.quick else 20
@@ -341,4 +345,7 @@ def add_parser(sub: Any) -> None:
     from treeik.bench import scaling
 
     scaling.add_arguments(b)
+    from treeik.suite.bench import add_arguments as add_suite_arguments
+
+    add_suite_arguments(b)
     b.set_defaults(func=cmd_bench)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -111,23 +112,32 @@ def _scipy_de(obj: Objective, seed: int) -> None:
 
 def _engine(make: Callable[[Scenario, int], Any]) -> Callable[[Scenario, int, int, float], Result]:
     def solve(scenario: Scenario, seed: int, budget: int, seconds: float) -> Result:
+        from treeik._core import CancelToken
         from treeik.driver import Stop, Watcher, run
 
         t0 = time.perf_counter()
         engine = make(scenario, seed)
         reached: dict[float, tuple[int, float]] = {}
+        # The time limit is checked after every generation and ends the run through the cancel token (a
+        # run overshoots by at most one generation, which its time includes). The driver's own time limit
+        # would start a watchdog thread per run, which costs more than a whole small solve.
+        token = CancelToken()
 
         class Reached(Watcher):
             def on_step(self, engine: Any, stats: Any) -> None:
                 best = engine.best_feasible
-                if best is None:
-                    return
-                for t in TOLERANCES:
-                    if t not in reached and best.max_distance <= t:
-                        reached[t] = (int(engine.evaluations), time.perf_counter() - t0)
+                now = time.perf_counter() - t0
+                if best is not None:
+                    for t in TOLERANCES:
+                        if t not in reached and best.max_distance <= t:
+                            reached[t] = (int(engine.evaluations), now)
+                if now >= seconds:
+                    token.cancel()
 
-        stop = Stop(max_evaluations=budget, time_limit=seconds, target_distance=min(TOLERANCES))
-        run(engine, stop, [Reached()], started=t0)
+        if time.perf_counter() - t0 >= seconds:
+            token.cancel()
+        stop = Stop(max_evaluations=budget, target_distance=min(TOLERANCES))
+        run(engine, stop, [Reached()], cancel=token, started=t0)
         result = Result(reached, int(engine.evaluations), time.perf_counter() - t0, note=f"{engine.generation} generations")
         best = engine.best_feasible
         return _finish(scenario, None if best is None else np.asarray(best.angles), result)
@@ -182,14 +192,27 @@ def solver(spec: str) -> Callable[[Scenario, int, int, float], Result]:
     )
 
 
+#: The thread runs are made in: not the main thread, so the driver needs no watchdog thread of its own
+#: for Ctrl+C (it watches only the main thread), and one thread for every run of a process.
+_RUNNER: ThreadPoolExecutor | None = None
+
+
 def run_one(
     spec: str, solve: Callable[[Scenario, int, int, float], Result], scenario: Scenario, seed: int, budget: int, seconds: float
 ) -> Result:
-    """``solve`` on ``scenario``; a solver that raises is a failed run with the error as its note."""
-    t0 = time.perf_counter()
-    try:
-        return solve(scenario, seed, budget, seconds)
-    except TreeikError:
-        raise
-    except Exception as e:  # an optimiser's own failure is that run's failure, not the report's
-        return Result(seconds=time.perf_counter() - t0, note=f"{spec} failed: {type(e).__name__}: {e}")
+    """``solve`` on ``scenario`` (in the runs' thread); a solver that raises is a failed run with the error as
+    its note."""
+    global _RUNNER
+    if _RUNNER is None:
+        _RUNNER = ThreadPoolExecutor(max_workers=1, thread_name_prefix="treeik-suite-run")
+
+    def attempt() -> Result:
+        t0 = time.perf_counter()
+        try:
+            return solve(scenario, seed, budget, seconds)
+        except TreeikError:
+            raise
+        except Exception as e:  # an optimiser's own failure is that run's failure, not the report's
+            return Result(seconds=time.perf_counter() - t0, note=f"{spec} failed: {type(e).__name__}: {e}")
+
+    return _RUNNER.submit(attempt).result()

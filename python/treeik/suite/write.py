@@ -25,7 +25,7 @@ EXACT = 1e-9
 
 #: The pinned content hash of each suite version (see the module's docstring).
 SUITE_HASHES = {
-    VERSION: "8762dab0ec534088a97553ed35a0e74787c8aba6cc657cabac86f9121d24d630",
+    VERSION: "1016f1ed5f2173186937e07659b9abcb3cc859568859619456925b1bb667ef7a",
 }
 
 #: Columns of ``manifest.csv`` (the JSON manifest has the same fields per instance).

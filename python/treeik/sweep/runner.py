@@ -73,13 +73,17 @@ def _ignore_sigint() -> None:
 
 
 def _local_results(
-    tasks: list[dict[str, Any]], workers: int, engine: EngineFactory | None, log: Callable[[str], None]
+    tasks: list[dict[str, Any]],
+    workers: int,
+    engine: EngineFactory | None,
+    log: Callable[[str], None],
+    fn: Callable[[dict[str, Any]], Any] | None = None,
 ) -> Iterator[tuple[dict[str, Any], dict[str, Any] | BaseException]]:
     """Results of ``tasks`` from a local process pool, as they finish; a pool broken by a killed worker is
-    restarted and its unfinished tasks submitted again."""
+    restarted and its unfinished tasks submitted again. ``fn`` runs a task (default: a sweep's run)."""
     pending = list(tasks)
     restarts = 0
-    fn = execute if engine is None else partial(execute, engine=engine)
+    fn = fn or (execute if engine is None else partial(execute, engine=engine))
     ctx = multiprocessing.get_context("spawn")  # no fork of a process that may hold engine threads
     while pending:
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_ignore_sigint)
@@ -118,10 +122,15 @@ def _local_results(
 
 
 def _dask_results(
-    tasks: list[dict[str, Any]], scheduler: str, engine: EngineFactory | None, log: Callable[[str], None]
+    tasks: list[dict[str, Any]],
+    scheduler: str,
+    engine: EngineFactory | None,
+    log: Callable[[str], None],
+    fn: Callable[[dict[str, Any]], Any] | None = None,
 ) -> Iterator[tuple[dict[str, Any], dict[str, Any] | BaseException]]:
     """Results of ``tasks`` from a Dask distributed cluster, as they finish. The scheduler reruns the tasks of
-    a worker that dies; each task's key is its run id, so one run is one task however often it is retried."""
+    a worker that dies; each task's key is its run id, so one run is one task however often it is retried.
+    ``fn`` runs a task (default: a sweep's run)."""
     from distributed import Client, as_completed
 
     try:
@@ -129,7 +138,7 @@ def _dask_results(
     except (OSError, TimeoutError) as e:
         raise TreeikError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
     try:
-        fn = execute if engine is None else partial(execute, engine=engine)
+        fn = fn or (execute if engine is None else partial(execute, engine=engine))
         futures = {client.submit(fn, t, key=f"treeik-run-{t['run_id']}", pure=False): t for t in tasks}
         log(f"submitted {len(futures)} runs to {scheduler} ({len(client.scheduler_info()['workers'])} workers)")
         for fut in as_completed(futures):

@@ -105,12 +105,14 @@ class RunStore:
         self._log.write(message.rstrip("\n") + "\n")
         self._log.flush()
 
-    def add(self, row: dict[str, Any], history: Sequence[dict[str, Any]]) -> bool:
-        """Store a finished run (history first, then its row); ``False`` if the run id is already stored."""
+    def add(self, row: dict[str, Any], history: Sequence[dict[str, Any]] | None) -> bool:
+        """Store a finished run (history first, unless None, then its row); ``False`` if the run id is already
+        stored."""
         run_id = row["run_id"]
         if run_id in self.done:
             return False
-        write_atomic(self.folder / HISTORIES / f"{run_id}.csv", history_csv(history))
+        if history is not None:
+            write_atomic(self.folder / HISTORIES / f"{run_id}.csv", history_csv(history))
         line = json.dumps(row, sort_keys=True, separators=(",", ":"), allow_nan=False) + "\n"
         self._file.write(line.encode("utf-8"))
         self._file.flush()
