@@ -5,6 +5,26 @@ command lines."""
 
 from __future__ import annotations
 
-from treeik.suite.classes import CLASSES, INSTANCES, VERSION, Instance, SuiteClass, SuiteError, instances
+from treeik.suite.classes import (
+    CLASSES,
+    INSTANCES,
+    VERSION,
+    Instance,
+    SuiteClass,
+    SuiteError,
+    find_instance,
+    instances,
+    load_instance,
+)
 
-__all__ = ["CLASSES", "INSTANCES", "VERSION", "Instance", "SuiteClass", "SuiteError", "instances"]
+__all__ = [
+    "CLASSES",
+    "INSTANCES",
+    "VERSION",
+    "Instance",
+    "SuiteClass",
+    "SuiteError",
+    "find_instance",
+    "instances",
+    "load_instance",
+]

@@ -196,3 +196,18 @@ def instances(version: str = VERSION, classes: list[str] | None = None, per_clas
         raise SuiteError(f"--per-class must be in 1..{INSTANCES}, not {per_class}")
     count = INSTANCES if per_class is None else per_class
     return [Instance(c, s) for c in chosen for s in range(1, count + 1)]
+
+
+def find_instance(name: str, version: str = VERSION) -> Instance:
+    """The instance called ``name`` (``CLASS-NNN``, e.g. ``full-d3-007``) of suite ``version``; any seed >= 1
+    is accepted (seeds above INSTANCES are further instances of the class, outside the frozen suite)."""
+    cls_name, sep, number = name.rpartition("-")
+    if not sep or not number.isdigit() or int(number) < 1:
+        raise SuiteError(f"instance {name!r}: write CLASS-NNN, e.g. {CLASSES[0].instance_name(1)}")
+    return Instance(find_class(cls_name, version), int(number))
+
+
+def load_instance(name: str, version: str = VERSION) -> Scenario:
+    """The scenario of instance ``name`` (``CLASS-NNN``) of suite ``version``, made by its generator."""
+    inst = find_instance(name, version)
+    return inst.cls.scenario(inst.seed)[0]

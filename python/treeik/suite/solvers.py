@@ -174,7 +174,9 @@ def solver(spec: str) -> Callable[[Scenario, int, int, float], Result]:
             need("pymoo", "pymoo")
             pmad.algorithm(algo)  # refuse an unknown name now, not inside the first run
             return _adapter(lambda o, seed: pmad.minimize(o, algo, seed=seed, budget=o.budget))  # type: ignore[attr-defined]
-        need("nevergrad", "nevergrad")
+        ng = need("nevergrad", "nevergrad")
+        if algo not in ng.optimizers.registry:  # refuse an unknown name now, not inside the first run
+            raise ConfigError(f"--solver {spec}: nevergrad has no optimiser {algo!r} (e.g. NGOpt, CMA, DE, TwoPointsDE, PSO)")
         return _adapter(lambda o, seed: ngad.minimize(o, algo, seed=seed, budget=o.budget, batch=8))  # type: ignore[attr-defined]
     if ":" in spec and name not in ADAPTERS:
         from treeik.strategy import PythonEngine, load_strategy
