@@ -24,11 +24,18 @@ from functools import partial
 
 import numpy as np
 
-#: The scenarios: (name, treeik generate arguments). The chain has no obstacles but the walls.
+#: A chain of 12 edges of length 2 from the middle of a 100 x 100 board (the Rust bench's
+#: ``chain12_walls_only``): random poses rarely reach a wall.
+ROOMY_CHAIN = "100\n100\n50 50\n70 70\n" + "".join(f"{'L' * (i + 1)} 2 0 360\n" for i in range(12))
+
+#: The scenarios: (name, scenario text or treeik generate arguments). No obstacles but the walls, except
+#: the tree. A generated chain's board is tight around its reference pose, so most random poses cross
+#: a wall (about 88% of them for the 12-edge chain) and need the full segment test.
 CASES = (
-    ("chain of 12 edges, no obstacles", dict(mode="chain", size=12, obstacles=0)),
-    ("chain of 50 edges, no obstacles", dict(mode="chain", size=50, obstacles=0)),
-    ("full tree of depth 6 (126 edges), 60 obstacles", dict(mode="depth", size=6, obstacles=60)),
+    ("chain of 12 edges, 100 x 100 board, no obstacles", ROOMY_CHAIN),
+    ("chain of 12 edges, generated (tight board), no obstacles", dict(mode="chain", size=12, obstacles=0)),
+    ("chain of 50 edges, generated, no obstacles", dict(mode="chain", size=50, obstacles=0)),
+    ("full tree of depth 6 (126 edges), generated, 60 obstacles", dict(mode="depth", size=6, obstacles=60)),
 )
 
 
@@ -48,7 +55,10 @@ def measure(n_poses: int, repeats: int) -> list[dict[str, object]]:
 
     rows = []
     for name, g in CASES:
-        text, _ = generate(g["mode"], g["size"], obstacles=g["obstacles"], seed=1, scenario_name="bench")
+        if isinstance(g, str):
+            text = g
+        else:
+            text, _ = generate(g["mode"], g["size"], obstacles=g["obstacles"], seed=1, scenario_name="bench")
         sc = treeik.Scenario.parse(text, name="bench")
         obj = Objective(sc)
         poses = obj.random(np.random.default_rng(1), n_poses)
@@ -69,7 +79,8 @@ def main() -> int:
         return 0
     results = {}
     for label, threads in (("one core", "1"), ("all cores", str(os.cpu_count() or 1))):
-        env = dict(os.environ, RAYON_NUM_THREADS=threads)
+        # numpy's BLAS threads stay off either way (they would spin beside the timed calls).
+        env = dict(os.environ, RAYON_NUM_THREADS=threads, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
         cmd = [sys.executable, __file__, "--child", "--poses", str(args.poses), "--repeats", str(args.repeats)]
         out = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True).stdout
         results[label] = json.loads(out)

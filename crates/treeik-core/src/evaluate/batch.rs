@@ -6,7 +6,7 @@
 
 use super::Evaluator;
 use crate::angle::{sin_cos_deg, sin_cos_reduced, REDUCE_ABOVE};
-use crate::geometry::{segments_meet, IndexScratch, Point, Segment};
+use crate::geometry::{meet_within_boxes, IndexScratch, Point, Segment};
 use crate::tree::NONE;
 
 /// Most poses in one block: enough lanes for the vector loops, few enough that
@@ -29,8 +29,9 @@ pub struct Block {
     scratch: IndexScratch,
 }
 
-/// One edge's bounding box in every lane (grown as [`segments_meet`] grows it),
-/// and which lanes' boxes meet the obstacle at hand.
+/// One edge's bounding box in every lane (grown as `segments_meet` grows it),
+/// which lanes' boxes meet the obstacle at hand, and the edge's length in each
+/// lane once a full test needed it.
 #[derive(Debug, Clone)]
 struct BoxColumns {
     lo_x: [f64; LANES],
@@ -38,6 +39,7 @@ struct BoxColumns {
     hi_x: [f64; LANES],
     hi_y: [f64; LANES],
     hit: [bool; LANES],
+    length: [f64; LANES],
 }
 
 impl Block {
@@ -69,6 +71,7 @@ impl Evaluator {
                 hi_x: [0.0; LANES],
                 hi_y: [0.0; LANES],
                 hit: [false; LANES],
+                length: [f64::NAN; LANES],
             },
             scratch: self.index.scratch(),
         }
@@ -174,6 +177,7 @@ impl Evaluator {
             hi_x,
             hi_y,
             hit,
+            length,
         } = cols;
         for j in 0..m {
             let o = origin(j);
@@ -181,6 +185,7 @@ impl Evaluator {
             lo_y[j] = o.y.min(y[j]);
             hi_x[j] = o.x.max(x[j]) + eps;
             hi_y[j] = o.y.max(y[j]) + eps;
+            length[j] = f64::NAN;
         }
         let obstacles = self.index.segments();
         for (k, obstacle) in obstacles.iter().enumerate() {
@@ -189,14 +194,22 @@ impl Evaluator {
             let mut any = false;
             for j in 0..m {
                 // segments_meet's own rejection, for every lane at once.
-                let h = !(hi_x[j] < tx0 || tx1 < lo_x[j] || hi_y[j] < ty0 || ty1 < lo_y[j]);
+                // (`|`, not `||`: no branch, so the loop runs in vector registers.)
+                let h = !((hi_x[j] < tx0) | (tx1 < lo_x[j]) | (hi_y[j] < ty0) | (ty1 < lo_y[j]));
                 hit[j] = h;
                 any |= h;
             }
             if any {
                 for j in 0..m {
-                    if hit[j] && segments_meet(&segment(j), obstacle, eps) {
-                        violations[j] += 1;
+                    if hit[j] {
+                        let s = segment(j);
+                        // The edge's length once per edge and lane (NaN: not yet needed).
+                        if length[j].is_nan() {
+                            length[j] = s.length();
+                        }
+                        if meet_within_boxes(&s, obstacle, eps, length[j], boxes.length[k]) {
+                            violations[j] += 1;
+                        }
                     }
                 }
             }

@@ -2,7 +2,7 @@
 //! edge meets costs about the same among 2,000 obstacles as among 100.
 
 use super::segment::Segment;
-use super::segment_segment::segments_meet;
+use super::segment_segment::meet_within_boxes;
 
 /// Below this many obstacles a plain scan beats the grid.
 const BRUTE_FORCE_BELOW: usize = 24;
@@ -18,7 +18,7 @@ pub struct ObstacleIndex {
 
 /// The obstacles' bounding boxes as columns, for the batch scan
 /// ([`ObstacleIndex::scan_boxes`]): `min_x`, `min_y`, and `max_x + epsilon`,
-/// `max_y + epsilon` (the same sums [`segments_meet`] rejects with).
+/// `max_y + epsilon` (the same sums [`segments_meet`](super::segments_meet) rejects with).
 #[derive(Debug, Clone, Default)]
 pub struct Boxes {
     /// Smallest x of each obstacle.
@@ -29,6 +29,8 @@ pub struct Boxes {
     pub max_x_eps: Vec<f64>,
     /// Largest y of each obstacle, plus epsilon.
     pub max_y_eps: Vec<f64>,
+    /// Length of each obstacle (`Segment::length`).
+    pub length: Vec<f64>,
 }
 
 #[derive(Debug, Clone)]
@@ -66,6 +68,7 @@ impl ObstacleIndex {
             boxes.min_y.push(y0);
             boxes.max_x_eps.push(x1 + epsilon);
             boxes.max_y_eps.push(y1 + epsilon);
+            boxes.length.push(s.length());
         }
         ObstacleIndex {
             segments,
@@ -73,6 +76,27 @@ impl ObstacleIndex {
             grid,
             boxes,
         }
+    }
+
+    /// [`segments_meet`](super::segments_meet)`(edge, obstacle o)`, with the obstacle's box and length
+    /// taken from the columns and the edge's length computed at most once per
+    /// edge (`edge_length`, NaN until needed): the same answer, to the last bit.
+    #[inline(always)]
+    fn meets(&self, edge: &Segment, o: usize, edge_length: &mut f64) -> bool {
+        let b = &self.boxes;
+        let (sx0, sy0, sx1, sy1) = edge.bbox();
+        let eps = self.epsilon;
+        if sx1 + eps < b.min_x[o]
+            || b.max_x_eps[o] < sx0
+            || sy1 + eps < b.min_y[o]
+            || b.max_y_eps[o] < sy0
+        {
+            return false;
+        }
+        if edge_length.is_nan() {
+            *edge_length = edge.length();
+        }
+        meet_within_boxes(edge, &self.segments[o], eps, *edge_length, b.length[o])
     }
 
     /// The obstacles' bounding boxes when the index scans every obstacle (few
@@ -125,8 +149,9 @@ impl ObstacleIndex {
     ) {
         match &self.grid {
             None => {
-                for (o, seg) in self.segments.iter().enumerate() {
-                    if segments_meet(edge, seg, self.epsilon) {
+                let mut edge_length = f64::NAN;
+                for o in 0..self.segments.len() {
+                    if self.meets(edge, o, &mut edge_length) {
                         found(o);
                     }
                 }
@@ -141,6 +166,7 @@ impl ObstacleIndex {
                     scratch.tick = 1;
                 }
                 let tick = scratch.tick;
+                let mut edge_length = f64::NAN;
                 let (cx0, cy0, cx1, cy1) = g.cell_range(edge, self.epsilon);
                 // A slanted edge whose box spans several cells in both directions
                 // passes through only some of them: skip the others.
@@ -156,7 +182,7 @@ impl ObstacleIndex {
                             let o = o as usize;
                             if scratch.stamp[o] != tick {
                                 scratch.stamp[o] = tick;
-                                if segments_meet(edge, &self.segments[o], self.epsilon) {
+                                if self.meets(edge, o, &mut edge_length) {
                                     found(o);
                                 }
                             }
@@ -277,6 +303,7 @@ impl Grid {
 
 #[cfg(test)]
 mod tests {
+    use super::super::segments_meet;
     use super::*;
 
     #[test]

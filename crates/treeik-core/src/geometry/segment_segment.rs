@@ -52,8 +52,14 @@ pub fn segments_meet(s: &Segment, t: &Segment, epsilon: f64) -> bool {
     if sx1 + epsilon < tx0 || tx1 + epsilon < sx0 || sy1 + epsilon < ty0 || ty1 + epsilon < sy0 {
         return false;
     }
-    let ls = s.length();
-    let lt = t.length();
+    meet_within_boxes(s, t, epsilon, s.length(), t.length())
+}
+
+/// [`segments_meet`] after its bounding-box rejection, given both lengths
+/// (`s.length()` and `t.length()`, so a caller testing one edge against many
+/// obstacles computes each once): the same answer, to the last bit.
+#[inline]
+pub fn meet_within_boxes(s: &Segment, t: &Segment, epsilon: f64, ls: f64, lt: f64) -> bool {
     let d1 = cross(s.a, s.b, t.a);
     let d2 = cross(s.a, s.b, t.b);
     let d3 = cross(t.a, t.b, s.a);
