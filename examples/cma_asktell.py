@@ -1,4 +1,4 @@
-"""CMA-ES (pycma) on a suite instance, through pycma's own ask/tell loop.
+"""CMA-ES (pycma) on a suite instance, through pycma's own ask/tell loop, with IPOP restarts.
 
     pip install '.[cma]'
     python examples/cma_asktell.py [INSTANCE]        # default full-d2-001
@@ -21,12 +21,20 @@ from treeik.suite import load_instance
 name = sys.argv[1] if len(sys.argv) > 1 else "full-d2-001"
 objective = treeik.Objective(load_instance(name))
 
-es = cma.CMAEvolutionStrategy(*treeik_cma.start(objective, seed=1, budget=40_000))
-while not es.stop() and 1e-6 not in objective.reached:
-    xs = es.ask()
-    es.tell(xs, treeik_cma.values(objective, xs))
+budget = 40_000
 
-print(f"{name}: {objective.dof} joint angles, {objective.evaluations} evaluations")
+# pycma's ask/tell loop, restarted with a doubled population when it stops short (IPOP).
+popsize, restart = None, 0
+while objective.evaluations < budget and 1e-6 not in objective.reached:
+    restart += 1
+    left = budget - objective.evaluations
+    es = cma.CMAEvolutionStrategy(*treeik_cma.start(objective, seed=restart, popsize=popsize, budget=left))
+    while not es.stop() and 1e-6 not in objective.reached:
+        xs = es.ask()
+        es.tell(xs, treeik_cma.values(objective, xs))
+    popsize = 2 * es.popsize
+
+print(f"{name}: {objective.dof} joint angles, {objective.evaluations} evaluations, {restart} CMA-ES runs")
 if objective.best_angles is None:
     print("no feasible pose found")
 else:

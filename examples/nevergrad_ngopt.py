@@ -1,36 +1,43 @@
 """nevergrad's NGOpt on a suite instance: a bounded array of joint angles (degrees, within the joint
-limits), the score as the loss and the violations as nevergrad's constraint violation.
+limits), asked for in batches and scored in one call each, violations folded into the loss.
 
     pip install '.[nevergrad]'
     python examples/nevergrad_ngopt.py [INSTANCE]    # default full-d2-001
 
-``tell(candidate, score, constraint_violation=[violations])`` lets nevergrad rank infeasible poses
-itself; ``treeik.adapters.nevergrad.minimize(..., constraints="penalty")`` folds them into the loss
-instead. docs/extending.md walks through it.
+The loss told is the penalised score (``Objective.penalised``: any feasible pose beats any infeasible
+one). To let nevergrad handle feasibility itself, tell the score and the violations apart:
+``optimizer.tell(candidate, score, constraint_violation=[violations])``
+(``treeik.adapters.nevergrad.minimize(..., constraints="violation")``). docs/extending.md walks through it.
 """
 
 from __future__ import annotations
 
 import sys
+import warnings
 
 import nevergrad as ng
+import numpy as np
 import treeik
 from treeik.adapters import nevergrad as treeik_ng
 from treeik.suite import load_instance
 
+# NGOpt may pick pycma, whose ask/tell through nevergrad warns about "orphanated injected" solutions.
+warnings.filterwarnings("ignore", message="orphanated injected solution")
+
 name = sys.argv[1] if len(sys.argv) > 1 else "full-d2-001"
 objective = treeik.Objective(load_instance(name))
-budget = 10_000
+budget, batch = 4_000, 8
 
-optimizer = ng.optimizers.NGOpt(parametrization=treeik_ng.parametrization(objective, seed=1), budget=budget)
-for _ in range(budget):
-    candidate = optimizer.ask()
-    scores, violations = objective(candidate.value)
-    optimizer.tell(candidate, float(scores[0]), constraint_violation=[float(violations[0])])
-    if 1e-6 in objective.reached:
-        break
+optimizer = ng.optimizers.NGOpt(
+    parametrization=treeik_ng.parametrization(objective, seed=1), budget=budget, num_workers=batch
+)
+while objective.evaluations < budget and 1e-6 not in objective.reached:
+    candidates = [optimizer.ask() for _ in range(batch)]
+    losses = objective.penalised(np.array([c.value for c in candidates]))
+    for candidate, loss in zip(candidates, losses, strict=True):
+        optimizer.tell(candidate, float(loss))
 
-print(f"{name}: {objective.dof} joint angles, {objective.evaluations} evaluations ({optimizer.optim.name})")
+print(f"{name}: {objective.dof} joint angles, {objective.evaluations} evaluations")
 if objective.best_angles is None:
     print("no feasible pose found")
 else:

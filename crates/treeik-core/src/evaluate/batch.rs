@@ -138,7 +138,24 @@ impl Evaluator {
                     Point::new(ox[j], oy[j])
                 }
             };
-            self.count_block(m, origin, x, y, violations, &mut b.cols, &mut b.scratch);
+            if self.index.scan_boxes().is_some() {
+                self.count_block(m, origin, x, y, violations, &mut b.cols);
+            }
+        }
+        if self.index.scan_boxes().is_none() {
+            // Through the grid pose by pose, as `evaluate` does: one pose's edges lie
+            // close together, so the grid cells they visit stay in the cache.
+            for (j, v) in violations.iter_mut().enumerate() {
+                for (i, &p) in parents.iter().enumerate() {
+                    let o = if p == NONE {
+                        start
+                    } else {
+                        Point::new(b.xs[p as usize * w + j], b.ys[p as usize * w + j])
+                    };
+                    let seg = Segment::new(o, Point::new(b.xs[i * w + j], b.ys[i * w + j]));
+                    *v += self.index.count_meeting(&seg, &mut b.scratch);
+                }
+            }
         }
         scores.fill(0.0);
         for (li, &leaf) in tree.leaves().iter().enumerate() {
@@ -151,8 +168,8 @@ impl Evaluator {
     }
 
     /// Add to `violations[j]` the obstacles that the edge from `origin(j)` to
-    /// `(x[j], y[j])` meets, for every lane `j < m`.
-    #[allow(clippy::too_many_arguments)]
+    /// `(x[j], y[j])` meets, for every lane `j < m`, when the index scans every
+    /// obstacle (few of them): the box rejection runs across the lanes.
     fn count_block(
         &self,
         m: usize,
@@ -161,14 +178,10 @@ impl Evaluator {
         y: &[f64],
         violations: &mut [u32],
         cols: &mut BoxColumns,
-        scratch: &mut IndexScratch,
     ) {
         let eps = self.index.epsilon();
         let segment = |j: usize| Segment::new(origin(j), Point::new(x[j], y[j]));
         let Some(boxes) = self.index.scan_boxes() else {
-            for (j, v) in violations.iter_mut().enumerate().take(m) {
-                *v += self.index.count_meeting(&segment(j), scratch);
-            }
             return;
         };
         let BoxColumns {
