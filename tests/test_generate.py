@@ -219,3 +219,27 @@ def test_unwritable_output_exits_2_without_a_traceback(tmp_path, capsys) -> None
     assert main(["generate", "--depth", "2", "--seed", "1", "-o", str(out)]) == 2
     err = capsys.readouterr().err
     assert "cannot write" in err and "Traceback" not in err
+
+
+def test_a_chain_with_a_hand_and_a_nearly_stretched_limb() -> None:
+    text, doc = generate("chain", 10, obstacles=5, seed=3, hand=2)
+    sc = Scenario.parse(text)
+    # 10 chain edges, then a full tree of depth 2 (6 edges, 4 leaves) on the chain's tip.
+    assert sc.dof == 16 and len(sc.leaves) == 4
+    assert all(p.startswith("L" * 10) for p in sc.leaves)
+    ev = sc.evaluate([e["angle"] for e in doc["edges"]], objective="squared")
+    assert ev.feasible and ev.max_distance <= 1e-9
+
+    text, doc = generate("chain", 20, seed=4, bend=3.0)
+    angles = {e["path"]: float(e["angle"]) for e in doc["edges"]}
+    # Every joint but the root edge's bends at most 3 degrees from straight.
+    assert all(abs(((a + 180) % 360) - 180) <= 3.0 + 1e-9 for p, a in angles.items() if len(p) > 1)
+    assert json.dumps(doc)  # the reference is a solution document
+    for kwargs, message in [
+        (dict(mode="depth", size=3, hand=2), "--chain only"),
+        (dict(mode="chain", size=5, hand=0), "1..10"),
+        (dict(mode="chain", size=5, bend=200.0), r"\(0, 180\)"),
+        (dict(mode="chain", size=5, bend=5.0, limits=30.0), "cannot be combined"),
+    ]:
+        with pytest.raises(GeneratorError, match=message):
+            generate(kwargs.pop("mode"), kwargs.pop("size"), **kwargs)

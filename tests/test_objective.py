@@ -213,3 +213,19 @@ def test_pyribs_map_elites_fills_its_archive(objective: treeik.Objective) -> Non
     assert objective.evaluations == 5 * 32
     assert archive.stats.num_elites > 1
     assert math.isfinite(archive.stats.obj_max)
+
+
+@pytest.mark.parametrize("example", ["cma_asktell.py", "pymoo_de.py", "nevergrad_ngopt.py", "batch_qd.py"])
+def test_examples_run_from_a_checkout_and_print_a_result(example: str) -> None:
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / example
+    done = subprocess.run([sys.executable, str(path), "chain-12-003"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    first, *rest = done.stdout.splitlines()
+    m = re.match(r"chain-12-003: 12 joint angles, (\d+) evaluations", first)
+    assert m and int(m.group(1)) > 0, done.stdout
+    assert rest and ("squared score" in done.stdout or "no feasible pose" in done.stdout)
