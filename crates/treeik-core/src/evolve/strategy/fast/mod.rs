@@ -91,7 +91,9 @@ pub struct Fast {
     /// Whether the restarts run the grid programme: the tree is small enough
     /// and a target breaks a necessary condition (`relax.rs`), so no exact
     /// pose exists (where one may, the grid's approximate poses do not help).
-    grid: bool,
+    /// Decided at the first restart (`None` until then): a run solved in its
+    /// first generation never pays for the relaxed problem.
+    grid: Option<bool>,
 }
 
 /// Polish `ind` with `iterations` Levenberg-Marquardt steps, asking `cancel`
@@ -184,8 +186,7 @@ impl Strategy for Fast {
     fn start(&mut self, problem: &Problem, config: &Config, seed: u64) -> Result<()> {
         self.breeding = Some(Breeding::new(problem, config)?);
         self.seed = seed;
-        self.grid = problem.tree().len() <= GRID_MAX_EDGES
-            && relax::relaxed(problem.evaluator().scenario(), RELAX_MARGINS[0], false).is_some();
+        self.grid = None;
         Ok(())
     }
 
@@ -243,7 +244,12 @@ impl Strategy for Fast {
             && restart(problem, self.seed, state, fast.restarts, cancel)
         {
             if flow == Flow::Done {
-                flow = if self.grid && grid_restart(fast.restarts) {
+                let grid = *self.grid.get_or_insert_with(|| {
+                    problem.tree().len() <= GRID_MAX_EDGES
+                        && relax::relaxed(problem.evaluator().scenario(), RELAX_MARGINS[0], false)
+                            .is_some()
+                });
+                flow = if grid && grid_restart(fast.restarts) {
                     // Another grid and other directions each time.
                     let k = fast.restarts.count_ones() + fast.restarts.trailing_zeros();
                     grid_construction(problem, state, golden(k), cancel)
