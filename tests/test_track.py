@@ -43,7 +43,7 @@ def test_the_issues_command_writes_one_recheckable_row_per_frame(cli, tmp_path: 
     _recheck(rows, "report-example", "circle", 100)
     assert all(row["feasible"] for row in rows)
     # The summary: mean and 95th-percentile tracking error, frames feasible and exact.
-    assert "strategy predict" in r.stderr and "200 frames at 30 fps, budget 100 evaluations per frame" in r.stderr
+    assert "planner predict" in r.stderr and "200 frames at 30 fps, budget 100 evaluations per frame" in r.stderr
     assert "mean " in r.stderr and "95th percentile" in r.stderr
     assert "frames feasible 200/200" in r.stderr and "exact (<= 1e-06)" in r.stderr
     # Most frames of the circle are exact (one target runs round at its leaf's length).
@@ -114,9 +114,13 @@ def test_malformed_motions_are_refused_with_their_line(cli, tmp_path: Path, text
     ("args", "message"),
     [
         (["--budget-evals", "10", "--budget-ms", "1"], "not allowed with argument"),
-        (["--budget-evals", "0"], "must be at least 1"),
-        (["--strategy", "spiral"], "invalid choice"),
-        (["--fps", "0"], "must be a finite number > 0"),
+        (["--budget-evals", "0"], "--budget-evals: must be between 1 and 1000000000, got 0"),
+        (["--strategy", "spiral"], 'unknown tracking planner "spiral"; choose one of: restart, warm, predict'),
+        (["--planner", "spiral"], 'unknown tracking planner "spiral"'),
+        (["--fps", "0"], "--fps: must be in (0, 1000], got 0"),
+        (["--fps", "1001"], "--fps: must be in (0, 1000]"),
+        (["--max-joint-speed", "0"], "--max-joint-speed: must be in (0, "),
+        (["--population", "1"], "--population: must be between 2 and"),
     ],
 )
 def test_bad_options_exit_2(cli, args: list[str], message: str) -> None:
@@ -172,9 +176,14 @@ def test_targets_and_start_set_by_the_caller() -> None:
     t = treeik.Tracker(sc, budget_evals=60, seed=1)  # no motion: the scenario stays still
     assert t.step().max_distance <= 1e-6
     t.set_target(3, (6.0, 4.0))  # RR pointing up from the end of R
-    f = t.step()
-    assert f.targets[3] == (6.0, 4.0) and f.targets[:3] == sc.targets[:3]
-    assert f.feasible and f.max_distance <= 1e-6
+    # the limb moves to the new target over frames, never by more than max_step a frame
+    for _ in range(40):
+        f = t.step()
+        assert f.targets[3] == (6.0, 4.0) and f.targets[:3] == sc.targets[:3]
+        assert f.feasible and f.swept and f.step <= t.max_step + 1e-9
+        if f.max_distance <= 1e-6:
+            break
+    assert f.max_distance <= 1e-6
     ev = t.frame_scenario().evaluate(f.angles.tolist(), objective="squared")
     assert ev.max_distance == f.max_distance
     t.set_targets([(1, 1), (5, 1), (6, 1), (7, 5)])
@@ -193,7 +202,11 @@ def test_targets_and_start_set_by_the_caller() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "field"),
     [
-        ({"strategy": "spiral"}, "strategy"),
+        ({"planner": "spiral"}, "planner"),
+        ({"strategy": "spiral"}, "planner"),  # the older name of the planner
+        ({"planner": "warm", "strategy": "warm"}, "planner"),
+        ({"max_joint_speed": 0.0}, "max_joint_speed"),
+        ({"max_joint_speed": float("nan")}, "max_joint_speed"),
         ({"budget_evals": 0}, "budget_evals"),
         ({"budget_evals": 5, "budget_ms": 1.0}, "budget"),
         ({"budget_ms": 0.0}, "budget_ms"),

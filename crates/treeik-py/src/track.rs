@@ -183,12 +183,16 @@ impl Tracker {
     /// `max_joint_speed` (degrees per second; none: 10 degrees a frame),
     /// `population` and `preset` of the first frame's evolution stage,
     /// `objective`, `walls`, `threads`. `seed` (random if None) makes the run
-    /// reproducible; `cancel` (a `CancelToken`) stops a frame between units.
+    /// reproducible; `cancel` (a `CancelToken`) stops a frame between units;
+    /// `initial_pose` (joint angles) starts the limb from a known
+    /// configuration, so the first frame follows it instead of searching
+    /// from scratch.
     #[new]
     #[pyo3(signature = (
         scenario, motion = None, *, planner = None, strategy = None, budget_evals = None,
         budget_ms = None, seed = None, fps = None, max_joint_speed = None, population = None,
-        preset = None, objective = None, walls = None, threads = None, cancel = None
+        preset = None, objective = None, walls = None, threads = None, cancel = None,
+        initial_pose = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -208,6 +212,7 @@ impl Tracker {
         walls: Option<&Bound<'_, PyAny>>,
         threads: Option<&Bound<'_, PyAny>>,
         cancel: Option<PyRef<'_, CancelToken>>,
+        initial_pose: Option<Vec<f64>>,
     ) -> PyResult<Tracker> {
         if planner.is_some() && strategy.is_some() {
             return Err(crate::errors::to_py(core::Error::Config {
@@ -244,6 +249,9 @@ impl Tracker {
         if let Some(t) = cancel {
             inner.set_cancel(t.inner.clone());
         }
+        if let Some(a) = initial_pose {
+            inner.set_initial_pose(a).py_err()?;
+        }
         Ok(Tracker {
             inner,
             scenario,
@@ -251,11 +259,54 @@ impl Tracker {
         })
     }
 
-    /// Search the next frame; returns its `TrackFrame`.
-    fn step(&mut self, py: Python<'_>) -> PyResult<TrackFrame> {
+    /// Search the next frame and return its `TrackFrame`; with `frames`, search
+    /// that many and return them as a list (the driver's step: a frame is one
+    /// step, and a frame cut short by the cancel token ends the list).
+    #[pyo3(signature = (frames = None))]
+    fn step(&mut self, py: Python<'_>, frames: Option<u64>) -> PyResult<Py<PyAny>> {
         let inner = &mut self.inner;
-        let frame = guard(|| Ok(py.detach(|| inner.step())))?;
-        Ok(TrackFrame { inner: frame })
+        let Some(n) = frames else {
+            let frame = guard(|| Ok(py.detach(|| inner.step())))?;
+            return Ok(Py::new(py, TrackFrame { inner: frame })?.into_any());
+        };
+        let done = guard(|| {
+            Ok(py.detach(|| {
+                let mut done = Vec::new();
+                for _ in 0..n {
+                    let f = inner.step();
+                    let cut = f.interrupted;
+                    done.push(f);
+                    if cut {
+                        break;
+                    }
+                }
+                done
+            }))
+        })?;
+        let list = pyo3::types::PyList::empty(py);
+        for f in done {
+            list.append(Py::new(py, TrackFrame { inner: f })?)?;
+        }
+        Ok(list.into_any().unbind())
+    }
+
+    /// Frames searched so far: the driver's generation count (a frame is one
+    /// step of the run).
+    #[getter]
+    fn generation(&self) -> u64 {
+        self.inner.frame()
+    }
+
+    /// Whether the cancel token cut the last frame short.
+    #[getter]
+    fn interrupted(&self) -> bool {
+        self.inner.last_interrupted()
+    }
+
+    /// Whether the last frame's answer is feasible with every leaf within
+    /// `distance` of its target (False before the first frame).
+    fn solved(&self, distance: f64) -> bool {
+        self.inner.solved(distance)
     }
 
     /// Set every target (one `(x, y)` per leaf) for the frames from now on, in
@@ -274,6 +325,12 @@ impl Tracker {
     /// Set the start point for the frames from now on (on the board).
     fn set_start(&mut self, point: (f64, f64)) -> PyResult<()> {
         self.inner.set_start(to_point(point)).py_err()
+    }
+
+    /// Start the limb from `angles` before the first frame (see `initial_pose`);
+    /// raises `ConfigError` (field `initial_pose`).
+    fn set_initial_pose(&mut self, angles: Vec<f64>) -> PyResult<()> {
+        self.inner.set_initial_pose(angles).py_err()
     }
 
     /// Let the motion (or the scenario) place the targets and start again.

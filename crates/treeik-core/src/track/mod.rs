@@ -106,6 +106,8 @@ pub struct Tracker {
     targets: Option<Vec<Point>>,
     start: Option<Point>,
     cancel: Cancel,
+    /// The last frame's violations, tracking error and whether it was cut short.
+    last: Option<(u32, f64, bool)>,
 }
 
 impl std::fmt::Debug for Tracker {
@@ -151,6 +153,7 @@ impl Tracker {
             targets: None,
             start: None,
             cancel: Cancel::new(),
+            last: None,
         })
     }
 
@@ -206,7 +209,8 @@ impl Tracker {
                 .iter()
                 .any(|p| matches!(p.part, crate::motion::Part::ObstacleEnd(..)))
         });
-        Frame {
+        let interrupted = flow == Flow::Interrupted;
+        let answer = Frame {
             frame,
             time: self.time_of(frame),
             angles: best.angles.clone(),
@@ -218,11 +222,13 @@ impl Tracker {
             targets: sc.targets.clone(),
             start: sc.start,
             obstacles: moved_obstacles.then(|| sc.obstacles.clone()),
-            interrupted: flow == Flow::Interrupted,
+            interrupted,
             step: report.step,
             swept: report.swept,
             transition: report.transition,
-        }
+        };
+        self.last = Some((answer.violations, answer.max_distance, interrupted));
+        answer
     }
 
     /// Set every target (leaf order) for the frames from now on, in place of the
@@ -242,6 +248,7 @@ impl Tracker {
             ));
         }
         self.targets = Some(targets);
+        self.strategy.targets_changed();
         Ok(())
     }
 
@@ -281,6 +288,55 @@ impl Tracker {
             ));
         }
         self.start = Some(point);
+        self.strategy.targets_changed();
+        Ok(())
+    }
+
+    /// Start the limb from `angles` (one per edge, depth-first order, within
+    /// the joints' limits, feasible in the first frame's scenario): the first
+    /// frame then moves from there under the continuity contract instead of
+    /// searching from scratch. Only before the first frame; `ConfigError`
+    /// (field `initial_pose`) otherwise.
+    pub fn set_initial_pose(&mut self, angles: Vec<f64>) -> Result<()> {
+        let bad = |m: String| Err(config_error("initial_pose", m));
+        if self.frame > 0 {
+            return bad("only before the first frame".into());
+        }
+        let edges = self.scenario.tree.edges();
+        if angles.len() != edges.len() {
+            return bad(format!(
+                "needs {} angles (one per edge), got {}",
+                edges.len(),
+                angles.len()
+            ));
+        }
+        for (e, &a) in edges.iter().zip(&angles) {
+            if !a.is_finite() {
+                return bad(format!("edge {}: {a} is not a finite number", e.path));
+            }
+            if !e.is_free() && !(e.min..=e.max).contains(&a) {
+                return bad(format!(
+                    "edge {}: {a} is outside the joint's limits [{}, {}]",
+                    e.path, e.min, e.max
+                ));
+            }
+        }
+        let angles: Vec<f64> = edges
+            .iter()
+            .zip(&angles)
+            .map(|(e, &a)| e.clamp_angle(a))
+            .collect();
+        let sc = Arc::new(self.scenario_at_frame(0));
+        let ev = Evaluator::new(sc, self.config.objective, self.config.walls);
+        let mut buf = ev.buffer();
+        ev.evaluate(&angles, &mut buf);
+        if buf.violations > 0 {
+            return bad(format!(
+                "the pose is infeasible in the first frame ({} violations): a limb starts clear of the obstacles",
+                buf.violations
+            ));
+        }
+        self.strategy.set_initial(angles);
         Ok(())
     }
 
@@ -288,6 +344,18 @@ impl Tracker {
     pub fn clear_overrides(&mut self) {
         self.targets = None;
         self.start = None;
+        self.strategy.targets_changed();
+    }
+
+    /// Whether the cancel token cut the last frame short.
+    pub fn last_interrupted(&self) -> bool {
+        self.last.is_some_and(|l| l.2)
+    }
+
+    /// Whether the last frame's answer is feasible with every leaf within
+    /// `distance` of its target (false before the first frame).
+    pub fn solved(&self, distance: f64) -> bool {
+        self.last.is_some_and(|(v, d, _)| v == 0 && d <= distance)
     }
 
     /// The next frame's number.

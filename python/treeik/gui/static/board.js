@@ -16,7 +16,17 @@ export const COLOURS = {
   surround: "#f7f8fa",
   grid: "#eef1f5",
   highlight: "#18202d",
+  label: "#3b2a12",
 };
+
+/** The board's background colours from the page's theme (style.css: light, or dark by prefers-color-scheme). */
+function themeColours() {
+  const css = getComputedStyle(document.documentElement);
+  for (const [key, name] of [["board", "--board-bg"], ["surround", "--board-surround"], ["grid", "--board-grid"], ["label", "--board-ink"]]) {
+    const v = css.getPropertyValue(name).trim();
+    if (v) COLOURS[key] = v;
+  }
+}
 
 const PAD = 18; // CSS pixels around the board
 
@@ -45,6 +55,7 @@ export function boardView({ cssW, cssH }, width, height, pad, zoom = 1, panX = 0
 
 /** The surround over the whole canvas, then the board in white with grid lines every `step` (none for 0). */
 export function drawGround(ctx, { cssW, cssH, dpr }, v, width, height, step) {
+  themeColours();
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   ctx.fillStyle = COLOURS.surround;
   ctx.fillRect(0, 0, cssW, cssH);
