@@ -167,7 +167,10 @@ def write_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> None:
     from treeik.bench.runner import environment
     from treeik.suite import report
 
-    out = Path(args.out) if args.out else Path(args.results) / "report.md"
+    from treeik._files import markdown_output
+
+    # --out as for treeik bench: a folder (its performance.md) or a FILE.md; by default the results folder's.
+    out = markdown_output(args.out, "suite") if args.out else Path(args.results) / "report.md"
     plot = Path(args.plot) if args.plot else out.with_name("suite-ecdf.png")
     report.plot(rows, plot, args.time_limit)
     section = report.markdown(
