@@ -98,7 +98,7 @@ def test_leaderboard_changes_only_where_a_run_beat_a_record(tmp_path: Path) -> N
     assert lb.read_bytes() == original, "a run without --update-leaderboard changed the leaderboard"
     assert _bench(tmp_path, "--results", str(tmp_path / "b"), "--update-leaderboard", classes="no-exact-d4") == 0
     after = leaderboard.read(lb)
-    assert after[unbeatable].best_score == 0.0 and after[unbeatable].solver == "reference"
+    assert after[unbeatable] == records[unbeatable]
     new = after[beatable]
     assert new.solver == "fast" and new.best_score < 1e300
     assert new.command.startswith("treeik bench --suite treeik-suite-1 --solver fast")
