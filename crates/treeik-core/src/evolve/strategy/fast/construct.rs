@@ -318,6 +318,7 @@ fn spread_order(points: impl Iterator<Item = Point> + Clone, cells: usize) -> Ve
         .collect();
     keyed.sort_unstable_by_key(|k| (k.0, k.2));
     let mut rank = 0;
+    let mut per_rank: Vec<u32> = Vec::new();
     for i in 0..keyed.len() {
         rank = if i > 0 && keyed[i].0 == keyed[i - 1].0 {
             rank + 1
@@ -325,9 +326,26 @@ fn spread_order(points: impl Iterator<Item = Point> + Clone, cells: usize) -> Ve
             0
         };
         keyed[i].1 = rank;
+        if per_rank.len() <= rank as usize {
+            per_rank.push(0);
+        }
+        per_rank[rank as usize] += 1;
     }
-    keyed.sort_unstable_by_key(|k| (k.1, k.0, k.2));
-    keyed.into_iter().map(|k| k.2).collect()
+    // The order by (member number, cell, index): a counting sort by member number,
+    // as the members of each number already come in (cell, index) order.
+    let mut start: Vec<u32> = Vec::with_capacity(per_rank.len());
+    let mut at = 0;
+    for &c in &per_rank {
+        start.push(at);
+        at += c;
+    }
+    let mut out = vec![0u32; keyed.len()];
+    for k in &keyed {
+        let slot = &mut start[k.1 as usize];
+        out[*slot as usize] = k.2;
+        *slot += 1;
+    }
+    out
 }
 
 struct Builder<'a> {
@@ -1157,5 +1175,60 @@ pub fn construct(ev: &Evaluator, fallback: &[f64], cancel: &(dyn Fn() -> bool + 
         candidates: b.generated,
         pairs: b.pairs,
         cancelled: b.cancelled,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The order as the two sorts gave it before the counting sort replaced the second.
+    fn two_sorts(points: &[Point], cells: usize) -> Vec<u32> {
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for p in points {
+            (x0, y0, x1, y1) = (x0.min(p.x), y0.min(p.y), x1.max(p.x), y1.max(p.y));
+        }
+        let h = (((x1 - x0).max(1e-9) * (y1 - y0).max(1e-9)) / cells.max(1) as f64)
+            .sqrt()
+            .max(1e-12);
+        let mut keyed: Vec<(u64, u32, u32)> = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let (kx, ky) = (((p.x - x0) / h) as u64, ((p.y - y0) / h) as u64);
+                (scramble(kx.wrapping_mul(0x1_0000_0001) ^ ky), 0, i as u32)
+            })
+            .collect();
+        keyed.sort_unstable_by_key(|k| (k.0, k.2));
+        for i in 0..keyed.len() {
+            keyed[i].1 = if i > 0 && keyed[i].0 == keyed[i - 1].0 {
+                keyed[i - 1].1 + 1
+            } else {
+                0
+            };
+        }
+        keyed.sort_unstable_by_key(|k| (k.1, k.0, k.2));
+        keyed.into_iter().map(|k| k.2).collect()
+    }
+
+    #[test]
+    fn spread_order_is_the_round_robin_over_cells() {
+        let mut r = crate::rng::Rng::new(11);
+        for n in [0usize, 1, 2, 7, 100, 2_000] {
+            for cells in [1usize, 3, 16, 500] {
+                // Clustered points, so cells hold many members and some hold one.
+                let points: Vec<Point> = (0..n)
+                    .map(|i| {
+                        let c = (i % 5) as f64 * 10.0;
+                        Point::new(c + r.uniform(0.0, 2.0), c * 0.5 + r.uniform(0.0, 0.5))
+                    })
+                    .collect();
+                let fast = spread_order(points.iter().copied(), cells);
+                assert_eq!(fast, two_sorts(&points, cells), "{n} points, {cells} cells");
+                let mut seen = fast.clone();
+                seen.sort_unstable();
+                assert_eq!(seen, (0..n as u32).collect::<Vec<_>>());
+            }
+        }
     }
 }
