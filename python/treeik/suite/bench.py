@@ -163,11 +163,10 @@ def _default_results() -> Path:
 
 def write_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> None:
     """The Markdown section and the ECDF plot of ``rows``."""
+    from treeik._files import markdown_output
     from treeik.bench.report import write_section
     from treeik.bench.runner import environment
     from treeik.suite import report
-
-    from treeik._files import markdown_output
 
     # --out as for treeik bench: a folder (its performance.md) or a FILE.md; by default the results folder's.
     out = markdown_output(args.out, "suite") if args.out else Path(args.results) / "report.md"
