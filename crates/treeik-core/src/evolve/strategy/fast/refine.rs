@@ -589,6 +589,9 @@ pub fn refine_bounded(
     let mut fixed = vec![false; n];
     // Obstacles each edge met at `x` (a contact is made only with a new one).
     let mut edge_violations = buf.edge_violations.clone();
+    // With `settle`, the accepted pose's figures are kept, so that the result
+    // needs no evaluation of its own (a tracker's frame spends one less).
+    let mut kept: Option<Individual> = None;
     let mut contacts = Contacts::new(ev);
     for _ in 0..iterations {
         if score <= 1e-28 || settled || cancel() {
@@ -679,6 +682,16 @@ pub fn refine_bounded(
                 edge_violations.copy_from_slice(&buf.edge_violations);
                 lambda = (lambda / 3.0).max(1e-12);
                 settled = violations == 0 && buf.max_distance() <= settle;
+                if settle > 0.0 {
+                    kept = Some(Individual {
+                        angles: Vec::new(), // the pose is `x`, set at the end
+                        score: buf.score,
+                        violations: buf.violations,
+                        max_distance: buf.max_distance(),
+                        subtree_score: buf.subtree_score.clone(),
+                        subtree_violations: buf.subtree_violations.clone(),
+                    });
+                }
                 // Converged: the step no longer changes the score measurably.
                 accepted = gain > 1e-13 * score.max(1e-300);
                 break;
@@ -704,10 +717,26 @@ pub fn refine_bounded(
     if x == start.angles {
         return (start.clone(), evaluations);
     }
+    let mut moved = false;
     if bounds.is_some() {
         for (a, e) in x.iter_mut().zip(edges) {
-            *a = e.clamp_angle(*a);
+            let c = e.clamp_angle(*a);
+            moved |= c != *a;
+            *a = c;
         }
+    }
+    if let (Some((score, violations, max_distance, subtree_score, subtree_violations)), false) =
+        (kept, moved)
+    {
+        let ind = Individual {
+            angles: x,
+            score,
+            violations,
+            max_distance,
+            subtree_score,
+            subtree_violations,
+        };
+        return (ind, evaluations);
     }
     ev.evaluate(&x, buf);
     evaluations += 1;
