@@ -725,17 +725,8 @@ pub fn refine_bounded(
             *a = c;
         }
     }
-    if let (Some((score, violations, max_distance, subtree_score, subtree_violations)), false) =
-        (kept, moved)
-    {
-        let ind = Individual {
-            angles: x,
-            score,
-            violations,
-            max_distance,
-            subtree_score,
-            subtree_violations,
-        };
+    if let (Some(mut ind), false) = (kept, moved) {
+        ind.angles = x;
         return (ind, evaluations);
     }
     ev.evaluate(&x, buf);
