@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Container, Iterable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Annotated, Any, Literal, get_args, get_origin
@@ -81,17 +81,25 @@ HIDDEN = ("threads",)
 CAPS: dict[str, int] = {"population": MAX_POPULATION, "tournament": MAX_POPULATION}
 
 
-def parameters() -> list[schema.Parameter]:
-    """The table's parameters the workbench offers, with its caps applied."""
+def offered(
+    rows: Iterable[schema.Parameter], hidden: Container[str], caps: Mapping[str, float]
+) -> list[schema.Parameter]:
+    """The rows of a parameter table the workbench offers: ``hidden`` ones left out, ``caps``
+    applied to the maxima (only ever lower)."""
     out = []
-    for p in schema.parameters():
-        if p.name in HIDDEN:
+    for p in rows:
+        if p.name in hidden:
             continue
-        cap = CAPS.get(p.name)
+        cap = caps.get(p.name)
         if cap is not None and (p.maximum is None or p.maximum > cap):
             p = dataclasses.replace(p, maximum=cap)
         out.append(p)
     return out
+
+
+def parameters() -> list[schema.Parameter]:
+    """The table's parameters the workbench offers, with its caps applied."""
+    return offered(schema.parameters(), HIDDEN, CAPS)
 
 
 def _label(name: str) -> str:

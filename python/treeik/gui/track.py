@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
-import dataclasses
 import json
 import logging
 import math
@@ -84,15 +83,7 @@ MAX_DRAG_INTERVAL = 0.1
 
 def parameters() -> list[schema.Parameter]:
     """The tracking parameter table's rows the workbench offers, its caps applied (only ever lower)."""
-    out = []
-    for p in schema.track_parameters():
-        if p.name in HIDDEN:
-            continue
-        cap = CAPS.get(p.name)
-        if cap is not None and (p.maximum is None or p.maximum > cap):
-            p = dataclasses.replace(p, maximum=cap)
-        out.append(p)
-    return out
+    return P.offered(schema.track_parameters(), HIDDEN, CAPS)
 
 
 def parameter_rows() -> list[dict[str, Any]]:
