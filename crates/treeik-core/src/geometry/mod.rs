@@ -4,11 +4,13 @@
 
 mod circle_circle;
 pub(crate) mod grid;
+mod hypot;
 mod segment;
 mod segment_segment;
 
 pub use circle_circle::circle_intersections;
 pub use grid::{Boxes, IndexScratch, ObstacleIndex};
+pub use hypot::{hypot, hypot_lanes};
 pub use segment::{Point, Segment};
 pub use segment_segment::{
     closest_point, meet_within_boxes, segment_distance, segment_segment, segments_meet,

@@ -17,9 +17,10 @@ impl Point {
         Point { x, y }
     }
 
-    /// Euclidean distance to another point.
+    /// Euclidean distance to another point (the engine's own [`hypot`](super::hypot)).
+    #[inline]
     pub fn distance(self, other: Point) -> f64 {
-        (self.x - other.x).hypot(self.y - other.y)
+        super::hypot(self.x - other.x, self.y - other.y)
     }
 }
 
