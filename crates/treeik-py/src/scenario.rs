@@ -479,6 +479,9 @@ impl Scenario {
     }
 
     /// Evaluate a `(population, edges)` array; returns `(scores, violations)` arrays.
+    ///
+    /// A C-contiguous float64 array is read in place (no copy) with the GIL
+    /// released; anything else is converted first.
     #[pyo3(signature = (angles, objective = "linear", walls = true))]
     fn evaluate_many<'py>(
         &self,
@@ -488,17 +491,22 @@ impl Scenario {
         walls: bool,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let obj = core::Objective::from_name(objective).py_err()?;
+        // The one check of the poses given (shape, and what `poses` refuses).
         let angles = poses(py, angles, self.inner.dof())?;
-        let shape = angles.shape().to_vec();
-        let flat: Vec<f64> = match angles.as_slice() {
-            Ok(s) => s.to_vec(),
-            Err(_) => angles.as_array().iter().copied().collect(),
+        let rows = angles.shape()[0];
+        let copied: Vec<f64>;
+        let flat: &[f64] = match angles.as_slice() {
+            Ok(s) => s,
+            Err(_) => {
+                copied = angles.as_array().iter().copied().collect();
+                &copied
+            }
         };
         let ev = core::Evaluator::new(self.inner.clone(), obj, walls);
-        let mut scores = vec![0.0; shape[0]];
-        let mut viol = vec![0u32; shape[0]];
+        let mut scores = vec![0.0; rows];
+        let mut viol = vec![0u32; rows];
         guard(|| {
-            py.detach(|| ev.evaluate_many(&flat, &mut scores, &mut viol))
+            py.detach(|| ev.evaluate_many(flat, &mut scores, &mut viol))
                 .py_err()
         })?;
         PyTuple::new(

@@ -279,6 +279,8 @@ impl Evaluator {
     /// `violations`, in parallel, in blocks of poses side by side (equal to
     /// [`Evaluator::evaluate`] pose by pose, to the last bit). Each pose is
     /// evaluated independently, so the result does not depend on the number of threads.
+    /// On an error (a pose with a non-finite angle, which the error names) the
+    /// contents of `scores` and `violations` are unspecified.
     pub fn evaluate_many(
         &self,
         angles: &[f64],
@@ -296,22 +298,32 @@ impl Evaluator {
                 found: angles.len(),
             });
         }
-        if let Some(i) = angles.iter().position(|a| !a.is_finite()) {
+        // Blocks of poses evaluated side by side (batch.rs); each pose's result is
+        // independent of the block it falls in, so of the number of threads too.
+        // Each block's angles are checked just before it is evaluated (while they
+        // are in the cache); a non-finite one is then located in order.
+        let lanes = self.block_lanes();
+        let all_finite = angles
+            .par_chunks(n * lanes)
+            .zip(scores.par_chunks_mut(lanes))
+            .zip(violations.par_chunks_mut(lanes))
+            .map_init(
+                || self.block(),
+                |block, ((a, s), v)| {
+                    let finite = a.iter().fold(true, |ok, x| ok & x.is_finite());
+                    if finite {
+                        self.evaluate_block(a, s, v, block);
+                    }
+                    finite
+                },
+            )
+            .reduce(|| true, |a, b| a & b);
+        if !all_finite {
+            let i = angles.iter().position(|a| !a.is_finite()).unwrap_or(0);
             return Err(Error::NonFiniteAngle {
                 path: self.scenario.tree.edges()[i % n].path.clone(),
             });
         }
-        // Blocks of poses evaluated side by side (batch.rs); each pose's result is
-        // independent of the block it falls in, so of the number of threads too.
-        let lanes = self.block_lanes();
-        angles
-            .par_chunks(n * lanes)
-            .zip(scores.par_chunks_mut(lanes))
-            .zip(violations.par_chunks_mut(lanes))
-            .for_each_init(
-                || self.block(),
-                |block, ((a, s), v)| self.evaluate_block(a, s, v, block),
-            );
         Ok(())
     }
 
