@@ -319,9 +319,16 @@ impl Evaluator {
                 hypot_lanes(dx, dy, length);
                 have_lengths = true;
             }
-            // The full test for the lanes whose boxes meet, eight lanes to a mask word.
-            for (c, chunk) in hit[..m].chunks(8).enumerate() {
-                let mut bits = lane_bits(chunk);
+            // The full test for the lanes whose boxes meet, eight lanes to a mask word
+            // (flags past lane m are left from earlier edges: masked off).
+            for c in 0..m.div_ceil(8) {
+                let flags: [u8; 8] = hit[c * 8..c * 8 + 8].try_into().expect("eight flags");
+                let valid = if m - c * 8 >= 8 {
+                    0xff
+                } else {
+                    (1 << (m - c * 8)) - 1
+                };
+                let mut bits = lane_bits(flags) & valid;
                 while bits != 0 {
                     let j = c * 8 + bits.trailing_zeros() as usize;
                     bits &= bits - 1;
@@ -335,14 +342,12 @@ impl Evaluator {
     }
 }
 
-/// Up to eight flags (0 or 1, one byte each) as the low bits of a word: bit
-/// `j` is `flags[j]`.
+/// Eight flags (0 or 1, one byte each) as the low bits of a word: bit `j` is
+/// `flags[j]`.
 #[inline(always)]
-fn lane_bits(flags: &[u8]) -> u32 {
-    let mut bytes = [0u8; 8];
-    bytes[..flags.len()].copy_from_slice(flags);
+fn lane_bits(flags: [u8; 8]) -> u32 {
     // Each byte's 0 or 1 lands on its own bit of the top byte; no carries.
-    (u64::from_le_bytes(bytes).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
+    (u64::from_le_bytes(flags).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
 }
 
 /// End points `(x, y)` of one edge in every lane: its origin (`ox`, `oy`, or
@@ -382,12 +387,12 @@ mod tests {
 
     #[test]
     fn lane_bits_sets_one_bit_per_flag() {
-        assert_eq!(lane_bits(&[]), 0);
-        assert_eq!(lane_bits(&[1; 8]), 0xff);
-        assert_eq!(lane_bits(&[1, 0, 0, 1, 1]), 0b11001);
+        assert_eq!(lane_bits([0; 8]), 0);
+        assert_eq!(lane_bits([1; 8]), 0xff);
+        assert_eq!(lane_bits([1, 0, 0, 1, 1, 0, 0, 0]), 0b11001);
         for v in 0..256u32 {
-            let flags: Vec<u8> = (0..8).map(|j| (v >> j & 1) as u8).collect();
-            assert_eq!(lane_bits(&flags), v);
+            let flags: [u8; 8] = std::array::from_fn(|j| (v >> j & 1) as u8);
+            assert_eq!(lane_bits(flags), v);
         }
     }
 }
