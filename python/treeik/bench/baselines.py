@@ -11,7 +11,9 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -154,36 +156,43 @@ def cma_es(scenario: Scenario, seed: int, budget: int, max_seconds: float = math
     return obj.outcome(f"{restarts} restarts")
 
 
-def differential_evolution(
-    scenario: Scenario, seed: int, budget: int, max_seconds: float = math.inf
-) -> Outcome:
-    """scipy's differential evolution (best1bin, vectorised, no polishing), restarted when it converges.
-
-    The population is 15 x E for up to 20 edges, else about 300 (at least 2 x E).
+def de_runs(fun: Callable[[np.ndarray], Any], dim: int, seed: int) -> Iterator[None]:
+    """scipy's differential evolution with the benchmarks' settings, on the unit cube [0, 1]^dim: best1bin,
+    vectorised (``fun`` gets an ``(n, dim)`` array of points), deferred updating, no polishing, restarted each
+    time it converges, each restart seeded from ``seed``'s stream. Yields after every converged run, forever:
+    ``fun`` ends it by raising. The population is 15 x dim for up to 20 edges, else about 300 (at least
+    2 x dim). ``treeik bench``'s baseline and the suite's ``scipy-de`` solver both run this one loop.
     """
     from scipy.optimize import differential_evolution as de
 
-    obj = PenalisedObjective(scenario, budget, time.perf_counter() + max_seconds)
-    rng = np.random.Generator(np.random.PCG64(seed))
-    dim = scenario.dof
+    rng = np.random.default_rng(seed)
     popsize = 15 if dim <= 20 else max(2, 300 // dim)
+    while True:
+        de(
+            lambda u: fun(u.T),
+            [(0.0, 1.0)] * dim,
+            popsize=popsize,
+            maxiter=10**9,
+            tol=1e-10,
+            atol=0.0,
+            polish=False,
+            vectorized=True,
+            updating="deferred",
+            rng=np.random.default_rng(int(rng.integers(2**63))),
+        )
+        yield
+
+
+def differential_evolution(
+    scenario: Scenario, seed: int, budget: int, max_seconds: float = math.inf
+) -> Outcome:
+    """scipy's differential evolution (:func:`de_runs`), restarted when it converges."""
+    obj = PenalisedObjective(scenario, budget, time.perf_counter() + max_seconds)
     restarts = 0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            while True:
-                de(
-                    lambda x: obj(x.T),
-                    [(0.0, 1.0)] * dim,
-                    popsize=popsize,
-                    maxiter=10**9,
-                    tol=1e-10,
-                    atol=0.0,
-                    polish=False,
-                    vectorized=True,
-                    updating="deferred",
-                    rng=np.random.Generator(np.random.PCG64(int(rng.integers(2**63)))),
-                )
+            for _ in de_runs(obj, scenario.dof, seed):
                 restarts += 1
         except _Stop:
             pass

@@ -90,24 +90,10 @@ def _adapter(run: Callable[[Objective, int], Any]) -> Callable[[Scenario, int, i
 
 
 def _scipy_de(obj: Objective, seed: int) -> None:
-    from scipy.optimize import differential_evolution
+    from treeik.bench.baselines import de_runs
 
-    rng = np.random.default_rng(seed)
-    dim = obj.dof
-    popsize = 15 if dim <= 20 else max(2, 300 // dim)
-    while True:  # restarted when it converges, until the objective stops it
-        differential_evolution(
-            lambda u: obj.penalised(obj.decode(u.T)),
-            [(0.0, 1.0)] * dim,
-            popsize=popsize,
-            maxiter=10**9,
-            tol=1e-10,
-            atol=0.0,
-            polish=False,
-            vectorized=True,
-            updating="deferred",
-            rng=np.random.default_rng(int(rng.integers(2**63))),
-        )
+    for _ in de_runs(lambda u: obj.penalised(obj.decode(u)), obj.dof, seed):
+        pass  # restarted when it converges, until the objective stops it
 
 
 def _engine(make: Callable[[Scenario, int], Any]) -> Callable[[Scenario, int, int, float], Result]:
