@@ -227,7 +227,8 @@ impl Evaluator {
     /// (few of them): the box rejection runs across the lanes, and the lanes'
     /// edge lengths are computed together once some box is met.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
+    // Lane loops index several columns at once.
+    #[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
     fn count_block(
         &self,
         ox: &[f64],
