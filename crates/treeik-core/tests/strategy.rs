@@ -382,3 +382,21 @@ fn every_choice_parameter_checks_names_against_its_own_registry() {
         }
     }
 }
+
+#[test]
+fn a_single_drawn_pose_is_the_one_a_batch_draws() {
+    // draw_initial evaluates one pose on the calling thread and a batch on the
+    // pool; every pose has its own stream, so the two must agree to the bit.
+    use treeik_core::evolve::breed::draw_initial;
+    let sc = scenario(DEEP);
+    let problem = Problem::new(Evaluator::new(sc, Objective::Squared, false), Some(2)).unwrap();
+    let batch = draw_initial(&problem, 9, 0..6);
+    for i in 0..6 {
+        let one = draw_initial(&problem, 9, i..i + 1);
+        assert_eq!(one.len(), 1);
+        assert_eq!(one[0].angles, batch[i].angles);
+        assert_eq!(one[0].score.to_bits(), batch[i].score.to_bits());
+        assert_eq!(one[0].violations, batch[i].violations);
+    }
+    assert!(draw_initial(&problem, 9, 3..3).is_empty());
+}

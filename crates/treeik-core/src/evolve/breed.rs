@@ -31,6 +31,11 @@ pub fn draw_initial(problem: &Problem, seed: u64, range: Range<usize>) -> Vec<In
             .collect();
         problem.individual(angles, buf)
     };
+    if range.len() <= 1 {
+        // One pose: no thread to hand it to (a tracker's fallback draws one).
+        let mut buf = problem.buffer();
+        return range.map(|i| make(&mut buf, i)).collect();
+    }
     problem.install(|| {
         range
             .into_par_iter()

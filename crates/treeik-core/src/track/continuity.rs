@@ -29,6 +29,7 @@ use crate::evolve::problem::Problem;
 use crate::geometry::{segment_distance, Point, Segment};
 use crate::scenario::Scenario;
 use crate::tree::{Edge, Tree};
+use std::borrow::Cow;
 use std::sync::Arc;
 
 /// Evaluations a swept test is expected to need when the limb stays clear of
@@ -168,7 +169,24 @@ fn box_gap(s: &Segment, t: &Segment) -> f64 {
         let (lo_b, hi_b) = (b0.min(b1), b0.max(b1));
         (lo_b - hi_a).max(lo_a - hi_b).max(0.0)
     };
-    gap(s.a.x, s.b.x, t.a.x, t.b.x).hypot(gap(s.a.y, s.b.y, t.a.y, t.b.y))
+    norm(
+        gap(s.a.x, s.b.x, t.a.x, t.b.x),
+        gap(s.a.y, s.b.y, t.a.y, t.b.y),
+    )
+}
+
+/// The length of `(x, y)`, by a square root: the swept test's bounds need no
+/// more than that (libm's `hypot`, exact to the last bit, is several times
+/// slower, and the test computes one per edge and ancestor at every pose).
+#[inline]
+fn norm(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
+}
+
+/// The distance from `a` to `b` (see [`norm`]).
+#[inline]
+fn dist(a: Point, b: Point) -> f64 {
+    norm(a.x - b.x, a.y - b.y)
 }
 
 /// How far the points of `before` (obstacles) move to `after`, at most.
@@ -177,8 +195,8 @@ fn obstacle_travel(before: &[Segment], after: &[Segment]) -> f64 {
         .iter()
         .zip(after)
         .map(|(s, u)| {
-            let da = (u.a.x - s.a.x).hypot(u.a.y - s.a.y);
-            let db = (u.b.x - s.b.x).hypot(u.b.y - s.b.y);
+            let da = dist(u.a, s.a);
+            let db = dist(u.b, s.b);
             da.max(db)
         })
         .fold(0.0, f64::max)
@@ -251,17 +269,18 @@ impl<'a> Sweep<'a> {
         let turns: Vec<f64> = edges_turns(tree, from, to);
         let now = self.problem.scenario();
         let extra = match moving {
-            Some(b) => {
-                obstacle_travel(&b.obstacles, &now.obstacles)
-                    + (now.start.x - b.start.x).hypot(now.start.y - b.start.y)
-            }
+            Some(b) => obstacle_travel(&b.obstacles, &now.obstacles) + dist(now.start, b.start),
             None => 0.0,
         };
         if along.iter().all(|&a| a <= 0.0) && extra <= 0.0 {
             return None;
         }
         let edges = tree.edges();
-        let walls = self.problem.evaluator().walls();
+        let walls = if self.problem.evaluator().walls() {
+            now.walls().to_vec()
+        } else {
+            Vec::new()
+        };
         let mut buf = self.problem.buffer();
         let mut t = 0.0;
         for _ in 0..MAX_SUBSTEPS {
@@ -280,20 +299,16 @@ impl<'a> Sweep<'a> {
                         before.start.x + t * (now.start.x - before.start.x),
                         before.start.y + t * (now.start.y - before.start.y),
                     );
-                    (o, s)
+                    (Cow::Owned(o), s)
                 }
                 None => {
                     self.problem.evaluate(&pose, &mut buf);
                     if buf.violations > 0 {
                         return Some(t);
                     }
-                    (now.obstacles.clone(), now.start)
+                    (Cow::Borrowed(now.obstacles.as_slice()), now.start)
                 }
             };
-            let mut blockers = obstacles;
-            if walls {
-                blockers.extend_from_slice(&now.walls());
-            }
             // The largest share of the rest of the move no edge can use up
             // its clearance in.
             let rest = 1.0 - t;
@@ -310,7 +325,7 @@ impl<'a> Sweep<'a> {
                 let mut j = Some(i);
                 while let Some(k) = j {
                     let at = tree.parent(k).map_or(start, |p| buf.ends[p]);
-                    let r = at.distance(origin).max(at.distance(buf.ends[i]));
+                    let r = dist(at, origin).max(dist(at, buf.ends[i]));
                     near += turns[k] * (r + 2.0 * rest * moved);
                     j = tree.parent(k);
                 }
@@ -320,7 +335,7 @@ impl<'a> Sweep<'a> {
                 }
                 let edge = Segment::new(origin, buf.ends[i]);
                 let need = bound * advance;
-                for o in &blockers {
+                for o in obstacles.iter().chain(&walls) {
                     if box_gap(&edge, o) >= need {
                         continue;
                     }

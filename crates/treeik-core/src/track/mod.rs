@@ -192,10 +192,14 @@ impl Tracker {
         let problem = Problem::new(evaluator, None).expect("no thread pool to start");
         let (strategy, state, cancel, p) =
             (&mut self.strategy, &mut self.state, &self.cancel, &problem);
+        // A frame that follows the previous answer does no parallel work (its
+        // batches are a pose or two), so on one thread it runs here: handing it
+        // to the pool's worker and back would cost more than the frame itself.
+        let follows = !strategy.memory().answers.is_empty();
         let mut run = move || strategy.next(p, state, cancel);
         let flow = match &self.pool {
-            Some(pool) => pool.install(run),
-            None => run(),
+            Some(pool) if !(follows && pool.current_num_threads() == 1) => pool.install(run),
+            _ => run(),
         };
         let evaluations = problem.evaluations();
         self.state.evaluations += evaluations;
