@@ -391,12 +391,13 @@ fn a_single_drawn_pose_is_the_one_a_batch_draws() {
     let sc = scenario(DEEP);
     let problem = Problem::new(Evaluator::new(sc, Objective::Squared, false), Some(2)).unwrap();
     let batch = draw_initial(&problem, 9, 0..6);
-    for i in 0..6 {
+    assert_eq!(batch.len(), 6);
+    for (i, b) in batch.iter().enumerate() {
         let one = draw_initial(&problem, 9, i..i + 1);
         assert_eq!(one.len(), 1);
-        assert_eq!(one[0].angles, batch[i].angles);
-        assert_eq!(one[0].score.to_bits(), batch[i].score.to_bits());
-        assert_eq!(one[0].violations, batch[i].violations);
+        assert_eq!(one[0].angles, b.angles);
+        assert_eq!(one[0].score.to_bits(), b.score.to_bits());
+        assert_eq!(one[0].violations, b.violations);
     }
     assert!(draw_initial(&problem, 9, 3..3).is_empty());
 }
