@@ -7,8 +7,10 @@ import { ParamForm } from "./form.js";
 import { RunSocket } from "./socket.js";
 import { StatsTable, num } from "./stats.js";
 import { mountTrack } from "./track.js";
+import { $, download, fetchJSON, toast } from "./page.js";
+import { showProgress as drawProgress, tickProgress } from "./run-progress.js";
+import { addChoice as addChoiceTo, buildScenarioChoice as buildChoice, clearScenarioError, scenarioError, summaryText } from "./run-scenarios.js";
 
-const $ = (id) => document.getElementById(id);
 const SPEEDS = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000];
 
 const app = {
@@ -41,54 +43,13 @@ const charts = new Charts($("chart-score"), $("chart-diversity"), $("chart-floor
 const stats = new StatsTable($("stats"));
 app.board = board;
 let form = null;
-
-// ------------------------------------------------------------------ helpers
-async function fetchJSON(url) {
-  const r = await fetch(url);
-  if (!r.ok) throw new Error(`${url}: HTTP ${r.status}`);
-  return r.json();
-}
-
-function toast(text, kind = "error") {
-  const t = document.createElement("div");
-  t.className = `toast ${kind}`;
-  t.textContent = text;
-  $("toasts").appendChild(t);
-  setTimeout(() => t.remove(), kind === "error" ? 9000 : 4000);
-}
-
-function download(filename, blob) {
-  const url = URL.createObjectURL(blob);
-  const a = document.createElement("a");
-  a.href = url;
-  a.download = filename;
-  document.body.appendChild(a);
-  a.click();
-  a.remove();
-  setTimeout(() => URL.revokeObjectURL(url), 10000);
-}
+const showProgress = () => drawProgress(app);
+const addChoice = (ref, label) => addChoiceTo(app, ref, label);
+tickProgress(app);
 
 function stem() {
   const label = app.loaded ? app.loaded.label : "treeik";
   return label.replace(/\.txt$/i, "").replace(/[^A-Za-z0-9._-]+/g, "_") || "treeik";
-}
-
-function scenarioError(message, line) {
-  const box = $("scenario-error");
-  box.replaceChildren();
-  if (line !== null && line !== undefined) {
-    const b = document.createElement("span");
-    b.className = "line";
-    b.textContent = `Line ${line}: `;
-    box.appendChild(b);
-  }
-  box.appendChild(document.createTextNode(message));
-  box.hidden = false;
-}
-
-function clearScenarioError() {
-  $("scenario-error").hidden = true;
-  $("scenario-error").replaceChildren();
 }
 
 // ------------------------------------------------------------------ controls state
@@ -145,50 +106,6 @@ function markChanged() {
     `${n} changed setting${n === 1 ? "" : "s"} (marked • changed) apply to a new run only: Evolve still continues the current one.`;
 }
 
-// ------------------------------------------------------------------ progress of an Evolve
-function duration(seconds) {
-  if (seconds < 1) return `${Math.round(seconds * 1000)} ms`;
-  if (seconds < 60) return `${seconds.toFixed(seconds < 10 ? 1 : 0)} s`;
-  const m = Math.floor(seconds / 60), sec = Math.round(seconds % 60);
-  if (m < 60) return `${m} min ${sec} s`;
-  return `${Math.floor(m / 60)} h ${m % 60} min`;
-}
-
-/** "generation N of M", the time per generation and the time left, while an Evolve runs. */
-function showProgress() {
-  const p = app.progress;
-  const box = $("progress");
-  if (!p || app.loading !== null) {
-    box.hidden = true;
-    return;
-  }
-  box.hidden = false;
-  const total = p.end - p.g0;
-  const done = Math.max(0, Math.min(total, app.generation - p.g0));
-  const bar = $("progress-bar");
-  bar.max = Math.max(1, total);
-  bar.value = done;
-  const fmt = (n) => n.toLocaleString("en-US");
-  let text = `generation ${fmt(done)} of ${fmt(total)}`;
-  if (p.finished !== undefined) {
-    text = `Last Evolve: ${fmt(done)} of ${fmt(total)} generations in ${duration(p.finished)}` + (p.why ? ` (${p.why})` : "");
-  } else if (app.runState === "paused") {
-    text += " · paused";
-  } else if (done > 0 && p.seen) {
-    const each = (p.seen - p.t0) / 1000 / done; // the mean pace of this Evolve so far
-    text += ` · ${duration(each)} per generation · about ${duration(each * Math.max(0, p.end - app.generation))} left`;
-  } else {
-    text += ` · ${duration((performance.now() - p.t0) / 1000)} in the first generation…`;
-  }
-  $("progress-text").textContent = text;
-  bar.setAttribute("aria-valuetext", text);
-}
-
-// a generation that takes seconds still shows that time passes
-setInterval(() => {
-  if (app.progress && app.progress.finished === undefined && app.runState === "running") showProgress();
-}, 500);
-
 function updateEvolveLabel() {
   const n = Number($("generations").value);
   $("evolve-button").textContent = `Evolve ${Number.isInteger(n) && n > 0 ? n.toLocaleString("en-US") : "N"}`;
@@ -206,33 +123,6 @@ function updateReplay() {
   const badge = $("board-badge");
   badge.hidden = app.replaying === null;
   badge.textContent = `replaying generation ${app.replaying} of ${app.generation}`;
-}
-
-// ------------------------------------------------------------------ scenario choice
-function addChoice(ref, label) {
-  const value = ref.source === "upload" ? `upload:${app.uploads++}` : `${ref.source}:${ref.name}`;
-  app.choices.set(value, ref);
-  const o = document.createElement("option");
-  o.value = value;
-  o.textContent = label;
-  const select = $("scenario-select");
-  const group = select.querySelector(`optgroup[data-source="${ref.source}"]`) || select;
-  group.appendChild(o);
-  return value;
-}
-
-function buildScenarioChoice(list) {
-  const select = $("scenario-select");
-  select.replaceChildren();
-  const groups = { cli: "Command line", bundled: "Bundled", upload: "Uploaded" };
-  for (const [source, label] of Object.entries(groups)) {
-    const g = document.createElement("optgroup");
-    g.label = label;
-    g.dataset.source = source;
-    select.appendChild(g);
-  }
-  for (const ref of list.scenarios) addChoice(ref, ref.source === "cli" ? `${ref.name} (command line)` : ref.name);
-  select.value = `${list.default.source}:${list.default.name}`;
 }
 
 async function upload(file) {
@@ -262,11 +152,6 @@ async function upload(file) {
   $("scenario-select").value = value;
   $("scenario-info").textContent = summaryText(doc.scenario) + " — press Load scenario";
   updateControls();
-}
-
-function summaryText(sc) {
-  return `${sc.dof} edges, ${sc.leaves.length} leaves, depth ${sc.depth}, ${sc.obstacles.length} obstacles, ` +
-    `board ${num(sc.width)} × ${num(sc.height)}`;
 }
 
 // ------------------------------------------------------------------ requests
@@ -696,7 +581,7 @@ async function main() {
   $("generations").value = String(defaults.view.generations);
   $("generations").max = String(defaults.limits.max_generations);
   updateEvolveLabel();
-  buildScenarioChoice(list);
+  buildChoice(app, list);
   wire();
   // the Edit mode (editor.js); "Run this scenario" loads the edited text as an upload
   mountEditor({ sock, app, runScenario: (name, text) => {
