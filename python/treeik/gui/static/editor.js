@@ -10,9 +10,10 @@ import { EditorBoard } from "./editor-board.js";
 import { key, renderForm } from "./editor-form.js";
 import { History } from "./editor-history.js";
 import { elementName, selectionOf, statusLine } from "./editor-status.js";
+import { wireKeys } from "./editor-keys.js";
 import { TreeOutline, addEdge, clone, deleteSubtree, depthFirst, kinematics, leafOrder, round3 } from "./editor-tree.js";
+import { $, download } from "./page.js";
 
-const $ = (id) => document.getElementById(id);
 const SOLVE_DELAY = 250; // ms after the last edit before the live solve is asked for
 const PREVIEW_EVERY = 120; // ms between checks while dragging
 const HISTORY = 300;
@@ -478,15 +479,7 @@ export function mountEditor({ sock, app, runScenario }) {
   $("editor-undo").addEventListener("click", undo);
   $("editor-redo").addEventListener("click", redo);
   $("editor-save").addEventListener("click", () => {
-    if (!st.checked || !st.checked.ok) return;
-    const url = URL.createObjectURL(new Blob([st.checked.text], { type: "text/plain" }));
-    const a = document.createElement("a");
-    a.href = url;
-    a.download = st.checked.label;
-    document.body.appendChild(a);
-    a.click();
-    a.remove();
-    setTimeout(() => URL.revokeObjectURL(url), 10000);
+    if (st.checked && st.checked.ok) download(st.checked.label, new Blob([st.checked.text], { type: "text/plain" }));
   });
   $("editor-run").addEventListener("click", () => {
     if (!st.checked || !st.checked.ok) return;
@@ -539,37 +532,7 @@ export function mountEditor({ sock, app, runScenario }) {
     for (const r of document.querySelectorAll('input[name="editor-tool"]')) r.checked = r.value === t;
   }
 
-  document.addEventListener("keydown", (e) => {
-    if (document.body.dataset.mode !== "edit") return;
-    const typing = e.target.closest && e.target.closest("input, select, textarea");
-    const mod = e.ctrlKey || e.metaKey;
-    if (mod && !typing) {
-      const k = e.key.toLowerCase();
-      if (k === "z" && !e.shiftKey) {
-        undo();
-        e.preventDefault();
-      } else if ((k === "z" && e.shiftKey) || k === "y") {
-        redo();
-        e.preventDefault();
-      }
-      return;
-    }
-    if (e.target !== canvas || mod) return;
-    const tools = { v: "select", t: "target", o: "obstacle", h: "pan" };
-    const arrows = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, -1], ArrowDown: [0, 1] };
-    if (tools[e.key]) setTool(tools[e.key]);
-    else if (arrows[e.key]) nudge(...arrows[e.key]);
-    else if (e.key === "n" || e.key === "p") cycle(e.key === "n" ? 1 : -1);
-    else if (e.key === "Delete" || e.key === "Backspace") deleteSelected();
-    else if (e.key === "+" || e.key === "=") board.zoomBy(1.25);
-    else if (e.key === "-") board.zoomBy(0.8);
-    else if (e.key === "0") board.fit();
-    else if (e.key === "Escape") {
-      board.cancel();
-      select(null);
-    } else return;
-    e.preventDefault();
-  });
+  wireKeys({ canvas, board, undo, redo, setTool, nudge, cycle, deleteSelected, select });
 
   const api = {
     state: st,
@@ -592,9 +555,6 @@ export function mountEditor({ sock, app, runScenario }) {
 function emptyModel(w, h) {
   return { width: w, height: h, start: [round3(w / 2), round3(h / 2)], targets: [], edges: [], obstacles: [] };
 }
-
-
-
 
 function sameList(a, b) {
   return a.length === b.length && a.every((x, i) => x === b[i]);
