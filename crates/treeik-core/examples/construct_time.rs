@@ -16,7 +16,7 @@ fn main() {
     let ev = Evaluator::new(sc.clone(), Objective::Squared, true);
     let zeros: Vec<f64> = sc.tree.edges().iter().map(|e| e.clamp_angle(0.0)).collect();
     let t = Instant::now();
-    let out = construct(&ev, &zeros, &|| false);
+    let out = construct(ev.scene(), &zeros, &|| false);
     let dt = t.elapsed();
     let e = ev.try_evaluate(&out.angles).ok();
     println!(

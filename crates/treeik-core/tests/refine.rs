@@ -7,10 +7,26 @@
 #![allow(clippy::needless_range_loop)]
 
 use std::sync::Arc;
-use treeik_core::evolve::strategy::fast::refine::{refine, TreeSolver};
+use treeik_core::evolve::strategy::fast::polish::{refine, TreeSolver};
+use treeik_core::evolve::Problem;
 use treeik_core::kinematics::{forward_into, jacobian_product, jacobian_transpose_product};
 use treeik_core::tree::NONE;
 use treeik_core::{Edge, Evaluator, Individual, Objective, Point, Rng, Scenario, Tree};
+
+/// `refine` on a one-thread problem of `ev`, with the evaluations it made,
+/// which the problem must have counted, every one.
+fn refine_counted(
+    ev: &Evaluator,
+    start: &Individual,
+    iterations: usize,
+    buf: &mut treeik_core::Evaluation,
+    cancel: &(dyn Fn() -> bool + Sync),
+) -> (Individual, u64) {
+    let problem = Problem::new(ev.clone(), Some(1)).unwrap();
+    let out = problem.counting(|c| refine(c, start, iterations, buf, cancel));
+    assert_eq!(out.1, problem.evaluations(), "the problem counts the polish");
+    out
+}
 
 /// A random tree with up to `max_edges` edges: full, unbalanced (with joints of
 /// a single child) or a chain, and random limits (free or not).
@@ -291,7 +307,7 @@ fn linear_time_step_equals_the_dense_solve() {
             assert!((solver.diagonal(j) - diag[j]).abs() <= 1e-10 * (1.0 + diag[j]));
         }
         for &(j, d, normal, s, weight) in &contacts {
-            solver.add_contact(j, TreeSolver::contact_row(d, normal), s, weight);
+            solver.add_guard(j, TreeSolver::guard_row(d, normal), s, weight);
         }
         let mut step = vec![f64::NAN; n];
         assert!(solver.solve(&tree, lambda, &fixed, &mut step));
@@ -356,7 +372,7 @@ fn the_polish_slides_along_an_obstacle_it_runs_into() {
         assert!(off < 0.1);
         let from = Individual::evaluated(angles, &ev, &mut buf);
         assert!(from.max_distance > 1.3, "{}", from.max_distance);
-        let (polished, _) = refine(&ev, &from, 200, &mut buf, &|| false);
+        let (polished, _) = refine_counted(&ev, &from, 200, &mut buf, &|| false);
         assert_eq!(polished.violations, 0);
         // Stopping where the step first met the wall would leave the leaf about
         // 0.7 or more from the target.

@@ -6,11 +6,27 @@ use std::sync::atomic::{AtomicU64, Ordering::SeqCst};
 use std::sync::Arc;
 use treeik_core::evolve::memory;
 use treeik_core::evolve::strategy::fast::construct::{construct, memory_bound};
-use treeik_core::evolve::strategy::fast::refine::refine;
+use treeik_core::evolve::strategy::fast::polish::refine;
+use treeik_core::evolve::Problem;
 use treeik_core::kinematics::forward_into;
 use treeik_core::{
     Cancel, Config, Engine, Error, Evaluator, Individual, Objective, Point, Rng, Scenario,
 };
+
+/// `refine` on a one-thread problem of `ev`, with the evaluations it made,
+/// which the problem must have counted, every one.
+fn refine_counted(
+    ev: &Evaluator,
+    start: &Individual,
+    iterations: usize,
+    buf: &mut treeik_core::Evaluation,
+    cancel: &(dyn Fn() -> bool + Sync),
+) -> (Individual, u64) {
+    let problem = Problem::new(ev.clone(), Some(1)).unwrap();
+    let out = problem.counting(|c| refine(c, start, iterations, buf, cancel));
+    assert_eq!(out.1, problem.evaluations(), "the problem counts the polish");
+    out
+}
 
 /// A full tree of `depth` with free joints and random lengths (0.5-2, as
 /// `treeik generate` draws them), its targets where a random pose puts the leaves.
@@ -80,7 +96,7 @@ fn full_trees_of_depth_7_and_8_are_constructed_exactly() {
         let sc = scenario(depth, seed);
         let ev = Evaluator::new(sc.clone(), Objective::Squared, true);
         let zeros = vec![0.0; sc.tree.len()];
-        let out = construct(&ev, &zeros, &|| false);
+        let out = construct(ev.scene(), &zeros, &|| false);
         assert_eq!(out.solved_roots, ["L", "R"], "depth {depth}, seed {seed}");
         assert!(!out.cancelled);
         let e = ev
@@ -113,7 +129,7 @@ fn construction_stops_at_the_first_cancel_and_keeps_what_it_finished() {
         calls.fetch_add(1, SeqCst);
         false
     };
-    let full = construct(&ev, &zeros, &counting);
+    let full = construct(ev.scene(), &zeros, &counting);
     let all_calls = calls.load(SeqCst);
     assert!(
         all_calls > 10,
@@ -123,7 +139,7 @@ fn construction_stops_at_the_first_cancel_and_keeps_what_it_finished() {
     // wherever no subtree was finished.
     calls.store(0, SeqCst);
     let cancel_at_10 = || calls.fetch_add(1, SeqCst) + 1 >= 10;
-    let cut = construct(&ev, &zeros, &cancel_at_10);
+    let cut = construct(ev.scene(), &zeros, &cancel_at_10);
     assert!(cut.cancelled);
     assert_eq!(calls.load(SeqCst), 10, "no question after the first yes");
     assert!(cut.candidates < full.candidates);
@@ -178,14 +194,14 @@ fn refinement_stops_when_cancelled_and_returns_its_start() {
         .map(|_| rng.uniform(0.0, 360.0))
         .collect();
     let start = Individual::evaluated(angles, &ev, &mut buf);
-    let (same, evaluations) = refine(&ev, &start, 25, &mut buf, &|| true);
+    let (same, evaluations) = refine_counted(&ev, &start, 25, &mut buf, &|| true);
     assert_eq!(same, start);
     assert_eq!(evaluations, 1);
     // Cancelled after three iterations: fewer evaluations than a full polish, and no worse.
     let calls = AtomicU64::new(0);
     let after_3 = || calls.fetch_add(1, SeqCst) + 1 > 3;
-    let (part, part_evals) = refine(&ev, &start, 25, &mut buf, &after_3);
-    let (whole, whole_evals) = refine(&ev, &start, 25, &mut buf, &|| false);
+    let (part, part_evals) = refine_counted(&ev, &start, 25, &mut buf, &after_3);
+    let (whole, whole_evals) = refine_counted(&ev, &start, 25, &mut buf, &|| false);
     assert_eq!(calls.load(SeqCst), 4);
     assert!(part_evals < whole_evals);
     assert!(part.score <= start.score && whole.score <= part.score);
@@ -220,7 +236,9 @@ fn a_run_too_large_for_memory_is_refused_up_front_naming_population_and_tree() {
 
 #[test]
 fn a_failing_construction_of_a_huge_chain_tries_only_the_beams_its_size_allows() {
-    use treeik_core::evolve::strategy::fast::construct::{BEAMS, BEAM_CANDIDATES, CIRCLE_SAMPLES};
+    use treeik_core::evolve::strategy::fast::LIMITS;
+    let (beams, beam_candidates, circle_samples) =
+        (LIMITS.beams, LIMITS.beam_candidates, LIMITS.circle_samples);
     // 1,000 unit edges from (100, 1100) to a target 990 away: the chain must be
     // nearly straight, and a wall across the straight way (going round it costs
     // about 20) leaves no pose, so every beam the construction allows fails.
@@ -232,17 +250,17 @@ fn a_failing_construction_of_a_huge_chain_tries_only_the_beams_its_size_allows()
     text += "595 1000 595 1200\n";
     let sc = Arc::new(Scenario::parse(&text, "wall-chain").expect("the chain parses"));
     let ev = Evaluator::new(sc.clone(), Objective::Linear, false);
-    let out = construct(&ev, &vec![0.0; n as usize], &|| false);
+    let out = construct(ev.scene(), &vec![0.0; n as usize], &|| false);
     assert!(out.solved_roots.is_empty() && out.approximate_roots.is_empty());
     // Each try examines at most edges x beam x samples directions; two rounds
     // of limit tolerances, each over the beams within the bound.
-    let per_try = |b: usize| n * b as u64 * CIRCLE_SAMPLES as u64;
-    let allowed: Vec<usize> = BEAMS
+    let per_try = |b: usize| n * b as u64 * circle_samples as u64;
+    let allowed: Vec<usize> = beams
         .iter()
         .copied()
-        .filter(|&b| per_try(b) <= BEAM_CANDIDATES)
+        .filter(|&b| per_try(b) <= beam_candidates)
         .collect();
-    assert!(allowed.len() < BEAMS.len(), "the bound drops a beam here");
+    assert!(allowed.len() < beams.len(), "the bound drops a beam here");
     let most: u64 = 2 * allowed.iter().map(|&b| per_try(b)).sum::<u64>();
     assert!(
         out.pairs > 0 && out.pairs <= most,

@@ -12,7 +12,9 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 mod batch;
+mod scene;
 pub use batch::{Block, LANES};
+pub use scene::Scene;
 
 /// How a leaf's distance to its target enters the score.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -142,6 +144,17 @@ impl Evaluator {
             objective: self.objective,
             walls: self.walls,
             index: self.index.clone(),
+        }
+    }
+
+    /// The scenario, objective, walls and obstacle index as a read-only view
+    /// (for code that tests single segments and must not evaluate poses).
+    pub fn scene(&self) -> Scene<'_> {
+        Scene {
+            scenario: &self.scenario,
+            objective: self.objective,
+            walls: self.walls,
+            index: &self.index,
         }
     }
 

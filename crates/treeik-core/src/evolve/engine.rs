@@ -22,6 +22,9 @@ use std::time::Instant;
 /// A running evolution.
 pub struct Engine {
     problem: Problem,
+    /// The problem's evaluator, shared: for work outside the run (drawing,
+    /// re-evaluating a checkpoint's poses), which is not counted.
+    evaluator: Arc<Evaluator>,
     config: Config,
     seed: u64,
     state: State,
@@ -138,11 +141,12 @@ impl Engine {
         let config = config.validated()?;
         // Refuse up front what would not fit in memory (never an abort mid-step).
         super::memory::check(&config, &scenario, strategy.memory_bound(&scenario.tree))?;
-        let evaluator = Evaluator::new(scenario, config.objective, config.walls);
-        let problem = Problem::new(evaluator, config.threads)?;
+        let evaluator = Arc::new(Evaluator::new(scenario, config.objective, config.walls));
+        let problem = Problem::new(evaluator.clone(), config.threads)?;
         strategy.start(&problem, &config, seed)?;
         Ok(Engine {
             problem,
+            evaluator,
             config,
             seed,
             state: State::default(),
@@ -294,9 +298,10 @@ impl Engine {
         &self.config
     }
 
-    /// The evaluator (scenario, objective, walls).
+    /// The evaluator (scenario, objective, walls), for work outside the run:
+    /// what it evaluates is not counted (the run evaluates through its problem).
     pub fn evaluator(&self) -> &Evaluator {
-        self.problem.evaluator()
+        &self.evaluator
     }
 
     /// The scenario.
@@ -445,7 +450,8 @@ impl Engine {
         if let Some(s) = slice {
             engine.set_slice(s);
         }
-        let ev = engine.problem.evaluator();
+        let shared = engine.evaluator.clone();
+        let ev: &Evaluator = &shared;
         for (k, angles) in cp.population.iter().enumerate() {
             ev.check_pose(angles)
                 .map_err(|e| bad(format!("individual {k}: {e}")))?;

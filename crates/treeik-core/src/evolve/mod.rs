@@ -27,7 +27,7 @@ pub use checkpoint::{Checkpoint, CHECKPOINT_FORMAT};
 pub use config::Config;
 pub use engine::Engine;
 pub use individual::Individual;
-pub use problem::{Cancel, LoadPhase, Loaded, Problem};
+pub use problem::{Cancel, Counted, LoadPhase, Loaded, Problem};
 pub use state::State;
 pub use stats::Statistics;
 pub use strategy::{Flow, Strategy};

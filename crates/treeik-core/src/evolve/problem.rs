@@ -1,12 +1,19 @@
 //! The problem a strategy works on: the evaluator and the thread pool, with an
-//! evaluation counter that every evaluation goes through (no strategy counts by
-//! hand), the cancel token long work checks between slices, and how a step
-//! ended ([`Flow`]).
+//! evaluation counter that every evaluation goes through, the cancel token long
+//! work checks between slices, and how a step ended ([`Flow`]).
+//!
+//! `Problem` is the only way to evaluate a pose during a run: it gives no
+//! evaluator out. A strategy or a tracker evaluates through its methods
+//! ([`Problem::evaluate`], [`Problem::individual`], ...), or, for a solver that
+//! makes many evaluations in a row (the polish), through the [`Counted`]
+//! handle that [`Problem::counting`] lends it; code that only tests segments
+//! against the obstacles reads the [`Scene`]. Nothing else counts evaluations.
 
 use super::config::config_error;
 use super::individual::Individual;
 use crate::error::Result;
-use crate::evaluate::{Evaluation, Evaluator};
+use crate::evaluate::{Evaluation, Evaluator, Objective, Scene};
+use std::cell::Cell;
 use crate::scenario::Scenario;
 use crate::tree::Tree;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -125,7 +132,7 @@ pub enum Flow {
 
 /// The evaluator, the worker threads and the evaluation count of one run.
 pub struct Problem {
-    evaluator: Evaluator,
+    evaluator: Arc<Evaluator>,
     pool: Option<rayon::ThreadPool>,
     evaluations: AtomicU64,
     slice: usize,
@@ -155,8 +162,10 @@ pub(crate) fn thread_pool(threads: Option<usize>) -> Result<Option<rayon::Thread
 
 impl Problem {
     /// A problem on `evaluator` run on `threads` worker threads (None: rayon's
-    /// global pool, all cores).
-    pub fn new(evaluator: Evaluator, threads: Option<usize>) -> Result<Problem> {
+    /// global pool, all cores). The caller may keep a share of the evaluator
+    /// for work outside the run (drawing, loading a checkpoint), not counted.
+    pub fn new(evaluator: impl Into<Arc<Evaluator>>, threads: Option<usize>) -> Result<Problem> {
+        let evaluator = evaluator.into();
         let pool = thread_pool(threads)?;
         let slice = default_slice(evaluator.scenario().tree.len());
         Ok(Problem {
@@ -167,11 +176,20 @@ impl Problem {
         })
     }
 
-    /// The evaluator, for reading the scenario, objective and obstacles. Evaluate
-    /// through [`Problem::evaluate`] (or report evaluations made elsewhere with
-    /// [`Problem::record`]) so that they are counted.
-    pub fn evaluator(&self) -> &Evaluator {
-        &self.evaluator
+    /// The scenario, objective, walls and obstacle index, for testing single
+    /// segments (no pose is evaluated through it).
+    pub fn scene(&self) -> Scene<'_> {
+        self.evaluator.scene()
+    }
+
+    /// The objective.
+    pub fn objective(&self) -> Objective {
+        self.evaluator.objective()
+    }
+
+    /// Whether the walls count as obstacles.
+    pub fn walls(&self) -> bool {
+        self.evaluator.walls()
     }
 
     /// The scenario.
@@ -219,10 +237,18 @@ impl Problem {
         ind.reevaluate(&self.evaluator, buf);
     }
 
-    /// Count `n` evaluations a solver made through [`Problem::evaluator`] itself
-    /// (a local solver that reports how many it made).
-    pub fn record(&self, n: u64) {
-        self.evaluations.fetch_add(n, Ordering::Relaxed);
+    /// Run `work` with a handle that evaluates poses of this problem and
+    /// counts each one; the count is added to the problem's when `work` ends.
+    /// For a solver that evaluates many poses in a row on one thread (the
+    /// polish): one addition to the shared counter instead of one per pose.
+    pub fn counting<R>(&self, work: impl FnOnce(&Counted<'_>) -> R) -> R {
+        let handle = Counted {
+            evaluator: &self.evaluator,
+            made: Cell::new(0),
+        };
+        let out = work(&handle);
+        self.evaluations.fetch_add(handle.made.get(), Ordering::Relaxed);
+        out
     }
 
     /// Evaluations so far.
@@ -256,5 +282,37 @@ impl Problem {
             Some(pool) => pool.install(f),
             None => f(),
         }
+    }
+}
+
+/// A counting evaluation handle lent by [`Problem::counting`]: every pose it
+/// evaluates is counted in the problem. It lives on one thread (each parallel
+/// polish has its own).
+pub struct Counted<'a> {
+    evaluator: &'a Evaluator,
+    made: Cell<u64>,
+}
+
+impl Counted<'_> {
+    /// Evaluate `angles` into `buf` (counted).
+    #[inline]
+    pub fn evaluate(&self, angles: &[f64], buf: &mut Evaluation) {
+        self.made.set(self.made.get() + 1);
+        self.evaluator.evaluate(angles, buf);
+    }
+
+    /// Evaluations made through this handle so far.
+    pub fn made(&self) -> u64 {
+        self.made.get()
+    }
+
+    /// The scenario, objective, walls and obstacle index.
+    pub fn scene(&self) -> Scene<'_> {
+        self.evaluator.scene()
+    }
+
+    /// A scratch buffer for evaluations.
+    pub fn buffer(&self) -> Evaluation {
+        self.evaluator.buffer()
     }
 }

@@ -11,7 +11,7 @@ pub use circle_circle::circle_intersections;
 pub use grid::{Boxes, IndexScratch, ObstacleIndex};
 pub use segment::{Point, Segment};
 pub use segment_segment::{
-    closest_point, meet_within_boxes, segment_distance, segment_segment, segments_meet,
+    closest_point, closest_points, meet_within_boxes, segment_distance, segment_segment, segments_meet,
     Intersection,
 };
 

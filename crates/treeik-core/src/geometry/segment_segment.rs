@@ -139,14 +139,32 @@ pub fn segment_segment(s: &Segment, t: &Segment, epsilon: f64) -> Intersection {
     }
 }
 
+/// The closest points of two closed segments that do not meet: (on `s`, on
+/// `t`), the first of the four end-to-segment candidates (the ends of `t` on
+/// `s`, then the ends of `s` on `t`) at the smallest distance.
+pub fn closest_points(s: &Segment, t: &Segment) -> (Point, Point) {
+    let candidates = [
+        (closest_point(t.a, s), t.a),
+        (closest_point(t.b, s), t.b),
+        (s.a, closest_point(s.a, t)),
+        (s.b, closest_point(s.b, t)),
+    ];
+    let mut best = candidates[0];
+    for c in &candidates[1..] {
+        if c.0.distance(c.1) < best.0.distance(best.1) {
+            best = *c;
+        }
+    }
+    best
+}
+
 /// Distance between the closed segments `s` and `t`: 0 where they meet,
-/// else the smallest distance from an end of one to the other.
+/// else the distance of their closest points ([`closest_points`]: the smallest
+/// distance from an end of one to the other).
 pub fn segment_distance(s: &Segment, t: &Segment) -> f64 {
     if segments_meet(s, t, 0.0) {
         return 0.0;
     }
-    point_segment_distance(s.a, t)
-        .min(point_segment_distance(s.b, t))
-        .min(point_segment_distance(t.a, s))
-        .min(point_segment_distance(t.b, s))
+    let (on_s, on_t) = closest_points(s, t);
+    on_s.distance(on_t)
 }

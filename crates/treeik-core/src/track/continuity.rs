@@ -261,7 +261,7 @@ impl<'a> Sweep<'a> {
             return None;
         }
         let edges = tree.edges();
-        let walls = self.problem.evaluator().walls();
+        let walls = self.problem.walls();
         let mut buf = self.problem.buffer();
         let mut t = 0.0;
         for _ in 0..MAX_SUBSTEPS {

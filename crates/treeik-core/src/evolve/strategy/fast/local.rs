@@ -1,9 +1,10 @@
 //! The fast strategy's parts that other solvers use (the tracker): its
 //! Levenberg-Marquardt polish and its construction, each on a [`Problem`],
 //! which counts every evaluation. This is the public interface; the modules
-//! behind it (`refine`, `construct`) are the strategy's own.
+//! behind it (`polish`, `construct`) are the strategy's own.
 
-use super::{construct, refine};
+use super::limits::LIMITS;
+use super::{construct, polish as lm};
 use crate::evaluate::Evaluation;
 use crate::evolve::individual::Individual;
 use crate::evolve::problem::{Cancel, Problem};
@@ -16,7 +17,7 @@ pub struct Polish<'a> {
     /// Evaluations at most (at least 2 are needed: the start and the result).
     pub most: u64,
     /// Per joint, `[low, high]` degrees the polish stays within (a box around a
-    /// previous pose; see [`refine::refine_bounded`]), or none.
+    /// previous pose; see [`lm::refine_bounded`]), or none.
     pub bounds: Option<&'a [[f64; 2]]>,
     /// Stop once the pose is feasible with every leaf within this distance of
     /// its target (0: go on while the score improves).
@@ -25,8 +26,8 @@ pub struct Polish<'a> {
     pub damping: f64,
 }
 
-/// The fast strategy's first damping.
-pub const DAMPING: f64 = 1e-3;
+/// The fast strategy's first damping (`LIMITS.damping`).
+pub const DAMPING: f64 = LIMITS.damping;
 
 impl Polish<'static> {
     /// `iterations` steps, no other limit.
@@ -51,23 +52,24 @@ pub fn polish(
     cancel: &Cancel,
 ) -> Individual {
     let stop = || cancel.is_cancelled();
-    let (out, evaluations) = refine::refine_bounded(
-        problem.evaluator(),
-        ind,
-        limits.iterations,
-        limits.most,
-        limits.bounds,
-        limits.settle,
-        limits.damping,
-        buf,
-        &stop,
-    );
-    problem.record(evaluations);
-    out
+    problem.counting(|counted| {
+        let (out, _) = lm::refine_bounded(
+            counted,
+            ind,
+            limits.iterations,
+            limits.most,
+            limits.bounds,
+            limits.settle,
+            limits.damping,
+            buf,
+            &stop,
+        );
+        out
+    })
 }
 
 /// The construction from circle intersections (geometry only: no
 /// evaluations), with `fallback`'s angles for the subtrees it cannot build.
 pub fn construct(problem: &Problem, fallback: &[f64], cancel: &Cancel) -> construct::Outcome {
-    construct::construct(problem.evaluator(), fallback, &|| cancel.is_cancelled())
+    construct::construct(problem.scene(), fallback, &|| cancel.is_cancelled())
 }

@@ -23,22 +23,24 @@
 //! ([`aim_dropped`] points them at their targets) and polished against the
 //! real targets, is a start near the best pose: every other leaf exact, the
 //! others as close as the limb allows.
+//!
+//! Also here: [`split`] (a root subtree as a scenario of its own, built in
+//! pieces), [`aim`] (pointing the dropped leaves at their targets), [`grid`]
+//! (the grid programme's pose) and [`starts`] (the constructions the strategy
+//! runs from these where no exact pose exists).
 
-use crate::evaluate::Evaluator;
-use crate::geometry::{Point, Segment};
+pub mod aim;
+pub mod grid;
+pub mod split;
+pub mod starts;
+
+pub use aim::aim_dropped;
+pub use split::Split;
+
+use super::limits::LIMITS;
+use crate::geometry::Point;
 use crate::scenario::Scenario;
 use crate::tree::Tree;
-
-/// Most leaves for which every pair under a common joint is checked (the pairs
-/// grow with the square of the leaves); larger trees check sibling leaves only.
-pub const MAX_PAIR_LEAVES: usize = 512;
-/// Most projection sweeps.
-const SWEEPS: usize = 100;
-/// Step (degrees) of the turns tried when a dropped leaf aimed at its target
-/// meets an obstacle ([`aim_dropped`]).
-pub const AIM_STEP: f64 = 5.0;
-/// Relative slack below which a condition counts as met.
-const TOLERANCE: f64 = 1e-12;
 
 /// A scenario that meets the necessary conditions, and where its edges come from.
 #[derive(Debug, Clone)]
@@ -79,10 +81,10 @@ struct Pair {
     near: f64,
 }
 
-/// Whether a distance `d` lies outside `[lo, hi]` (by more than [`TOLERANCE`]
+/// Whether a distance `d` lies outside `[lo, hi]` (by more than `LIMITS.relax_tolerance`
 /// of the bound): the condition it is measured for is broken.
 fn outside(d: f64, lo: f64, hi: f64) -> bool {
-    d > hi * (1.0 + TOLERANCE) || d < lo * (1.0 - TOLERANCE)
+    d > hi * (1.0 + LIMITS.relax_tolerance) || d < lo * (1.0 - LIMITS.relax_tolerance)
 }
 
 /// The distinct relaxed problems of `sc` for each `(margin, drop_out_of_reach,
@@ -204,7 +206,7 @@ pub fn relaxed_giving(
     let leaf_of = |e: usize| tree.leaf_index(e).expect("a leaf edge");
     let is_kept_leaf = |e: usize| tree.leaf_index(e).is_some() && !drop[e];
     let mut pairs: Vec<Pair> = Vec::new();
-    let all_pairs = leaves.len() <= MAX_PAIR_LEAVES;
+    let all_pairs = leaves.len() <= LIMITS.max_pair_leaves;
     for j in 0..n {
         let [Some(c1), Some(c2)] = tree.children(j) else {
             continue;
@@ -242,7 +244,7 @@ pub fn relaxed_giving(
             Point::new(1.0, 0.0)
         }
     };
-    for _ in 0..SWEEPS {
+    for _ in 0..LIMITS.relax_sweeps {
         let mut any = false;
         for (li, &e) in leaves.iter().enumerate() {
             let e = e as usize;
@@ -252,9 +254,9 @@ pub fn relaxed_giving(
             let (hi, lo) = (reach[e], (2.0 * longest[e] - reach[e]).max(0.0));
             let v = Point::new(t[li].x - s.x, t[li].y - s.y);
             let d = v.x.hypot(v.y);
-            let to = if d > hi * (1.0 + TOLERANCE) {
+            let to = if d > hi * (1.0 + LIMITS.relax_tolerance) {
                 hi * (1.0 - margin)
-            } else if d < lo * (1.0 - TOLERANCE) {
+            } else if d < lo * (1.0 - LIMITS.relax_tolerance) {
                 lo * (1.0 + margin)
             } else {
                 continue;
@@ -269,9 +271,9 @@ pub fn relaxed_giving(
             let (ta, tb) = (t[p.a], t[p.b]);
             let v = Point::new(tb.x - ta.x, tb.y - ta.y);
             let d = v.x.hypot(v.y);
-            let to = if d > p.far * (1.0 + TOLERANCE) {
+            let to = if d > p.far * (1.0 + LIMITS.relax_tolerance) {
                 p.far * (1.0 - margin)
-            } else if d < p.near * (1.0 - TOLERANCE) {
+            } else if d < p.near * (1.0 - LIMITS.relax_tolerance) {
                 p.near * (1.0 + margin)
             } else {
                 continue;
@@ -327,168 +329,12 @@ pub fn relaxed_giving(
     })
 }
 
-/// Aim each dropped leaf of `pose` (`relax::Relaxed::dropped`; its angle is the
-/// fallback's, which may cross an obstacle once its joint has moved) at its
-/// target from where the pose puts its joint, within its limits, turned by
-/// [`AIM_STEP`] at a time, either way, to the nearest direction whose edge
-/// meets no obstacle (left as it was if none is clear). Returns the pose
-/// evaluations it used (one, or none if nothing was dropped), for the caller
-/// to count.
-pub fn aim_dropped(ev: &Evaluator, dropped: &[usize], pose: &mut [f64]) -> u64 {
-    if dropped.is_empty() {
-        return 0;
-    }
-    let sc = ev.scenario();
-    let tree = &sc.tree;
-    let mut buf = ev.buffer();
-    ev.evaluate(pose, &mut buf);
-    let mut scratch = ev.index().scratch();
-    let turns = (180.0 / AIM_STEP) as usize;
-    for &e in dropped {
-        let Some(leaf) = tree.leaf_index(e) else {
-            continue;
-        };
-        let (origin, parent_dir) = match tree.parent(e) {
-            Some(p) => (buf.ends[p], buf.dirs[p]),
-            None => (sc.start, 0.0),
-        };
-        let edge = &tree.edges()[e];
-        let want = crate::angle::direction(origin, sc.targets[leaf]);
-        // The joint angle nearest the middle of the range (a parent direction is
-        // a sum of angles, any multiple of 360 off), then clamped onto a limit.
-        let mid = if edge.is_free() {
-            edge.min + 180.0
-        } else {
-            0.5 * (edge.min + edge.max)
-        };
-        let clear = (0..=turns)
-            .flat_map(|k| [k as f64 * AIM_STEP, -(k as f64) * AIM_STEP])
-            .map(|turn| {
-                let raw = want + turn - parent_dir;
-                edge.clamp_angle(mid + crate::angle::shortest_difference(mid, raw))
-            })
-            .find(|&rel| {
-                let (sn, cs) = crate::angle::sin_cos_deg(parent_dir + rel);
-                let end = Point::new(origin.x + edge.length * sn, origin.y + edge.length * cs);
-                let seg = Segment::new(origin, end);
-                ev.index().count_meeting(&seg, &mut scratch) == 0
-            });
-        if let Some(rel) = clear {
-            pose[e] = rel;
-        }
-    }
-    1
-}
-
-/// The subtree below root edge `root` as a scenario of its own, with the root
-/// edge held at direction `dir` (degrees): the start point moves to the root
-/// edge's end, the root's children become root edges (their limits turned by
-/// `dir`, since a root edge's angle is its absolute direction), and only that
-/// subtree's targets remain. Given the root joint's position, the subtrees
-/// below it do not interact, so the construction solves the pieces where it
-/// could not solve the whole.
-#[derive(Debug, Clone)]
-pub struct Split {
-    /// The sub-scenario.
-    pub scenario: Scenario,
-    /// The root edge split off (its real index).
-    pub root: usize,
-    /// The root edge's direction (degrees).
-    pub dir: f64,
-    /// For each edge of the sub-scenario, its index in the real tree.
-    pub kept: Vec<usize>,
-}
-
-impl Split {
-    /// The sub-scenario of `sc` below root edge `root` held at direction `dir`,
-    /// or `None` if the root edge is a leaf.
-    pub fn new(sc: &Scenario, root: usize, dir: f64) -> Option<Split> {
-        let tree = &sc.tree;
-        let range = tree.subtree(root);
-        if range.len() < 2 {
-            return None;
-        }
-        let edge = &tree.edges()[root];
-        let prefix = edge.path.len();
-        let (s, c) = crate::angle::sin_cos_deg(dir);
-        let start = Point::new(sc.start.x + edge.length * s, sc.start.y + edge.length * c);
-        let kept: Vec<usize> = range.clone().skip(1).collect();
-        let edges = kept
-            .iter()
-            .map(|&i| {
-                let mut e = tree.edges()[i].clone();
-                if tree.parent(i) == Some(root) {
-                    e.min += dir;
-                    e.max += dir;
-                }
-                e.path = e.path[prefix..].to_string();
-                e
-            })
-            .collect();
-        let targets = tree
-            .leaves()
-            .iter()
-            .enumerate()
-            .filter(|&(_, &l)| range.contains(&(l as usize)))
-            .map(|(li, _)| sc.targets[li])
-            .collect();
-        let scenario = Scenario {
-            name: sc.name.clone(),
-            width: sc.width,
-            height: sc.height,
-            start,
-            targets,
-            tree: Tree::from_edges(edges),
-            obstacles: sc.obstacles.clone(),
-        };
-        Some(Split {
-            scenario,
-            root,
-            dir,
-            kept,
-        })
-    }
-
-    /// A full pose: `base` with the root edge at `dir` and the subtree from `sub`.
-    pub fn full_pose(&self, sub: &[f64], base: &[f64]) -> Vec<f64> {
-        let mut out = base.to_vec();
-        out[self.root] = self.dir;
-        let tree = &self.scenario.tree;
-        for (k, &i) in self.kept.iter().enumerate() {
-            out[i] = if tree.parent(k).is_none() {
-                sub[k] - self.dir
-            } else {
-                sub[k]
-            };
-        }
-        out
-    }
-
-    /// The sub-scenario's angles of a full pose.
-    pub fn sub_pose(&self, full: &[f64]) -> Vec<f64> {
-        let tree = &self.scenario.tree;
-        self.kept
-            .iter()
-            .enumerate()
-            .map(|(k, &i)| {
-                if tree.parent(k).is_none() {
-                    full[i] + self.dir
-                } else {
-                    full[i]
-                }
-            })
-            .collect()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::evaluate::{Evaluator, Objective};
-    use std::sync::Arc;
 
-    const UNREACHABLE: &str = include_str!("../../../../../../scenarios/unreachable.txt");
-    const REPORT: &str = include_str!("../../../../../../scenarios/report-example.txt");
+    const UNREACHABLE: &str = include_str!("../../../../../../../scenarios/unreachable.txt");
+    const REPORT: &str = include_str!("../../../../../../../scenarios/report-example.txt");
 
     fn dist(a: Point, b: Point) -> f64 {
         (a.x - b.x).hypot(a.y - b.y)
@@ -542,51 +388,6 @@ mod tests {
             both.scenario.targets,
             relaxed(&sc, 0.01, false).unwrap().scenario.targets
         );
-    }
-
-    #[test]
-    fn a_dropped_leaf_is_aimed_at_its_target_past_the_obstacles() {
-        use crate::evaluate::{Evaluator, Objective};
-        // L points up from (5, 5) to (5, 6); LR's target lies 2 to the right of its joint.
-        let open = "10\n10\n5 5\n4 7\n7 6\nL 1 0 360\nLL 1 0 360\nLR 1 0 360\n";
-        let walled = format!("{open}5.5 5.8 5.5 6.2\n");
-        for (text, want) in [(open.to_string(), 90.0), (walled, 115.0)] {
-            let sc = std::sync::Arc::new(Scenario::parse(&text, "aim").unwrap());
-            let ev = Evaluator::new(sc.clone(), Objective::Linear, false);
-            let lr = sc.tree.edges().iter().position(|e| e.path == "LR").unwrap();
-            let mut pose = vec![0.0, 10.0, 180.0];
-            aim_dropped(&ev, &[lr], &mut pose);
-            // Straight at it where nothing is in the way; past the wall (which
-            // clears it beyond 21.8 degrees either way) the nearest 5-degree turn.
-            assert!((pose[lr] - want).abs() < 1e-9, "{}", pose[lr]);
-            assert_eq!(pose[..2], [0.0, 10.0], "the other edges stay");
-            let mut buf = ev.buffer();
-            ev.evaluate(&pose, &mut buf);
-            assert_eq!(buf.violations, 0);
-        }
-    }
-
-    #[test]
-    fn a_limited_dropped_leaf_is_aimed_whatever_turn_its_parent_has_made() {
-        use crate::evaluate::{Evaluator, Objective};
-        // L at 350 degrees; LR, limited to +-45 degrees, has its target straight
-        // ahead of L: the joint angle is 0 (the directions differ by -360).
-        let (sn, cs) = crate::angle::sin_cos_deg(350.0);
-        let ahead = Point::new(5.0 + 2.0 * sn, 5.0 + 2.0 * cs);
-        let text = format!(
-            "10\n10\n5 5\n4 7\n{:?} {:?}\nL 1 0 360\nLL 1 0 360\nLR 1 -45 45\n",
-            ahead.x, ahead.y
-        );
-        let sc = std::sync::Arc::new(Scenario::parse(&text, "aim").unwrap());
-        let ev = Evaluator::new(sc.clone(), Objective::Linear, false);
-        let mut pose = vec![350.0, 0.0, 30.0];
-        assert_eq!(aim_dropped(&ev, &[2], &mut pose), 1);
-        assert!(pose[2].abs() < 1e-9, "{}", pose[2]);
-        let mut buf = ev.buffer();
-        ev.evaluate(&pose, &mut buf);
-        assert!(buf.ends[2].distance(ahead) < 1e-9);
-        // Nothing dropped: nothing evaluated, nothing changed.
-        assert_eq!(aim_dropped(&ev, &[], &mut pose), 0);
     }
 
     #[test]
@@ -650,31 +451,5 @@ mod tests {
         let back = r.full_pose(&r.relaxed_pose(&full), &full);
         assert_eq!(back, full);
     }
-
-    #[test]
-    fn a_split_subtree_moves_like_the_whole_tree() {
-        let sc = Scenario::parse(REPORT, "report").unwrap();
-        let ev = Evaluator::new(Arc::new(sc.clone()), Objective::Linear, false);
-        let angles: Vec<f64> = (0..sc.tree.len())
-            .map(|i| (37.0 * i as f64 + 11.0) % 360.0)
-            .collect();
-        let mut whole = ev.buffer();
-        ev.evaluate(&angles, &mut whole);
-        for &root in sc.tree.roots() {
-            let root = root as usize;
-            let split = Split::new(&sc, root, angles[root]).unwrap();
-            let sub_ev = ev.with_scenario(split.scenario.clone());
-            let sub = split.sub_pose(&angles);
-            let mut part = sub_ev.buffer();
-            sub_ev.evaluate(&sub, &mut part);
-            for (k, &i) in split.kept.iter().enumerate() {
-                assert!(dist(part.ends[k], whole.ends[i]) < 1e-12, "edge {i}");
-            }
-            assert!((part.score - whole.subtree_score[root]).abs() < 1e-12);
-            let back = split.full_pose(&sub, &angles);
-            for (a, b) in back.iter().zip(&angles) {
-                assert!((a - b).abs() < 1e-9);
-            }
-        }
-    }
 }
+

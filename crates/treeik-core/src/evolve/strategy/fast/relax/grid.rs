@@ -22,19 +22,10 @@
 //! core; memory: one `f32` table per edge.
 
 use crate::angle::sin_cos_deg;
-use crate::evaluate::Evaluator;
+use crate::evaluate::Scene;
+use crate::evolve::strategy::fast::limits::LIMITS;
 use crate::geometry::{IndexScratch, Point, Segment};
 use rayon::prelude::*;
-
-/// Grid points in the largest grid (its spacing follows from the board's area).
-pub const GRID_POINTS: usize = 4096;
-/// Most grid points along a side.
-pub const GRID_SIDE: usize = 256;
-/// Directions tried per edge and grid point (and a third of a step to either
-/// side of the best).
-pub const GRID_DIRECTIONS: usize = 64;
-/// Directions tried per edge when the pose is read (finer: one position each).
-const READ_DIRECTIONS: usize = 720;
 
 /// The grid and the directions of one dynamic programme.
 #[derive(Debug, Clone, Copy)]
@@ -92,7 +83,7 @@ impl Layout {
 /// direction) whose segment from `p` to that end meets no obstacle, trying
 /// them cheapest first.
 fn best_clear(
-    ev: &Evaluator,
+    ev: Scene<'_>,
     p: Point,
     costs: &mut [(f64, Point, f64)],
     scratch: &mut IndexScratch,
@@ -123,15 +114,16 @@ fn best_clear(
     None
 }
 
-/// The pose the grid programme finds for the scenario of `ev` (one angle per
+/// The pose the grid programme finds for the scenario of `scene` (one angle per
 /// edge; `fallback`'s angle where no direction is clear), or `None` if
 /// `cancel` fired. Runs in rayon's current pool.
 pub fn grid_pose(
-    ev: &Evaluator,
+    scene: Scene<'_>,
     fallback: &[f64],
     grid: Grid,
     cancel: &(dyn Fn() -> bool + Sync),
 ) -> Option<Vec<f64>> {
+    let ev = scene;
     let sc = ev.scenario();
     let tree = &sc.tree;
     let edges = tree.edges();
@@ -142,10 +134,10 @@ pub fn grid_pose(
     for p in sc.targets.iter().chain([&sc.start]) {
         (x0, y0, x1, y1) = (x0.min(p.x), y0.min(p.y), x1.max(p.x), y1.max(p.y));
     }
-    // About GRID_POINTS points, and at most GRID_SIDE along a side (a long thin board).
-    let h = ((x1 - x0) * (y1 - y0) / GRID_POINTS as f64)
+    // About LIMITS.grid_points points, and at most LIMITS.grid_side along a side (a long thin board).
+    let h = ((x1 - x0) * (y1 - y0) / LIMITS.grid_points as f64)
         .sqrt()
-        .max((x1 - x0).max(y1 - y0) / GRID_SIDE as f64);
+        .max((x1 - x0).max(y1 - y0) / LIMITS.grid_side as f64);
     if !(h.is_finite() && h > 0.0) {
         return Some(fallback.to_vec());
     }
@@ -240,7 +232,7 @@ pub fn grid_pose(
     let mut dirs = vec![0.0f64; n];
     let mut ends = vec![start; n];
     let mut scratch = ev.index().scratch();
-    let mut costs: Vec<(f64, Point, f64)> = Vec::with_capacity(READ_DIRECTIONS + 1);
+    let mut costs: Vec<(f64, Point, f64)> = Vec::with_capacity(LIMITS.read_directions + 1);
     for e in 0..n {
         if cancel() {
             return None;
@@ -253,14 +245,14 @@ pub fn grid_pose(
         let target = tree.leaf_index(e).map(|li| sc.targets[li]);
         let below = &sums[e];
         costs.clear();
-        // Free joints: READ_DIRECTIONS around; limited ones: as many from min to max.
+        // Free joints: LIMITS.read_directions around; limited ones: as many from min to max.
         let (span, steps, last) = if edge.is_free() {
-            (360.0, READ_DIRECTIONS, READ_DIRECTIONS - 1)
+            (360.0, LIMITS.read_directions, LIMITS.read_directions - 1)
         } else {
             (
                 edge.max - edge.min,
-                READ_DIRECTIONS - 1,
-                READ_DIRECTIONS - 1,
+                LIMITS.read_directions - 1,
+                LIMITS.read_directions - 1,
             )
         };
         let push = |rel: f64, costs: &mut Vec<(f64, Point, f64)>| {
@@ -319,11 +311,11 @@ fn end_cost(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::evaluate::Objective;
+    use crate::evaluate::{Evaluator, Objective};
     use crate::scenario::Scenario;
     use std::sync::Arc;
 
-    const UNREACHABLE: &str = include_str!("../../../../../../scenarios/unreachable.txt");
+    const UNREACHABLE: &str = include_str!("../../../../../../../scenarios/unreachable.txt");
 
     fn evaluator(text: &str) -> Evaluator {
         let sc = Scenario::parse(text, "test").unwrap();
@@ -337,7 +329,7 @@ mod tests {
 
     fn spec(phase: f64) -> Grid {
         Grid {
-            directions: GRID_DIRECTIONS,
+            directions: LIMITS.grid_directions,
             phase,
         }
     }
@@ -348,7 +340,7 @@ mod tests {
     #[test]
     fn a_blocked_leaf_goes_round_the_obstacle() {
         let ev = evaluator("10\n10\n5 1\n5 6\nL 3 0 360\n4 2.5 6 2.5\n");
-        let pose = grid_pose(&ev, &[0.0], spec(0.0), &|| false).unwrap();
+        let pose = grid_pose(ev.scene(), &[0.0], spec(0.0), &|| false).unwrap();
         let (violations, d) = score(&ev, &pose);
         assert_eq!(violations, 0);
         let best = {
@@ -365,7 +357,7 @@ mod tests {
         let ev = evaluator(
             "10\n10\n5 1\n5 7.5\nL 2 0 360\nLL 2.5 0 360\n3.5 2.2 6.5 2.2\n5.5 4.5 8 4.5\n",
         );
-        let pose = grid_pose(&ev, &[0.0, 0.0], spec(0.0), &|| false).unwrap();
+        let pose = grid_pose(ev.scene(), &[0.0, 0.0], spec(0.0), &|| false).unwrap();
         let (violations, d) = score(&ev, &pose);
         assert_eq!(violations, 0);
         let mut brute = f64::INFINITY;
@@ -391,7 +383,7 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| grid_pose(&ev, &fallback, spec(phase), &|| false).unwrap())
+                .install(|| grid_pose(ev.scene(), &fallback, spec(phase), &|| false).unwrap())
         };
         let one = run(1, 0.0);
         assert_eq!(one, run(3, 0.0));
@@ -415,19 +407,19 @@ mod tests {
             looks.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             false
         };
-        grid_pose(&ev, &fallback, spec(0.0), &count).unwrap();
+        grid_pose(ev.scene(), &fallback, spec(0.0), &count).unwrap();
         assert_eq!(looks.into_inner(), 2 * n);
         let looks = std::sync::atomic::AtomicUsize::new(0);
         let third = || looks.fetch_add(1, std::sync::atomic::Ordering::Relaxed) >= 2;
-        assert!(grid_pose(&ev, &fallback, spec(0.0), &third).is_none());
+        assert!(grid_pose(ev.scene(), &fallback, spec(0.0), &third).is_none());
         assert_eq!(looks.into_inner(), 3);
     }
 
-    /// A long, thin board gets at most GRID_SIDE points along its long side.
+    /// A long, thin board gets at most LIMITS.grid_side points along its long side.
     #[test]
     fn a_thin_board_keeps_the_grid_small() {
         let ev = evaluator("0.000001\n100\n0 1\n0 50\nL 30 0 360\nLL 30 0 360\n");
-        let pose = grid_pose(&ev, &[0.0, 0.0], spec(0.0), &|| false).unwrap();
+        let pose = grid_pose(ev.scene(), &[0.0, 0.0], spec(0.0), &|| false).unwrap();
         assert_eq!(pose.len(), 2);
     }
 }

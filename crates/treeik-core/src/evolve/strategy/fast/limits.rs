@@ -1,0 +1,286 @@
+//! Every fixed number of the `fast` strategy, in one place, with the reason
+//! for its value: [`FastLimits::DEFAULT`] (the code reads [`LIMITS`]).
+//!
+//! They bound work (pairs, candidates, edges), set how far a search looks
+//! (directions, margins, beams) or when the run changes course (stagnation).
+//! None is a tuning knob of the parameter table: a run's result depends on
+//! them, so changing one changes the fast preset's results (docs/algorithm.md
+//! lists them with the figures that chose them). The tests below check the
+//! relations between them that the code relies on, and that each bound is
+//! honoured where it applies.
+
+/// The `fast` strategy's limits (see [`FastLimits::DEFAULT`] for every value and why).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FastLimits {
+    // --- The strategy (fast/mod.rs, fast/population.rs) ---
+    /// Individuals drawn before the construction (the rest of the population is
+    /// drawn only if the construction does not already give the pose).
+    pub initial: usize,
+    /// Individuals polished per generation: the best distinct ones...
+    pub refine_best: usize,
+    /// ...plus this many drawn at random from the rest.
+    pub refine_random: usize,
+    /// Levenberg-Marquardt iterations for a constructed pose (it starts close).
+    pub construct_iterations: usize,
+    /// Levenberg-Marquardt iterations per polish of the population.
+    pub refine_iterations: usize,
+    /// Leaf distance below which a pose counts as exact (no polishing needed).
+    pub exact: f64,
+    /// Generations without improvement before a restart.
+    pub stagnation_limit: u32,
+    /// Relative improvement of the best feasible score that counts as progress.
+    pub progress: f64,
+
+    // --- No exact pose: relaxed, split, blended and grid constructions (fast/relax/) ---
+    /// Margins of the relaxed targets, tightest first.
+    pub relax_margins: [f64; 4],
+    /// Shares of the way from the best pose's leaf ends to the targets that a
+    /// blended restart constructs for, in turn.
+    pub blends: [f64; 4],
+    /// Directions of a root edge tried when its subtree is split.
+    pub split_directions: usize,
+    /// Most edges for which restarts run the grid programme.
+    pub grid_max_edges: usize,
+    /// Most edges for which root subtrees are split.
+    pub split_max_edges: usize,
+    /// Most edges for which the relaxed problems are built in every way a pair
+    /// can give, and their constructions' other matches polished.
+    pub give_max_edges: usize,
+    /// Most leaves for which every pair under a common joint is checked.
+    pub max_pair_leaves: usize,
+    /// Most projection sweeps of a relaxation.
+    pub relax_sweeps: usize,
+    /// Relative slack below which a necessary condition counts as met.
+    pub relax_tolerance: f64,
+    /// Step (degrees) of the turns tried when a dropped leaf aimed at its
+    /// target meets an obstacle.
+    pub aim_step: f64,
+    /// Grid points in the largest grid of joint positions.
+    pub grid_points: usize,
+    /// Most grid points along a side.
+    pub grid_side: usize,
+    /// Directions tried per edge and grid point.
+    pub grid_directions: usize,
+    /// Directions tried per edge when the grid's pose is read.
+    pub read_directions: usize,
+
+    // --- The construction (fast/construct/) ---
+    /// Pairs of candidates one construction examines at most.
+    pub max_pairs: u64,
+    /// Pairs shared out among the joints below the roots' children.
+    pub low_pairs: u64,
+    /// Most pairs one joint below a root's children examines.
+    pub joint_pairs: u64,
+    /// Fewest pairs one joint may examine, however large the tree.
+    pub min_joint_pairs: u64,
+    /// Candidates a joint below a root's children should have before its
+    /// budget stops growing.
+    pub want: usize,
+    /// Most candidates kept for one joint below a root's children.
+    pub keep: usize,
+    /// Candidates kept at once below the roots' children, in all.
+    pub max_stored: u64,
+    /// Most candidates of one root's child joint.
+    pub max_top: usize,
+    /// Options per child paired in the first round at a root's child joint
+    /// (each further round doubles it).
+    pub top_first: usize,
+    /// Options per child paired in the last round at a root's child joint.
+    pub top_last: usize,
+    /// Directions sampled around a joint with a single child.
+    pub circle_samples: usize,
+    /// Candidates kept for a joint whose subtree holds sampled joints (beams,
+    /// tried in turn until the subtree is built).
+    pub beams: [usize; 3],
+    /// Most candidates one try of a subtree with sampled joints may generate
+    /// (its edges times the beam times `circle_samples`).
+    pub beam_candidates: u64,
+    /// Nearest start-circle matches tried at a root edge.
+    pub root_tries: usize,
+    /// Matches kept per approximately matched root.
+    pub alternatives: usize,
+    /// How often (in pairs) the construction asks the cancel callback.
+    pub cancel_every: u64,
+
+    // --- The polish (fast/polish/) ---
+    /// The first Levenberg-Marquardt damping, relative to the diagonal.
+    pub damping: f64,
+    /// Most guards held in one iteration.
+    pub max_guards: usize,
+    /// Most re-solves with new guards in one iteration.
+    pub guard_rounds: usize,
+    /// Weight of a guard relative to the heaviest leaf.
+    pub guard_weight: f64,
+    /// Share of an edge's length within which a guard is kept to the next iteration.
+    pub guard_near: f64,
+    /// Share of the gap by which a guarded edge may approach its obstacle in one step.
+    pub guard_approach: f64,
+}
+
+impl FastLimits {
+    /// The values the fast preset runs with, and why each is what it is.
+    pub const DEFAULT: FastLimits = FastLimits {
+        // Four individuals: enough for a fallback pose and a first best; the
+        // construction needs none, and a solved run never draws the other 56.
+        initial: 4,
+        // Four best distinct and six random ones: 2 random before the polish
+        // learnt to slide along obstacles; 6 ended more no-exact runs within 1 %.
+        refine_best: 4,
+        refine_random: 6,
+        // 25 iterations: a constructed pose starts close, and a polish of the
+        // population that has not converged in 25 rarely gains by more.
+        construct_iterations: 25,
+        refine_iterations: 25,
+        // 1e-9: far below the 1e-6 a leaf must reach to count as solved, so an
+        // exact construction needs no polish.
+        exact: 1e-9,
+        // 12 generations: long enough for the polish to finish a basin, short
+        // enough to restart several times in a few seconds.
+        stagnation_limit: 12,
+        // 1e-4: a polish creeping along one basin gains less per generation and
+        // must not put off a restart.
+        progress: 1e-4,
+        // Tightest first: the tightest relaxed problem is the closest to the
+        // real one; looser ones leave room for the obstacles.
+        relax_margins: [1e-3, 1e-2, 0.1, 0.3],
+        // Half way first, then nearer and nearer, then a short step back.
+        blends: [0.5, 0.8, 0.95, 0.3],
+        // 16 directions of a root edge: each costs a few constructions of the subtree.
+        split_directions: 16,
+        // The grid's work grows with edges x grid points x directions (about
+        // half a second at 254 edges on one core).
+        grid_max_edges: 512,
+        // 1,024 before: a 1,000-edge chain with no exact pose spent 27 s in
+        // generation 1 on split constructions.
+        split_max_edges: 512,
+        // At depth 8 (510 edges) every way a pair can give cost 3-4 s in
+        // generation 1; larger trees get the symmetric way only.
+        give_max_edges: 256,
+        // The pairs grow with the square of the leaves; beyond 512 leaves only
+        // sibling leaves are checked.
+        max_pair_leaves: 512,
+        // 100 sweeps bound a relaxation that never settles.
+        relax_sweeps: 100,
+        // Far below any margin (1e-3), far above rounding.
+        relax_tolerance: 1e-12,
+        // 5 degrees: 72 turns cover the circle, fine enough to pass an obstacle's end.
+        aim_step: 5.0,
+        // 4,096 points (64 x 64 on a square board): one f32 table per edge.
+        grid_points: 4096,
+        // A long, thin board keeps at most 256 points along its long side.
+        grid_side: 256,
+        // 64 directions (then a third of a step to either side of the best).
+        grid_directions: 64,
+        // Reading the pose: one position per edge, so a finer half degree.
+        read_directions: 720,
+        // 40 million pairs: the construction's work is bounded whatever the tree.
+        max_pairs: 40_000_000,
+        // 16 million of them shared among the joints below the roots' children.
+        low_pairs: 16_000_000,
+        // 2^18 pairs at most and 2^10 at least per joint: a large tree gives
+        // each joint a small budget, never none.
+        joint_pairs: 262_144,
+        min_joint_pairs: 1_024,
+        // 256 candidates before the budget stops growing; 4,096 kept at most.
+        want: 256,
+        keep: 4_096,
+        // 8 million candidates at once below the roots' children (memory_bound
+        // counts them before a run starts).
+        max_stored: 8_000_000,
+        // A million candidates of one root's child joint.
+        max_top: 1_000_000,
+        // Rounds of 64, 128, ... 2,048 options per child: a full tree has many
+        // near-exact poses, so a small subsample usually meets.
+        top_first: 64,
+        top_last: 2_048,
+        // 32 directions around a single-child joint.
+        circle_samples: 32,
+        // Beams of 25, 100, 400 candidates, tried in turn.
+        beams: [25, 100, 400],
+        // Keeps a failing construction of a huge chain linear (beam 400 on
+        // 1,000 edges cost 0.6 s a try); every beam is left to subtrees of up
+        // to 625 edges.
+        beam_candidates: 8_000_000,
+        // 400 nearest start-circle matches at a root edge.
+        root_tries: 400,
+        // 6 matches kept per approximate root: each a start for the polish.
+        alternatives: 6,
+        // Every 2^14 pairs: a look at the token costs nothing next to that many pairs.
+        cancel_every: 1 << 14,
+        // A small first damping: a start close to an answer converges fastest
+        // with Gauss-Newton steps.
+        damping: 1e-3,
+        // 64 guards at once and 8 re-solves with new ones: bounds an
+        // iteration's trials to 8 + 8.
+        max_guards: 64,
+        guard_rounds: 8,
+        // 1e6 times the heaviest leaf: the guard holds, the leaves move round it.
+        guard_weight: 1e6,
+        // Kept while the edge is within 1 % of its length from the obstacle.
+        guard_near: 0.01,
+        // Half the gap per step (a quarter of that after each rejected step).
+        guard_approach: 0.5,
+    };
+}
+
+/// The limits the `fast` strategy runs with.
+pub const LIMITS: FastLimits = FastLimits::DEFAULT;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const L: FastLimits = LIMITS;
+
+    #[test]
+    fn the_construction_budgets_nest() {
+        // Per-joint budgets lie within the whole construction's.
+        assert!(L.min_joint_pairs <= L.joint_pairs);
+        assert!(L.low_pairs <= L.max_pairs);
+        assert!(L.joint_pairs <= L.low_pairs);
+        // A joint keeps between `want` and `keep` candidates, within `max_stored`.
+        assert!(L.want <= L.keep);
+        assert!((L.keep as u64) <= L.max_stored);
+        assert!(L.keep <= L.max_top);
+        // The rounds at a root's child joint double from `top_first` to `top_last`.
+        assert!(L.top_first <= L.top_last);
+        assert!((L.top_last / L.top_first).is_power_of_two());
+        assert_eq!(L.top_last % L.top_first, 0);
+        // The cancel cadence is a power of two far below the whole budget.
+        assert!(L.cancel_every.is_power_of_two() && L.cancel_every < L.max_pairs);
+    }
+
+    #[test]
+    fn beams_grow_and_every_beam_fits_625_edges() {
+        assert!(L.beams.windows(2).all(|w| w[0] < w[1]));
+        let last = *L.beams.last().unwrap() as u64;
+        assert_eq!(L.beam_candidates / (last * L.circle_samples as u64), 625);
+        // The ring sampling takes pairs of directions.
+        assert_eq!(L.circle_samples % 2, 0);
+        assert!(L.alternatives >= 1 && L.alternatives <= L.root_tries);
+    }
+
+    #[test]
+    fn relaxation_and_restart_tables_are_ordered() {
+        assert!(L.relax_margins.windows(2).all(|w| w[0] < w[1]));
+        assert!(L.relax_margins.iter().all(|&m| m > L.relax_tolerance && m < 1.0));
+        assert!(L.blends.iter().all(|&b| b > 0.0 && b < 1.0));
+        assert!(L.give_max_edges <= L.split_max_edges);
+        assert!(L.split_directions >= 2);
+        assert_eq!(360.0 % L.aim_step, 0.0);
+        assert!(L.grid_side * L.grid_side >= L.grid_points);
+        assert!(L.read_directions > L.grid_directions);
+    }
+
+    #[test]
+    fn polish_and_stagnation_figures_are_in_range() {
+        assert!(L.exact < 1e-6, "exact must be tighter than the solved tolerance");
+        assert!(L.progress > 0.0 && L.progress < 1.0);
+        assert!(L.stagnation_limit >= 1);
+        assert!(L.guard_approach > 0.0 && L.guard_approach <= 1.0);
+        assert!(L.guard_near > 0.0 && L.guard_near < 1.0);
+        assert!(L.guard_weight > 1.0);
+        assert!(L.damping > 0.0);
+        assert!(L.initial >= 1 && L.refine_best >= 1);
+    }
+}
