@@ -12,7 +12,7 @@ Records, each from seed 1 on one thread (so every figure is reproducible on any 
 - the same for generated trees (`treeik generate`, solvable and with targets moved out of reach),
   which reach the relaxed constructions, the split constructions and the grid restarts;
 - for every bundled motion (`motions/`), `treeik track SCENARIO MOTION --budget-evals 100 --seed 1
-  --threads 1 -o -`: a SHA-256 of the frames written;
+  --threads 1 -o -`: a SHA-256 of the frames written, each without its `milliseconds`;
 - the report preset's fingerprint, `treeik solve --preset report --seed 1 --max-generations 300
   --json` (evaluations 278263, score 0.00015561737869657444).
 
@@ -79,7 +79,13 @@ def track(scenario: str, motion: Path) -> str:
     done = treeik(*args, "--threads", "1", "-o", "-")
     if done.returncode != 0:
         raise SystemExit(f"treeik track {scenario} {motion} failed:\n{done.stderr}")
-    return hashlib.sha256(done.stdout.encode()).hexdigest()
+    # Every field but the wall-clock time of a frame (which differs from run to run).
+    frames = []
+    for line in done.stdout.splitlines():
+        frame = json.loads(line)
+        frame.pop("milliseconds", None)
+        frames.append(json.dumps(frame, sort_keys=True))
+    return hashlib.sha256("\n".join(frames).encode()).hexdigest()
 
 
 def motion_scenario(path: Path) -> str:
