@@ -257,3 +257,35 @@ proptest! {
         prop_assert_eq!(m, segment_segment(&s, &t, EPS) != Intersection::None);
     }
 }
+
+/// `segment_distance` as it was before it used `closest_points`: the smallest
+/// distance from an end of one segment to the other.
+fn distance_by_ends(s: &Segment, t: &Segment) -> f64 {
+    use treeik_core::geometry::closest_point;
+    if segments_meet(s, t, 0.0) {
+        return 0.0;
+    }
+    let d = |p: Point, q: &Segment| p.distance(closest_point(p, q));
+    d(s.a, t).min(d(s.b, t)).min(d(t.a, s)).min(d(t.b, s))
+}
+
+proptest! {
+    /// One definition of the distance of two segments: `segment_distance` is the
+    /// distance of `closest_points`, bit for bit the end-to-segment minimum.
+    #[test]
+    fn segment_distance_is_the_distance_of_the_closest_points(
+        c in prop::array::uniform8(-10.0f64..10.0),
+        grid in any::<bool>(),
+    ) {
+        use treeik_core::geometry::{closest_points, segment_distance};
+        // On a coarse grid, ties between the four candidates and touching ends are common.
+        let c = if grid { c.map(|v| v.round() / 2.0) } else { c };
+        let (s, t) = (seg(c[0], c[1], c[2], c[3]), seg(c[4], c[5], c[6], c[7]));
+        let old = distance_by_ends(&s, &t);
+        prop_assert_eq!(segment_distance(&s, &t).to_bits(), old.to_bits());
+        if !segments_meet(&s, &t, 0.0) {
+            let (p, q) = closest_points(&s, &t);
+            prop_assert_eq!(p.distance(q).to_bits(), old.to_bits());
+        }
+    }
+}

@@ -24,7 +24,11 @@ fn refine_counted(
 ) -> (Individual, u64) {
     let problem = Problem::new(ev.clone(), Some(1)).unwrap();
     let out = problem.counting(|c| refine(c, start, iterations, buf, cancel));
-    assert_eq!(out.1, problem.evaluations(), "the problem counts the polish");
+    assert_eq!(
+        out.1,
+        problem.evaluations(),
+        "the problem counts the polish"
+    );
     out
 }
 

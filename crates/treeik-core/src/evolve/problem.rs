@@ -13,9 +13,9 @@ use super::config::config_error;
 use super::individual::Individual;
 use crate::error::Result;
 use crate::evaluate::{Evaluation, Evaluator, Objective, Scene};
-use std::cell::Cell;
 use crate::scenario::Scenario;
 use crate::tree::Tree;
+use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 
@@ -131,6 +131,23 @@ pub enum Flow {
 }
 
 /// The evaluator, the worker threads and the evaluation count of one run.
+///
+/// It gives no evaluator out: every pose evaluated during a run goes through
+/// one of its counting methods. This compiles:
+///
+/// ```
+/// fn walls(problem: &treeik_core::evolve::Problem) -> bool {
+///     problem.scene().walls()
+/// }
+/// ```
+///
+/// and this does not:
+///
+/// ```compile_fail
+/// fn walls(problem: &treeik_core::evolve::Problem) -> bool {
+///     problem.evaluator().walls()
+/// }
+/// ```
 pub struct Problem {
     evaluator: Arc<Evaluator>,
     pool: Option<rayon::ThreadPool>,
@@ -247,7 +264,8 @@ impl Problem {
             made: Cell::new(0),
         };
         let out = work(&handle);
-        self.evaluations.fetch_add(handle.made.get(), Ordering::Relaxed);
+        self.evaluations
+            .fetch_add(handle.made.get(), Ordering::Relaxed);
         out
     }
 

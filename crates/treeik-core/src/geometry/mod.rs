@@ -11,8 +11,8 @@ pub use circle_circle::circle_intersections;
 pub use grid::{Boxes, IndexScratch, ObstacleIndex};
 pub use segment::{Point, Segment};
 pub use segment_segment::{
-    closest_point, closest_points, meet_within_boxes, segment_distance, segment_segment, segments_meet,
-    Intersection,
+    closest_point, closest_points, meet_within_boxes, segment_distance, segment_segment,
+    segments_meet, Intersection,
 };
 
 /// Default tolerance (board units) under which two segments count as touching.

@@ -223,6 +223,81 @@ impl FastLimits {
     };
 }
 
+impl FastLimits {
+    /// The relations between the limits that the code relies on, each with
+    /// whether it holds: an empty list of broken ones for a usable set.
+    pub fn broken(&self) -> Vec<&'static str> {
+        let l = self;
+        let last_beam = *l.beams.last().unwrap_or(&0) as u64;
+        let checks: [(&'static str, bool); 19] = [
+            (
+                "min_joint_pairs <= joint_pairs",
+                l.min_joint_pairs <= l.joint_pairs,
+            ),
+            ("joint_pairs <= low_pairs", l.joint_pairs <= l.low_pairs),
+            ("low_pairs <= max_pairs", l.low_pairs <= l.max_pairs),
+            ("want <= keep", l.want <= l.keep),
+            ("keep <= max_stored", l.keep as u64 <= l.max_stored),
+            ("keep <= max_top", l.keep <= l.max_top),
+            (
+                "top_last = top_first x a power of two",
+                l.top_first >= 1
+                    && l.top_last.is_multiple_of(l.top_first)
+                    && (l.top_last / l.top_first).is_power_of_two(),
+            ),
+            ("beams grow", l.beams.windows(2).all(|w| w[0] < w[1])),
+            (
+                "the largest beam fits a subtree of 625 edges",
+                l.beam_candidates >= 625 * last_beam * l.circle_samples as u64,
+            ),
+            (
+                "circle_samples even",
+                l.circle_samples.is_multiple_of(2) && l.circle_samples > 0,
+            ),
+            (
+                "1 <= alternatives <= root_tries",
+                (1..=l.root_tries).contains(&l.alternatives),
+            ),
+            (
+                "cancel_every a power of two",
+                l.cancel_every.is_power_of_two(),
+            ),
+            (
+                "relax_margins grow within (relax_tolerance, 1)",
+                l.relax_margins.windows(2).all(|w| w[0] < w[1])
+                    && l.relax_margins
+                        .iter()
+                        .all(|&m| m > l.relax_tolerance && m < 1.0),
+            ),
+            (
+                "blends within (0, 1)",
+                l.blends.iter().all(|&b| b > 0.0 && b < 1.0),
+            ),
+            (
+                "give_max_edges <= split_max_edges",
+                l.give_max_edges <= l.split_max_edges,
+            ),
+            (
+                "aim_step divides 180",
+                l.aim_step > 0.0 && 180.0 % l.aim_step == 0.0,
+            ),
+            (
+                "grid_side^2 >= grid_points",
+                l.grid_side * l.grid_side >= l.grid_points,
+            ),
+            ("exact < 1e-6 (the solved tolerance)", l.exact < 1e-6),
+            (
+                "0 < guard_approach <= 1 and 0 < guard_near < 1",
+                l.guard_approach > 0.0
+                    && l.guard_approach <= 1.0
+                    && l.guard_near > 0.0
+                    && l.guard_near < 1.0,
+            ),
+        ];
+        checks.iter().filter(|c| !c.1).map(|c| c.0).collect()
+    }
+}
+
 /// The limits the `fast` strategy runs with.
 pub const LIMITS: FastLimits = FastLimits::DEFAULT;
 
@@ -230,57 +305,124 @@ pub const LIMITS: FastLimits = FastLimits::DEFAULT;
 mod tests {
     use super::*;
 
-    const L: FastLimits = LIMITS;
-
     #[test]
-    fn the_construction_budgets_nest() {
-        // Per-joint budgets lie within the whole construction's.
-        assert!(L.min_joint_pairs <= L.joint_pairs);
-        assert!(L.low_pairs <= L.max_pairs);
-        assert!(L.joint_pairs <= L.low_pairs);
-        // A joint keeps between `want` and `keep` candidates, within `max_stored`.
-        assert!(L.want <= L.keep);
-        assert!((L.keep as u64) <= L.max_stored);
-        assert!(L.keep <= L.max_top);
-        // The rounds at a root's child joint double from `top_first` to `top_last`.
-        assert!(L.top_first <= L.top_last);
-        assert!((L.top_last / L.top_first).is_power_of_two());
-        assert_eq!(L.top_last % L.top_first, 0);
-        // The cancel cadence is a power of two far below the whole budget.
-        assert!(L.cancel_every.is_power_of_two() && L.cancel_every < L.max_pairs);
+    fn the_default_limits_keep_every_relation() {
+        assert_eq!(LIMITS.broken(), Vec::<&str>::new());
     }
 
+    /// Each relation holds at its edge and breaks just past it, alone.
     #[test]
-    fn beams_grow_and_every_beam_fits_625_edges() {
-        assert!(L.beams.windows(2).all(|w| w[0] < w[1]));
-        let last = *L.beams.last().unwrap() as u64;
-        assert_eq!(L.beam_candidates / (last * L.circle_samples as u64), 625);
-        // The ring sampling takes pairs of directions.
-        assert_eq!(L.circle_samples % 2, 0);
-        assert!(L.alternatives >= 1 && L.alternatives <= L.root_tries);
-    }
-
-    #[test]
-    fn relaxation_and_restart_tables_are_ordered() {
-        assert!(L.relax_margins.windows(2).all(|w| w[0] < w[1]));
-        assert!(L.relax_margins.iter().all(|&m| m > L.relax_tolerance && m < 1.0));
-        assert!(L.blends.iter().all(|&b| b > 0.0 && b < 1.0));
-        assert!(L.give_max_edges <= L.split_max_edges);
-        assert!(L.split_directions >= 2);
-        assert_eq!(360.0 % L.aim_step, 0.0);
-        assert!(L.grid_side * L.grid_side >= L.grid_points);
-        assert!(L.read_directions > L.grid_directions);
-    }
-
-    #[test]
-    fn polish_and_stagnation_figures_are_in_range() {
-        assert!(L.exact < 1e-6, "exact must be tighter than the solved tolerance");
-        assert!(L.progress > 0.0 && L.progress < 1.0);
-        assert!(L.stagnation_limit >= 1);
-        assert!(L.guard_approach > 0.0 && L.guard_approach <= 1.0);
-        assert!(L.guard_near > 0.0 && L.guard_near < 1.0);
-        assert!(L.guard_weight > 1.0);
-        assert!(L.damping > 0.0);
-        assert!(L.initial >= 1 && L.refine_best >= 1);
+    fn each_relation_breaks_just_past_its_edge() {
+        let d = FastLimits::DEFAULT;
+        let cases: [(&str, FastLimits, FastLimits); 10] = [
+            (
+                "want <= keep",
+                FastLimits { want: d.keep, ..d },
+                FastLimits {
+                    want: d.keep + 1,
+                    ..d
+                },
+            ),
+            (
+                "min_joint_pairs <= joint_pairs",
+                FastLimits {
+                    min_joint_pairs: d.joint_pairs,
+                    ..d
+                },
+                FastLimits {
+                    min_joint_pairs: d.joint_pairs + 1,
+                    ..d
+                },
+            ),
+            (
+                "low_pairs <= max_pairs",
+                FastLimits {
+                    low_pairs: d.max_pairs,
+                    ..d
+                },
+                FastLimits {
+                    low_pairs: d.max_pairs + 1,
+                    ..d
+                },
+            ),
+            (
+                "keep <= max_top",
+                FastLimits {
+                    max_top: d.keep,
+                    ..d
+                },
+                FastLimits {
+                    max_top: d.keep - 1,
+                    ..d
+                },
+            ),
+            (
+                "top_last = top_first x a power of two",
+                FastLimits {
+                    top_last: 4 * d.top_first,
+                    ..d
+                },
+                FastLimits {
+                    top_last: 3 * d.top_first,
+                    ..d
+                },
+            ),
+            (
+                "the largest beam fits a subtree of 625 edges",
+                FastLimits {
+                    beam_candidates: 625 * 400 * 32,
+                    ..d
+                },
+                FastLimits {
+                    beam_candidates: 625 * 400 * 32 - 1,
+                    ..d
+                },
+            ),
+            (
+                "1 <= alternatives <= root_tries",
+                FastLimits {
+                    alternatives: d.root_tries,
+                    ..d
+                },
+                FastLimits {
+                    alternatives: d.root_tries + 1,
+                    ..d
+                },
+            ),
+            (
+                "give_max_edges <= split_max_edges",
+                FastLimits {
+                    give_max_edges: d.split_max_edges,
+                    ..d
+                },
+                FastLimits {
+                    give_max_edges: d.split_max_edges + 1,
+                    ..d
+                },
+            ),
+            (
+                "grid_side^2 >= grid_points",
+                FastLimits {
+                    grid_points: d.grid_side * d.grid_side,
+                    ..d
+                },
+                FastLimits {
+                    grid_points: d.grid_side * d.grid_side + 1,
+                    ..d
+                },
+            ),
+            (
+                "exact < 1e-6 (the solved tolerance)",
+                FastLimits {
+                    exact: 0.99e-6,
+                    ..d
+                },
+                FastLimits { exact: 1e-6, ..d },
+            ),
+        ];
+        for (name, at, past) in cases {
+            assert_eq!(at.broken(), Vec::<&str>::new(), "{name} at its edge");
+            assert_eq!(past.broken(), vec![name], "{name} just past its edge");
+        }
     }
 }

@@ -127,7 +127,13 @@ impl Fast {
         let mut flow = Flow::Done;
         let mut buf = problem.buffer();
         let built = problem.individual(outcome.angles.clone(), &mut buf);
-        let mut polished = polish(problem, &built, LIMITS.construct_iterations, &mut buf, cancel);
+        let mut polished = polish(
+            problem,
+            &built,
+            LIMITS.construct_iterations,
+            &mut buf,
+            cancel,
+        );
         // An approximate construction that the refinement did not close: polish the
         // other approximate matches too and keep them all (in order, deterministic).
         if polished.max_distance > EXACT && !outcome.alternatives.is_empty() {
@@ -223,7 +229,9 @@ impl Strategy for Fast {
             if flow == Flow::Done {
                 let schedule = self.schedule(problem);
                 flow = match schedule.construction(fast.restarts) {
-                    Construction::Grid { phase } => grid_construction(problem, state, phase, cancel),
+                    Construction::Grid { phase } => {
+                        grid_construction(problem, state, phase, cancel)
+                    }
                     Construction::Split { phase } => {
                         let best = state.best().angles.clone();
                         match split_constructions(problem, &best, phase, cancel) {
@@ -263,5 +271,46 @@ impl Strategy for Fast {
 
     fn memory_bound(&self, tree: &crate::tree::Tree) -> u64 {
         construct::memory_bound(tree)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evaluate::{Evaluator, Objective};
+    use crate::scenario::Scenario;
+    use std::sync::Arc;
+
+    /// A chain of `edges` unit edges whose one target lies beyond its reach.
+    fn chain_out_of_reach(edges: usize) -> Problem {
+        let mut text = format!("{w}\n{w}\n1 1\n{x} 1\n", w = 2 * edges + 10, x = edges + 5);
+        for k in 1..=edges {
+            text += &format!("{} 1 0 360\n", "L".repeat(k));
+        }
+        let sc = Scenario::parse(&text, "chain").unwrap();
+        Problem::new(
+            Evaluator::new(Arc::new(sc), Objective::Linear, false),
+            Some(1),
+        )
+        .unwrap()
+    }
+
+    /// Restarts run the grid programme and split constructions up to
+    /// `grid_max_edges` and `split_max_edges` edges (both 512), not one edge more.
+    #[test]
+    fn the_schedule_allows_grid_and_split_up_to_their_edge_limits() {
+        assert_eq!(LIMITS.grid_max_edges, LIMITS.split_max_edges);
+        let at = chain_out_of_reach(LIMITS.split_max_edges);
+        let past = chain_out_of_reach(LIMITS.split_max_edges + 1);
+        let both = Schedule {
+            grid: true,
+            split: true,
+        };
+        let neither = Schedule {
+            grid: false,
+            split: false,
+        };
+        assert_eq!(Fast::default().schedule(&at), both);
+        assert_eq!(Fast::default().schedule(&past), neither);
     }
 }

@@ -33,7 +33,11 @@ pub(super) fn polish(
 
 /// Evaluate and polish each of `starts` for `LIMITS.construct_iterations`, as many at
 /// once as there are threads, in order, with a look at `cancel` in between.
-pub(super) fn polish_all(problem: &Problem, starts: &[Vec<f64>], cancel: &Cancel) -> (Vec<Individual>, Flow) {
+pub(super) fn polish_all(
+    problem: &Problem,
+    starts: &[Vec<f64>],
+    cancel: &Cancel,
+) -> (Vec<Individual>, Flow) {
     let mut done: Vec<Individual> = Vec::with_capacity(starts.len());
     for part in starts.chunks(problem.threads().max(1)) {
         if cancel.is_cancelled() {
@@ -118,7 +122,12 @@ pub(super) fn insert(state: &mut State, ind: Individual) {
 
 /// Polish the best distinct individuals and a few random ones, a few at a time
 /// (as many as there are threads) with a look at `cancel` in between.
-pub(super) fn polish_population(problem: &Problem, seed: u64, state: &mut State, cancel: &Cancel) -> Flow {
+pub(super) fn polish_population(
+    problem: &Problem,
+    seed: u64,
+    state: &mut State,
+    cancel: &Cancel,
+) -> Flow {
     let n = state.population.len();
     let mut chosen: Vec<usize> = Vec::new();
     for i in 0..n {
@@ -152,7 +161,12 @@ pub(super) fn polish_population(problem: &Problem, seed: u64, state: &mut State,
             part.par_iter()
                 .map_init(
                     || problem.buffer(),
-                    |buf, &i| (i, polish(problem, &pop[i], LIMITS.refine_iterations, buf, cancel)),
+                    |buf, &i| {
+                        (
+                            i,
+                            polish(problem, &pop[i], LIMITS.refine_iterations, buf, cancel),
+                        )
+                    },
                 )
                 .collect::<Vec<_>>()
         }));

@@ -64,7 +64,7 @@ fn grid_point(n: u32) -> Option<u32> {
 
 /// The number `j` of an odd restart `n = 2j + 1`, or `None` for an even one.
 fn odd_turn(n: u32) -> Option<u32> {
-    (n % 2 == 1).then_some(n / 2)
+    (!n.is_multiple_of(2)).then_some(n / 2)
 }
 
 impl Schedule {
@@ -105,10 +105,22 @@ mod tests {
     }
 
     const ALL: [Schedule; 4] = [
-        Schedule { grid: true, split: true },
-        Schedule { grid: true, split: false },
-        Schedule { grid: false, split: true },
-        Schedule { grid: false, split: false },
+        Schedule {
+            grid: true,
+            split: true,
+        },
+        Schedule {
+            grid: true,
+            split: false,
+        },
+        Schedule {
+            grid: false,
+            split: true,
+        },
+        Schedule {
+            grid: false,
+            split: false,
+        },
     ];
 
     #[test]
@@ -124,7 +136,10 @@ mod tests {
     #[test]
     fn the_first_restarts_of_a_small_tree_with_no_exact_pose() {
         use Construction::{Blend, Grid, Split};
-        let s = Schedule { grid: true, split: true };
+        let s = Schedule {
+            grid: true,
+            split: true,
+        };
         let want = [
             Grid { phase: spread(32) },
             Split { phase: spread(0) },
@@ -150,7 +165,10 @@ mod tests {
 
     #[test]
     fn a_large_tree_only_blends_in_turn() {
-        let s = Schedule { grid: false, split: false };
+        let s = Schedule {
+            grid: false,
+            split: false,
+        };
         let shares: Vec<Construction> = (0..6).map(|n| s.construction(n)).collect();
         let want = [0.5, 0.8, 0.95, 0.3, 0.5, 0.8].map(|share| Construction::Blend { share });
         assert_eq!(shares, want);

@@ -38,13 +38,20 @@ pub fn memory_bound(tree: &Tree) -> u64 {
         let top = tree.parent(parent).is_none();
         let (raw, cap) = match kids.as_slice() {
             [] => continue,
-            [c] => (options[*c].saturating_mul(LIMITS.circle_samples as u64), beam),
+            [c] => (
+                options[*c].saturating_mul(LIMITS.circle_samples as u64),
+                beam,
+            ),
             [c1, c2, ..] => {
                 let raw = options[*c1].saturating_mul(options[*c2]).saturating_mul(2);
                 (raw, if top { LIMITS.max_top as u64 } else { keep })
             }
         };
-        let raw = raw.min(if top { LIMITS.max_top as u64 } else { 2 * LIMITS.joint_pairs });
+        let raw = raw.min(if top {
+            LIMITS.max_top as u64
+        } else {
+            2 * LIMITS.joint_pairs
+        });
         options[e] = raw.min(cap);
         transient = transient.max(raw * (cand + 16));
         stored[e] = options[e] * cand + below;
@@ -84,5 +91,51 @@ pub(super) fn subsample(n1: usize, n2: usize, budget: u64) -> (usize, usize) {
         (s_small.max(1), s_large.max(1))
     } else {
         (s_large.max(1), s_small.max(1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A joint keeps `max_stored / inner` candidates, never fewer than `want`
+    /// nor more than `keep`: the edges of that rule, and just past them.
+    #[test]
+    fn a_joint_keeps_its_share_within_want_and_keep() {
+        let (keep, want) = (LIMITS.keep as u64, LIMITS.want as u64);
+        let at_keep = LIMITS.max_stored / keep;
+        assert_eq!(keep_per_joint(at_keep) as u64, keep);
+        assert_eq!(
+            keep_per_joint(1) as u64,
+            keep,
+            "a small tree is capped at keep"
+        );
+        assert!((keep_per_joint(at_keep + 1) as u64) < keep);
+        let at_want = LIMITS.max_stored / want;
+        assert_eq!(keep_per_joint(at_want) as u64, want);
+        assert_eq!(
+            keep_per_joint(at_want * 10) as u64,
+            want,
+            "a huge tree keeps want"
+        );
+        assert_eq!(keep_per_joint(0) as u64, keep);
+    }
+
+    /// A subsample pairs at most `budget` pairs, all of them when they fit.
+    #[test]
+    fn a_subsample_stays_within_its_budget() {
+        for budget in [1u64, 7, 64, 1_024, 262_144] {
+            for n1 in [1usize, 2, 31, 1_000, 100_000] {
+                for n2 in [1usize, 5, 64, 4_096] {
+                    let (s1, s2) = subsample(n1, n2, budget);
+                    assert!(s1 >= 1 && s1 <= n1 && s2 >= 1 && s2 <= n2);
+                    if (n1 * n2) as u64 <= budget {
+                        assert_eq!((s1, s2), (n1, n2));
+                    } else {
+                        assert!((s1 * s2) as u64 <= budget.max(1), "{n1}x{n2} in {budget}");
+                    }
+                }
+            }
+        }
     }
 }

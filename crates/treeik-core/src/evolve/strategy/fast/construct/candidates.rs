@@ -49,7 +49,10 @@ pub(super) fn sample_directions(
             }
         }
     }
-    out.extend((0..LIMITS.circle_samples).map(|k| offset + 360.0 * k as f64 / LIMITS.circle_samples as f64));
+    out.extend(
+        (0..LIMITS.circle_samples)
+            .map(|k| offset + 360.0 * k as f64 / LIMITS.circle_samples as f64),
+    );
 }
 
 /// A splitmix64 step: a deterministic scramble of grid cells.
@@ -280,7 +283,12 @@ impl<'a> Builder<'a> {
     /// obstacles left unchecked until matched; the pairs of earlier rounds are
     /// kept, not made again. Returns whether every pair of options has been used,
     /// or None when the construction must stop.
-    pub(super) fn top_joint(&mut self, e: usize, round: usize, used: &mut (usize, usize)) -> Option<bool> {
+    pub(super) fn top_joint(
+        &mut self,
+        e: usize,
+        round: usize,
+        used: &mut (usize, usize),
+    ) -> Option<bool> {
         let kids: Vec<usize> = self.tree.children(e).into_iter().flatten().collect();
         let (c1, c2) = (kids[0], kids[1]);
         self.sampled[e] = self.sampled[c1] || self.sampled[c2];
@@ -395,4 +403,3 @@ mod tests {
         }
     }
 }
-

@@ -151,7 +151,11 @@ impl<'a> Builder<'a> {
 /// the subtrees that could not be constructed. `cancel` is asked now and then
 /// (every few thousand pairs and at every joint): when it says yes, the
 /// construction stops and returns the subtrees finished so far.
-pub fn construct(scene: Scene<'_>, fallback: &[f64], cancel: &(dyn Fn() -> bool + Sync)) -> Outcome {
+pub fn construct(
+    scene: Scene<'_>,
+    fallback: &[f64],
+    cancel: &(dyn Fn() -> bool + Sync),
+) -> Outcome {
     let sc = scene.scenario();
     let tree = &sc.tree;
     let n = tree.len();
@@ -187,7 +191,8 @@ pub fn construct(scene: Scene<'_>, fallback: &[f64], cancel: &(dyn Fn() -> bool 
         tol: 1e-7 * scale,
         pairs: 0,
         budget: LIMITS.max_pairs,
-        joint_pairs: (LIMITS.low_pairs / inner.max(1)).clamp(LIMITS.min_joint_pairs, LIMITS.joint_pairs),
+        joint_pairs: (LIMITS.low_pairs / inner.max(1))
+            .clamp(LIMITS.min_joint_pairs, LIMITS.joint_pairs),
         keep: keep_per_joint(inner),
         out_limit: usize::MAX,
         generated: 0,
@@ -221,9 +226,12 @@ pub fn construct(scene: Scene<'_>, fallback: &[f64], cancel: &(dyn Fn() -> bool 
             .any(|e| e != r && tree.children(e).iter().flatten().count() == 1);
         let beams: &[usize] = if sampled {
             let edges = tree.subtree(r).len() as u64;
-            let fit = LIMITS.beams
+            let fit = LIMITS
+                .beams
                 .iter()
-                .take_while(|&&b| edges * b as u64 * LIMITS.circle_samples as u64 <= LIMITS.beam_candidates)
+                .take_while(|&&b| {
+                    edges * b as u64 * LIMITS.circle_samples as u64 <= LIMITS.beam_candidates
+                })
                 .count();
             &LIMITS.beams[..fit.max(1)]
         } else {

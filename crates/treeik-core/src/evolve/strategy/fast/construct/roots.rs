@@ -65,7 +65,12 @@ fn pseudo_angle(x: f64, y: f64) -> f64 {
 impl<'a> Builder<'a> {
     /// Check a root edge ending at `v` with children options; returns the root's
     /// candidate if the whole subtree fits.
-    pub(super) fn root_fits(&mut self, r: usize, v: Point, kids: &[(usize, Point, u32)]) -> Option<Cand> {
+    pub(super) fn root_fits(
+        &mut self,
+        r: usize,
+        v: Point,
+        kids: &[(usize, Point, u32)],
+    ) -> Option<Cand> {
         let dir_r = direction(self.start, v);
         fit_angle_within(&self.tree.edges()[r], dir_r, self.limit_tol)?;
         let mut c = Cand {

@@ -52,7 +52,13 @@ impl Guards {
     /// largest leaf weight. The guards whose edge is still within
     /// `LIMITS.guard_near` of its length from the obstacle are made again with the
     /// new geometry; the others are dropped.
-    pub(super) fn begin(&mut self, scene: Scene<'_>, ends: &[Point], heaviest: f64, solver: &mut TreeSolver) {
+    pub(super) fn begin(
+        &mut self,
+        scene: Scene<'_>,
+        ends: &[Point],
+        heaviest: f64,
+        solver: &mut TreeSolver,
+    ) {
         self.weight = LIMITS.guard_weight * heaviest.max(1e-300);
         self.approach = LIMITS.guard_approach;
         let mut held = std::mem::take(&mut self.held);

@@ -102,7 +102,13 @@ mod tests {
         let ev = Evaluator::new(sc.clone(), Objective::Linear, false);
         let problem = Problem::new(ev.clone(), Some(1)).unwrap();
         let mut pose = vec![350.0, 0.0, 30.0];
-        assert_eq!(problem.counting(|c| { aim_dropped(c, &[2], &mut pose); c.made() }), 1);
+        assert_eq!(
+            problem.counting(|c| {
+                aim_dropped(c, &[2], &mut pose);
+                c.made()
+            }),
+            1
+        );
         assert!(pose[2].abs() < 1e-9, "{}", pose[2]);
         let mut buf = ev.buffer();
         ev.evaluate(&pose, &mut buf);

@@ -153,7 +153,12 @@ pub(in crate::evolve::strategy::fast) fn blended_construction(
 /// clear; polish it and the best pose (and their best root subtrees put
 /// together), and insert them. The grid ranks every way round the obstacles at
 /// once, so it can leave the best pose's basin for a far better one.
-pub(in crate::evolve::strategy::fast) fn grid_construction(problem: &Problem, state: &mut State, phase: f64, cancel: &Cancel) -> Flow {
+pub(in crate::evolve::strategy::fast) fn grid_construction(
+    problem: &Problem,
+    state: &mut State,
+    phase: f64,
+    cancel: &Cancel,
+) -> Flow {
     let best = state
         .best_feasible()
         .unwrap_or_else(|| state.best())
@@ -259,4 +264,34 @@ pub(in crate::evolve::strategy::fast) fn split_constructions(
     } else {
         Vec::new()
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evaluate::{Evaluator, Objective};
+    use crate::scenario::Scenario;
+    use std::sync::Arc;
+
+    fn chain(edges: usize) -> Problem {
+        let mut text = format!("{e}\n{e}\n1 1\n2 2\n", e = 2 * edges + 4);
+        for k in 1..=edges {
+            text += &format!("{} 1 0 360\n", "L".repeat(k));
+        }
+        let sc = Scenario::parse(&text, "chain").unwrap();
+        Problem::new(
+            Evaluator::new(Arc::new(sc), Objective::Linear, false),
+            Some(1),
+        )
+        .unwrap()
+    }
+
+    /// Every way a pair can give up to `give_max_edges` edges; one past it, the symmetric one only.
+    #[test]
+    fn pairs_give_every_way_up_to_the_limit_only() {
+        let at = chain(LIMITS.give_max_edges);
+        assert_eq!(pair_ways(&at), &Give::ALL[..]);
+        let past = chain(LIMITS.give_max_edges + 1);
+        assert_eq!(pair_ways(&past), &Give::ALL[..1]);
+    }
 }
