@@ -130,44 +130,59 @@ impl<'a> Builder<'a> {
     /// `LIMITS.root_tries`, by the distance between the two points) tried with their
     /// midpoint on the circle; up to `LIMITS.alternatives` that fit.
     pub(super) fn match_two(&mut self, r: usize, c1: usize, c2: usize) -> Vec<Match> {
-        let s = self.start;
-        let lr = self.tree.edges()[r].length;
-        // Start-circle points of each child's options, in the order of their polar
-        // angle; a round only adds options, so only theirs are computed, sorted
-        // and merged in.
         for (side, c) in [c1, c2].into_iter().enumerate() {
-            let l = self.tree.edges()[c].length;
-            let mut circle = std::mem::take(&mut self.circle[side]);
-            let count = self.option_count(c);
-            let first = circle.points.len() as u32;
-            for o in circle.options..count {
-                let (p, _) = self.option(c, o);
-                let (pts, m) = circle_intersections(s, lr, p, l, self.tol);
-                for &v in &pts[..m] {
-                    circle.points.push((v, o as u32));
-                }
-            }
-            if !self.spend((count - circle.options) as u64) {
+            if !self.circle_points(r, side, c) {
                 return Vec::new();
             }
-            // Pseudo-angles are in [0, 4): their bits order like the numbers.
-            let mut fresh: Vec<(u64, u32, Point)> = (first..circle.points.len() as u32)
-                .map(|i| {
-                    let v = circle.points[i as usize].0;
-                    (pseudo_angle(v.x - s.x, v.y - s.y).to_bits(), i, v)
-                })
-                .collect();
-            fresh.sort_unstable_by_key(|x| (x.0, x.1));
-            circle.order = merge(&circle.order, &fresh);
-            circle.options = count;
-            self.circle[side] = circle;
         }
+        let near = self.nearest_across();
+        self.verify_matches(r, (c1, c2), near)
+    }
+
+    /// Add the start-circle points of child `c`'s new options to side `side`,
+    /// in the order of their polar angle; a round only adds options, so only
+    /// theirs are computed, sorted and merged in. False when the construction
+    /// must stop.
+    fn circle_points(&mut self, r: usize, side: usize, c: usize) -> bool {
+        let s = self.start;
+        let lr = self.tree.edges()[r].length;
+        let l = self.tree.edges()[c].length;
+        let mut circle = std::mem::take(&mut self.circle[side]);
+        let count = self.option_count(c);
+        let first = circle.points.len() as u32;
+        for o in circle.options..count {
+            let (p, _) = self.option(c, o);
+            let (pts, m) = circle_intersections(s, lr, p, l, self.tol);
+            for &v in &pts[..m] {
+                circle.points.push((v, o as u32));
+            }
+        }
+        if !self.spend((count - circle.options) as u64) {
+            return false;
+        }
+        // Pseudo-angles are in [0, 4): their bits order like the numbers.
+        let mut fresh: Vec<(u64, u32, Point)> = (first..circle.points.len() as u32)
+            .map(|i| {
+                let v = circle.points[i as usize].0;
+                (pseudo_angle(v.x - s.x, v.y - s.y).to_bits(), i, v)
+            })
+            .collect();
+        fresh.sort_unstable_by_key(|x| (x.0, x.1));
+        circle.order = merge(&circle.order, &fresh);
+        circle.options = count;
+        self.circle[side] = circle;
+        true
+    }
+
+    /// For every start-circle point of one side, the nearest of the other on
+    /// either side around the circle (both sorted: one walk): the
+    /// `LIMITS.root_tries` closest pairs, as (gap, point on side 0, its option,
+    /// point on side 1, its option), closest first.
+    fn nearest_across(&self) -> Vec<(f64, Point, u32, Point, u32)> {
         let (a, b) = (&self.circle[0], &self.circle[1]);
         if a.order.is_empty() || b.order.is_empty() {
             return Vec::new();
         }
-        // For every point of one side, the nearest of the other on either side around
-        // the circle (both sorted: one walk), by squared distance.
         let nb = b.order.len();
         let mut near: Vec<(f64, u32, u32)> = Vec::with_capacity(2 * a.order.len());
         let mut at = 0;
@@ -190,14 +205,26 @@ impl<'a> Builder<'a> {
         }
         near.sort_by(cmp);
         near.dedup_by(|x, y| x.1 == y.1 && x.2 == y.2);
-        let pairs: Vec<(f64, Point, u32, Point, u32)> = near
-            .iter()
+        near.iter()
             .map(|&(d2, ai, bi)| {
                 let (va, oa) = a.points[ai as usize];
                 let (vb, ob) = b.points[bi as usize];
                 (d2.sqrt(), va, oa, vb, ob)
             })
-            .collect();
+            .collect()
+    }
+
+    /// The root edge's candidates from the nearest pairs: the root joint where
+    /// the middle of the pair's two points projects onto the start circle,
+    /// kept if the whole subtree fits there; the first `LIMITS.alternatives`.
+    fn verify_matches(
+        &mut self,
+        r: usize,
+        (c1, c2): (usize, usize),
+        pairs: Vec<(f64, Point, u32, Point, u32)>,
+    ) -> Vec<Match> {
+        let s = self.start;
+        let lr = self.tree.edges()[r].length;
         let mut found = Vec::new();
         for (gap, va, oa, vb, ob) in pairs {
             let (mx, my) = (0.5 * (va.x + vb.x) - s.x, 0.5 * (va.y + vb.y) - s.y);
