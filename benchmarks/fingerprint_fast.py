@@ -32,7 +32,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The command line of the installed package (next to this interpreter, else on PATH).
-TREEIK = str(Path(sys.executable).with_name("treeik")) if Path(sys.executable).with_name("treeik").exists() else (shutil.which("treeik") or "treeik")
+_BESIDE = Path(sys.executable).with_name("treeik")
+TREEIK = str(_BESIDE) if _BESIDE.exists() else (shutil.which("treeik") or "treeik")
 #: Generations a run with no exact pose is given (the fast preset would go on until stopped).
 NO_EXACT_GENERATIONS = 60
 #: Runs long enough for many restarts: (scenario, generations).
