@@ -276,7 +276,7 @@ impl<'a> Sweep<'a> {
             return None;
         }
         let edges = tree.edges();
-        let walls = if self.problem.evaluator().walls() {
+        let walls = if self.problem.walls() {
             now.walls().to_vec()
         } else {
             Vec::new()
