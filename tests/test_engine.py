@@ -1,10 +1,9 @@
-"""The Python Engine API: presets and overrides, stepping, population order,
-best and best feasible, segments, solution documents, determinism, parameter
-errors, the GIL, checkpoints, and the fast preset's correctness."""
+"""The Python Engine API: stepping, population order, best and best feasible, segments,
+solution documents, determinism, the GIL, checkpoints, cancellation and the fast preset's
+correctness (presets, parameters and their errors: test_engine_params.py)."""
 
 from __future__ import annotations
 
-import inspect
 import json
 import math
 import sys
@@ -16,193 +15,15 @@ from typing import Any
 import numpy as np
 import pytest
 import treeik
-from treeik import ConfigError, DocumentError, Engine, Scenario, Statistics, load_scenario, schema
+from engine_cases import same_run, small, stats_key
+from treeik import ConfigError, DocumentError, Engine, Scenario, Statistics, load_scenario
 from treeik.generate import generate
-
-#: The ``report`` preset's values of the parameters the 2012 program had (its defaults), as
-#: docs/algorithm.md tabulates them. Parameters added later are checked from the table.
-REPORT_PRESET: dict[str, Any] = {
-    "preset": "report",
-    "population": 500,
-    "infeasible_share": 0.1,
-    "mutation": "one-depth",
-    "mutation_chance": 0.5,
-    "mutation_angle": 36.0,
-    "generations_per_level": 100,
-    "crossover": "random-child",
-    "crossover_paths": None,
-    "tournament": 20,
-    "direct_inheritance": 0.4,
-    "objective": "linear",
-    "selection": "idea",
-    "walls": True,
-    "threads": None,
-}
-
-#: The ``fast`` preset's values of the same parameters, as docs/algorithm.md tabulates them.
-FAST_PRESET: dict[str, Any] = {
-    **REPORT_PRESET,
-    "preset": "fast",
-    "population": 60,
-    "infeasible_share": 0.2,
-    "mutation": "random-subtree",
-    "mutation_chance": 0.9,
-    "mutation_angle": 20.0,
-    "tournament": 4,
-    "objective": "squared",
-}
-
-PINNED = {"report": REPORT_PRESET, "fast": FAST_PRESET}
-
-
-def _other_value(p: schema.Parameter, preset: str) -> Any:
-    """A valid value of ``p`` other than ``preset``'s, made from the table (type, bounds, choices)."""
-    default = p.default(preset)
-    if p.type == "choice":
-        return next(c for c in p.choices if c != default)
-    if p.type == "bool":
-        return not default
-    if p.type == "paths":
-        return ["L"] if default == ["R", "LL"] else ["R", "LL"]
-    if p.type == "int":
-        if default is None:
-            return int(p.minimum or 0) + 1
-        return default + 1 if p.maximum is None or default + 1 <= p.maximum else default - 1
-    assert p.type == "float" and p.minimum is not None and p.maximum is not None
-    return (default + p.maximum) / 2 if default < p.maximum else (p.minimum + default) / 2
-
-
-def _overrides(preset: str) -> dict[str, Any]:
-    """One non-default value for every parameter of the table."""
-    return {p.name: _other_value(p, preset) for p in schema.parameters()}
 
 
 @pytest.fixture(scope="module")
 def report() -> Scenario:
     """The report's example scenario."""
     return load_scenario("report-example")
-
-
-def _small(sc: Scenario, **kw: Any) -> Engine:
-    """A small, fast report-preset run."""
-    params: dict[str, Any] = {"preset": "report", "seed": 11, "population": 40, "tournament": 6}
-    params.update(kw)
-    return Engine(sc, **params)
-
-
-def _stats_key(s: Statistics) -> dict[str, Any]:
-    d = s.to_dict()
-    del d["seconds"]
-    return d
-
-
-def _same_run(a: Engine, b: Engine) -> None:
-    assert [_stats_key(s) for s in a.history] == [_stats_key(s) for s in b.history]
-    np.testing.assert_array_equal(a.population.angles, b.population.angles)
-    np.testing.assert_array_equal(a.population.scores, b.population.scores)
-    np.testing.assert_array_equal(a.population.violations, b.population.violations)
-    assert a.evaluations == b.evaluations
-    assert a.generation == b.generation
-
-
-# --- presets and parameters ---------------------------------------------------------------
-
-
-@pytest.mark.parametrize("preset", treeik.PRESETS)
-def test_preset_defaults(report: Scenario, preset: str) -> None:
-    e = Engine(report, preset=preset, seed=3)
-    cfg = e.config
-    assert cfg == {**treeik._core.check_config(preset, {}), "seed": 3}
-    pinned = PINNED.get(preset, {})
-    assert {k: cfg[k] for k in pinned} == pinned
-    assert e.preset == preset
-    assert e.seed == 3
-    if e.strategy == "report":
-        assert len(e.population) == cfg["population"]
-    else:
-        # fast draws a few individuals before its construction, the rest only if it falls short.
-        assert 1 <= len(e.population) <= cfg["population"]
-
-
-def test_default_preset_is_fast_and_seed_is_drawn(report: Scenario) -> None:
-    e = Engine(report)
-    assert e.preset == "fast"
-    assert isinstance(e.seed, int) and 0 <= e.seed < 2**64
-    assert e.config["seed"] == e.seed
-    # The drawn seed reproduces the run.
-    again = Engine(report, **e.config)
-    e.step(2)
-    again.step(2)
-    _same_run(e, again)
-
-
-@pytest.mark.parametrize("name", schema.parameter_names())
-@pytest.mark.parametrize("preset", treeik.PRESETS)
-def test_every_override_is_reflected(report: Scenario, preset: str, name: str) -> None:
-    value = _overrides(preset)[name]
-    assert value != schema.parameter(name).default(preset)
-    e = Engine(report, preset=preset, seed=1, **{name: value})
-    assert e.config == {**treeik._core.check_config(preset, {}), name: value, "seed": 1}
-
-
-@pytest.mark.parametrize("preset", treeik.PRESETS)
-def test_all_overrides_together(report: Scenario, preset: str) -> None:
-    overrides = _overrides(preset)
-    e = Engine(report, preset=preset, seed=2, **overrides)
-    assert e.config == {"preset": preset, **overrides, "seed": 2}
-    assert 1 <= len(e.population) <= overrides["population"]
-
-
-@pytest.mark.parametrize("preset", treeik.PRESETS)
-def test_config_rebuilds_the_run_bit_identically(report: Scenario, preset: str) -> None:
-    e = Engine(report, preset=preset, seed=99, population=30, tournament=4, mutation_angle=10.0)
-    e.step(6)
-    again = Engine(report, **e.config)
-    again.step(6)
-    _same_run(e, again)
-
-
-@pytest.mark.parametrize(
-    ("kind", "names", "section"),
-    [
-        ("crossover", treeik.CROSSOVERS, "## Crossover"),
-        ("mutation", treeik.MUTATIONS, "## Mutation"),
-        ("selection", treeik.SELECTIONS, "## Selection"),
-    ],
-)
-def test_name_lists_are_the_registries_and_each_operator_is_documented(kind: str, names: list[str], section: str) -> None:
-    registry = treeik._core.operators(kind)
-    assert names == [op["name"] for op in registry]
-    assert all(op["help"] for op in registry)
-    # Every preset's operator is registered.
-    assert {treeik._core.check_config(p, {})[kind] for p in treeik.PRESETS} <= set(names)
-    text = (Path(__file__).parent.parent / "docs" / "algorithm.md").read_text(encoding="utf-8")
-    part = text.split(f"\n{section}\n", 1)[1].split("\n## ", 1)[0]
-    assert [n for n in names if f"`{n}`" not in part] == [], f"undocumented in docs/algorithm.md {section}"
-
-
-def test_name_lists() -> None:
-    assert treeik.PRESETS == [p["name"] for p in treeik._core.presets()]
-    assert treeik.PRESETS[0] == treeik._core.DEFAULT_PRESET == schema.DEFAULT_PRESET
-    assert treeik.OBJECTIVES == ["linear", "squared"]
-    assert list(Statistics.FIELDS) == list(treeik.STATISTICS_FIELDS)
-    # The binding's signature writes the default preset out; it must be the registry's.
-    assert inspect.signature(treeik._core.Engine).parameters["preset"].default == treeik._core.DEFAULT_PRESET
-    assert inspect.signature(Engine).parameters["preset"].default == treeik._core.DEFAULT_PRESET
-
-
-@pytest.mark.parametrize("mutation", treeik.MUTATIONS)
-@pytest.mark.parametrize("crossover", treeik.CROSSOVERS)
-@pytest.mark.parametrize("selection", [*treeik.SELECTIONS, "seed"])
-def test_every_operator_combination_steps(report: Scenario, mutation: str, crossover: str, selection: str) -> None:
-    e = _small(report, mutation=mutation, crossover=crossover, selection=selection, population=20, tournament=4)
-    stats = e.step(3)
-    assert [s.generation for s in stats] == [1, 2, 3]
-    assert len(e.population) == 20
-    assert e.config["selection"] == ("idea" if selection == "seed" else selection)
-    # Both selections keep the best feasible individual.
-    bf = [s.best_feasible_score for s in e.history if s.best_feasible_score is not None]
-    assert bf == sorted(bf, reverse=True)
 
 
 # --- stepping, history, population -----------------------------------------------------------
@@ -223,8 +44,8 @@ def test_step_counts_generations(report: Scenario, preset: str) -> None:
     assert e.generation == 3
     assert len(e.history) == e.generation + 1
     assert [s.generation for s in e.history] == [0, 1, 2, 3]
-    assert [_stats_key(s) for s in e.history[1:]] == [_stats_key(s) for s in stats]
-    assert _stats_key(e.statistics()) == _stats_key(stats[-1])
+    assert [stats_key(s) for s in e.history[1:]] == [stats_key(s) for s in stats]
+    assert stats_key(e.statistics()) == stats_key(stats[-1])
     assert e.history[-1].evaluations == e.evaluations
     evals = [s.evaluations for s in e.history]
     assert all(b > a for a, b in zip(evals, evals[1:], strict=False))
@@ -237,11 +58,11 @@ def test_step_counts_generations(report: Scenario, preset: str) -> None:
 @pytest.mark.parametrize("n", [-1, 1.5, True, "2"])
 def test_step_refuses_bad_counts(report: Scenario, n: Any) -> None:
     with pytest.raises(ConfigError, match="n:"):
-        _small(report).step(n)
+        small(report).step(n)
 
 
 def test_statistics_match_the_population(report: Scenario) -> None:
-    e = _small(report, population=50)
+    e = small(report, population=50)
     e.step(4)
     st = e.statistics()
     assert set(st.to_dict()) == set(treeik.STATISTICS_FIELDS)
@@ -322,15 +143,15 @@ def test_population_best_and_evaluate_agree(report: Scenario, preset: str, objec
 
 def test_no_walls_changes_violations_not_scores(report: Scenario) -> None:
     # With walls off, a pose sticking out of the board may be feasible; scores do not change.
-    on = _small(report, walls=True)
-    off = _small(report, walls=False)
+    on = small(report, walls=True)
+    off = small(report, walls=False)
     # Same seed, same initial angles: only the violation counts differ.
     np.testing.assert_array_equal(np.sort(on.population.scores), np.sort(off.population.scores))
     assert off.population.violations.sum() <= on.population.violations.sum()
 
 
 def test_segments_match_evaluate(report: Scenario) -> None:
-    e = _small(report)
+    e = small(report)
     e.step(2)
     segs = e.segments(5)
     assert segs.shape == (5, report.dof, 4)
@@ -390,103 +211,14 @@ def test_same_seed_same_run_whatever_the_threads(preset: str) -> None:
         e = Engine(sc, preset=preset, seed=2024, population=60, tournament=6, threads=threads)
         e.step(8)
         runs.append(e)
-    _same_run(runs[0], runs[1])
-    _same_run(runs[0], runs[2])
+    same_run(runs[0], runs[1])
+    same_run(runs[0], runs[2])
     assert runs[0].history == runs[1].history  # Statistics equality ignores seconds
 
 
 def test_different_seeds_differ(report: Scenario) -> None:
-    a, b = _small(report, seed=1), _small(report, seed=2)
+    a, b = small(report, seed=1), small(report, seed=2)
     assert not np.array_equal(a.population.angles, b.population.angles)
-
-
-# --- parameter errors ------------------------------------------------------------------------
-
-
-BAD_PARAMETERS: list[tuple[str, dict[str, Any]]] = [
-    ("preset", {"preset": "slow"}),
-    ("mutation", {"mutation": "no-such-mutation"}),
-    ("crossover", {"crossover": "one-point"}),
-    ("selection", {"selection": "nsga2"}),
-    ("objective", {"objective": "cubic"}),
-    ("tournament", {"tournament": 41}),
-    ("tournament", {"tournament": 1}),
-    ("population", {"population": 1}),
-    ("infeasible_share", {"infeasible_share": 1.5}),
-    ("infeasible_share", {"infeasible_share": -0.1}),
-    ("mutation_chance", {"mutation_chance": 1.01}),
-    ("mutation_chance", {"mutation_chance": float("nan")}),
-    ("direct_inheritance", {"direct_inheritance": -1.0}),
-    ("direct_inheritance", {"direct_inheritance": float("inf")}),
-    ("mutation_angle", {"mutation_angle": -1.0}),
-    ("mutation_angle", {"mutation_angle": 0.0}),
-    ("mutation_angle", {"mutation_angle": float("nan")}),
-    ("mutation_angle", {"mutation_angle": 361.0}),
-    ("generations_per_level", {"generations_per_level": 0}),
-    ("threads", {"threads": 0}),
-    ("crossover_paths", {"crossover_paths": ["LX"]}),
-    ("crossover_paths", {"crossover_paths": ["Q"]}),
-    ("crossover_paths", {"crossover_paths": []}),
-    ("crossover_paths", {"crossover_paths": ["L", "L"]}),
-]
-
-
-@pytest.mark.parametrize("field, kw", BAD_PARAMETERS, ids=[f"{f}-{v}" for f, v in BAD_PARAMETERS])
-def test_bad_parameter_names_its_field(report: Scenario, field: str, kw: dict[str, Any]) -> None:
-    params: dict[str, Any] = {"preset": "report", "population": 40, "tournament": 5, "seed": 1}
-    params.update(kw)
-    with pytest.raises(ConfigError) as info:
-        Engine(report, **params)
-    assert info.value.field == field
-    assert str(info.value).startswith(f"{field}:")
-
-
-@pytest.mark.parametrize(
-    "kw, field",
-    [
-        ({"seed": -1}, "seed"),
-        ({"seed": 2**64}, "seed"),
-        ({"seed": 1.5}, "seed"),
-        ({"seed": "7"}, "seed"),
-        ({"seed": True}, "seed"),
-        ({"bogus": 1}, "bogus"),
-        ({"populaton": 100}, "populaton"),
-    ],
-)
-def test_bad_seed_and_unknown_keyword(report: Scenario, kw: dict[str, Any], field: str) -> None:
-    params: dict[str, Any] = {"preset": "report", "population": 40, "tournament": 5, **kw}
-    with pytest.raises(ConfigError, match=f"^{field}:"):
-        Engine(report, **params)
-
-
-@pytest.mark.parametrize(
-    "kw",
-    [
-        {"population": -5},
-        {"population": 2.5},
-        {"tournament": 2**70},
-        {"threads": -1},
-        {"walls": "yes"},
-        {"crossover_paths": [1]},
-        {"mutation_angle": "big"},
-    ],
-)
-def test_wrong_types_are_config_errors(report: Scenario, kw: dict[str, Any]) -> None:
-    params: dict[str, Any] = {"preset": "report", "population": 40, "tournament": 5, **kw}
-    with pytest.raises(ConfigError):
-        Engine(report, **params)
-
-
-def test_tournament_larger_than_population_message(report: Scenario) -> None:
-    with pytest.raises(ConfigError, match="larger than the population"):
-        Engine(report, preset="report", population=10, tournament=11)
-    # Equal is fine.
-    assert len(Engine(report, preset="report", population=10, tournament=10, seed=0).population) == 10
-
-
-def test_config_errors_are_value_errors(report: Scenario) -> None:
-    with pytest.raises(ValueError):
-        Engine(report, mutation="nope")
 
 
 # --- the GIL ------------------------------------------------------------------------------------
@@ -546,13 +278,13 @@ def test_save_load_continues_bit_identically(tmp_path: Path, preset: str) -> Non
     e.step(5)
     with_scenario.step(5)
     without.step(5)
-    _same_run(e, with_scenario)
-    _same_run(e, without)
+    same_run(e, with_scenario)
+    same_run(e, without)
     assert e.solution()["edges"] == without.solution()["edges"]
 
 
 def test_load_refuses_another_scenario_and_garbage(tmp_path: Path, report: Scenario) -> None:
-    e = _small(report)
+    e = small(report)
     e.step(1)
     path = tmp_path / "run.json"
     e.save(path)
@@ -659,134 +391,6 @@ def test_fast_restart_keeps_the_best_feasible() -> None:
         best = s
 
 
-@pytest.mark.parametrize(
-    "kw, field",
-    [
-        ({"population": -5}, "population"),
-        ({"threads": -1}, "threads"),
-        ({"tournament": 2**70}, "tournament"),
-        ({"generations_per_level": 2**33}, "generations_per_level"),
-        ({"walls": "yes"}, "walls"),
-        ({"crossover_paths": "L"}, "crossover_paths"),
-        ({"seed": -1}, "seed"),
-        ({"bogus": 1}, "bogus"),
-    ],
-)
-def test_wrong_type_names_the_field(kw: dict, field: str) -> None:
-    with pytest.raises(ConfigError) as info:
-        Engine(load_scenario("report-example"), preset="report", **kw)
-    assert str(info.value).startswith(f"{field}:")
-    assert getattr(info.value, "field", None) == field
-
-
-@pytest.mark.parametrize("kw", [{"generations_per_level": True}, {"mutation_chance": True}, {"direct_inheritance": True}])
-def test_booleans_are_not_numbers(kw: dict) -> None:
-    with pytest.raises(ConfigError):
-        Engine(load_scenario("report-example"), **{"preset": "report", "population": 40, "tournament": 5, **kw})
-
-
-# --- the parameter table, presets, check_config ------------------------------------------------
-
-TABLE = treeik._core.parameters()
-
-
-def test_parameter_table_shape_and_defaults() -> None:
-    presets = [p["name"] for p in treeik._core.presets()]
-    assert presets == treeik.PRESETS
-    assert [p["name"] for p in TABLE] == list(treeik.engine.PARAMETERS)
-    for p in TABLE:
-        assert set(p) == {"name", "type", "optional", "minimum", "maximum", "exclusive_minimum", "choices", "defaults", "help"}
-        assert p["type"] in {"int", "float", "bool", "choice", "paths"}
-        assert set(p["defaults"]) == set(presets)
-        assert p["help"] and "\n" not in p["help"]
-        assert (p["choices"] is not None) == (p["type"] == "choice")
-    for name in presets:
-        cfg = treeik._core.check_config(name, {})
-        assert cfg == {"preset": name, **{p["name"]: p["defaults"][name] for p in TABLE}}
-        assert Engine(load_scenario("report-example"), preset=name, seed=1).config == {**cfg, "seed": 1}
-
-
-def test_help_lines_say_what_the_code_does() -> None:
-    by_name = {p["name"]: p for p in TABLE}
-    # The default crossover subtrees are the first branching level.
-    assert by_name["crossover_paths"]["defaults"] == {"fast": None, "report": None}
-    assert "L and R" in by_name["crossover_paths"]["help"]
-    # random-child copies a crossed subtree from the sample's best on it with this probability.
-    assert "copied whole from the sample's best" in by_name["direct_inheritance"]["help"]
-
-
-def test_preset_and_selection_aliases_are_accepted_and_replaced(report: Scenario) -> None:
-    presets = {p["name"]: p for p in treeik._core.presets()}
-    assert presets["report"]["aliases"] == ["seed"]
-    assert {p["strategy"] for p in presets.values()} == set(treeik._core.STRATEGIES)
-    e = Engine(report, preset="seed", seed=1, population=20, tournament=3, selection="seed")
-    assert (e.preset, e.config["selection"], e.strategy) == ("report", "idea", "report")
-    assert treeik._core.check_config("seed", {"selection": "seed"})["selection"] == "idea"
-
-
-def _probes(p: dict[str, Any]) -> list[tuple[Any, bool]]:
-    """Values just inside and just outside each bound of a numeric parameter."""
-    if p["minimum"] is None:
-        return []
-    lo, hi = p["minimum"], p["maximum"]
-    if p["type"] == "int":
-        out = [(lo, True), (lo + 1, True), (hi, True), (hi - 1, True), (hi + 1, False)]
-        return out + ([(lo - 1, False)] if lo > 0 else [])
-    eps = 1e-9
-    out = [(lo + eps, True), (hi, True), (hi - eps, True), (hi + eps, False), (lo - eps, False)]
-    out.append((lo, not p["exclusive_minimum"]))
-    return out
-
-
-def _outcome(f: Any) -> str | None:
-    try:
-        f()
-    except ConfigError as e:
-        return e.field  # type: ignore[attr-defined]
-    return None
-
-
-@pytest.mark.parametrize("p", TABLE, ids=[p["name"] for p in TABLE])
-def test_bounds_agree_between_check_config_and_engine(report: Scenario, p: dict[str, Any]) -> None:
-    base: dict[str, Any] = {"population": 20, "tournament": 2}
-    if p["name"] == "tournament":
-        base["population"] = p["maximum"]
-    cases = _probes(p) + [("not a value", False) if p["type"] != "choice" else ("nope", False), ({"a": 1}, False)]
-    if p["type"] == "choice":
-        cases += [(c, True) for c in p["choices"]]
-    if p["optional"]:
-        cases.append((None, True))
-    for value, ok in cases:
-        params = {**base, p["name"]: value}
-        if p["name"] == "population" and ok:
-            params["tournament"] = 2
-        by_check = _outcome(lambda params=params: treeik._core.check_config("report", params))
-        expected = None if ok else p["name"]
-        assert by_check == expected, (p["name"], value)
-        if ok and p["name"] in {"population", "tournament"} and value > 1000:
-            continue  # a valid huge population is accepted by both; building it is not the point
-        by_engine = _outcome(lambda params=params: Engine(report, preset="report", seed=1, **params))
-        assert by_engine == by_check, (p["name"], value)
-
-
-def test_unknown_names_are_refused_with_the_valid_list(report: Scenario) -> None:
-    for f in (lambda: treeik._core.check_config("fast", {"populaton": 3}), lambda: Engine(report, populaton=3)):
-        with pytest.raises(ConfigError, match="valid ones: preset, population, infeasible_share") as err:
-            f()
-        assert err.value.field == "populaton"  # type: ignore[attr-defined]
-    with pytest.raises(ConfigError, match="choose one of: fast, report") as err:
-        treeik._core.check_config("nope", {})
-    assert err.value.field == "preset"  # type: ignore[attr-defined]
-
-
-def test_help_lists_every_parameter_from_the_table() -> None:
-    doc = Engine.__doc__ or ""
-    for p in TABLE:
-        assert p["name"] in doc and p["help"] in doc
-    for p in treeik._core.presets():
-        assert p["name"] in doc
-
-
 # --- cancellation and Python-side statistics ----------------------------------------------------
 
 
@@ -812,7 +416,7 @@ def test_cancel_from_another_thread_stops_the_running_step() -> None:
 
 
 def test_set_cancel_and_a_token_fired_before_the_step(report: Scenario) -> None:
-    e = _small(report, population=1000, tournament=4)
+    e = small(report, population=1000, tournament=4)
     token = treeik._core.CancelToken()
     e.set_cancel(token)
     token.cancel()
@@ -846,10 +450,3 @@ def test_scenario_statistics_match_the_engines(report: Scenario, preset: str) ->
     assert st == e.statistics()
     with pytest.raises(treeik.PoseError):
         report.statistics(np.zeros((2, 3)))
-
-
-def test_docs_parameter_table_is_generated_from_the_core() -> None:
-    from treeik import paramdoc
-
-    text = (Path(__file__).parent.parent / "docs" / "algorithm.md").read_text(encoding="utf-8")
-    assert paramdoc.BEGIN + "\n" + paramdoc.table() + "\n" + paramdoc.END in text
