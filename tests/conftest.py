@@ -8,6 +8,7 @@ import subprocess
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -123,3 +124,27 @@ def cli(tmp_path: Path) -> Callable[..., subprocess.CompletedProcess[str]]:
         )
 
     return _run
+
+
+@pytest.fixture
+def client() -> Iterator[Any]:
+    """The workbench's app on FastAPI's TestClient (gui_client.py's BASE)."""
+    from fastapi.testclient import TestClient
+    from gui_client import BASE
+    from treeik.gui.server import create_app
+
+    with TestClient(create_app(host="127.0.0.1", port=8000), base_url=BASE) as c:
+        yield c
+
+
+@pytest.fixture
+def sock(client: Any) -> Iterator[Any]:
+    """A WebSocket session on ``client`` (a gui_client.Socket), past its hello."""
+    from gui_client import ORIGIN, WS, Socket
+    from treeik.gui import protocol as P
+
+    with client.websocket_connect(WS, headers=ORIGIN) as ws:
+        s = Socket(ws)
+        hello = s.recv()
+        assert hello["type"] == "hello" and hello["limits"]["max_upload_bytes"] == P.MAX_UPLOAD_BYTES
+        yield s

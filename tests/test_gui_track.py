@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
-from test_gui_api import Socket as ApiSocket
+from gui_client import Socket as ApiSocket
 from treeik import driver, schema
 from treeik._core import Motion, Scenario
 from treeik.bundled import bundled_motion_path, bundled_motions, bundled_path
