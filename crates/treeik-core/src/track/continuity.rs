@@ -25,7 +25,7 @@
 
 use crate::angle::shortest_difference;
 use crate::evaluate::Evaluation;
-use crate::evolve::problem::Problem;
+use crate::evolve::problem::{Cancel, Problem};
 use crate::geometry::{segment_distance, Point, Segment};
 use crate::scenario::Scenario;
 use crate::tree::{Edge, Tree};
@@ -201,6 +201,8 @@ pub struct Sweep<'a> {
     /// The previous frame's scenario, when its obstacles or start differ.
     before: Option<Arc<Scenario>>,
     limit: u64,
+    /// Looked at before every pose the test evaluates (a fired token ends it, blocked).
+    cancel: Option<&'a Cancel>,
 }
 
 impl<'a> Sweep<'a> {
@@ -213,7 +215,20 @@ impl<'a> Sweep<'a> {
             problem,
             before,
             limit,
+            cancel: None,
         }
+    }
+
+    /// The same test, looking at `cancel` before every pose it evaluates: a
+    /// fired token ends a test at once, as not covered (blocked at 0).
+    pub fn with_cancel(mut self, cancel: &'a Cancel) -> Sweep<'a> {
+        self.cancel = Some(cancel);
+        self
+    }
+
+    /// Whether the cancel token the test looks at has fired.
+    pub fn cancelled(&self) -> bool {
+        self.cancel.is_some_and(|c| c.is_cancelled())
     }
 
     /// Evaluations to keep back for the swept test of a move like the one
@@ -265,8 +280,8 @@ impl<'a> Sweep<'a> {
         let mut buf = self.problem.buffer();
         let mut t = 0.0;
         for _ in 0..MAX_SUBSTEPS {
-            if self.problem.evaluations() >= self.limit {
-                return Some(0.0); // not enough budget left to cover the move
+            if self.problem.evaluations() >= self.limit || self.cancelled() {
+                return Some(0.0); // not enough budget (or time) left to cover the move
             }
             let pose = interpolate(edges, from, to, t);
             let (obstacles, start) = match moving {

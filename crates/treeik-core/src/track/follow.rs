@@ -96,7 +96,7 @@ pub(crate) fn follow(
 ) -> (Flow, Report) {
     let problem = search.problem;
     let edges = problem.tree().edges();
-    let sweep = Sweep::new(problem, before, search.evaluations);
+    let sweep = Sweep::new(problem, before, search.evaluations).with_cancel(search.cancel);
     let boxed = bounds(edges, prev, max_step);
     let mut buf = problem.buffer();
     // Holding still is always a candidate (evaluated whatever the budget says).

@@ -135,6 +135,10 @@ impl Tracker {
         }
         config.validate()?;
         let breeding = config.breeding_config()?;
+        // Refused up front as a run is: the same estimate (the frame's
+        // population and the construction it uses), never an abort mid-frame.
+        let construction = crate::evolve::strategy::fast::construct::memory_bound(&scenario.tree);
+        crate::evolve::memory::check(&breeding, &scenario, construction)?;
         let pool = crate::evolve::problem::thread_pool(config.threads)?;
         let mut strategy = Track::new(&config)?;
         let evaluator = Evaluator::new(scenario.clone(), config.objective, config.walls);

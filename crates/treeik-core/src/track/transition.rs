@@ -169,13 +169,13 @@ impl Planning {
         while i != 0 {
             let parent = self.parents[side][i];
             if !self.checked[side][i] {
-                if problem.evaluations() >= most {
+                if problem.evaluations() >= most || sweep.cancelled() {
                     return Err(());
                 }
                 let (a, b) = (&self.nodes[side][parent], &self.nodes[side][i]);
                 match sweep.first_blocked(a, b, false) {
                     None => self.checked[side][i] = true,
-                    Some(_) if problem.evaluations() >= most => return Err(()),
+                    Some(_) if problem.evaluations() >= most || sweep.cancelled() => return Err(()),
                     Some(_) => {
                         self.cut(side, i);
                         return Ok(false);
@@ -251,7 +251,8 @@ impl Planning {
                                 _ => break,
                             }
                         }
-                        Ok(Some(_)) => continue,
+                        Ok(Some(_)) if !cancel() => continue,
+                        Ok(Some(_)) => break,
                         Ok(None) | Err(()) => break,
                     }
                 }
