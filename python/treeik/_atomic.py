@@ -62,3 +62,54 @@ def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+class AtomicStream:
+    """A file written line by line and put in place atomically: the lines go to a temporary file in
+    the target's folder as they come (nothing is kept in memory), and ``commit()`` renames it over
+    ``path`` (the mode as ``write_atomic`` gives it); ``discard()`` removes it, leaving ``path`` as
+    it was. ``lines`` counts the lines written so far."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        folder = self.path.parent if str(self.path.parent) else Path(".")
+        try:
+            old: os.stat_result | None = os.stat(self.path)
+        except (FileNotFoundError, NotADirectoryError):
+            old = None
+        if old is not None and not stat.S_ISREG(old.st_mode):
+            raise OSError(0, "not a regular file (a device, FIFO or folder); refusing to replace it", str(self.path))
+        self._mode = stat.S_IMODE(old.st_mode) if old is not None else 0o666 & ~_umask()
+        try:
+            fd, self._tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=folder)
+        except OSError as e:
+            raise OSError(e.errno, e.strerror, str(self.path)) from None
+        self._file = os.fdopen(fd, "w", encoding="utf-8")
+        self.lines = 0
+
+    def write_line(self, line: str) -> None:
+        """Append one line (``line`` ends with a newline)."""
+        self._file.write(line)
+        self.lines += 1
+
+    def commit(self) -> None:
+        """Flush, sync and rename the lines written over ``path``."""
+        try:
+            if hasattr(os, "fchmod"):
+                os.fchmod(self._file.fileno(), self._mode)
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._file.close()
+            os.replace(self._tmp, self.path)
+        except BaseException:
+            self.discard()
+            raise
+
+    def discard(self) -> None:
+        """Remove the temporary file; ``path`` is left as it was."""
+        if not self._file.closed:
+            self._file.close()
+        try:
+            os.unlink(self._tmp)
+        except FileNotFoundError:
+            pass

@@ -6,7 +6,6 @@ cost. The tracker itself is ``treeik.Tracker`` (Rust); the run is ``treeik.track
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
@@ -51,9 +50,10 @@ def _params(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_track(args: argparse.Namespace) -> int:
     from treeik._args import EXIT_INPUT, EXIT_OK
-    from treeik._atomic import write_atomic
+    from treeik._atomic import AtomicStream
     from treeik._files import check_outputs, for_terminal
     from treeik.bundled import load_motion, load_scenario
+    from treeik.driver import deferred_interrupt
 
     to_stdout = args.output == "-"
     path = None if to_stdout or args.output is None else args.output
@@ -82,25 +82,34 @@ def cmd_track(args: argparse.Namespace) -> int:
         initial = read_solution(args.initial_pose, sc)
     tracker = tracking.make_tracker(sc, motion, _params(args), seed=args.seed, initial_pose=initial)
     n = args.frames if args.frames is not None else tracking.motion_frames(motion, tracker.fps)
-    frames = tracking.Frames(rows_out)
+    # the frames go to the file as they come (nothing is kept), which is put in place at the end
+    out = AtomicStream(path) if path is not None else None
+    frames = tracking.Frames(rows_out, out)
     observers = [frames, tracking.Progress("track", n)]
     label = f"{for_terminal(args.scenario)} + {for_terminal(args.motion)}"
     try:
-        outcome = tracking.track(tracker, n, observers, time_limit=args.time_limit)
-    except KeyboardInterrupt:
-        if path is not None and frames.rows:
-            write_atomic(path, "".join(json.dumps(r) + "\n" for r in frames.rows))
-        print(tracking.summary_text(label, tracker, frames.rows), file=sys.stderr)
-        kept = f"; the {len(frames.rows)} frames tracked are in {path}" if path is not None and frames.rows else ""
-        print(f"treeik: interrupted after {len(frames.rows)} of {n} frames{kept}", file=sys.stderr)
-        return 130
-    if path is not None:
-        write_atomic(path, "".join(json.dumps(r) + "\n" for r in frames.rows))
-    print(tracking.summary_text(label, tracker, frames.rows), file=sys.stderr)
+        try:
+            outcome = tracking.track(tracker, n, observers, time_limit=args.time_limit)
+        except KeyboardInterrupt:
+            with deferred_interrupt():  # a second Ctrl+C waits until the frames so far are in place
+                kept = ""
+                if out is not None and out.lines:
+                    out.commit()
+                    kept = f"; the {out.lines} frames tracked are in {for_terminal(str(path))}"
+                print(tracking.summary_text(label, tracker, frames.summary), file=sys.stderr)
+                print(f"treeik: interrupted after {frames.count} of {n} frames{kept}", file=sys.stderr)
+            return 130
+        if out is not None:
+            with deferred_interrupt():
+                out.commit()
+    finally:
+        if out is not None:
+            out.discard()  # a failure (or an interrupt with no frame): the temporary file goes, PATH stays
+    print(tracking.summary_text(label, tracker, frames.summary), file=sys.stderr)
     if outcome.reason == "time-limit":
-        print(f"stopped at the time limit after {len(frames.rows)} of {n} frames", file=sys.stderr)
+        print(f"stopped at the time limit after {frames.count} of {n} frames", file=sys.stderr)
     if path is not None:
-        print(f"wrote {path}", file=sys.stderr)
+        print(f"wrote {for_terminal(str(path))}", file=sys.stderr)
     elif rows_out is None:
         print("frames not written: give -o FRAMES.jsonl (or -o - for the terminal)", file=sys.stderr)
     return EXIT_OK

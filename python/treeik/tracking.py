@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -74,19 +74,27 @@ def track(
 
 # ---------------------------------------------------------------- observers
 class Frames(driver.Watcher):
-    """Keeps every frame's JSONL row (``rows``) and, with ``stream``, writes each as it comes."""
+    """Streams every frame's JSONL row as it comes, to ``stream`` (a text stream) and ``file`` (an
+    ``treeik._atomic.AtomicStream``, put in place by the caller), and keeps only the running
+    figures (``summary``, constant memory) and the count (``count``): no row is kept."""
 
-    def __init__(self, stream: TextIO | None = None) -> None:
-        self.rows: list[dict[str, Any]] = []
+    def __init__(self, stream: TextIO | None = None, file: Any = None) -> None:
         self.stream = stream
+        self.file = file
+        self.summary = Summary()
+        self.count = 0
 
     def on_step(self, engine: Any, stats: Any) -> None:
         import json
 
         row = stats.to_dict()
-        self.rows.append(row)
+        line = json.dumps(row) + "\n"
+        if self.file is not None:
+            self.file.write_line(line)
         if self.stream is not None:
-            self.stream.write(json.dumps(row) + "\n")
+            self.stream.write(line)
+        self.count += 1
+        self.summary.add(row)
 
 
 class OnFrame(driver.Watcher):
@@ -141,8 +149,116 @@ def joint_changes(scenario: Scenario, angles: Sequence[Sequence[float]]) -> np.n
     return np.asarray(d.max(axis=1))
 
 
-def summarise(scenario: Scenario, rows: Sequence[Mapping[str, Any]]) -> dict[str, float]:
-    """The figures of a tracked run (``rows``: frames-JSONL rows, in order).
+class _Sample:
+    """The values of one figure over the frames, in bounded memory: every value while there are at
+    most ``capacity`` (percentiles then exact), beyond that a uniform sample of ``capacity`` of them
+    (reservoir sampling from a fixed seed, so the same run always prints the same estimate)."""
+
+    def __init__(self, capacity: int, seed: int) -> None:
+        import random
+        from array import array
+
+        self.capacity = capacity
+        self.values = array("d")
+        self.seen = 0
+        self._rng = random.Random(seed)
+
+    def add(self, v: float) -> None:
+        self.seen += 1
+        if len(self.values) < self.capacity:
+            self.values.append(v)
+            return
+        j = self._rng.randrange(self.seen)
+        if j < self.capacity:
+            self.values[j] = v
+
+    @property
+    def exact(self) -> bool:
+        return self.seen <= self.capacity
+
+    def array(self) -> np.ndarray:
+        return np.frombuffer(self.values, dtype=float) if len(self.values) else np.zeros(0)
+
+
+class Summary:
+    """The figures of a tracked run, computed as the rows come (``add``), in constant memory: counts,
+    sums and extremes for the means, shares and maxima; the percentiles and the median from a
+    bounded sample (``_Sample``: exact up to ``SAMPLE`` frames, beyond that estimated from a uniform
+    sample of ``SAMPLE`` frames drawn with a fixed seed). ``figures()`` as ``summarise`` describes."""
+
+    #: Frames whose values are kept for the percentiles: exact up to this many (1.5 MB in all).
+    SAMPLE = 65_536
+
+    def __init__(self) -> None:
+        self.frames = 0
+        self.err_sum = 0.0
+        self.err_max = -math.inf
+        self.feasible = 0
+        self.exact = 0
+        self.steps = 0
+        self.step_max = 0.0
+        self.jumps = 0
+        self.swept_crossings = 0
+        self.transition_frames = 0
+        self.evaluations = 0
+        self.ms_sum = 0.0
+        self.err = _Sample(self.SAMPLE, 1)
+        self.step = _Sample(self.SAMPLE, 2)
+        self.ms = _Sample(self.SAMPLE, 3)
+
+    def add(self, row: Mapping[str, Any]) -> None:
+        """Count one frame's row (frames-JSONL fields), in order."""
+        err, ms = float(row["max_distance"]), float(row["milliseconds"])
+        if self.frames > 0:  # the first frame's step is 0 by definition, not a move
+            st = float(row["step"])
+            self.steps += 1
+            self.step_max = max(self.step_max, st)
+            self.jumps += st > JUMP_DEGREES
+            self.swept_crossings += not row["swept"]
+            self.step.add(st)
+        self.frames += 1
+        self.err_sum += err
+        self.err_max = max(self.err_max, err)
+        self.feasible += bool(row["feasible"])
+        self.exact += bool(row["feasible"] and err <= EXACT)
+        self.transition_frames += bool(row.get("transition"))
+        self.evaluations += int(row["evaluations"])
+        self.ms_sum += ms
+        self.err.add(err)
+        self.ms.add(ms)
+
+    @property
+    def estimated(self) -> bool:
+        """Whether the percentiles and the median are estimates (more frames than ``SAMPLE``)."""
+        return not self.err.exact
+
+    def figures(self) -> dict[str, float]:
+        if not self.frames:
+            raise ValueError("summarise: no frames")
+        n = self.frames
+        err, ms, steps = self.err.array(), self.ms.array(), self.step.array()
+        return {
+            "frames": float(n),
+            # the mean of every value while all are kept (numpy's summation, as before), else the running sum's
+            "offline_error": float(err.mean()) if self.err.exact else self.err_sum / n,
+            "p95_error": float(np.percentile(err, 95)),
+            "max_error": float(self.err_max),
+            "feasible": self.feasible / n,
+            "exact": self.exact / n,
+            "largest_step": float(self.step_max) if self.steps else 0.0,
+            "p95_step": float(np.percentile(steps, 95)) if self.steps else 0.0,
+            "jumps": float(self.jumps),
+            "swept_crossings": float(self.swept_crossings),
+            "transition_frames": float(self.transition_frames),
+            "evaluations": self.evaluations / n,
+            "milliseconds": float(ms.mean()) if self.ms.exact else self.ms_sum / n,
+            "median_ms": float(np.median(ms)),
+        }
+
+
+def summarise(scenario: Scenario, rows: Iterable[Mapping[str, Any]]) -> dict[str, float]:
+    """The figures of a tracked run (``rows``: frames-JSONL rows, in order; any iterable, read once,
+    in constant memory: see :class:`Summary`).
 
     - ``offline_error``: the mean over frames of the tracking error (the largest leaf distance),
       the dynamic-optimisation measure; ``p95_error`` and ``max_error`` beside it;
@@ -152,33 +268,25 @@ def summarise(scenario: Scenario, rows: Sequence[Mapping[str, Any]]) -> dict[str
     - ``swept_crossings``: moves from the previous frame that fail the swept test;
     - ``transition_frames``: frames on a planned transition;
     - ``evaluations``, ``milliseconds`` (mean) and ``median_ms`` per frame.
+
+    The percentiles and the median are exact up to ``Summary.SAMPLE`` frames, estimated from a
+    uniform sample of that many frames beyond.
     """
-    if not rows:
-        raise ValueError("summarise: no frames")
-    err = np.array([r["max_distance"] for r in rows], dtype=float)
-    steps = np.array([r["step"] for r in rows[1:]], dtype=float)
-    ms = np.array([r["milliseconds"] for r in rows], dtype=float)
-    return {
-        "frames": float(len(rows)),
-        "offline_error": float(err.mean()),
-        "p95_error": float(np.percentile(err, 95)),
-        "max_error": float(err.max()),
-        "feasible": float(np.mean([r["feasible"] for r in rows])),
-        "exact": float(np.mean([r["feasible"] and r["max_distance"] <= EXACT for r in rows])),
-        "largest_step": float(steps.max()) if len(steps) else 0.0,
-        "p95_step": float(np.percentile(steps, 95)) if len(steps) else 0.0,
-        "jumps": float(np.sum(steps > JUMP_DEGREES)),
-        "swept_crossings": float(sum(not r["swept"] for r in rows[1:])),
-        "transition_frames": float(sum(bool(r.get("transition")) for r in rows)),
-        "evaluations": float(np.mean([r["evaluations"] for r in rows])),
-        "milliseconds": float(ms.mean()),
-        "median_ms": float(np.median(ms)),
-    }
+    s = Summary()
+    for r in rows:
+        s.add(r)
+    return s.figures()
 
 
-def summary_text(label: str, tracker: Tracker, rows: Sequence[Mapping[str, Any]]) -> str:
-    """The summary ``treeik track`` prints: what ran, the error, the motion's continuity, the cost."""
-    n = len(rows)
+def summary_text(label: str, tracker: Tracker, rows: Summary | Iterable[Mapping[str, Any]]) -> str:
+    """The summary ``treeik track`` prints: what ran, the error, the motion's continuity, the cost
+    (``rows``: a :class:`Summary` of the frames, or their rows)."""
+    if not isinstance(rows, Summary):
+        acc = Summary()
+        for r in rows:
+            acc.add(r)
+        rows = acc
+    n = rows.frames
     what = f"{tracker.budget_evals} evaluations" if tracker.budget_ms is None else f"{tracker.budget_ms:g} ms"
     speed = f", joint speed <= {tracker.max_joint_speed:g} deg/s" if tracker.max_joint_speed is not None else ""
     head = (
@@ -187,7 +295,8 @@ def summary_text(label: str, tracker: Tracker, rows: Sequence[Mapping[str, Any]]
     )
     if not n:
         return head + "\nno frames tracked"
-    s = summarise(tracker.scenario, rows)
+    s = rows.figures()
+    about = f" (percentiles from a sample of {Summary.SAMPLE} frames)" if rows.estimated else ""
     return (
         f"{head}\n"
         f"tracking error (largest leaf distance): offline (mean over frames) {s['offline_error']:.3g}, "
@@ -196,7 +305,7 @@ def summary_text(label: str, tracker: Tracker, rows: Sequence[Mapping[str, Any]]
         f"motion: largest step {s['largest_step']:.3g} degrees (95th percentile {s['p95_step']:.3g}), "
         f"{int(s['jumps'])} jumps over {JUMP_DEGREES:g}, {int(s['swept_crossings'])} swept crossings, "
         f"{tracker.transitions} forced transitions ({int(s['transition_frames'])} frames)\n"
-        f"per frame: {s['evaluations']:.1f} evaluations, {s['milliseconds']:.3f} ms mean, {s['median_ms']:.3f} ms median"
+        f"per frame: {s['evaluations']:.1f} evaluations, {s['milliseconds']:.3f} ms mean, {s['median_ms']:.3f} ms median{about}"
     )
 
 

@@ -81,9 +81,7 @@ HIDDEN = ("threads",)
 CAPS: dict[str, int] = {"population": MAX_POPULATION, "tournament": MAX_POPULATION}
 
 
-def offered(
-    rows: Iterable[schema.Parameter], hidden: Container[str], caps: Mapping[str, float]
-) -> list[schema.Parameter]:
+def offered(rows: Iterable[schema.Parameter], hidden: Container[str], caps: Mapping[str, float]) -> list[schema.Parameter]:
     """The rows of a parameter table the workbench offers: ``hidden`` ones left out, ``caps``
     applied to the maxima (only ever lower)."""
     out = []
@@ -343,7 +341,7 @@ def message_type(model: type[BaseModel]) -> str:
     field = model.model_fields.get("type")
     values = get_args(field.annotation) if field is not None and get_origin(field.annotation) is Literal else ()
     if len(values) != 1 or not isinstance(values[0], str):
-        raise TypeError(f"{model.__name__}: a message model needs a field type: Literal[\"its_type\"]")
+        raise TypeError(f'{model.__name__}: a message model needs a field type: Literal["its_type"]')
     return values[0]
 
 

@@ -94,6 +94,7 @@ class Run(Tab):
         self.remaining = 0
         super().abort()
         self.closing.cancel()
+        self.track.close()
 
     def stop_received(self) -> None:
         """A stop also ends the streaming and is counted (the token is reset once every stop is handled)."""
@@ -106,6 +107,7 @@ class Run(Tab):
         self.remaining = 0
         self.cancel.cancel()
         self.closing.cancel()
+        self.track.close()  # Track mode's playback too (its own token)
         self.resume_event.set()
         if self.task is not None:
             self.task.cancel()
