@@ -235,7 +235,9 @@ def test_a_strategy_that_returns_nonsense_is_refused_by_name() -> None:
         def next(self, problem: Problem, population: Population, rng: np.random.Generator) -> Any:
             return None
 
-    with pytest.raises(treeik.ConfigError, match="Bad: must return"):
+    from treeik.strategy_errors import StrategyFailed
+
+    with pytest.raises(StrategyFailed, match=r"Bad: start\(\) at generation 0 returned list; expected a non-empty"):
         PythonEngine(SC, Bad())
     with pytest.raises(treeik.ConfigError, match="start"):
         PythonEngine(SC, object())

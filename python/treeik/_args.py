@@ -14,6 +14,8 @@ from treeik._seed import is_seed
 EXIT_OK = 0
 EXIT_UNSOLVED = 1
 EXIT_INPUT = 2
+#: A Python strategy's own code raised (``solve --strategy``): one located line on stderr.
+EXIT_STRATEGY = 3
 
 
 def nonneg_int(text: str) -> int:

@@ -1,7 +1,8 @@
 """The ``treeik`` command line.
 
 Exit status: 0 success, 1 a run ended without meeting its goal, 2 bad input
-(a malformed file, an unknown option value), 130 interrupted.
+(a malformed file, an unknown option value), 3 a Python strategy's own code failed
+(``solve --strategy``), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -14,9 +15,11 @@ from typing import Any
 from treeik import _args, driver, schema
 from treeik._args import EXIT_INPUT as EXIT_INPUT  # the exit statuses, re-exported: treeik.cli.EXIT_*
 from treeik._args import EXIT_OK as EXIT_OK
+from treeik._args import EXIT_STRATEGY as EXIT_STRATEGY
 from treeik._args import EXIT_UNSOLVED as EXIT_UNSOLVED
 from treeik._core import Scenario, TreeikError
 from treeik._files import check_outputs, for_terminal
+from treeik.strategy_errors import StrategyFailed
 
 
 class _Parser(argparse.ArgumentParser):
@@ -107,8 +110,6 @@ def cmd_render(args: argparse.Namespace) -> int:
         return EXIT_INPUT
     print(f"wrote {args.output}", file=sys.stderr)
     return EXIT_OK
-
-
 
 
 def _param_type(p: schema.Parameter, preset: str) -> Callable[[str], Any]:
@@ -348,26 +349,21 @@ def _run_outputs(args: argparse.Namespace, engine: Any) -> None:
         }
 
 
-def _solve_engine(args: argparse.Namespace, sc: Scenario, cancel: Any = None) -> Any:
+def _solve_engine(args: argparse.Namespace, sc: Scenario, cancel: Any = None, deadline: float | None = None) -> Any:
     """The engine ``treeik solve`` runs: the preset's (treeik.Engine, looking at ``cancel`` while it
     draws its initial population), or a Python strategy's."""
     from treeik.engine import Engine
 
     if not args.strategy:
         return Engine(sc, preset=args.preset, seed=args.seed, cancel=cancel, **engine_params(args))
-    from treeik.strategy import PythonEngine, load_strategy
+    from treeik.strategy import build_engine
 
     kept = {"objective", "walls"}
     other = [n for n in engine_params(args) if n not in kept] + (["preset"] if args.preset != schema.DEFAULT_PRESET else [])
     if other:
         raise_input(f"solve: {', '.join('--' + n.replace('_', '-') for n in other)}: does not apply to a Python strategy")
-    name, cls = load_strategy(args.strategy)
-    try:
-        strategy = cls()
-    except TypeError as e:
-        raise_input(f"strategy: {args.strategy}: cannot be built without arguments: {e}")
     chosen = {k: v for k, v in engine_params(args).items() if k in kept}
-    return PythonEngine(sc, strategy, seed=args.seed, name=name, **chosen)  # type: ignore[arg-type]
+    return build_engine(args.strategy, sc, seed=args.seed, params=chosen, cancel=cancel, deadline=deadline)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -393,7 +389,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     engine: Any = None
     try:
         try:
-            engine = driver.build(lambda cancel: _solve_engine(args, sc, cancel), time_limit=args.time_limit, started=t0)
+            deadline = None if args.time_limit is None else t0 + args.time_limit
+            engine = driver.build(lambda c: _solve_engine(args, sc, c, deadline), time_limit=args.time_limit, started=t0)
         except driver.Interrupted as e:  # Ctrl+C while the initial population was drawn: keep what was drawn
             engine = e.engine
             driver.run(engine, stop, observers, e.token)  # ends at once (cancelled): the observers write their files
@@ -402,6 +399,12 @@ def cmd_solve(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:  # Ctrl+C: the best pose so far is still written, then exit 130
         if engine is None:
             raise
+    except StrategyFailed as e:  # the user's strategy raised: its best pose so far is still written
+        if engine is not None and args.output:
+            with driver.deferred_interrupt():
+                write_atomic(args.output, solution_parts(engine).text())
+            e.line += f"; the best pose so far (generation {engine.generation}) is written to {for_terminal(args.output)}"
+        raise
     with driver.deferred_interrupt():  # a second Ctrl+C waits until the best pose is written or printed
         solution = solution_parts(engine)
         text = solution.text()
@@ -496,9 +499,7 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
     run.set_defaults(func=cmd_run)
 
     so = sub.add_parser("solve", help="run until every leaf touches its target (default: the report example)")
-    so.add_argument(
-        "file", nargs="?", metavar="FILE", help="scenario file or bundled name (default: the bundled report example)"
-    )
+    so.add_argument("file", nargs="?", metavar="FILE", help="scenario file or bundled name (default: the bundled report example)")
     so.add_argument(
         "--max-generations",
         "--generations",  # run's spelling, same meaning: the generations this command runs at most
@@ -524,6 +525,9 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
         "--strategy",
         metavar="MODULE:CLASS",
         help="run a strategy written in Python (MODULE:CLASS or FILE.py:CLASS, see docs/extending.md) instead of a preset",
+    )
+    so.add_argument(
+        "--debug", action="store_true", help="when a Python strategy fails, also print its full traceback (or TREEIK_DEBUG=1)"
     )
     add_engine_options(so, preset)
     so.set_defaults(func=cmd_solve)
@@ -570,6 +574,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TreeikError as e:
         print(f"treeik: {for_terminal(str(e))}", file=sys.stderr)
         return EXIT_INPUT
+    except StrategyFailed as e:  # one located line; the traceback with --debug or TREEIK_DEBUG=1
+        from treeik.strategy_errors import debug_wanted, traceback_text
+
+        if e.error is not None and debug_wanted(getattr(args, "debug", False)):
+            sys.stderr.write(traceback_text(e.error))
+        print(f"treeik: {for_terminal(e.line)}", file=sys.stderr)
+        return EXIT_STRATEGY
     except KeyboardInterrupt as e:
         step = getattr(e, "next_step", None)
         print(f"treeik: interrupted{'; ' + step if step else ''}", file=sys.stderr)

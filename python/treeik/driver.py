@@ -167,6 +167,9 @@ def run(
     watch = _Watchdog(cancel, None if stop.time_limit is None else t0 + stop.time_limit)
     # the engine then also stops inside a long step (at its next slice)
     engine.set_cancel(watch.token if watch.token is not None else cancel)
+    limits = getattr(engine, "set_limits", None)  # a Python strategy's: enforced inside its own code too
+    if limits is not None:
+        limits(stop.max_evaluations, None if stop.time_limit is None else t0 + stop.time_limit)
     for o in observers:
         o.on_start(engine)
     steps = 0
@@ -181,7 +184,8 @@ def run(
                     o.on_step(engine, stats)
             steps += 1
             if engine.interrupted:
-                reason = "time-limit" if watch.timed_out else "cancelled"
+                # a Python strategy says which limit stopped it inside its code
+                reason = getattr(engine, "stop_reason", None) or ("time-limit" if watch.timed_out else "cancelled")
     except KeyboardInterrupt:
         _end(engine, observers, "cancelled", stop, t0, steps)
         raise
@@ -189,6 +193,8 @@ def run(
         watch.close()
         if watch.token is not None:
             engine.set_cancel(cancel)  # later steps look at the caller's token again, not the spent watchdog's
+        if limits is not None:
+            limits(None, None)
     return _end(engine, observers, reason, stop, t0, steps)
 
 

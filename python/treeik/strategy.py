@@ -26,6 +26,7 @@ import numpy as np
 
 from treeik._core import CancelToken, ConfigError, Scenario
 from treeik.schema import DEFAULT_PRESET, check_seed, config_error, core
+from treeik.strategy_errors import MAX_ANGLE, StopStrategy, StrategyFailed, failed, user_file
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,13 @@ class PoseBatch:
 
     def ranked(self) -> PoseBatch:
         """The same individuals best first: feasible before infeasible, then by score (ties keep their order)."""
+        for name in ("scores", "violations"):
+            v = np.asarray(getattr(self, name))
+            if v.dtype.kind not in "fiu" or v.shape != (len(self.scores),):
+                raise ConfigError(
+                    f"PoseBatch.{name}: expected {len(self.scores)} numbers (a 1-D float or integer array), "
+                    f"got dtype {v.dtype} and shape {v.shape}"
+                )
         order = np.lexsort((self.scores, self.violations > 0))
         return PoseBatch(self.angles[order], self.scores[order], self.violations[order])
 
@@ -73,24 +81,83 @@ class Problem:
         self.lower = np.array([e.min for e in edges], dtype=np.float64)
         self.upper = np.array([e.max for e in edges], dtype=np.float64)
         self.free = np.array([e.free for e in edges], dtype=bool)
-        self.evaluations = 0
+        self._evaluations = 0
+        # The run's limits, looked at by evaluate while the strategy's own code runs (set by PythonEngine).
+        self._limited = False
+        self._budget: int | None = None  # evaluations; only inside next()
+        self._deadline: float | None = None  # time.perf_counter() value
+        self._cancel: CancelToken | None = None
+
+    @property
+    def evaluations(self) -> int:
+        """Poses evaluated so far (counted here; a strategy cannot set it)."""
+        return self._evaluations
+
+    @evaluations.setter
+    def evaluations(self, value: Any) -> None:
+        raise ConfigError(f"problem.evaluations is counted by treeik; a strategy cannot set it (to {str(value)[:40]})")
 
     @property
     def dof(self) -> int:
         """Edges (one angle each)."""
         return self.scenario.dof
 
+    def _stop_if_due(self) -> None:
+        """Inside the strategy's code: stop (StopStrategy) at a cancel, the time limit or the budget."""
+        if not self._limited:
+            return
+        if self._cancel is not None and self._cancel.cancelled:
+            raise StopStrategy("cancelled")
+        if self._deadline is not None and time.perf_counter() >= self._deadline:
+            raise StopStrategy("time-limit")
+        if self._budget is not None and self._evaluations >= self._budget:
+            raise StopStrategy("max-evaluations")
+
+    def poses(self, angles: Any, what: str = "problem.evaluate") -> np.ndarray:
+        """``angles`` as a (k, edges) float array, refused (ConfigError saying what was expected) when
+        it is not numbers, has the wrong size, holds a non-finite angle or one beyond ±1e6 degrees,
+        or holds more poses than the memory a run may use allows."""
+        dof = self.dof
+        try:
+            a = np.asarray(angles)
+        except Exception as e:  # ragged lists and the like
+            raise ConfigError(
+                f"{what}: expected angles as an array of shape (k, {dof}), got {type(angles).__name__}: {e}"
+            ) from None
+        if a.dtype.kind not in "fiu":
+            raise ConfigError(f"{what}: expected angles as numbers (float array of shape (k, {dof})), got dtype {a.dtype}")
+        if a.ndim > 2 or (a.ndim == 2 and a.shape[1] != dof) or a.size % dof or a.size == 0:
+            raise ConfigError(f"{what}: expected angles of shape (k, {dof}) (one angle per edge, k >= 1), got shape {a.shape}")
+        a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, dof)
+        bad = ~np.isfinite(a) | (np.abs(a) > MAX_ANGLE)
+        if bad.any():
+            i, j = (int(x) for x in np.argwhere(bad)[0])
+            raise ConfigError(
+                f"{what}: pose {i}, edge {j}: {float(a[i, j])!r} degrees; expected finite angles within ±{MAX_ANGLE:g} degrees"
+            )
+        refusal = core().memory_refusal(self.scenario, len(a))
+        if refusal is not None:
+            raise ConfigError(f"{what}: {refusal}")
+        return a
+
     def evaluate(self, angles: Any) -> PoseBatch:
-        """Score the poses ``angles`` (k, edges) in one call into the core (threads, no Python loop)."""
-        a = np.ascontiguousarray(angles, dtype=np.float64).reshape(-1, self.dof)
+        """Score the poses ``angles`` (k, edges) in one call into the core (threads, no Python loop).
+        Inside a run it also enforces the run's limits: past the time limit, the evaluation budget or
+        a cancel it stops the strategy (treeik's loop keeps the last population)."""
+        a = self.poses(angles)
+        self._stop_if_due()
         scores, violations = self.scenario.evaluate_many(a, objective=self.objective, walls=self.walls)
-        self.evaluations += len(a)
+        self._evaluations += len(a)
         return PoseBatch(a, np.asarray(scores), np.asarray(violations))
 
     def evaluate_one(self, angles: np.ndarray) -> Any:
         """The core's full evaluation of one pose (leaf distances, segments), counted like any other."""
-        self.evaluations += 1
-        return self.scenario.evaluate(angles.tolist(), objective=self.objective, walls=self.walls)
+        a = self.poses(angles, "problem.evaluate_one")
+        if len(a) != 1:
+            raise ConfigError(f"problem.evaluate_one: expected one pose of {self.dof} angles, got {len(a)} poses")
+        self._stop_if_due()
+        self._evaluations += 1
+        return self.scenario.evaluate(a[0].tolist(), objective=self.objective, walls=self.walls)
 
     def clip(self, angles: np.ndarray) -> np.ndarray:
         """Angles brought inside the joint limits: free joints wrap to [0, 360), limited ones are clamped."""
@@ -150,6 +217,8 @@ class PythonEngine:
         objective: str = "squared",
         walls: bool = True,
         name: str | None = None,
+        cancel: CancelToken | None = None,
+        deadline: float | None = None,
     ) -> None:
         if not isinstance(strategy, Strategy):
             raise ConfigError(
@@ -166,24 +235,65 @@ class PythonEngine:
         self.seconds = 0.0
         self._cancel: CancelToken | None = None
         self._interrupted = False
+        #: Why the last step stopped inside the strategy's code (a driver reason), or None.
+        self.stop_reason: str | None = None
+        self._source = user_file(strategy)
         self._scored: dict[int, ScoredPose] = {}  # members of the current population asked for, evaluated once
-        self._population = self._checked(strategy.start(self.problem, self.rng))
+        self.problem._cancel, self.problem._deadline = cancel, deadline
+        try:
+            first = self._user("start", 0, lambda: strategy.start(self.problem, self.rng))
+        except StopStrategy as e:
+            if e.reason == "cancelled":
+                raise KeyboardInterrupt from None
+            raise StrategyFailed(
+                f"strategy {self.name}: start() was stopped by the {e.reason.replace('-', ' ')} before it returned "
+                f"a first population ({self.problem.evaluations} evaluations): there is no pose to keep"
+            ) from None
+        finally:
+            self.problem._cancel = self.problem._deadline = None
+        self._population = self._checked(first, "start", 0)
         self.history = [self.statistics()]
 
-    def _checked(self, pop: Any) -> PoseBatch:
-        if not isinstance(pop, PoseBatch) or len(pop) == 0:
-            raise ConfigError(
-                f"strategy {self.name}: must return a non-empty treeik.strategy.PoseBatch, got {type(pop).__name__}"
-            )
-        if pop.angles.shape != (len(pop), self.problem.dof):
-            raise ConfigError(
-                f"strategy {self.name}: population angles have shape {pop.angles.shape}, need (k, {self.problem.dof})"
-            )
-        return pop.ranked()
+    def _user(self, method: str, generation: int, call: Any) -> Any:
+        """``call()``, the strategy's own code: an exception becomes one located StrategyFailed line,
+        SystemExit and KeyboardInterrupt a Ctrl+C (KeyboardInterrupt); StopStrategy goes on up."""
+        self.problem._limited = True
+        try:
+            return call()
+        except (StopStrategy, StrategyFailed):
+            raise
+        except (KeyboardInterrupt, SystemExit):
+            raise KeyboardInterrupt from None
+        except Exception as e:  # RecursionError and MemoryError included
+            raise failed(self.name, method, generation, e, self._source) from None
+        finally:
+            self.problem._limited = False
+
+    def _checked(self, pop: Any, method: str, generation: int) -> PoseBatch:
+        """The population ``method`` returned, checked (shapes, dtypes, sizes, angles), best first."""
+        said = f"strategy {self.name}: {method}() at generation {generation} returned"
+        if not isinstance(pop, PoseBatch) or len(np.asarray(pop.scores).reshape(-1)) == 0:
+            raise StrategyFailed(f"{said} {type(pop).__name__}; expected a non-empty treeik.strategy.PoseBatch")
+        try:
+            k = len(pop.scores)
+            angles = self.problem.poses(pop.angles, "population angles")
+            if len(angles) != k:
+                raise ConfigError(f"population angles: {len(angles)} poses for {k} scores; expected one pose per score")
+            ranked = PoseBatch(angles, np.asarray(pop.scores), np.asarray(pop.violations)).ranked()
+        except (ConfigError, TypeError) as e:
+            raise StrategyFailed(f"{said} a bad population: {e}") from None
+        if (ranked.violations < 0).any():
+            raise StrategyFailed(f"{said} a bad population: negative violations; expected counts >= 0")
+        return ranked
 
     def set_cancel(self, cancel: CancelToken | None) -> None:
-        """Look at ``cancel`` between generations (a strategy's own generation is not cut short)."""
+        """Look at ``cancel`` between generations and inside the strategy's ``problem.evaluate``."""
         self._cancel = cancel
+
+    def set_limits(self, max_evaluations: int | None, deadline: float | None) -> None:
+        """The driver's evaluation budget and deadline (a ``time.perf_counter()`` value), enforced inside
+        the strategy's ``problem.evaluate`` as well as between generations."""
+        self.problem._budget, self.problem._deadline = max_evaluations, deadline
 
     @property
     def interrupted(self) -> bool:
@@ -194,12 +304,23 @@ class PythonEngine:
         """Advance ``n`` generations (fewer when the cancel token fires); returns their statistics."""
         out = []
         self._interrupted = False
+        self.stop_reason = None
         for _ in range(n):
             if self._cancel is not None and self._cancel.cancelled:
                 self._interrupted = True
                 break
             t0 = time.perf_counter()
-            self._population = self._checked(self.strategy.next(self.problem, self._population, self.rng))
+            g = self.generation + 1
+            self.problem._cancel = self._cancel
+            try:
+                got = self._user("next", g, lambda: self.strategy.next(self.problem, self._population, self.rng))
+            except StopStrategy as e:  # a limit inside next(): the generation is dropped, the population kept
+                self.seconds += time.perf_counter() - t0
+                self._interrupted, self.stop_reason = True, e.reason
+                break
+            finally:
+                self.problem._cancel = None
+            self._population = self._checked(got, "next", g)
             self._scored = {}
             self.seconds += time.perf_counter() - t0
             self.generation += 1
@@ -321,3 +442,34 @@ def load_strategy(spec: str) -> tuple[str, Any]:
     if cls is None:
         raise config_error("strategy", f"{where} has no {attr}")
     return f"{Path(where).stem if where.endswith('.py') else where}:{attr}", cls
+
+
+def build_engine(
+    spec: str,
+    scenario: Scenario,
+    *,
+    seed: int | None,
+    params: dict[str, Any],
+    cancel: CancelToken | None = None,
+    deadline: float | None = None,
+) -> PythonEngine:
+    """The engine of the strategy ``spec`` (``module:Class`` or ``FILE.py:Class``) on ``scenario``:
+    the class built without arguments (an exception in its ``__init__`` is one located
+    StrategyFailed line; SystemExit and KeyboardInterrupt a Ctrl+C), then started under ``cancel``
+    and ``deadline``. ``params``: ``objective`` and ``walls`` at most."""
+    import inspect
+
+    name, cls = load_strategy(spec)
+    try:
+        inspect.signature(cls).bind()
+    except TypeError as e:
+        raise config_error("strategy", f"{spec}: cannot be built without arguments: {e}") from None
+    except ValueError:
+        pass  # no signature to look at (a builtin): just try
+    try:
+        strategy = cls()
+    except (KeyboardInterrupt, SystemExit):
+        raise KeyboardInterrupt from None
+    except Exception as e:
+        raise failed(name, "__init__", None, e, user_file(cls)) from None
+    return PythonEngine(scenario, strategy, seed=seed, name=name, cancel=cancel, deadline=deadline, **params)

@@ -33,6 +33,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(params::check_config, m)?)?;
     m.add_function(wrap_pyfunction!(params::track_parameters, m)?)?;
     m.add_function(wrap_pyfunction!(params::check_track_config, m)?)?;
+    m.add_function(wrap_pyfunction!(params::memory_refusal, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::forward_kinematics, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::segment_distances, m)?)?;
     m.add_function(wrap_pyfunction!(text::json_rows, m)?)?;

@@ -247,3 +247,20 @@ pub fn check_config<'py>(
     let config = config_from(preset, &map)?;
     from_json(py, &Value::Object(config.to_json_map()))
 }
+
+/// The memory estimate of a run of `population` individuals on `scenario`
+/// (the estimate `Engine` refuses a run by, docs/performance.md): None when it
+/// fits in the memory a run may use, else the refusal's message (`population:
+/// a population of N ... would need about G GiB ...`). Python strategies'
+/// populations are held to it.
+#[pyfunction]
+pub fn memory_refusal(
+    scenario: &crate::scenario::Scenario,
+    population: u64,
+) -> PyResult<Option<String>> {
+    let mut config = core::Config::of_preset(preset::DEFAULT).map_err(crate::errors::to_py)?;
+    config.population = usize::try_from(population).unwrap_or(usize::MAX);
+    Ok(core::evolve::memory::check(&config, &scenario.inner, 0)
+        .err()
+        .map(|e| e.to_string()))
+}

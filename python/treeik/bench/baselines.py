@@ -154,9 +154,7 @@ def cma_es(scenario: Scenario, seed: int, budget: int, max_seconds: float = math
     return obj.outcome(f"{restarts} restarts")
 
 
-def differential_evolution(
-    scenario: Scenario, seed: int, budget: int, max_seconds: float = math.inf
-) -> Outcome:
+def differential_evolution(scenario: Scenario, seed: int, budget: int, max_seconds: float = math.inf) -> Outcome:
     """scipy's differential evolution (best1bin, vectorised, no polishing), restarted when it converges.
 
     The population is 15 x E for up to 20 edges, else about 300 (at least 2 x E).

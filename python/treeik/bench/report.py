@@ -100,8 +100,7 @@ def markdown(
     for r in records:
         per_budget.setdefault(r.budget, []).append(r.edges)
     budgets = "; ".join(
-        f"{b:,} evaluations per run for scenarios of {min(e)}–{max(e)} edges"
-        for b, e in sorted(per_budget.items())
+        f"{b:,} evaluations per run for scenarios of {min(e)}–{max(e)} edges" for b, e in sorted(per_budget.items())
     )
     seeds = len({r.seed for r in records})
     by_case = {c.name: c for c in cases}

@@ -259,9 +259,7 @@ def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | Non
     args.out, args.plot = default_outputs(args.out, args.plot)
     check_outputs([args.out, args.plot, args.raw])
     t0 = time.perf_counter()
-    records = run(
-        cases, args.seeds, chosen, max_seconds=args.max_seconds, progress=lambda s: print(s, file=sys.stderr)
-    )
+    records = run(cases, args.seeds, chosen, max_seconds=args.max_seconds, progress=lambda s: print(s, file=sys.stderr))
     wall = time.perf_counter() - t0
     if args.raw:
         from treeik._atomic import write_atomic
@@ -292,9 +290,7 @@ def add_parser(sub: Any) -> None:
         "generated scenarios; write a Markdown section (tables and the command) and a plot.",
     )
     b.add_argument("--quick", action="store_true", help="a few small scenarios, small budgets, 2 seeds")
-    b.add_argument(
-        "--seeds", type=int, metavar="N", help="runs per scenario and solver, seeds 0..N-1 (default 20)"
-    )
+    b.add_argument("--seeds", type=int, metavar="N", help="runs per scenario and solver, seeds 0..N-1 (default 20)")
     b.add_argument(
         "--solvers",
         default=",".join(SOLVERS),

@@ -32,9 +32,7 @@ class Case:
         from treeik.generate import command_line
 
         g = self.generator
-        return command_line(
-            g["mode"], g["size"], g.get("obstacles", 0), seed, g.get("limits"), g.get("unreachable")
-        )
+        return command_line(g["mode"], g["size"], g.get("obstacles", 0), seed, g.get("limits"), g.get("unreachable"))
 
     def scenario(self, seed: int) -> tuple[Scenario, float | None]:
         """The scenario of run ``seed`` and the squared score of its known reference pose (if any)."""

@@ -47,8 +47,9 @@ def read(path: str | Path = DEFAULT) -> dict[tuple[str, str], Record]:
         raise SuiteError(f"{p}:1: the header must be {','.join(FIELDS)}")
     for row in reader:
         try:
-            r = Record(row["suite"], row["instance"], float(row["best_score"]), float(row["max_distance"]),
-                       row["solver"], row["command"])
+            r = Record(
+                row["suite"], row["instance"], float(row["best_score"]), float(row["max_distance"]), row["solver"], row["command"]
+            )
         except (TypeError, ValueError):
             raise SuiteError(f"{p}:{reader.line_num}: best_score and max_distance must be numbers") from None
         if not (math.isfinite(r.best_score) and r.best_score >= 0):
@@ -92,8 +93,9 @@ def update(rows: Iterable[dict[str, Any]], command: str, path: str | Path = DEFA
             continue
         key = (row["suite"], row["instance"])
         if beats(float(score), records.get(key)):
-            records[key] = Record(row["suite"], row["instance"], float(score), float(row["best_max_distance"]),
-                                  row["solver"], command)
+            records[key] = Record(
+                row["suite"], row["instance"], float(score), float(row["best_max_distance"]), row["solver"], command
+            )
             changed.append(records[key])
     if changed:
         write_atomic(path, text(records.values()))
@@ -107,7 +109,6 @@ def initial(version: str) -> list[Record]:
 
     manifest, _ = build(version)
     return [
-        Record(version, e["name"], float(e["reference_score"]), float(e["reference_max_distance"]), "reference",
-               e["command"])
+        Record(version, e["name"], float(e["reference_score"]), float(e["reference_max_distance"]), "reference", e["command"])
         for e in manifest["instances"]
     ]

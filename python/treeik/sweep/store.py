@@ -23,6 +23,7 @@ HISTORIES = "histories"
 SPEC_COPY = "spec.toml"
 LOG = "sweep.log"
 
+
 class StoreError(TreeikError):
     """A results folder that cannot be read or written."""
 
