@@ -128,6 +128,9 @@ class Problem:
             raise ConfigError(f"{what}: expected angles as numbers (float array of shape (k, {dof})), got dtype {a.dtype}")
         if a.ndim > 2 or (a.ndim == 2 and a.shape[1] != dof) or a.size % dof or a.size == 0:
             raise ConfigError(f"{what}: expected angles of shape (k, {dof}) (one angle per edge, k >= 1), got shape {a.shape}")
+        refusal = core().memory_refusal(self.scenario, a.size // dof)  # before any copy is made
+        if refusal is not None:
+            raise ConfigError(f"{what}: {refusal}")
         a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, dof)
         bad = ~np.isfinite(a) | (np.abs(a) > MAX_ANGLE)
         if bad.any():
@@ -135,9 +138,6 @@ class Problem:
             raise ConfigError(
                 f"{what}: pose {i}, edge {j}: {float(a[i, j])!r} degrees; expected finite angles within ±{MAX_ANGLE:g} degrees"
             )
-        refusal = core().memory_refusal(self.scenario, len(a))
-        if refusal is not None:
-            raise ConfigError(f"{what}: {refusal}")
         return a
 
     def evaluate(self, angles: Any) -> PoseBatch:
