@@ -40,6 +40,13 @@ pub enum Error {
         /// Path of the edge whose angle is not finite.
         path: String,
     },
+    /// A free joint's angle lies beyond [`crate::evaluate::MAX_ANGLE`] degrees.
+    AngleOutOfRange {
+        /// Path of the edge.
+        path: String,
+        /// The angle given, degrees.
+        angle: f64,
+    },
     /// A joint angle lies outside its joint's limits.
     AngleOutsideLimits {
         /// Path of the edge.
@@ -80,6 +87,15 @@ impl fmt::Display for Error {
             Error::NonFiniteAngle { path } => {
                 write!(f, "angle of edge \"{}\" is not a finite number", cut(path))
             }
+            Error::AngleOutOfRange { path, angle } => write!(
+                f,
+                "angle of edge \"{}\": {} is outside the range of a pose's angles, \
+                 [-{}, {}] degrees",
+                cut(path),
+                num(*angle),
+                num(crate::evaluate::MAX_ANGLE),
+                num(crate::evaluate::MAX_ANGLE)
+            ),
             Error::AngleOutsideLimits {
                 path,
                 angle,
@@ -87,8 +103,11 @@ impl fmt::Display for Error {
                 max,
             } => write!(
                 f,
-                "angle of edge \"{}\": {angle} is outside the joint's limits [{min}, {max}]",
-                cut(path)
+                "angle of edge \"{}\": {} is outside the joint's limits [{}, {}]",
+                cut(path),
+                num(*angle),
+                num(*min),
+                num(*max)
             ),
             Error::UnknownPath { path } => write!(f, "no edge has the path \"{}\"", cut(path)),
             Error::Document { source, message } => write!(f, "{source}: {message}"),
@@ -267,6 +286,27 @@ pub fn cut(text: &str) -> std::borrow::Cow<'_, str> {
     }
 }
 
+/// `text` cut to at most `limit` characters, then `…` (for a whole message
+/// that may quote tokens of any length, such as a JSON reader's).
+pub fn cut_to(text: &str, limit: usize) -> std::borrow::Cow<'_, str> {
+    match text.char_indices().nth(limit) {
+        None => std::borrow::Cow::Borrowed(text),
+        Some((i, _)) => std::borrow::Cow::Owned(format!("{}…", &text[..i])),
+    }
+}
+
+/// A number as a message shows it, in bounded form: as Rust writes it (`0.5`,
+/// `360`, `-1.25`) when that is short, else in exponent form (`1e308`), so
+/// `1e308` never becomes a 309-digit line. NaN and infinities as `NaN`, `inf`.
+pub fn num(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 impl fmt::Display for ParseErrorKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         use ParseErrorKind::*;
@@ -295,19 +335,23 @@ impl fmt::Display for ParseErrorKind {
                 write!(f, "edge \"{}\": edge line after the obstacle lines (edges must come before the first obstacle)", cut(path))
             }
             NonPositiveLength { path, length } => {
-                write!(f, "edge \"{}\": length must be > 0, got {length}", cut(path))
+                write!(f, "edge \"{}\": length must be > 0, got {}", cut(path), num(*length))
             }
             MinAboveMax { path, min, max } => {
-                write!(f, "edge \"{}\": min angle {min} is greater than max angle {max}", cut(path))
+                write!(f, "edge \"{}\": min angle {} is greater than max angle {}", cut(path), num(*min), num(*max))
             }
-            NonPositiveBoard { field, value } => write!(f, "board {field} must be > 0, got {value}"),
+            NonPositiveBoard { field, value } => write!(f, "board {field} must be > 0, got {}", num(*value)),
             TargetCount { targets, leaves } => write!(
                 f,
                 "{targets} target(s) but the tree has {leaves} leaves (one target per leaf, matched left to right)"
             ),
             StartOutside { x, y, width, height } => write!(
                 f,
-                "start point ({x}, {y}) lies outside the board [0, {width}] x [0, {height}]"
+                "start point ({}, {}) lies outside the board [0, {}] x [0, {}]",
+                num(*x),
+                num(*y),
+                num(*width),
+                num(*height)
             ),
             NoEdges => write!(f, "no edge lines (`PATH length min max`) found"),
             TooMany { what, limit } => write!(f, "too many {what}: the limit is {limit}"),

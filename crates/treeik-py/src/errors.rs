@@ -86,6 +86,7 @@ pub fn to_py(err: Error) -> PyErr {
             Error::AngleCount { .. }
             | Error::NonFiniteAngle { .. }
             | Error::AngleOutsideLimits { .. }
+            | Error::AngleOutOfRange { .. }
             | Error::UnknownPath { .. } => (PoseError::new_err(message.clone()), vec![]),
             Error::Document { .. } => (DocumentError::new_err(message.clone()), vec![]),
             _ => (TreeikError::new_err(message.clone()), vec![]),

@@ -101,7 +101,7 @@ impl fmt::Display for MotionErrorKind {
                 field,
                 value,
                 expected,
-            } => write!(f, "{field} must be {expected}, got {value}"),
+            } => write!(f, "{field} must be {expected}, got {}", super::num(*value)),
             Repeated { what, first_line } => {
                 write!(f, "{what} given twice (first on line {first_line})")
             }
@@ -115,11 +115,15 @@ impl fmt::Display for MotionErrorKind {
             ),
             KeyframeOrder { time, previous } => write!(
                 f,
-                "keyframe time {time} does not come after the previous keyframe's time {previous} (times must increase)"
+                "keyframe time {} does not come after the previous keyframe's time {} (times must increase)",
+                super::num(*time),
+                super::num(*previous)
             ),
             KeyframeAfterEnd { time, duration } => write!(
                 f,
-                "keyframe time {time} is after the end of the motion (duration {duration})"
+                "keyframe time {} is after the end of the motion (duration {})",
+                super::num(*time),
+                super::num(*duration)
             ),
             NoDuration => write!(f, "no `duration SECONDS` line"),
             NoSuchPart { what, index, count } => write!(
@@ -133,8 +137,13 @@ impl fmt::Display for MotionErrorKind {
                 height,
             } => write!(
                 f,
-                "start point's path spans [{}, {}] x [{}, {}], outside the board [0, {width}] x [0, {height}]",
-                span[0], span[2], span[1], span[3]
+                "start point's path spans [{}, {}] x [{}, {}], outside the board [0, {}] x [0, {}]",
+                super::num(span[0]),
+                super::num(span[2]),
+                super::num(span[1]),
+                super::num(span[3]),
+                super::num(*width),
+                super::num(*height)
             ),
         }
     }

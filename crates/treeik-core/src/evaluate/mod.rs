@@ -14,6 +14,30 @@ use std::sync::Arc;
 mod batch;
 pub use batch::{Block, LANES};
 
+/// Largest magnitude (degrees) of a free joint's angle in a pose (a limited
+/// joint's angle lies within its limits): every reader of a pose (solution,
+/// frames, checkpoint, the Python API) refuses one beyond it, so directions,
+/// ends and scores stay finite.
+pub const MAX_ANGLE: f64 = 1e6;
+
+/// The score (and leaf distance) an evaluation whose score is not finite gets
+/// instead: above any finite pose's (at most about 1e33 with coordinates and
+/// lengths within ±1e9 and 65,536 leaves), and small enough that sums, means
+/// and variances of a population's scores stay finite.
+pub const NON_FINITE_SCORE: f64 = 1e150;
+
+/// The one verdict on an evaluation's figures: a score that is not finite (NaN
+/// or an infinity, from ends that overflowed) makes the pose infeasible by
+/// definition, with at least one violation and [`NON_FINITE_SCORE`]. Finite
+/// scores are left exactly as they are.
+#[inline]
+pub fn verdict(score: &mut f64, violations: &mut u32) {
+    if !score.is_finite() {
+        *score = NON_FINITE_SCORE;
+        *violations = (*violations).max(1);
+    }
+}
+
 /// How a leaf's distance to its target enters the score.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -188,7 +212,7 @@ impl Evaluator {
     }
 
     /// Check that `angles` is a pose of this scenario: one finite angle per edge,
-    /// each within its joint's limits.
+    /// each within its joint's limits, a free joint's within ±[`MAX_ANGLE`].
     pub fn check_pose(&self, angles: &[f64]) -> Result<()> {
         let edges = self.scenario.tree.edges();
         if angles.len() != edges.len() {
@@ -209,6 +233,12 @@ impl Evaluator {
                     angle: *a,
                     min: e.min,
                     max: e.max,
+                });
+            }
+            if e.is_free() && a.abs() > MAX_ANGLE {
+                return Err(Error::AngleOutOfRange {
+                    path: e.path.clone(),
+                    angle: *a,
                 });
             }
         }
@@ -265,6 +295,25 @@ impl Evaluator {
         }
         out.score = total;
         out.violations = total_v;
+        if !total.is_finite() {
+            self.non_finite(out);
+        }
+    }
+
+    /// An evaluation whose score is not finite: infeasible ([`verdict`]), and
+    /// no NaN or infinity left in its distances or subtree scores.
+    #[cold]
+    fn non_finite(&self, out: &mut Evaluation) {
+        verdict(&mut out.score, &mut out.violations);
+        for v in out.leaf_distances.iter_mut().chain(&mut out.subtree_score) {
+            if !v.is_finite() {
+                *v = NON_FINITE_SCORE;
+            }
+        }
+        if let Some(&root) = self.scenario.tree.roots().first() {
+            let v = &mut out.subtree_violations[root as usize];
+            *v = (*v).max(1);
+        }
     }
 
     /// Evaluate one pose into a fresh buffer, checking it first.
@@ -296,9 +345,30 @@ impl Evaluator {
                 found: angles.len(),
             });
         }
-        if let Some(i) = angles.iter().position(|a| !a.is_finite()) {
-            return Err(Error::NonFiniteAngle {
-                path: self.scenario.tree.edges()[i % n].path.clone(),
+        let edges = self.scenario.tree.edges();
+        // a free joint within ±MAX_ANGLE, a limited one within its limits' magnitude at most
+        let bound: Vec<f64> = edges
+            .iter()
+            .map(|e| {
+                if e.is_free() {
+                    MAX_ANGLE
+                } else {
+                    MAX_ANGLE.max(e.min.abs()).max(e.max.abs())
+                }
+            })
+            .collect();
+        let outside = angles.chunks_exact(n).enumerate().find_map(|(k, pose)| {
+            pose.iter()
+                .zip(&bound)
+                .position(|(a, b)| !(a.abs() <= *b))
+                .map(|i| (k * n + i, i))
+        });
+        if let Some((at, i)) = outside {
+            let (path, angle) = (edges[i].path.clone(), angles[at]);
+            return Err(if angle.is_finite() {
+                Error::AngleOutOfRange { path, angle }
+            } else {
+                Error::NonFiniteAngle { path }
             });
         }
         // Blocks of poses evaluated side by side (batch.rs); each pose's result is
@@ -310,7 +380,12 @@ impl Evaluator {
             .zip(violations.par_chunks_mut(lanes))
             .for_each_init(
                 || self.block(),
-                |block, ((a, s), v)| self.evaluate_block(a, s, v, block),
+                |block, ((a, s), v)| {
+                    self.evaluate_block(a, s, v, block);
+                    for (s, v) in s.iter_mut().zip(v.iter_mut()) {
+                        verdict(s, v);
+                    }
+                },
             );
         Ok(())
     }

@@ -10,7 +10,7 @@ use super::config::Config;
 use super::preset;
 use super::problem::{Cancel, LoadPhase, Loaded};
 use super::stats::Statistics;
-use crate::error::{Error, Result};
+use crate::error::{cut, cut_to, Error, Result};
 use crate::scenario::Scenario;
 use serde::de::{self, DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
@@ -59,6 +59,12 @@ pub struct Checkpoint {
     /// the rest. Written only when true.
     #[serde(default, skip_serializing_if = "is_false")]
     pub initial_incomplete: bool,
+    /// The run's population held fewer individuals than its size when saved
+    /// (the fast strategy before a construction that fell short filled it);
+    /// without it a short population is refused, whatever the strategy.
+    /// Written only when true.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub short_population: bool,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -144,7 +150,7 @@ impl Checkpoint {
             });
         }
         let (members, population) =
-            parsed.map_err(|e| bad(format!("not a valid checkpoint: {e}")))?;
+            parsed.map_err(|e| bad(format!("not a valid checkpoint: {}", quoted_cut(&e))))?;
         let mut doc = Value::Object(members);
         let format = doc
             .get("format")
@@ -155,7 +161,8 @@ impl Checkpoint {
             migrate_1(&mut doc).map_err(bad)?;
         } else if format != CHECKPOINT_FORMAT {
             return Err(bad(format!(
-                "unknown format \"{format}\" (this treeik reads {CHECKPOINT_FORMAT} and migrates {})",
+                "unknown format \"{}\" (this treeik reads {CHECKPOINT_FORMAT} and migrates {})",
+                cut(&format),
                 MIGRATED_FORMATS.join(", ")
             )));
         }
@@ -163,8 +170,8 @@ impl Checkpoint {
         if population.is_some() {
             doc["population"] = Value::Array(Vec::new()); // read already, put back below
         }
-        let mut cp: Checkpoint =
-            serde_json::from_value(doc).map_err(|e| bad(format!("not a valid checkpoint: {e}")))?;
+        let mut cp: Checkpoint = serde_json::from_value(doc)
+            .map_err(|e| bad(format!("not a valid checkpoint: {}", quoted_cut(&e))))?;
         if let Some(p) = population {
             cp.population = p;
         }
@@ -172,9 +179,104 @@ impl Checkpoint {
     }
 }
 
+/// A JSON reader's message with every quoted token (between backticks or double
+/// quotes) cut to 40 characters, and the whole to 1,000: a 5,000,000-character
+/// name in a checkpoint makes a short message.
+fn quoted_cut(e: &dyn std::fmt::Display) -> String {
+    let text = e.to_string();
+    let mut out = String::new();
+    let mut token = String::new();
+    let mut open: Option<char> = None;
+    for ch in text.chars() {
+        match open {
+            Some(q) if ch == q => {
+                out.push_str(&cut(&token));
+                out.push(ch);
+                token.clear();
+                open = None;
+            }
+            Some(_) => token.push(ch),
+            None => {
+                out.push(ch);
+                if ch == '`' || ch == '"' {
+                    open = Some(ch);
+                }
+            }
+        }
+    }
+    out.push_str(&cut(&token));
+    cut_to(&out, 1000).into_owned()
+}
+
+/// A JSON value read as [`Value`] is, except that an object with a repeated
+/// key is refused (a JSON value reader would keep the last one silently).
+struct Unique;
+
+impl<'de> DeserializeSeed<'de> for Unique {
+    type Value = Value;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> std::result::Result<Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> Visitor<'de> for Unique {
+    type Value = Value;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a JSON value")
+    }
+    fn visit_bool<E: de::Error>(self, v: bool) -> std::result::Result<Value, E> {
+        Ok(Value::Bool(v))
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> std::result::Result<Value, E> {
+        Ok(Value::from(v))
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> std::result::Result<Value, E> {
+        Ok(Value::from(v))
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> std::result::Result<Value, E> {
+        Ok(Value::from(v))
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> std::result::Result<Value, E> {
+        Ok(Value::String(v.to_owned()))
+    }
+    fn visit_string<E: de::Error>(self, v: String) -> std::result::Result<Value, E> {
+        Ok(Value::String(v))
+    }
+    fn visit_unit<E: de::Error>(self) -> std::result::Result<Value, E> {
+        Ok(Value::Null)
+    }
+    fn visit_none<E: de::Error>(self) -> std::result::Result<Value, E> {
+        Ok(Value::Null)
+    }
+    fn visit_some<D: Deserializer<'de>>(self, d: D) -> std::result::Result<Value, D::Error> {
+        d.deserialize_any(Unique)
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> std::result::Result<Value, A::Error> {
+        let mut out = Vec::new();
+        while let Some(v) = seq.next_element_seed(Unique)? {
+            out.push(v);
+        }
+        Ok(Value::Array(out))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<Value, A::Error> {
+        let mut out = serde_json::Map::new();
+        while let Some(key) = map.next_key::<String>()? {
+            if out.contains_key(&key) {
+                return Err(de::Error::custom(format!(
+                    "duplicate key \"{}\"",
+                    cut(&key)
+                )));
+            }
+            let v = map.next_value_seed(Unique)?;
+            out.insert(key, v);
+        }
+        Ok(Value::Object(out))
+    }
+}
+
 /// A checkpoint's top-level members: the population's angles read by [`Rows`],
-/// those named in `skip` passed over, every other member as a JSON value (a
-/// repeated member: the last one counts, as a JSON value reader does).
+/// those named in `skip` passed over, every other member as a JSON value. A
+/// repeated key, at the top or in any object inside, is refused.
 struct Members<'a, 'c> {
     rows: &'a Rows<'c>,
     skip: &'a [&'a str],
@@ -197,13 +299,20 @@ impl<'de> Visitor<'de> for Members<'_, '_> {
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<Parts, A::Error> {
         let mut members = serde_json::Map::new();
         let mut population = None;
+        let mut seen = std::collections::HashSet::new();
         while let Some(key) = map.next_key::<String>()? {
+            if !seen.insert(key.clone()) {
+                return Err(de::Error::custom(format!(
+                    "duplicate key \"{}\"",
+                    cut(&key)
+                )));
+            }
             if key == "population" {
                 population = Some(map.next_value_seed(self.rows)?);
             } else if self.skip.contains(&key.as_str()) {
                 map.next_value::<de::IgnoredAny>()?;
             } else {
-                members.insert(key, map.next_value()?);
+                members.insert(key, map.next_value_seed(Unique)?);
             }
         }
         Ok((members, population))

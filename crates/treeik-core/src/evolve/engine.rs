@@ -12,7 +12,7 @@ use super::problem::{Cancel, LoadPhase, Loaded, Problem};
 use super::state::State;
 use super::stats::Statistics;
 use super::strategy::{self, Flow, Strategy};
-use crate::error::{Error, Result};
+use crate::error::{cut, Error, Result};
 use crate::evaluate::Evaluator;
 use crate::scenario::Scenario;
 use rayon::prelude::*;
@@ -326,6 +326,8 @@ impl Engine {
             strategy: self.strategy.name().into(),
             state: self.strategy.save(),
             initial_incomplete: !self.initialised,
+            short_population: self.initialised
+                && self.state.population.len() < self.config.population,
         }
     }
 
@@ -385,17 +387,28 @@ impl Engine {
         if cp.format != CHECKPOINT_FORMAT {
             return Err(bad(format!(
                 "unknown format \"{}\" (expected \"{CHECKPOINT_FORMAT}\")",
-                cp.format
+                cut(&cp.format)
             )));
         }
         let fp = fingerprint(&scenario, cp.config.walls);
         if fp != cp.scenario_fingerprint {
             return Err(bad(format!(
                 "made for another scenario ({}), not {}",
-                cp.scenario_name, scenario.name
+                cut(&cp.scenario_name),
+                cut(&scenario.name)
             )));
         }
         let strategy = strategy::by_name(&cp.strategy).map_err(|e| bad(e.to_string()))?;
+        let own = preset::strategy(&cp.config.preset)
+            .map_err(|e| bad(e.to_string()))?
+            .name();
+        if own != strategy.name() {
+            return Err(bad(format!(
+                "its strategy \"{}\" is not the strategy of its preset \"{}\" (\"{own}\")",
+                strategy.name(),
+                cut(&cp.config.preset)
+            )));
+        }
         let mut engine = Self::prepare(scenario, cp.config, strategy, cp.seed)?;
         let n = engine.config.population;
         if cp.initial_incomplete {
@@ -407,9 +420,18 @@ impl Engine {
                     cp.population.len()
                 )));
             }
-        } else if !engine.strategy.accepts_population(cp.population.len(), n) {
+        } else if cp.population.len() != n
+            && !(cp.short_population && engine.strategy.accepts_population(cp.population.len(), n))
+        {
+            // The same rule for every strategy: a short population only where the run
+            // saved one as short (a damaged or edited population is never refilled).
+            let why = if cp.population.len() < n && !cp.short_population {
+                " and is not marked as short"
+            } else {
+                ""
+            };
             return Err(bad(format!(
-                "holds {} individuals, the population size is {n}",
+                "holds {} individuals, the population size is {n}{why}",
                 cp.population.len()
             )));
         }

@@ -8,6 +8,7 @@ use super::config::{config_error, Config};
 use super::preset;
 use super::{crossover, mutation, selection};
 use crate::error::Result;
+use crate::error::{cut, num};
 use crate::evaluate::Objective;
 use serde_json::{Map, Value};
 
@@ -285,7 +286,7 @@ impl Parameter {
                 let v = value
                     .as_u64()
                     .filter(|_| !value.is_boolean())
-                    .ok_or_else(|| err(format!("must be a whole number, got {value}")))?;
+                    .ok_or_else(|| err(format!("must be a whole number, got {}", shown(value))))?;
                 if self.minimum.is_some_and(|m| (v as f64) < m)
                     || self.maximum.is_some_and(|m| (v as f64) > m)
                 {
@@ -300,7 +301,7 @@ impl Parameter {
             Kind::Float => {
                 let v = value
                     .as_f64()
-                    .ok_or_else(|| err(format!("must be a number, got {value}")))?;
+                    .ok_or_else(|| err(format!("must be a number, got {}", shown(value))))?;
                 let low = self.minimum.is_some_and(|m| {
                     if self.exclusive_minimum {
                         v <= m
@@ -310,21 +311,23 @@ impl Parameter {
                 });
                 if !v.is_finite() || low || self.maximum.is_some_and(|m| v > m) {
                     return Err(err(format!(
-                        "must be in {}, got {v}",
-                        self.range_text().unwrap_or_else(|| "range".into())
+                        "must be in {}, got {}",
+                        self.range_text().unwrap_or_else(|| "range".into()),
+                        num(v)
                     )));
                 }
                 Ok(Value::from(v))
             }
             Kind::Bool => match value {
                 Value::Bool(_) => Ok(value.clone()),
-                _ => Err(err(format!("must be true or false, got {value}"))),
+                _ => Err(err(format!("must be true or false, got {}", shown(value)))),
             },
             Kind::Choice(registry) => {
                 let name = value.as_str().ok_or_else(|| {
                     err(format!(
-                        "must be a name ({}), got {value}",
-                        registry.names().join(", ")
+                        "must be a name ({}), got {}",
+                        registry.names().join(", "),
+                        shown(value)
                     ))
                 })?;
                 Ok(Value::from(registry.canonical(name)?))
@@ -333,7 +336,8 @@ impl Parameter {
                 let list = value.as_array().filter(|a| a.iter().all(Value::is_string));
                 let list = list.ok_or_else(|| {
                     err(format!(
-                        "must be a list of subtree paths such as [\"L\", \"R\"], got {value}"
+                        "must be a list of subtree paths such as [\"L\", \"R\"], got {}",
+                        shown(value)
                     ))
                 })?;
                 if list.is_empty() {
@@ -342,6 +346,14 @@ impl Parameter {
                 Ok(value.clone())
             }
         }
+    }
+}
+
+/// A JSON value as a message quotes it: cut to 40 characters, a number in bounded form.
+fn shown(value: &Value) -> String {
+    match value.as_f64() {
+        Some(x) if value.is_f64() => num(x),
+        _ => cut(&value.to_string()).into_owned(),
     }
 }
 
@@ -408,7 +420,7 @@ pub fn config_from(preset_name: &str, overrides: &Map<String, Value>) -> Result<
             if other.is_some_and(|o| o.name != entry.name) {
                 return Err(config_error(
                     "preset",
-                    format!("\"{v}\" differs from the preset \"{}\"", entry.name),
+                    format!("{} differs from the preset \"{}\"", shown(v), entry.name),
                 ));
             }
             continue;

@@ -3,7 +3,7 @@
 //! name is refused with the valid list.
 
 use super::config::config_error;
-use crate::error::Result;
+use crate::error::{cut, Result};
 
 /// One registered plugin: its name, older names still accepted, one help line,
 /// and how to build it.
@@ -38,7 +38,8 @@ pub fn find<'a, B>(
             config_error(
                 field,
                 format!(
-                    "unknown {kind} \"{name}\"; choose one of: {}",
+                    "unknown {kind} \"{}\"; choose one of: {}",
+                    cut(name),
                     names(registry).join(", ")
                 ),
             )
