@@ -8,7 +8,9 @@ from __future__ import annotations
 import os
 import stat
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 
 def _umask() -> int:
@@ -31,6 +33,12 @@ def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> None:
     Refuses (``OSError``) to replace anything but a regular file: renaming over a
     device node, a FIFO or a folder would replace it with a regular file.
     """
+    write_atomic_with(path, lambda f: f.write(data.encode("utf-8") if isinstance(data, str) else data))
+
+
+def write_atomic_with(path: str | os.PathLike[str], fill: Callable[[BinaryIO], object]) -> None:
+    """As :func:`write_atomic`, the data written by ``fill(file)`` (a binary file) as it goes, so a
+    large output need not be held in memory; if ``fill`` raises, nothing replaces ``path``."""
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
     try:
@@ -52,7 +60,7 @@ def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> None:
             os.close(fd)
             raise
         with os.fdopen(fd, "wb") as f:
-            f.write(data.encode("utf-8") if isinstance(data, str) else data)
+            fill(f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, target)

@@ -12,7 +12,7 @@ import math
 import os
 import stat
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -134,6 +134,67 @@ def read_input(path: str | os.PathLike[str], limit: int, *, what: str = "file", 
         raise InputError(name, str(e.strerror or e)) from None
     finally:
         os.close(fd)
+
+
+class InputLines:
+    """An open input file (see :func:`open_input`), read line by line with a bound per line and in all."""
+
+    def __init__(self, name: str, fd: int, limit: int, what: str) -> None:
+        self.name, self.limit, self.what = name, limit, what
+        self._file = os.fdopen(fd, "rb", buffering=_CHUNK)
+
+    def rows(self, line_limit: int) -> Iterator[bytes | None]:
+        """Each line (without its line end), or ``None`` for a line longer than ``line_limit``
+        bytes (the reading stops there); ``InputError`` once the file passes its limit."""
+        total = 0
+        while True:
+            try:
+                line = self._file.readline(line_limit + 2)
+            except OSError as e:
+                raise InputError(self.name, str(e.strerror or e)) from None
+            if not line:
+                return
+            total += len(line)
+            if total > self.limit:
+                raise InputError(self.name, f"{self.what} is larger than the limit of {self.limit} bytes")
+            body = line[:-1] if line.endswith(b"\n") else line
+            if len(body) > line_limit:
+                yield None
+                return
+            yield body
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> InputLines:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_input(path: str | os.PathLike[str], limit: int, *, what: str = "file") -> InputLines:
+    """The regular file ``path`` opened for reading line by line (:class:`InputLines`), with the
+    checks of :func:`read_input` (no FIFO, device or folder; a size over ``limit`` refused)."""
+    name = _name(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(name, flags)
+    except OSError as e:
+        raise InputError(name, str(e.strerror or e)) from None
+    except ValueError as e:
+        raise InputError(cut(repr(name)), f"not a file name ({e})") from None
+    try:
+        st = os.fstat(fd)
+        kind = _kind(st.st_mode)
+        if kind is not None:
+            raise InputError(name, kind)
+        if st.st_size > limit:
+            raise InputError(name, f"{what} is {st.st_size} bytes, larger than the limit of {limit} bytes")
+        return InputLines(name, fd, limit, what)
+    except BaseException:
+        os.close(fd)
+        raise
 
 
 def check_input(path: str | os.PathLike[str]) -> None:

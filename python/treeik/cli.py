@@ -81,7 +81,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_render(args: argparse.Namespace) -> int:
     from treeik import render
-    from treeik._atomic import write_atomic
+    from treeik._atomic import write_atomic, write_atomic_with
+    from treeik._core import DocumentError
     from treeik.bundled import load_scenario
     from treeik.solution import read_solution
 
@@ -94,21 +95,23 @@ def cmd_render(args: argparse.Namespace) -> int:
         angles = read_solution(args.solution, sc)
         ev = sc.evaluate(angles, walls=not args.no_walls)
         limbs.append((ev.segments.tolist(), ev.feasible))
-    if args.frames:  # an animation of tracked frames (treeik track's output)
-        from treeik.frames import read_frames
-
-        text = render.animation(sc, read_frames(args.frames, sc), walls=not args.no_walls)
-    else:
-        text = render.svg(sc, limbs, walls=not args.no_walls)
     try:
-        write_atomic(args.output, text)
+        if args.frames:  # an animation of tracked frames (treeik track's output), read and written as it goes
+            from treeik.frames import iter_frames
+
+            rows = (row for _, row in iter_frames(args.frames, sc))
+            write_atomic_with(args.output, lambda f: render.write_animation(f, sc, rows, walls=not args.no_walls))
+        else:
+            write_atomic(args.output, render.svg(sc, limbs, walls=not args.no_walls))
+    except ValueError as e:
+        if isinstance(e, TreeikError):
+            raise
+        raise DocumentError(f"{args.frames or args.solution}: {e}") from None
     except OSError as e:
-        print(f"treeik: {args.output}: cannot write: {e.strerror or e}", file=sys.stderr)
+        print(f"treeik: {for_terminal(str(args.output))}: cannot write: {e.strerror or e}", file=sys.stderr)
         return EXIT_INPUT
-    print(f"wrote {args.output}", file=sys.stderr)
+    print(f"wrote {for_terminal(str(args.output))}", file=sys.stderr)
     return EXIT_OK
-
-
 
 
 def _param_type(p: schema.Parameter, preset: str) -> Callable[[str], Any]:
