@@ -16,7 +16,7 @@ from treeik._args import EXIT_INPUT as EXIT_INPUT  # the exit statuses, re-expor
 from treeik._args import EXIT_OK as EXIT_OK
 from treeik._args import EXIT_UNSOLVED as EXIT_UNSOLVED
 from treeik._core import Scenario, TreeikError
-from treeik._files import check_outputs, for_terminal
+from treeik._files import check_outputs, cut, for_terminal
 
 
 class _Parser(argparse.ArgumentParser):
@@ -42,6 +42,10 @@ class NextStep(KeyboardInterrupt):
         self.next_step = next_step
 
 
+#: Warnings of one kind ``validate`` prints for a file; the rest are counted in one more line.
+MAX_WARNINGS = 20
+
+
 def _summary(sc: Scenario) -> str:
     edges = sc.edges
     free = sum(e.free for e in edges)
@@ -65,14 +69,23 @@ def cmd_validate(args: argparse.Namespace) -> int:
             continue
         print(_summary(sc))
         reach = sc.reach
+        far = 0
         for leaf, (tx, ty), r in zip(sc.leaves, sc.targets, reach, strict=True):
             d = ((tx - sc.start[0]) ** 2 + (ty - sc.start[1]) ** 2) ** 0.5
             if d > r + 1e-9:
-                print(
-                    f"{for_terminal(sc.name)}: warning: target ({tx:g}, {ty:g}) of leaf {leaf} is {d:.6g} from the start, "
-                    f"farther than the {r:.6g} its path can reach: no pose touches it",
-                    file=sys.stderr,
-                )
+                far += 1
+                if far <= MAX_WARNINGS:
+                    print(
+                        f"{for_terminal(sc.name)}: warning: target ({tx:g}, {ty:g}) of leaf {cut(leaf)} is {d:.6g} "
+                        f"from the start, farther than the {r:.6g} its path can reach: no pose touches it",
+                        file=sys.stderr,
+                    )
+        if far > MAX_WARNINGS:
+            print(
+                f"{for_terminal(sc.name)}: warning: and {far - MAX_WARNINGS} more targets out of reach "
+                f"({far} of {len(sc.leaves)} in all)",
+                file=sys.stderr,
+            )
         sx, sy = sc.start
         if sx in (0, sc.width) or sy in (0, sc.height):
             print(f"{for_terminal(sc.name)}: warning: the start point lies on the border (a wall)", file=sys.stderr)
@@ -328,7 +341,15 @@ def _resume_outputs(args: argparse.Namespace, engine: Any) -> None:
     if args.checkpoint_every is None:
         args.checkpoint_every = _runfiles.checkpoint_every(files)
     if args.stats is None and not args.no_stats and _runfiles.stats_path(files):
-        args.stats = _runfiles.stats_path(files)
+        remembered = _runfiles.stats_path(files)
+        assert remembered is not None
+        why = _runfiles.refuse_stats(remembered, args.resume)
+        if why:
+            raise_input(
+                f"run: {args.resume}: the checkpoint names the statistics file {cut(remembered, 200)}, {why}; "
+                "a resume writes only beside its checkpoint: give --stats FILE or --no-stats"
+            )
+        args.stats = remembered
         kept.append(f"statistics {args.stats}")
     if kept:
         print(f"run: resumed; writing {' and '.join(map(for_terminal, kept))} as the run did", file=sys.stderr)
@@ -410,7 +431,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         text = solution.text()
         if args.output:
             write_atomic(args.output, text)
-            print(f"wrote {args.output}", file=sys.stderr)
+            print(f"wrote {for_terminal(str(args.output))}", file=sys.stderr)
         if outcome is None:  # interrupted: the best pose so far is not lost
             if not args.output:
                 _print_solution(args, engine, solution, text)

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from treeik._core import Scenario, TreeikError, forward_kinematics, segment_distances
+from treeik._files import for_terminal
 
 #: Modes of ``generate`` and the matching command-line flags.
 MODES = ("depth", "leaves", "chain")
@@ -445,7 +446,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
             write_atomic(path, data)
         except OSError as e:
             raise GeneratorError(f"{path}: cannot write: {e.strerror or e}") from None
-        print(f"wrote {path}", file=sys.stderr)
+        print(f"wrote {for_terminal(str(path))}", file=sys.stderr)
     return 0
 
 

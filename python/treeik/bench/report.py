@@ -241,6 +241,27 @@ def command_block(command: str, wall_seconds: float) -> list[str]:
     return [f"Command (took {wall_seconds / 60:.1f} min):", "", "```sh", command, "```", ""]
 
 
+#: Largest Markdown file a benchmark puts its section into.
+MAX_MARKDOWN_BYTES = 64 * 1024 * 1024
+
+
+def section_file_text(path: str | Path) -> str:
+    """The text of the Markdown file a section goes into (a new file's first line if it does not
+    exist); ``OutputError`` for one that is not a regular UTF-8 text file within 64 MiB. Called
+    before the benchmark runs, so nothing (not even the plot) is written for a file it cannot update."""
+    from treeik._files import InputError, OutputError, read_input
+
+    p = Path(path)
+    if not p.exists():
+        return "# Performance\n\n"
+    try:
+        return read_input(p, MAX_MARKDOWN_BYTES, what="Markdown file").decode("utf-8")
+    except InputError as e:
+        raise OutputError(f"{e.file}: cannot put the section into it: {e.reason}") from None
+    except UnicodeDecodeError as e:
+        raise OutputError(f"{p}: cannot put the section into it: not UTF-8 text (byte {e.start})") from None
+
+
 def write_section(path: str | Path, section: str, heading: str = HEADING) -> None:
     """Put ``section`` into the Markdown file ``path`` in place of its ``heading`` section ("Solver
     comparison" by default; from that heading to the next level-2 heading), or append it; the rest of
@@ -248,7 +269,7 @@ def write_section(path: str | Path, section: str, heading: str = HEADING) -> Non
     from treeik._atomic import write_atomic
 
     p = Path(path)
-    text = p.read_text(encoding="utf-8") if p.exists() else "# Performance\n\n"
+    text = section_file_text(p)
     lines = text.splitlines(keepends=True)
     start = next((i for i, line in enumerate(lines) if line.rstrip() == heading), None)
     if start is None:

@@ -16,6 +16,7 @@ from typing import Any
 
 from treeik import schema
 from treeik._core import PRESETS, Scenario, TreeikError
+from treeik._files import for_terminal
 from treeik.bench.baselines import TARGET_DISTANCE, Outcome
 from treeik.bench.common import BenchError as BenchError  # re-exported: runner.BenchError
 from treeik.bench.common import environment
@@ -258,6 +259,7 @@ def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | Non
 
     args.out, args.plot = default_outputs(args.out, args.plot)
     check_outputs([args.out, args.plot, args.raw])
+    report.section_file_text(args.out)  # an existing --out it cannot update is refused before the runs
     t0 = time.perf_counter()
     records = run(
         cases, args.seeds, chosen, max_seconds=args.max_seconds, progress=lambda s: print(s, file=sys.stderr)
@@ -267,9 +269,9 @@ def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | Non
         from treeik._atomic import write_atomic
 
         write_atomic(args.raw, json.dumps([asdict(r) for r in records], indent=1) + "\n")
-        print(f"wrote {args.raw}", file=sys.stderr)
+        print(f"wrote {for_terminal(str(args.raw))}", file=sys.stderr)
     report.plot(records, args.plot)
-    print(f"wrote {args.plot}", file=sys.stderr)
+    print(f"wrote {for_terminal(str(args.plot))}", file=sys.stderr)
     section = report.markdown(
         records,
         cases,
@@ -279,7 +281,7 @@ def cmd_bench(args: argparse.Namespace, engine_factory: Callable[..., Any] | Non
         plot=os.path.relpath(args.plot, Path(args.out).parent or "."),
     )
     report.write_section(args.out, section)
-    print(f"wrote {args.out} (section '{report.HEADING}') in {wall:.0f} s", file=sys.stderr)
+    print(f"wrote {for_terminal(str(args.out))} (section '{report.HEADING}') in {wall:.0f} s", file=sys.stderr)
     return 0
 
 

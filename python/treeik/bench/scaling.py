@@ -27,6 +27,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from treeik._files import for_terminal
 from treeik.bench.report import command_block, duration, save_png
 
 #: The heading of the section this module writes in docs/performance.md.
@@ -349,6 +350,7 @@ def cmd_scaling(args: argparse.Namespace) -> int:
     except ImportError:
         plot_path = None
     check_outputs([args.out, plot_path, args.raw])
+    report.section_file_text(args.out)  # an existing --out it cannot update is refused before the runs
     t0 = time.perf_counter()
     runs = run_all(shapes, progress=lambda s: print(s, file=sys.stderr))
     wall = time.perf_counter() - t0
@@ -356,16 +358,16 @@ def cmd_scaling(args: argparse.Namespace) -> int:
         from treeik._atomic import write_atomic
 
         write_atomic(args.raw, json.dumps([asdict(r) for r in runs], indent=1) + "\n")
-        print(f"wrote {args.raw}", file=sys.stderr)
+        print(f"wrote {for_terminal(str(args.raw))}", file=sys.stderr)
     if plot_path is not None:
         plot(runs, plot_path)
-        print(f"wrote {plot_path}", file=sys.stderr)
+        print(f"wrote {for_terminal(str(plot_path))}", file=sys.stderr)
     else:
         print("no plot: matplotlib is not installed (pip install 'treeik[bench]')", file=sys.stderr)
     rel = os.path.relpath(plot_path, Path(args.out).parent or ".") if plot_path else None
     section = markdown(runs, command=command(args), environment=environment(), wall_seconds=wall, plot=rel)
     report.write_section(args.out, section, heading=HEADING)
-    print(f"wrote {args.out} (section '{HEADING}') in {wall:.0f} s", file=sys.stderr)
+    print(f"wrote {for_terminal(str(args.out))} (section '{HEADING}') in {wall:.0f} s", file=sys.stderr)
     return 0
 
 

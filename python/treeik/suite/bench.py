@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from treeik._core import ConfigError, TreeikError
+from treeik._files import for_terminal
 from treeik.suite.classes import INSTANCES, SUITES, SuiteError, find_class, instances
 
 #: The protocol's defaults: evaluations and seconds per run.
@@ -180,7 +181,7 @@ def write_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> None:
         plot=os.path.relpath(plot, out.parent),
     )
     write_section(out, section, heading=report.HEADING)
-    print(f"wrote {out} (section '{report.HEADING}') and {plot}", file=sys.stderr)
+    print(f"wrote {for_terminal(str(out))} (section '{report.HEADING}') and {for_terminal(str(plot))}", file=sys.stderr)
 
 
 def cmd_suite(args: argparse.Namespace) -> int:
@@ -217,7 +218,7 @@ def cmd_suite(args: argparse.Namespace) -> int:
 
         def say(msg: str) -> None:
             store.log(msg)
-            print(f"treeik bench: {msg}", file=sys.stderr)
+            print(f"treeik bench: {for_terminal(msg)}", file=sys.stderr)
 
         say(f"{len(todo_all)} runs ({len(todo_all) - len(todo)} already done) into {args.results}")
         last = None
@@ -263,7 +264,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         from treeik.bench.report import write_section
 
         write_section(args.out, text, heading="## Comparison")
-        print(f"wrote {args.out}", file=sys.stderr)
+        print(f"wrote {for_terminal(str(args.out))}", file=sys.stderr)
     else:
         print(text, end="")
     return 0

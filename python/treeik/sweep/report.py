@@ -20,7 +20,7 @@ import numpy as np
 from treeik._atomic import write_atomic
 from treeik._files import MAX_SPEC_BYTES, InputError, check_output, cut, read_input
 from treeik._seed import is_seed
-from treeik.sweep.store import RUNS, SPEC_COPY, StoreError, history_path, read_history, scan_rows
+from treeik.sweep.store import HISTORIES, LOG, RUNS, SPEC_COPY, StoreError, history_path, read_history, scan_rows
 
 #: Table cell of a key the combination leaves to its preset.
 UNSET = "–"
@@ -371,13 +371,14 @@ def write_report(
     folder = Path(folder)
     if not (folder / RUNS).exists():
         raise StoreError(f"{folder}: no {RUNS} here; is this the --out folder of a sweep?")
+    out = Path(output) if output is not None else folder / "report.md"
+    _refuse_data_file(folder, out)  # before anything is read: the report never replaces the results
     rows, problems = load_rows(folder)
     if not rows:
         for p in problems:
             (warn or (lambda _: None))(p)
         why = f" ({len(problems)} damaged rows skipped)" if problems else ""
         raise StoreError(f"{folder / RUNS}: no finished runs yet{why}")
-    out = Path(output) if output is not None else folder / "report.md"
     check_output(out)  # a missing folder is refused, as by every other command
     bad_rows = len(problems)
     plots = _have_matplotlib()
@@ -481,6 +482,28 @@ def write_report(
     return out
 
 
+def _refuse_data_file(folder: Path, out: Path) -> None:
+    """Refuse (StoreError) a report written over the results folder's own data: ``runs.jsonl``, the spec's
+    copy, the log, or anything in ``histories/`` (the report's plots go beside it, so not there either)."""
+    from treeik._files import for_terminal
+
+    def real(p: Path) -> str:
+        return os.path.realpath(p)
+
+    target = real(out)
+    data = {real(folder / name) for name in (RUNS, SPEC_COPY, LOG)}
+    histories = real(folder / HISTORIES)
+    inside = os.path.commonpath([histories, target]) == histories
+    same = target in data or any(
+        os.path.exists(p) and os.path.exists(target) and os.path.samefile(p, target) for p in data
+    )
+    if same or inside:
+        raise StoreError(
+            f"{for_terminal(str(out))}: is the results folder's own data ({'its histories' if inside else Path(target).name}); "
+            "refusing to write the report over it (give -o REPORT.md elsewhere)"
+        )
+
+
 def _seed_text(seeds: Sequence[int]) -> str:
     if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[-1] + 1)):
         return f"{seeds[0]}..{seeds[-1]}"
@@ -502,7 +525,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     from treeik._files import for_terminal
 
     path = write_report(args.dir, args.output, warn=lambda m: print(f"treeik: {for_terminal(m)}", file=sys.stderr))
-    print(f"wrote {path}", file=sys.stderr)
+    print(f"wrote {for_terminal(str(path))}", file=sys.stderr)
     return 0
 
 

@@ -203,7 +203,9 @@ def run_sweep(
     def say(msg: str) -> None:
         store.log(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} {msg}")
         if not quiet:
-            print(f"treeik sweep: {msg}", file=sys.stderr)
+            from treeik._files import for_terminal
+
+            print(f"treeik sweep: {for_terminal(msg)}", file=sys.stderr)
 
     RunStore.check(out, resume=resume)
     check_engine(spec, engine)
