@@ -114,8 +114,12 @@ def check_row(row: Any, scenario: Scenario) -> str | None:
         t = row["targets"]
         if not isinstance(t, list) or len(t) != len(scenario.targets) or not all(_point(q) for q in t):
             return f"targets: needs a list of {len(scenario.targets)} [x, y] pairs, each within ±{MAX_COORDINATE:g}"
-    if "start" in row and not _point(row["start"]):
-        return f"start: needs an [x, y] pair within ±{MAX_COORDINATE:g}"
+    if "start" in row:
+        if not _point(row["start"]):
+            return f"start: needs an [x, y] pair within ±{MAX_COORDINATE:g}"
+        x, y = row["start"]
+        if not (0 <= x <= scenario.width and 0 <= y <= scenario.height):
+            return f"start: ({x:.6g}, {y:.6g}) lies outside the board [0, {scenario.width:g}] x [0, {scenario.height:g}]"
     if "obstacles" in row:
         o = row["obstacles"]
         ok = isinstance(o, list) and len(o) == len(scenario.obstacles)
