@@ -138,20 +138,20 @@ pub fn angles_from(sc: &core::Scenario, angles: &Bound<'_, PyAny>) -> PyResult<V
                 "a mapping of angles must map edge paths (str) to degrees (numbers)",
             )
         })?;
-        let mut out = vec![f64::NAN; sc.dof()];
+        let mut out: Vec<Option<f64>> = vec![None; sc.dof()];
         for (path, a) in &map {
             let i = sc.tree.find(path).ok_or_else(|| {
                 crate::errors::to_py(core::Error::UnknownPath { path: path.clone() })
             })?;
-            out[i] = *a;
+            out[i] = Some(*a);
         }
-        if let Some(i) = out.iter().position(|a| a.is_nan()) {
+        if let Some(i) = out.iter().position(Option::is_none) {
             return Err(crate::errors::PoseError::new_err(format!(
                 "no angle given for edge \"{}\" (a mapping must give every edge's angle)",
-                sc.tree.edges()[i].path
+                core::error::cut(&sc.tree.edges()[i].path)
             )));
         }
-        return Ok(out);
+        return Ok(out.into_iter().flatten().collect());
     }
     let v: Vec<f64> = angles.extract().map_err(|_| {
         crate::errors::PoseError::new_err(
