@@ -55,7 +55,8 @@ def test_a_frames_obstacles_and_start_decide_its_verdict(tmp_path: Path) -> None
         {"time": 0.5, "angles": GOOD, "obstacles": across, "start": [3, 5], "feasible": True},
         {"time": 1.0, "angles": GOOD, "start": [4, 5], "feasible": True},  # moved: L runs along a square's side
     ]
-    moved = treeik.Scenario.from_parts(8, 6, (4, 5), sc.targets, [(e.path, e.length, e.min, e.max) for e in sc.edges], sc.obstacles)
+    edges = [(e.path, e.length, e.min, e.max) for e in sc.edges]
+    moved = treeik.Scenario.from_parts(8, 6, (4, 5), sc.targets, edges, sc.obstacles)
     assert not moved.evaluate(GOOD).feasible  # the frames' claims checked independently
     (tmp_path / "a.svg").write_text(render.animation(sc, rows))
     assert _limb_colours(tmp_path / "a.svg") == [render.FEASIBLE, render.INFEASIBLE, render.INFEASIBLE]
