@@ -266,16 +266,35 @@ fn pose_checks() {
     assert!(
         matches!(ev.evaluate_many(&poses, &mut s, &mut v), Err(Error::NonFiniteAngle { ref path }) if path == "LL")
     );
-    // Free joints far from their range (directions beyond 1e14 degrees are reduced
-    // modulo 360 first) give the same bits in a batch as one by one.
+    // Free joints far from their range give the same bits in a batch as one by one:
+    // through the checked API within ±MAX_ANGLE (beyond it the pose is refused), and
+    // through the unchecked kernels far beyond (directions beyond 1e14 degrees are
+    // reduced modulo 360 first).
     let rows: Vec<[f64; 6]> = vec![
-        [1e300, -1e300, 3.6e16 + 90.0, 450.0, 90.0, 1e15],
+        [1e6, -1e6, 999_999.5, 450.0, 90.0, -1e6],
         [540.0, -270.0, 270.0, 450.0, 90.0, 360.0],
-        [-1e200, 1e200, 0.0, -0.0, 720.5, -360.25],
+        [-1e5, 1e5, 0.0, -0.0, 720.5, -360.25],
     ];
     let flat: Vec<f64> = rows.iter().flatten().copied().collect();
     let (mut s, mut v) = (vec![0.0; rows.len()], vec![0u32; rows.len()]);
     ev.evaluate_many(&flat, &mut s, &mut v).unwrap();
+    let far: Vec<[f64; 6]> = vec![
+        [1e300, -1e300, 3.6e16 + 90.0, 450.0, 90.0, 1e15],
+        [-1e200, 1e200, 0.0, -0.0, 720.5, -360.25],
+    ];
+    assert!(ev.try_evaluate(&far[0]).is_err());
+    let far_flat: Vec<f64> = far.iter().flatten().copied().collect();
+    let (mut fs, mut fv) = (vec![0.0; far.len()], vec![0u32; far.len()]);
+    ev.evaluate_block(&far_flat, &mut fs, &mut fv, &mut ev.block());
+    for (k, pose) in far.iter().enumerate() {
+        let mut one = ev.buffer();
+        ev.evaluate(pose, &mut one);
+        assert_eq!(
+            (fs[k].to_bits(), fv[k]),
+            (one.score.to_bits(), one.violations),
+            "far row {k}"
+        );
+    }
     for (k, pose) in rows.iter().enumerate() {
         let one = ev.try_evaluate(pose).unwrap();
         assert_eq!(
