@@ -13,7 +13,6 @@ from pathlib import Path
 import pytest
 import treeik
 from treeik import render
-from treeik.frames import iter_frames
 
 SVG = "{http://www.w3.org/2000/svg}"
 #: The report's exact pose (feasible) and a pose whose edge L runs into the board's top wall.
@@ -99,6 +98,8 @@ def test_obstacles_beyond_the_coordinate_limit_are_refused(cli, tmp_path: Path) 
 
 
 def test_a_row_longer_than_its_scenario_needs_is_refused_before_it_is_parsed(tmp_path: Path) -> None:
+    from treeik.frames import iter_frames
+
     sc = treeik.load_scenario("report-example")
     (tmp_path / "f.jsonl").write_text('{"angles": [180, 90, 270, 90, 90, 0], "pad": "' + "x" * 2_000_000 + '"}\n')
     with pytest.raises(treeik.DocumentError, match=r"f.jsonl:1: row longer than the limit of \d+ bytes"):
