@@ -39,6 +39,10 @@ def test_angles_within_the_range_are_evaluated_as_before() -> None:
         scores, _ = CHAIN.evaluate_many(np.array([pose]))
         assert scores[0] == ev.score
         assert check_poses(CHAIN, pose).shape == (1, 2)
+    wide = treeik.Scenario.from_parts(10, 10, (5, 5), [(5, 9)], [("L", 2, -1e9, 1e9)])  # free, limits beyond 1e6
+    assert np.isfinite(wide.evaluate([-999_999_675.0]).score)
+    with pytest.raises(PoseError, match=r"outside the range of a pose's angles, \[-1000000000, 1000000000\]"):
+        wide.evaluate([2e9])
     limited = treeik.Scenario.from_parts(10, 10, (5, 5), [(5, 9)], [("L", 2, 2e6, 2e6 + 10)])
     assert np.isfinite(limited.evaluate([2e6 + 5]).score)  # a limited joint's angle: within its limits
     scores, _ = limited.evaluate_many(np.array([[2e6 + 5]]))

@@ -25,7 +25,7 @@ MAX_NESTING = 16
 #: Largest magnitude of a coordinate (targets, start, obstacles): the scenario parser's limit.
 MAX_COORDINATE = 1e9
 
-#: Largest magnitude of a free joint's angle (the core's ``MAX_ANGLE``).
+#: Largest magnitude of an angle, unless the joint's limits reach farther (the core's ``MAX_ANGLE``).
 MAX_ANGLE = 1e6
 
 #: Largest frame time, seconds.
@@ -108,8 +108,9 @@ def check_row(row: Any, scenario: Scenario) -> str | None:
             return f"angles: edge {e.path}: {_shown(a)} is not a finite number"
         if not e.free and not (e.min <= a <= e.max):
             return f"angles: edge {e.path}: {a:.6g} is outside the joint's limits [{e.min:g}, {e.max:g}]"
-        if e.free and abs(a) > MAX_ANGLE:
-            return f"angles: edge {e.path}: {a:.6g} is outside [-{MAX_ANGLE:g}, {MAX_ANGLE:g}] degrees"
+        bound = max(MAX_ANGLE, abs(e.min), abs(e.max))
+        if abs(a) > bound:
+            return f"angles: edge {e.path}: {a:.6g} is outside [-{bound:g}, {bound:g}] degrees"
     if "targets" in row:
         t = row["targets"]
         if not isinstance(t, list) or len(t) != len(scenario.targets) or not all(_point(q) for q in t):

@@ -1,8 +1,8 @@
 """The one check of poses that come from outside the core (a Python strategy's output, an
-optimiser's): the shape, the type, finite angles within range (a free joint's within ±1e6
-degrees, ``MAX_ANGLE``; a limited joint's within its limits). A pose that fails is refused with
-a ``PoseError`` naming the field (``what[i][j]``, the edge's path) and what was expected, before
-it reaches an evaluation, a score or a drawing."""
+optimiser's): the shape, the type, finite angles within range (within ±1e6 degrees,
+``MAX_ANGLE``, or the joint's limits if they reach farther; a limited joint's within its
+limits). A pose that fails is refused with a ``PoseError`` naming the field (``what[i][j]``,
+the edge's path) and what was expected, before it reaches an evaluation, a score or a drawing."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import numpy as np
 
 from treeik._core import PoseError, Scenario
 
-#: Largest magnitude of a free joint's angle in a pose, degrees (the core's ``MAX_ANGLE``).
+#: Largest magnitude of an angle in a pose, degrees, unless the joint's limits reach farther (the core's ``MAX_ANGLE``).
 MAX_ANGLE = 1e6
 
 
@@ -36,8 +36,9 @@ def check_poses(scenario: Scenario, angles: Any, what: str = "poses") -> np.ndar
     a = np.ascontiguousarray(a, dtype=np.float64)
     edges = scenario.edges
     free = np.array([e.free for e in edges], dtype=bool)
-    low = np.where(free, -MAX_ANGLE, [e.min for e in edges])
-    high = np.where(free, MAX_ANGLE, [e.max for e in edges])
+    bound = np.array([max(MAX_ANGLE, abs(e.min), abs(e.max)) for e in edges])
+    low = np.where(free, -bound, [e.min for e in edges])
+    high = np.where(free, bound, [e.max for e in edges])
     with np.errstate(invalid="ignore"):
         bad = ~((a >= low - 1e-9) & (a <= high + 1e-9))
     if bad.any():
@@ -47,7 +48,7 @@ def check_poses(scenario: Scenario, angles: Any, what: str = "poses") -> np.ndar
         if not np.isfinite(v):
             why = "is not a finite number"
         elif e.free:
-            why = f"{v:.6g} is outside [-{MAX_ANGLE:g}, {MAX_ANGLE:g}] degrees"
+            why = f"{v:.6g} is outside [-{bound[j]:g}, {bound[j]:g}] degrees"
         else:
             why = f"{v:.6g} is outside the joint's limits [{e.min:g}, {e.max:g}]"
         raise PoseError(f"{what}[{i}][{j}] (edge {cut(e.path)}): {why}")

@@ -40,12 +40,14 @@ pub enum Error {
         /// Path of the edge whose angle is not finite.
         path: String,
     },
-    /// A free joint's angle lies beyond [`crate::evaluate::MAX_ANGLE`] degrees.
+    /// An angle lies beyond the range of a pose's angles ([`crate::evaluate::angle_bound`]).
     AngleOutOfRange {
         /// Path of the edge.
         path: String,
         /// The angle given, degrees.
         angle: f64,
+        /// The largest magnitude the edge's angle may have, degrees.
+        bound: f64,
     },
     /// A joint angle lies outside its joint's limits.
     AngleOutsideLimits {
@@ -87,14 +89,14 @@ impl fmt::Display for Error {
             Error::NonFiniteAngle { path } => {
                 write!(f, "angle of edge \"{}\" is not a finite number", cut(path))
             }
-            Error::AngleOutOfRange { path, angle } => write!(
+            Error::AngleOutOfRange { path, angle, bound } => write!(
                 f,
                 "angle of edge \"{}\": {} is outside the range of a pose's angles, \
                  [-{}, {}] degrees",
                 cut(path),
                 num(*angle),
-                num(crate::evaluate::MAX_ANGLE),
-                num(crate::evaluate::MAX_ANGLE)
+                num(*bound),
+                num(*bound)
             ),
             Error::AngleOutsideLimits {
                 path,

@@ -14,11 +14,17 @@ use std::sync::Arc;
 mod batch;
 pub use batch::{Block, LANES};
 
-/// Largest magnitude (degrees) of a free joint's angle in a pose (a limited
-/// joint's angle lies within its limits): every reader of a pose (solution,
-/// frames, checkpoint, the Python API) refuses one beyond it, so directions,
-/// ends and scores stay finite.
+/// Largest magnitude (degrees) of an angle in a pose, unless the joint's own
+/// limits reach farther ([`angle_bound`]; limits lie within ±1e9): every reader
+/// of a pose (solution, frames, checkpoint, the Python API) refuses one beyond,
+/// so directions, ends and scores stay finite.
 pub const MAX_ANGLE: f64 = 1e6;
+
+/// The largest magnitude an angle of `edge` may have in a pose: [`MAX_ANGLE`],
+/// or the magnitude of the joint's limits if larger.
+pub fn angle_bound(edge: &crate::tree::Edge) -> f64 {
+    MAX_ANGLE.max(edge.min.abs()).max(edge.max.abs())
+}
 
 /// The score (and leaf distance) an evaluation whose score is not finite gets
 /// instead: above any finite pose's (at most about 1e33 with coordinates and
@@ -212,7 +218,7 @@ impl Evaluator {
     }
 
     /// Check that `angles` is a pose of this scenario: one finite angle per edge,
-    /// each within its joint's limits, a free joint's within ±[`MAX_ANGLE`].
+    /// each within its joint's limits and within ±[`angle_bound`].
     pub fn check_pose(&self, angles: &[f64]) -> Result<()> {
         let edges = self.scenario.tree.edges();
         if angles.len() != edges.len() {
@@ -235,10 +241,11 @@ impl Evaluator {
                     max: e.max,
                 });
             }
-            if e.is_free() && a.abs() > MAX_ANGLE {
+            if a.abs() > angle_bound(e) {
                 return Err(Error::AngleOutOfRange {
                     path: e.path.clone(),
                     angle: *a,
+                    bound: angle_bound(e),
                 });
             }
         }
@@ -346,17 +353,7 @@ impl Evaluator {
             });
         }
         let edges = self.scenario.tree.edges();
-        // a free joint within ±MAX_ANGLE, a limited one within its limits' magnitude at most
-        let bound: Vec<f64> = edges
-            .iter()
-            .map(|e| {
-                if e.is_free() {
-                    MAX_ANGLE
-                } else {
-                    MAX_ANGLE.max(e.min.abs()).max(e.max.abs())
-                }
-            })
-            .collect();
+        let bound: Vec<f64> = edges.iter().map(angle_bound).collect();
         let outside = angles.chunks_exact(n).enumerate().find_map(|(k, pose)| {
             pose.iter()
                 .zip(&bound)
@@ -366,7 +363,11 @@ impl Evaluator {
         if let Some((at, i)) = outside {
             let (path, angle) = (edges[i].path.clone(), angles[at]);
             return Err(if angle.is_finite() {
-                Error::AngleOutOfRange { path, angle }
+                Error::AngleOutOfRange {
+                    path,
+                    angle,
+                    bound: bound[i],
+                }
             } else {
                 Error::NonFiniteAngle { path }
             });
