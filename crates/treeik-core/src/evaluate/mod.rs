@@ -357,7 +357,7 @@ impl Evaluator {
         let outside = angles.chunks_exact(n).enumerate().find_map(|(k, pose)| {
             pose.iter()
                 .zip(&bound)
-                .position(|(a, b)| !(a.abs() <= *b))
+                .position(|(a, b)| a.is_nan() || a.abs() > *b)
                 .map(|i| (k * n + i, i))
         });
         if let Some((at, i)) = outside {
