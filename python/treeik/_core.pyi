@@ -19,6 +19,7 @@ __all__ = [
     "Engine",
     "Evaluation",
     "Individual",
+    "MAX_ANGLE",
     "MUTATIONS",
     "Motion",
     "OBJECTIVES",
@@ -51,6 +52,8 @@ __all__ = [
     "track_parameters",
 ]
 
+#: Largest magnitude of a pose's angle, degrees, unless the joint's limits reach farther.
+MAX_ANGLE: float
 PRESETS: list[str]
 DEFAULT_PRESET: str
 CROSSOVERS: list[str]

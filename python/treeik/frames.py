@@ -14,7 +14,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from treeik._core import DocumentError, Scenario
+from treeik._core import MAX_ANGLE, DocumentError, Scenario
 
 #: Most bytes read from a frames file.
 MAX_FRAMES_BYTES = 256 * 1024 * 1024
@@ -25,8 +25,6 @@ MAX_NESTING = 16
 #: Largest magnitude of a coordinate (targets, start, obstacles): the scenario parser's limit.
 MAX_COORDINATE = 1e9
 
-#: Largest magnitude of an angle, unless the joint's limits reach farther (the core's ``MAX_ANGLE``).
-MAX_ANGLE = 1e6
 
 #: Largest frame time, seconds.
 MAX_TIME = 1e15

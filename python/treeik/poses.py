@@ -10,10 +10,15 @@ from typing import Any
 
 import numpy as np
 
-from treeik._core import PoseError, Scenario
+from treeik._core import MAX_ANGLE, PoseError, Scenario
 
-#: Largest magnitude of an angle in a pose, degrees, unless the joint's limits reach farther (the core's ``MAX_ANGLE``).
-MAX_ANGLE = 1e6
+__all__ = ["MAX_ANGLE", "angle_bounds", "check_poses"]
+
+
+def angle_bounds(scenario: Scenario) -> np.ndarray:
+    """Per edge, the largest magnitude an angle may have in a pose: ``MAX_ANGLE`` (the core's), or
+    the joint's limits if they reach farther (as the core's own check)."""
+    return np.array([max(MAX_ANGLE, abs(e.min), abs(e.max)) for e in scenario.edges])
 
 
 def check_poses(scenario: Scenario, angles: Any, what: str = "poses") -> np.ndarray:
@@ -36,7 +41,7 @@ def check_poses(scenario: Scenario, angles: Any, what: str = "poses") -> np.ndar
     a = np.ascontiguousarray(a, dtype=np.float64)
     edges = scenario.edges
     free = np.array([e.free for e in edges], dtype=bool)
-    bound = np.array([max(MAX_ANGLE, abs(e.min), abs(e.max)) for e in edges])
+    bound = angle_bounds(scenario)
     low = np.where(free, -bound, [e.min for e in edges])
     high = np.where(free, bound, [e.max for e in edges])
     with np.errstate(invalid="ignore"):

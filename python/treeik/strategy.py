@@ -25,8 +25,9 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from treeik._core import CancelToken, ConfigError, Scenario
+from treeik.poses import angle_bounds
 from treeik.schema import DEFAULT_PRESET, check_seed, config_error, core
-from treeik.strategy_errors import MAX_ANGLE, StopStrategy, StrategyFailed, failed, user_file
+from treeik.strategy_errors import StopStrategy, StrategyFailed, failed, user_file
 
 
 @dataclass(frozen=True)
@@ -132,11 +133,13 @@ class Problem:
         if refusal is not None:
             raise ConfigError(f"{what}: {refusal}")
         a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, dof)
-        bad = ~np.isfinite(a) | (np.abs(a) > MAX_ANGLE)
+        bound = angle_bounds(self.scenario)
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.abs(a) <= bound)  # NaN fails too
         if bad.any():
             i, j = (int(x) for x in np.argwhere(bad)[0])
             raise ConfigError(
-                f"{what}: pose {i}, edge {j}: {float(a[i, j])!r} degrees; expected finite angles within ±{MAX_ANGLE:g} degrees"
+                f"{what}: pose {i}, edge {j}: {float(a[i, j])!r} degrees; expected finite angles within ±{bound[j]:g} degrees"
             )
         return a
 

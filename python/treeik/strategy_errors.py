@@ -16,8 +16,6 @@ import traceback
 from types import TracebackType
 from typing import Any
 
-#: Largest |angle| (degrees) a strategy may give ``problem.evaluate`` or return (as the readers').
-MAX_ANGLE = 1e6
 #: Characters of an exception's message shown in the one line.
 MAX_MESSAGE_CHARS = 200
 

@@ -16,6 +16,7 @@ mod track;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("MAX_ANGLE", treeik_core::evaluate::MAX_ANGLE)?;
     errors::register(m)?;
     m.add_function(wrap_pyfunction!(errors::_panic_for_tests, m)?)?;
     m.add_class::<scenario::Scenario>()?;
