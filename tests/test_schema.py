@@ -138,10 +138,11 @@ def _shown(v: Any) -> str:
 
 
 def _subparser(command: str, preset: str) -> Any:
-    from treeik.cli import _preset_in, build_parser
+    from treeik._options import preset_in
+    from treeik.cli import build_parser
 
     argv = [command] if preset == schema.DEFAULT_PRESET else [command, "--preset", preset]
-    return build_parser(_preset_in(argv))._subparsers._group_actions[0].choices[command]  # type: ignore[union-attr]
+    return build_parser(preset_in(argv))._subparsers._group_actions[0].choices[command]  # type: ignore[union-attr]
 
 
 @pytest.mark.parametrize("preset", PRESETS)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from treeik import _args, driver, schema
@@ -19,6 +19,7 @@ from treeik._args import EXIT_STRATEGY as EXIT_STRATEGY
 from treeik._args import EXIT_UNSOLVED as EXIT_UNSOLVED
 from treeik._core import Scenario, TreeikError
 from treeik._files import check_outputs, cut, for_terminal
+from treeik._options import add_engine_options, engine_params, preset_in, show_default
 from treeik.strategy_errors import StrategyFailed
 
 
@@ -128,88 +129,6 @@ def cmd_render(args: argparse.Namespace) -> int:
         return EXIT_INPUT
     print(f"wrote {for_terminal(str(args.output))}", file=sys.stderr)
     return EXIT_OK
-
-
-def _param_type(p: schema.Parameter, preset: str) -> Callable[[str], Any]:
-    """The argparse type of a table parameter: parse the text, then the table's own check (one message form)."""
-
-    def parse(text: str) -> Any:
-        v: Any
-        try:
-            if p.type == "int":
-                v = int(text)
-            elif p.type == "float":
-                v = float(text)
-            elif p.type == "paths":
-                v = [x.strip().upper() for x in text.split(",") if x.strip()] or None
-            else:
-                v = text
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if p.type == 'int' else 'a number'}") from None
-        if p.type == "choice" and v not in p.choices:
-            try:  # an old name (alias) the core still accepts
-                schema.core().check_config(schema.preset_name(preset), {p.name: v})
-            except TreeikError:
-                raise argparse.ArgumentTypeError(f"invalid choice: {v!r} (choose from {', '.join(p.choices)})") from None
-        try:
-            schema.check_types({p.name: v})
-        except TreeikError as e:
-            raise argparse.ArgumentTypeError(str(e).split(": ", 1)[-1]) from None
-        return v
-
-    parse.__name__ = p.type  # argparse names the type in its messages
-    return parse
-
-
-def _show_default(v: Any) -> str:
-    if v is None:
-        return "none"
-    if isinstance(v, bool):
-        return "on" if v else "off"
-    if isinstance(v, list):
-        return ",".join(v)
-    return str(v)
-
-
-def add_engine_options(p: argparse.ArgumentParser, preset: str = schema.DEFAULT_PRESET) -> None:
-    """The parameters every run takes, generated from the core's parameter table (the same names as
-    the Python API, with dashes); the help shows ``preset``'s defaults."""
-    try:
-        shown = schema.preset_name(preset)
-    except TreeikError:
-        shown = schema.DEFAULT_PRESET  # an unknown --preset is refused when the options are parsed
-    presets = ", ".join(f"{x['name']} ({x['help']})" for x in schema.presets())
-    g = p.add_argument_group(f"run parameters (defaults shown: the {shown} preset's)")
-    g.add_argument(
-        "--preset",
-        choices=schema.preset_choices(),
-        default=schema.DEFAULT_PRESET,
-        help=f"{presets}; default {schema.DEFAULT_PRESET}",
-    )
-    g.add_argument("--seed", type=_args.seed, help="64-bit seed (random if omitted; always reported)")
-    for par in schema.parameters():
-        default = _show_default(par.default(shown))
-        bounds = f"; range {par.bounds_text()}" if par.bounds_text() else ""
-        if par.type == "bool":
-            g.add_argument(par.flag, action=argparse.BooleanOptionalAction, default=None, help=f"{par.help} (default {default})")
-            continue
-        metavar = {"int": "N", "float": "X", "paths": "P,P,..."}.get(par.type)
-        if par.type == "choice":
-            metavar = "{" + ",".join(par.choices) + "}"
-        g.add_argument(par.flag, type=_param_type(par, preset), metavar=metavar, help=f"{par.help} (default {default}{bounds})")
-
-
-def engine_params(args: argparse.Namespace) -> dict[str, object]:
-    """Engine keyword arguments from parsed options (only those given)."""
-    return {p.name: getattr(args, p.name) for p in schema.parameters() if getattr(args, p.name, None) is not None}
-
-
-def _preset_in(argv: Sequence[str]) -> str:
-    """The ``--preset`` named on a command line (before parsing it: the help shows its defaults)."""
-    pre = argparse.ArgumentParser(add_help=False)
-    pre.add_argument("--preset", default=schema.DEFAULT_PRESET)
-    known, _ = pre.parse_known_args(list(argv))
-    return str(known.preset)
 
 
 def _summary_line(engine: Any, target_distance: float | None = None) -> str:
@@ -469,7 +388,7 @@ def cmd_config(args: argparse.Namespace) -> int:
     for p in schema.parameters():
         bounds = f" {p.bounds_text()}" if p.bounds_text() else ""
         choices = f" {{{','.join(p.choices)}}}" if p.choices else ""
-        print(f"{p.flag:<24} {_show_default(p.default(preset)):<16} {p.type}{bounds}{choices}: {p.help}")
+        print(f"{p.flag:<24} {show_default(p.default(preset)):<16} {p.type}{bounds}{choices}: {p.help}")
     return EXIT_OK
 
 
@@ -591,7 +510,7 @@ def _version() -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``treeik`` command."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser(_preset_in(argv))
+    parser = build_parser(preset_in(argv))
     args, extra = parser.parse_known_args(argv)
     if extra:  # refused by the subcommand's parser, so that its own usage is shown
         args._subcommands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
