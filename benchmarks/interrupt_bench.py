@@ -273,7 +273,7 @@ def workbench(path: str, edges: int, preset: str) -> tuple[float, float, float, 
     from treeik.gui import protocol as P
 
     if edges > P.MAX_EDGES:  # beyond the workbench's limits: lifted in this process only
-        P.MAX_EDGES, P.MAX_GENES, P.MAX_FRAME_SEGMENTS = edges, 10**9, 10**9
+        P.MAX_EDGES, P.MAX_ANGLES, P.MAX_FRAME_SEGMENTS = edges, 10**9, 10**9
     params: dict[str, Any] = {"preset": preset}
     if preset == "report" and edges <= 4096:
         params["population"] = 900  # issue 12's heavy tab (3.7 million genes, inside the limits)

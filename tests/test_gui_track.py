@@ -389,7 +389,7 @@ def test_the_workbench_caps_are_stated_and_lower_than_the_core() -> None:
 
 def test_population_times_edges_is_bounded(monkeypatch: pytest.MonkeyPatch, sock: Socket) -> None:
     dof = Scenario.load(bundled_path("report-example")).dof
-    monkeypatch.setattr(P, "MAX_GENES", 20 * dof)  # population 20 is then the most on report-example
+    monkeypatch.setattr(P, "MAX_ANGLES", 20 * dof)  # population 20 is then the most on report-example
     sock.send("track_load", motion="circle", population=21)
     err = sock.error()
     assert err["field"] == "population" and "at most 20 here" in err["message"]

@@ -34,8 +34,6 @@ MAX_NAME_CHARS = 200
 MAX_POPULATION = 20_000
 #: Population size x edges: the joint angles one run may hold.
 MAX_ANGLES = 4_000_000
-#: The older name of MAX_ANGLES (Track mode's limits still send it as ``max_genes``).
-MAX_GENES = MAX_ANGLES
 #: Edges of a scenario run in the workbench.
 MAX_EDGES = 4096
 #: Visible individuals (drawn and streamed per frame).

@@ -34,7 +34,7 @@ def limits() -> dict[str, Any]:
         "max_message_chars": P.MAX_MESSAGE_CHARS,
         "max_upload_bytes": P.MAX_UPLOAD_BYTES,
         "max_population": P.MAX_POPULATION,
-        "max_genes": P.MAX_ANGLES,  # the name the page and docs/gui.md know: population x edges angles
+        "max_angles": P.MAX_ANGLES,  # population x edges angles a run may hold
         "max_edges": P.MAX_EDGES,
         "max_visible": P.MAX_VISIBLE,
         "max_frame_segments": P.MAX_FRAME_SEGMENTS,

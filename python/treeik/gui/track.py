@@ -344,10 +344,10 @@ class TrackSession:
         sc = self.run.bench.load(ref)
         if sc.dof > P.MAX_EDGES:
             raise ProtocolError(f"the scenario has {sc.dof} edges; the workbench tracks at most {P.MAX_EDGES}", "scenario")
-        if params["population"] * sc.dof > P.MAX_GENES:
+        if params["population"] * sc.dof > P.MAX_ANGLES:
             raise ProtocolError(
-                f"population x edges must be at most {P.MAX_GENES} in the workbench "
-                f"({params['population']} x {sc.dof} edges); at most {P.MAX_GENES // sc.dof} here",
+                f"population x edges must be at most {P.MAX_ANGLES} in the workbench "
+                f"({params['population']} x {sc.dof} edges); at most {P.MAX_ANGLES // sc.dof} here",
                 "population",
             )
         if motion is not None:

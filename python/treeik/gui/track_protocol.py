@@ -83,7 +83,7 @@ def limits() -> dict[str, Any]:
         },
         "planners": list(planner.choices),
         "default_motion": DEFAULT_MOTION,
-        "max_genes": P.MAX_GENES,
+        "max_angles": P.MAX_ANGLES,
         "max_play_frames": MAX_PLAY_FRAMES,
         "max_kept_frames": MAX_KEPT_FRAMES,
         "max_kept_numbers": MAX_KEPT_NUMBERS,
