@@ -6,31 +6,15 @@
 // Dense reference linear algebra reads best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+#[path = "common/counted.rs"]
+mod counted;
+use counted::refine_counted;
+
 use std::sync::Arc;
-use treeik_core::evolve::strategy::fast::polish::{refine, TreeSolver};
-use treeik_core::evolve::Problem;
+use treeik_core::evolve::strategy::fast::polish::TreeSolver;
 use treeik_core::kinematics::{forward_into, jacobian_product, jacobian_transpose_product};
 use treeik_core::tree::NONE;
 use treeik_core::{Edge, Evaluator, Individual, Objective, Point, Rng, Scenario, Tree};
-
-/// `refine` on a one-thread problem of `ev`, with the evaluations it made,
-/// which the problem must have counted, every one.
-fn refine_counted(
-    ev: &Evaluator,
-    start: &Individual,
-    iterations: usize,
-    buf: &mut treeik_core::Evaluation,
-    cancel: &(dyn Fn() -> bool + Sync),
-) -> (Individual, u64) {
-    let problem = Problem::new(ev.clone(), Some(1)).unwrap();
-    let out = problem.counting(|c| refine(c, start, iterations, buf, cancel));
-    assert_eq!(
-        out.1,
-        problem.evaluations(),
-        "the problem counts the polish"
-    );
-    out
-}
 
 /// A random tree with up to `max_edges` edges: full, unbalanced (with joints of
 /// a single child) or a chain, and random limits (free or not).

@@ -2,35 +2,18 @@
 //! construction and refinement that stop when asked, and runs too large for
 //! memory refused up front.
 
+#[path = "common/counted.rs"]
+mod counted;
+use counted::refine_counted;
+
 use std::sync::atomic::{AtomicU64, Ordering::SeqCst};
 use std::sync::Arc;
 use treeik_core::evolve::memory;
 use treeik_core::evolve::strategy::fast::construct::{construct, memory_bound};
-use treeik_core::evolve::strategy::fast::polish::refine;
-use treeik_core::evolve::Problem;
 use treeik_core::kinematics::forward_into;
 use treeik_core::{
     Cancel, Config, Engine, Error, Evaluator, Individual, Objective, Point, Rng, Scenario,
 };
-
-/// `refine` on a one-thread problem of `ev`, with the evaluations it made,
-/// which the problem must have counted, every one.
-fn refine_counted(
-    ev: &Evaluator,
-    start: &Individual,
-    iterations: usize,
-    buf: &mut treeik_core::Evaluation,
-    cancel: &(dyn Fn() -> bool + Sync),
-) -> (Individual, u64) {
-    let problem = Problem::new(ev.clone(), Some(1)).unwrap();
-    let out = problem.counting(|c| refine(c, start, iterations, buf, cancel));
-    assert_eq!(
-        out.1,
-        problem.evaluations(),
-        "the problem counts the polish"
-    );
-    out
-}
 
 /// A full tree of `depth` with free joints and random lengths (0.5-2, as
 /// `treeik generate` draws them), its targets where a random pose puts the leaves.
