@@ -103,20 +103,8 @@ def read_input(path: str | os.PathLike[str], limit: int, *, what: str = "file", 
     file claims (``st_size`` is 0 for ``/dev/zero`` and may grow while reading).
     """
     name = _name(path)
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    fd = _open_regular(name, limit, what)
     try:
-        fd = os.open(name, flags)
-    except OSError as e:
-        raise InputError(name, str(e.strerror or e)) from None
-    except ValueError as e:  # an embedded NUL
-        raise InputError(cut(repr(name)), f"not a file name ({e})") from None
-    try:
-        st = os.fstat(fd)
-        kind = _kind(st.st_mode)
-        if kind is not None:
-            raise InputError(name, kind)
-        if st.st_size > limit:
-            raise InputError(name, f"{what} is {st.st_size} bytes, larger than the limit of {limit} bytes")
         chunks: list[bytes] = []
         total = 0
         while total <= limit:
@@ -177,12 +165,24 @@ def open_input(path: str | os.PathLike[str], limit: int, *, what: str = "file") 
     """The regular file ``path`` opened for reading line by line (:class:`InputLines`), with the
     checks of :func:`read_input` (no FIFO, device or folder; a size over ``limit`` refused)."""
     name = _name(path)
+    fd = _open_regular(name, limit, what)
+    try:
+        return InputLines(name, fd, limit, what)
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def _open_regular(name: str, limit: int, what: str) -> int:
+    """The descriptor of ``name`` opened for reading, without blocking; refused (``InputError``) when
+    it cannot be opened, is not a regular file (checked with ``fstat``) or claims more than ``limit``
+    bytes."""
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
     try:
         fd = os.open(name, flags)
     except OSError as e:
         raise InputError(name, str(e.strerror or e)) from None
-    except ValueError as e:
+    except ValueError as e:  # an embedded NUL
         raise InputError(cut(repr(name)), f"not a file name ({e})") from None
     try:
         st = os.fstat(fd)
@@ -191,10 +191,13 @@ def open_input(path: str | os.PathLike[str], limit: int, *, what: str = "file") 
             raise InputError(name, kind)
         if st.st_size > limit:
             raise InputError(name, f"{what} is {st.st_size} bytes, larger than the limit of {limit} bytes")
-        return InputLines(name, fd, limit, what)
+    except OSError as e:
+        os.close(fd)
+        raise InputError(name, str(e.strerror or e)) from None
     except BaseException:
         os.close(fd)
         raise
+    return fd
 
 
 def check_input(path: str | os.PathLike[str]) -> None:
