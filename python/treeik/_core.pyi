@@ -19,6 +19,7 @@ __all__ = [
     "Engine",
     "Evaluation",
     "Individual",
+    "MAX_ANGLE",
     "MUTATIONS",
     "Motion",
     "OBJECTIVES",
@@ -40,6 +41,7 @@ __all__ = [
     "_panic_for_tests",
     "check_config",
     "check_track_config",
+    "memory_refusal",
     "forward_kinematics",
     "json_rows",
     "operators",
@@ -50,6 +52,8 @@ __all__ = [
     "track_parameters",
 ]
 
+#: Largest magnitude of a pose's angle, degrees, unless the joint's limits reach farther.
+MAX_ANGLE: float
 PRESETS: list[str]
 DEFAULT_PRESET: str
 CROSSOVERS: list[str]
@@ -64,6 +68,7 @@ TRACK_STRATEGIES: list[str]  # the older name of TRACK_PLANNERS
 def parameters() -> list[dict[str, Any]]: ...
 def track_parameters() -> list[dict[str, Any]]: ...
 def check_track_config(params: dict[str, Any] | None = None) -> dict[str, Any]: ...
+def memory_refusal(scenario: Scenario, population: int) -> str | None: ...
 def presets() -> list[dict[str, Any]]: ...
 def strategies() -> list[dict[str, Any]]: ...
 def operators(kind: str) -> list[dict[str, Any]]: ...
@@ -77,6 +82,7 @@ def json_rows(names: Sequence[str], numbers: npt.NDArray[np.float64], pieces: Se
 class TreeikError(ValueError): ...
 
 def _panic_for_tests(message: str) -> None: ...
+
 class ScenarioError(TreeikError): ...
 class ConfigError(TreeikError): ...
 class PoseError(TreeikError): ...

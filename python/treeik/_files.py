@@ -12,7 +12,7 @@ import math
 import os
 import stat
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -103,20 +103,8 @@ def read_input(path: str | os.PathLike[str], limit: int, *, what: str = "file", 
     file claims (``st_size`` is 0 for ``/dev/zero`` and may grow while reading).
     """
     name = _name(path)
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    fd = _open_regular(name, limit, what)
     try:
-        fd = os.open(name, flags)
-    except OSError as e:
-        raise InputError(name, str(e.strerror or e)) from None
-    except ValueError as e:  # an embedded NUL
-        raise InputError(cut(repr(name)), f"not a file name ({e})") from None
-    try:
-        st = os.fstat(fd)
-        kind = _kind(st.st_mode)
-        if kind is not None:
-            raise InputError(name, kind)
-        if st.st_size > limit:
-            raise InputError(name, f"{what} is {st.st_size} bytes, larger than the limit of {limit} bytes")
         chunks: list[bytes] = []
         total = 0
         while total <= limit:
@@ -134,6 +122,82 @@ def read_input(path: str | os.PathLike[str], limit: int, *, what: str = "file", 
         raise InputError(name, str(e.strerror or e)) from None
     finally:
         os.close(fd)
+
+
+class InputLines:
+    """An open input file (see :func:`open_input`), read line by line with a bound per line and in all."""
+
+    def __init__(self, name: str, fd: int, limit: int, what: str) -> None:
+        self.name, self.limit, self.what = name, limit, what
+        self._file = os.fdopen(fd, "rb", buffering=_CHUNK)
+
+    def rows(self, line_limit: int) -> Iterator[bytes | None]:
+        """Each line (without its line end), or ``None`` for a line longer than ``line_limit``
+        bytes (the reading stops there); ``InputError`` once the file passes its limit."""
+        total = 0
+        while True:
+            try:
+                line = self._file.readline(line_limit + 2)
+            except OSError as e:
+                raise InputError(self.name, str(e.strerror or e)) from None
+            if not line:
+                return
+            total += len(line)
+            if total > self.limit:
+                raise InputError(self.name, f"{self.what} is larger than the limit of {self.limit} bytes")
+            body = line[:-1] if line.endswith(b"\n") else line
+            if len(body) > line_limit:
+                yield None
+                return
+            yield body
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> InputLines:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_input(path: str | os.PathLike[str], limit: int, *, what: str = "file") -> InputLines:
+    """The regular file ``path`` opened for reading line by line (:class:`InputLines`), with the
+    checks of :func:`read_input` (no FIFO, device or folder; a size over ``limit`` refused)."""
+    name = _name(path)
+    fd = _open_regular(name, limit, what)
+    try:
+        return InputLines(name, fd, limit, what)
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def _open_regular(name: str, limit: int, what: str) -> int:
+    """The descriptor of ``name`` opened for reading, without blocking; refused (``InputError``) when
+    it cannot be opened, is not a regular file (checked with ``fstat``) or claims more than ``limit``
+    bytes."""
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(name, flags)
+    except OSError as e:
+        raise InputError(name, str(e.strerror or e)) from None
+    except ValueError as e:  # an embedded NUL
+        raise InputError(cut(repr(name)), f"not a file name ({e})") from None
+    try:
+        st = os.fstat(fd)
+        kind = _kind(st.st_mode)
+        if kind is not None:
+            raise InputError(name, kind)
+        if st.st_size > limit:
+            raise InputError(name, f"{what} is {st.st_size} bytes, larger than the limit of {limit} bytes")
+    except OSError as e:
+        os.close(fd)
+        raise InputError(name, str(e.strerror or e)) from None
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
 
 
 def check_input(path: str | os.PathLike[str]) -> None:

@@ -1,22 +1,26 @@
 """The ``treeik`` command line.
 
 Exit status: 0 success, 1 a run ended without meeting its goal, 2 bad input
-(a malformed file, an unknown option value), 130 interrupted.
+(a malformed file, an unknown option value), 3 a Python strategy's own code failed
+(``solve --strategy``), 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from treeik import _args, driver, schema
 from treeik._args import EXIT_INPUT as EXIT_INPUT  # the exit statuses, re-exported: treeik.cli.EXIT_*
 from treeik._args import EXIT_OK as EXIT_OK
+from treeik._args import EXIT_STRATEGY as EXIT_STRATEGY
 from treeik._args import EXIT_UNSOLVED as EXIT_UNSOLVED
 from treeik._core import Scenario, TreeikError
-from treeik._files import check_outputs, for_terminal
+from treeik._files import check_outputs, cut, for_terminal
+from treeik._options import add_engine_options, engine_params, preset_in, show_default
+from treeik.strategy_errors import StrategyFailed
 
 
 class _Parser(argparse.ArgumentParser):
@@ -42,6 +46,10 @@ class NextStep(KeyboardInterrupt):
         self.next_step = next_step
 
 
+#: Warnings of one kind ``validate`` prints for a file; the rest are counted in one more line.
+MAX_WARNINGS = 20
+
+
 def _summary(sc: Scenario) -> str:
     edges = sc.edges
     free = sum(e.free for e in edges)
@@ -65,14 +73,23 @@ def cmd_validate(args: argparse.Namespace) -> int:
             continue
         print(_summary(sc))
         reach = sc.reach
+        far = 0
         for leaf, (tx, ty), r in zip(sc.leaves, sc.targets, reach, strict=True):
             d = ((tx - sc.start[0]) ** 2 + (ty - sc.start[1]) ** 2) ** 0.5
             if d > r + 1e-9:
-                print(
-                    f"{for_terminal(sc.name)}: warning: target ({tx:g}, {ty:g}) of leaf {leaf} is {d:.6g} from the start, "
-                    f"farther than the {r:.6g} its path can reach: no pose touches it",
-                    file=sys.stderr,
-                )
+                far += 1
+                if far <= MAX_WARNINGS:
+                    print(
+                        f"{for_terminal(sc.name)}: warning: target ({tx:g}, {ty:g}) of leaf {cut(leaf)} is {d:.6g} "
+                        f"from the start, farther than the {r:.6g} its path can reach: no pose touches it",
+                        file=sys.stderr,
+                    )
+        if far > MAX_WARNINGS:
+            print(
+                f"{for_terminal(sc.name)}: warning: and {far - MAX_WARNINGS} more targets out of reach "
+                f"({far} of {len(sc.leaves)} in all)",
+                file=sys.stderr,
+            )
         sx, sy = sc.start
         if sx in (0, sc.width) or sy in (0, sc.height):
             print(f"{for_terminal(sc.name)}: warning: the start point lies on the border (a wall)", file=sys.stderr)
@@ -81,7 +98,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_render(args: argparse.Namespace) -> int:
     from treeik import render
-    from treeik._atomic import write_atomic
+    from treeik._atomic import write_atomic, write_atomic_with
+    from treeik._core import DocumentError
     from treeik.bundled import load_scenario
     from treeik.solution import read_solution
 
@@ -94,103 +112,23 @@ def cmd_render(args: argparse.Namespace) -> int:
         angles = read_solution(args.solution, sc)
         ev = sc.evaluate(angles, walls=not args.no_walls)
         limbs.append((ev.segments.tolist(), ev.feasible))
-    if args.frames:  # an animation of tracked frames (treeik track's output)
-        from treeik.frames import read_frames
-
-        text = render.animation(sc, read_frames(args.frames, sc), walls=not args.no_walls)
-    else:
-        text = render.svg(sc, limbs, walls=not args.no_walls)
     try:
-        write_atomic(args.output, text)
+        if args.frames:  # an animation of tracked frames (treeik track's output), read and written as it goes
+            from treeik.frames import iter_frames
+
+            rows = (row for _, row in iter_frames(args.frames, sc))
+            write_atomic_with(args.output, lambda f: render.write_animation(f, sc, rows, walls=not args.no_walls))
+        else:
+            write_atomic(args.output, render.svg(sc, limbs, walls=not args.no_walls))
+    except ValueError as e:
+        if isinstance(e, TreeikError):
+            raise
+        raise DocumentError(f"{args.frames or args.solution}: {e}") from None
     except OSError as e:
-        print(f"treeik: {args.output}: cannot write: {e.strerror or e}", file=sys.stderr)
+        print(f"treeik: {for_terminal(str(args.output))}: cannot write: {e.strerror or e}", file=sys.stderr)
         return EXIT_INPUT
-    print(f"wrote {args.output}", file=sys.stderr)
+    print(f"wrote {for_terminal(str(args.output))}", file=sys.stderr)
     return EXIT_OK
-
-
-
-
-def _param_type(p: schema.Parameter, preset: str) -> Callable[[str], Any]:
-    """The argparse type of a table parameter: parse the text, then the table's own check (one message form)."""
-
-    def parse(text: str) -> Any:
-        v: Any
-        try:
-            if p.type == "int":
-                v = int(text)
-            elif p.type == "float":
-                v = float(text)
-            elif p.type == "paths":
-                v = [x.strip().upper() for x in text.split(",") if x.strip()] or None
-            else:
-                v = text
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if p.type == 'int' else 'a number'}") from None
-        if p.type == "choice" and v not in p.choices:
-            try:  # an old name (alias) the core still accepts
-                schema.core().check_config(schema.preset_name(preset), {p.name: v})
-            except TreeikError:
-                raise argparse.ArgumentTypeError(f"invalid choice: {v!r} (choose from {', '.join(p.choices)})") from None
-        try:
-            schema.check_types({p.name: v})
-        except TreeikError as e:
-            raise argparse.ArgumentTypeError(str(e).split(": ", 1)[-1]) from None
-        return v
-
-    parse.__name__ = p.type  # argparse names the type in its messages
-    return parse
-
-
-def _show_default(v: Any) -> str:
-    if v is None:
-        return "none"
-    if isinstance(v, bool):
-        return "on" if v else "off"
-    if isinstance(v, list):
-        return ",".join(v)
-    return str(v)
-
-
-def add_engine_options(p: argparse.ArgumentParser, preset: str = schema.DEFAULT_PRESET) -> None:
-    """The parameters every run takes, generated from the core's parameter table (the same names as
-    the Python API, with dashes); the help shows ``preset``'s defaults."""
-    try:
-        shown = schema.preset_name(preset)
-    except TreeikError:
-        shown = schema.DEFAULT_PRESET  # an unknown --preset is refused when the options are parsed
-    presets = ", ".join(f"{x['name']} ({x['help']})" for x in schema.presets())
-    g = p.add_argument_group(f"run parameters (defaults shown: the {shown} preset's)")
-    g.add_argument(
-        "--preset",
-        choices=schema.preset_choices(),
-        default=schema.DEFAULT_PRESET,
-        help=f"{presets}; default {schema.DEFAULT_PRESET}",
-    )
-    g.add_argument("--seed", type=_args.seed, help="64-bit seed (random if omitted; always reported)")
-    for par in schema.parameters():
-        default = _show_default(par.default(shown))
-        bounds = f"; range {par.bounds_text()}" if par.bounds_text() else ""
-        if par.type == "bool":
-            g.add_argument(par.flag, action=argparse.BooleanOptionalAction, default=None, help=f"{par.help} (default {default})")
-            continue
-        metavar = {"int": "N", "float": "X", "paths": "P,P,..."}.get(par.type)
-        if par.type == "choice":
-            metavar = "{" + ",".join(par.choices) + "}"
-        g.add_argument(par.flag, type=_param_type(par, preset), metavar=metavar, help=f"{par.help} (default {default}{bounds})")
-
-
-def engine_params(args: argparse.Namespace) -> dict[str, object]:
-    """Engine keyword arguments from parsed options (only those given)."""
-    return {p.name: getattr(args, p.name) for p in schema.parameters() if getattr(args, p.name, None) is not None}
-
-
-def _preset_in(argv: Sequence[str]) -> str:
-    """The ``--preset`` named on a command line (before parsing it: the help shows its defaults)."""
-    pre = argparse.ArgumentParser(add_help=False)
-    pre.add_argument("--preset", default=schema.DEFAULT_PRESET)
-    known, _ = pre.parse_known_args(list(argv))
-    return str(known.preset)
 
 
 def _summary_line(engine: Any, target_distance: float | None = None) -> str:
@@ -325,7 +263,15 @@ def _resume_outputs(args: argparse.Namespace, engine: Any) -> None:
     if args.checkpoint_every is None:
         args.checkpoint_every = _runfiles.checkpoint_every(files)
     if args.stats is None and not args.no_stats and _runfiles.stats_path(files):
-        args.stats = _runfiles.stats_path(files)
+        remembered = _runfiles.stats_path(files)
+        assert remembered is not None
+        why = _runfiles.refuse_stats(remembered, args.resume)
+        if why:
+            raise_input(
+                f"run: {args.resume}: the checkpoint names the statistics file {cut(remembered, 200)}, {why}; "
+                "a resume writes only beside its checkpoint: give --stats FILE or --no-stats"
+            )
+        args.stats = remembered
         kept.append(f"statistics {args.stats}")
     if kept:
         print(f"run: resumed; writing {' and '.join(map(for_terminal, kept))} as the run did", file=sys.stderr)
@@ -348,26 +294,21 @@ def _run_outputs(args: argparse.Namespace, engine: Any) -> None:
         }
 
 
-def _solve_engine(args: argparse.Namespace, sc: Scenario, cancel: Any = None) -> Any:
+def _solve_engine(args: argparse.Namespace, sc: Scenario, cancel: Any = None, deadline: float | None = None) -> Any:
     """The engine ``treeik solve`` runs: the preset's (treeik.Engine, looking at ``cancel`` while it
     draws its initial population), or a Python strategy's."""
     from treeik.engine import Engine
 
     if not args.strategy:
         return Engine(sc, preset=args.preset, seed=args.seed, cancel=cancel, **engine_params(args))
-    from treeik.strategy import PythonEngine, load_strategy
+    from treeik.strategy import build_engine
 
     kept = {"objective", "walls"}
     other = [n for n in engine_params(args) if n not in kept] + (["preset"] if args.preset != schema.DEFAULT_PRESET else [])
     if other:
         raise_input(f"solve: {', '.join('--' + n.replace('_', '-') for n in other)}: does not apply to a Python strategy")
-    name, cls = load_strategy(args.strategy)
-    try:
-        strategy = cls()
-    except TypeError as e:
-        raise_input(f"strategy: {args.strategy}: cannot be built without arguments: {e}")
     chosen = {k: v for k, v in engine_params(args).items() if k in kept}
-    return PythonEngine(sc, strategy, seed=args.seed, name=name, **chosen)  # type: ignore[arg-type]
+    return build_engine(args.strategy, sc, seed=args.seed, params=chosen, cancel=cancel, deadline=deadline)
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
@@ -393,7 +334,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     engine: Any = None
     try:
         try:
-            engine = driver.build(lambda cancel: _solve_engine(args, sc, cancel), time_limit=args.time_limit, started=t0)
+            deadline = None if args.time_limit is None else t0 + args.time_limit
+            engine = driver.build(lambda c: _solve_engine(args, sc, c, deadline), time_limit=args.time_limit, started=t0)
         except driver.Interrupted as e:  # Ctrl+C while the initial population was drawn: keep what was drawn
             engine = e.engine
             driver.run(engine, stop, observers, e.token)  # ends at once (cancelled): the observers write their files
@@ -402,12 +344,18 @@ def cmd_solve(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:  # Ctrl+C: the best pose so far is still written, then exit 130
         if engine is None:
             raise
+    except StrategyFailed as e:  # the user's strategy raised: its best pose so far is still written
+        if engine is not None and args.output:
+            with driver.deferred_interrupt():
+                write_atomic(args.output, solution_parts(engine).text())
+            e.line += f"; the best pose so far (generation {engine.generation}) is written to {for_terminal(args.output)}"
+        raise
     with driver.deferred_interrupt():  # a second Ctrl+C waits until the best pose is written or printed
         solution = solution_parts(engine)
         text = solution.text()
         if args.output:
             write_atomic(args.output, text)
-            print(f"wrote {args.output}", file=sys.stderr)
+            print(f"wrote {for_terminal(str(args.output))}", file=sys.stderr)
         if outcome is None:  # interrupted: the best pose so far is not lost
             if not args.output:
                 _print_solution(args, engine, solution, text)
@@ -440,7 +388,7 @@ def cmd_config(args: argparse.Namespace) -> int:
     for p in schema.parameters():
         bounds = f" {p.bounds_text()}" if p.bounds_text() else ""
         choices = f" {{{','.join(p.choices)}}}" if p.choices else ""
-        print(f"{p.flag:<24} {_show_default(p.default(preset)):<16} {p.type}{bounds}{choices}: {p.help}")
+        print(f"{p.flag:<24} {show_default(p.default(preset)):<16} {p.type}{bounds}{choices}: {p.help}")
     return EXIT_OK
 
 
@@ -496,9 +444,7 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
     run.set_defaults(func=cmd_run)
 
     so = sub.add_parser("solve", help="run until every leaf touches its target (default: the report example)")
-    so.add_argument(
-        "file", nargs="?", metavar="FILE", help="scenario file or bundled name (default: the bundled report example)"
-    )
+    so.add_argument("file", nargs="?", metavar="FILE", help="scenario file or bundled name (default: the bundled report example)")
     so.add_argument(
         "--max-generations",
         "--generations",  # run's spelling, same meaning: the generations this command runs at most
@@ -524,6 +470,9 @@ def build_parser(preset: str = schema.DEFAULT_PRESET) -> argparse.ArgumentParser
         "--strategy",
         metavar="MODULE:CLASS",
         help="run a strategy written in Python (MODULE:CLASS or FILE.py:CLASS, see docs/extending.md) instead of a preset",
+    )
+    so.add_argument(
+        "--debug", action="store_true", help="when a Python strategy fails, also print its full traceback (or TREEIK_DEBUG=1)"
     )
     add_engine_options(so, preset)
     so.set_defaults(func=cmd_solve)
@@ -561,7 +510,7 @@ def _version() -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``treeik`` command."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser(_preset_in(argv))
+    parser = build_parser(preset_in(argv))
     args, extra = parser.parse_known_args(argv)
     if extra:  # refused by the subcommand's parser, so that its own usage is shown
         args._subcommands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
@@ -570,6 +519,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TreeikError as e:
         print(f"treeik: {for_terminal(str(e))}", file=sys.stderr)
         return EXIT_INPUT
+    except StrategyFailed as e:  # one located line; the traceback with --debug or TREEIK_DEBUG=1
+        from treeik.strategy_errors import debug_wanted, traceback_text
+
+        if e.error is not None and debug_wanted(getattr(args, "debug", False)):
+            sys.stderr.write(traceback_text(e.error))
+        print(f"treeik: {for_terminal(e.line)}", file=sys.stderr)
+        return EXIT_STRATEGY
     except KeyboardInterrupt as e:
         step = getattr(e, "next_step", None)
         print(f"treeik: interrupted{'; ' + step if step else ''}", file=sys.stderr)

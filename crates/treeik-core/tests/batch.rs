@@ -9,6 +9,7 @@
 use proptest::prelude::*;
 use std::fmt::Write;
 use std::sync::Arc;
+use treeik_core::evaluate::MAX_ANGLE;
 use treeik_core::{Evaluator, Objective, Point, Rng, Scenario};
 
 /// A random tree (up to 30 edges) with a mix of free and limited joints, as
@@ -74,8 +75,8 @@ fn parse(text: &str) -> Arc<Scenario> {
 }
 
 /// One angle for an edge: a limit, a multiple of 90 within the range, a value
-/// a hair inside a limit, a random one, or (free joints) a huge one (up to
-/// 1e20 degrees).
+/// a hair inside a limit, a random one, or (free joints) a far one (up to
+/// `MAX_ANGLE`, 1e6 degrees).
 fn edge_angle(r: &mut Rng, min: f64, max: f64, free: bool) -> f64 {
     match r.below(7) {
         0 => min,
@@ -90,8 +91,9 @@ fn edge_angle(r: &mut Rng, min: f64, max: f64, free: bool) -> f64 {
             }
         }
         3 => (min + 1e-12 * (max - min)).min(max),
-        // Beyond 1e14 degrees the sine and cosine reduce modulo 360 first.
-        4 if free => r.uniform(-1e20, 1e20) * [1e-6, 1e-5, 1.0][r.below(3)],
+        // Far turns of a free joint, up to the largest angle a pose may hold
+        // (`MAX_ANGLE`; beyond it evaluate_many refuses the pose).
+        4 if free => r.uniform(-MAX_ANGLE, MAX_ANGLE) * [1e-4, 1e-2, 1.0][r.below(3)],
         _ => r.uniform(min, max),
     }
 }

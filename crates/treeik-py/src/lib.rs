@@ -16,6 +16,7 @@ mod track;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("MAX_ANGLE", treeik_core::evaluate::MAX_ANGLE)?;
     errors::register(m)?;
     m.add_function(wrap_pyfunction!(errors::_panic_for_tests, m)?)?;
     m.add_class::<scenario::Scenario>()?;
@@ -33,6 +34,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(params::check_config, m)?)?;
     m.add_function(wrap_pyfunction!(params::track_parameters, m)?)?;
     m.add_function(wrap_pyfunction!(params::check_track_config, m)?)?;
+    m.add_function(wrap_pyfunction!(params::memory_refusal, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::forward_kinematics, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::segment_distances, m)?)?;
     m.add_function(wrap_pyfunction!(text::json_rows, m)?)?;

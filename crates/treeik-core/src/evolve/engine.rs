@@ -12,7 +12,7 @@ use super::problem::{Cancel, LoadPhase, Loaded, Problem};
 use super::state::State;
 use super::stats::Statistics;
 use super::strategy::{self, Flow, Strategy};
-use crate::error::{Error, Result};
+use crate::error::{cut, Error, Result};
 use crate::evaluate::Evaluator;
 use crate::scenario::Scenario;
 use rayon::prelude::*;
@@ -22,6 +22,9 @@ use std::time::Instant;
 /// A running evolution.
 pub struct Engine {
     problem: Problem,
+    /// The problem's evaluator, shared: for work outside the run (drawing,
+    /// re-evaluating a checkpoint's poses), which is not counted.
+    evaluator: Arc<Evaluator>,
     config: Config,
     seed: u64,
     state: State,
@@ -138,11 +141,12 @@ impl Engine {
         let config = config.validated()?;
         // Refuse up front what would not fit in memory (never an abort mid-step).
         super::memory::check(&config, &scenario, strategy.memory_bound(&scenario.tree))?;
-        let evaluator = Evaluator::new(scenario, config.objective, config.walls);
-        let problem = Problem::new(evaluator, config.threads)?;
+        let evaluator = Arc::new(Evaluator::new(scenario, config.objective, config.walls));
+        let problem = Problem::new(evaluator.clone(), config.threads)?;
         strategy.start(&problem, &config, seed)?;
         Ok(Engine {
             problem,
+            evaluator,
             config,
             seed,
             state: State::default(),
@@ -294,9 +298,10 @@ impl Engine {
         &self.config
     }
 
-    /// The evaluator (scenario, objective, walls).
+    /// The evaluator (scenario, objective, walls), for work outside the run:
+    /// what it evaluates is not counted (the run evaluates through its problem).
     pub fn evaluator(&self) -> &Evaluator {
-        self.problem.evaluator()
+        &self.evaluator
     }
 
     /// The scenario.
@@ -326,6 +331,8 @@ impl Engine {
             strategy: self.strategy.name().into(),
             state: self.strategy.save(),
             initial_incomplete: !self.initialised,
+            short_population: self.initialised
+                && self.state.population.len() < self.config.population,
         }
     }
 
@@ -385,17 +392,28 @@ impl Engine {
         if cp.format != CHECKPOINT_FORMAT {
             return Err(bad(format!(
                 "unknown format \"{}\" (expected \"{CHECKPOINT_FORMAT}\")",
-                cp.format
+                cut(&cp.format)
             )));
         }
         let fp = fingerprint(&scenario, cp.config.walls);
         if fp != cp.scenario_fingerprint {
             return Err(bad(format!(
                 "made for another scenario ({}), not {}",
-                cp.scenario_name, scenario.name
+                cut(&cp.scenario_name),
+                cut(&scenario.name)
             )));
         }
         let strategy = strategy::by_name(&cp.strategy).map_err(|e| bad(e.to_string()))?;
+        let own = preset::strategy(&cp.config.preset)
+            .map_err(|e| bad(e.to_string()))?
+            .name();
+        if own != strategy.name() {
+            return Err(bad(format!(
+                "its strategy \"{}\" is not the strategy of its preset \"{}\" (\"{own}\")",
+                strategy.name(),
+                cut(&cp.config.preset)
+            )));
+        }
         let mut engine = Self::prepare(scenario, cp.config, strategy, cp.seed)?;
         let n = engine.config.population;
         if cp.initial_incomplete {
@@ -407,9 +425,18 @@ impl Engine {
                     cp.population.len()
                 )));
             }
-        } else if !engine.strategy.accepts_population(cp.population.len(), n) {
+        } else if cp.population.len() != n
+            && !(cp.short_population && engine.strategy.accepts_population(cp.population.len(), n))
+        {
+            // The same rule for every strategy: a short population only where the run
+            // saved one as short (a damaged or edited population is never refilled).
+            let why = if cp.population.len() < n && !cp.short_population {
+                " and is not marked as short"
+            } else {
+                ""
+            };
             return Err(bad(format!(
-                "holds {} individuals, the population size is {n}",
+                "holds {} individuals, the population size is {n}{why}",
                 cp.population.len()
             )));
         }
@@ -445,7 +472,8 @@ impl Engine {
         if let Some(s) = slice {
             engine.set_slice(s);
         }
-        let ev = engine.problem.evaluator();
+        let shared = engine.evaluator.clone();
+        let ev: &Evaluator = &shared;
         for (k, angles) in cp.population.iter().enumerate() {
             ev.check_pose(angles)
                 .map_err(|e| bad(format!("individual {k}: {e}")))?;

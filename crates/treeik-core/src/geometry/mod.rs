@@ -13,8 +13,8 @@ pub use grid::{Boxes, IndexScratch, ObstacleIndex};
 pub use hypot::{hypot, hypot_lanes};
 pub use segment::{Point, Segment};
 pub use segment_segment::{
-    closest_point, meet_within_boxes, segment_distance, segment_segment, segments_meet,
-    Intersection,
+    closest_point, closest_points, meet_within_boxes, segment_distance, segment_segment,
+    segments_meet, Intersection,
 };
 
 /// Default tolerance (board units) under which two segments count as touching.
