@@ -247,6 +247,10 @@ def test_the_example_runs_from_a_checkout_and_prints_its_result() -> None:
     r = subprocess.run([sys.executable, str(EXAMPLE)], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert "OnePlusLambda" in r.stdout and "target-distance" in r.stdout and "0 violations" in r.stdout
+    # what docs/extending.md says it prints, to the digit (the run repeats from its seed)
+    docs = (ROOT / "docs" / "extending.md").read_text(encoding="utf-8")
+    printed = docs.split("The first prints\n\n```\n", 1)[1].split("```", 1)[0]
+    assert r.stdout == printed, "docs/extending.md quotes another output of examples/python_strategy.py"
 
 
 @pytest.mark.parametrize("spec", [f"{EXAMPLE}:OnePlusLambda", "python_strategy:OnePlusLambda"])
@@ -275,6 +279,67 @@ def test_bad_strategies_exit_2_with_a_message(args: list[str], message: str, cap
 def test_load_strategy_names_module_and_class() -> None:
     name, cls = load_strategy(f"{EXAMPLE}:OnePlusLambda")
     assert name == "python_strategy:OnePlusLambda" and cls.__name__ == "OnePlusLambda"
+
+
+# The rules docs/extending.md ("What a strategy is") states for a Python strategy's population.
+def test_pose_batches_rank_feasible_first_then_by_score_and_join() -> None:
+    from treeik.strategy import PoseBatch
+
+    angles = np.arange(8.0).reshape(4, 2)
+    batch = PoseBatch(angles, np.array([3.0, 1.0, 2.0, 0.5]), np.array([0, 2, 0, 1]))
+    best = batch.best(4)
+    assert best.scores.tolist() == [2.0, 3.0, 0.5, 1.0]  # the feasible by score, then the infeasible by score
+    assert best.angles.tolist() == angles[[2, 0, 3, 1]].tolist() and best.violations.tolist() == [0, 0, 1, 2]
+    assert batch.best(1).scores.tolist() == [2.0]
+    joined = batch.best(1) + batch
+    assert len(joined) == 5 and joined.scores.tolist() == [2.0, 3.0, 1.0, 2.0, 0.5]
+
+
+class Given:
+    """Starts from the scores and violations it is given (on random poses) and keeps them."""
+
+    def __init__(self, scores: list[float], violations: list[int]) -> None:
+        self.scores, self.violations = scores, violations
+
+    def start(self, problem: Problem, rng: np.random.Generator) -> Population:
+        angles = problem.random(rng, len(self.scores))
+        return Population(angles, np.array(self.scores), np.array(self.violations))
+
+    def next(self, problem: Problem, population: Population, rng: np.random.Generator) -> Population:
+        return population
+
+
+def test_best_is_the_lowest_score_and_best_feasible_the_lowest_scoring_feasible_pose() -> None:
+    engine = PythonEngine(SC, Given([3.0, 1.0, 2.0, 0.5, 0.5], [0, 2, 0, 3, 1]), seed=1)
+    assert (engine.best.score, engine.best.violations) == (0.5, 1)  # infeasible, lowest score; ties: fewer violations
+    feasible = engine.best_feasible
+    assert feasible is not None and (feasible.score, feasible.violations) == (2.0, 0)
+
+
+@pytest.mark.parametrize("objective", ["linear", "squared"])
+def test_a_python_strategys_statistics_mean_what_the_presets_mean(objective: str) -> None:
+    engine = PythonEngine(SC, RandomSearch(), seed=2, objective=objective)
+    engine.step(2)
+    s, p = engine.statistics(), engine.population
+    feasible = p.scores[p.violations == 0]
+    assert (s.generation, s.evaluations) == (2, engine.evaluations)
+    assert s.best_score == pytest.approx(p.scores.min(), rel=1e-12)
+    assert s.mean_score == pytest.approx(p.scores.mean(), rel=1e-9)
+    assert s.best_feasible_score == (pytest.approx(feasible.min(), rel=1e-12) if len(feasible) else None)
+
+
+def test_a_python_strategy_has_no_checkpoints(tmp_path: Path) -> None:
+    engine = PythonEngine(SC, RandomSearch(), seed=1)
+    with pytest.raises(treeik.ConfigError, match="cannot be checkpointed"):
+        engine.save(tmp_path / "run.json")
+    assert not (tmp_path / "run.json").exists()
+
+
+def test_the_older_names_are_aliases_and_not_the_cores_classes() -> None:
+    from treeik.strategy import Individual, PoseBatch, ScoredPose
+
+    assert Population is PoseBatch and Individual is ScoredPose
+    assert Population is not treeik.Population and Individual is not treeik.Individual
 
 
 # ---------------------------------------------------------------- the protocol the driver runs
