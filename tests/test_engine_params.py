@@ -93,7 +93,10 @@ def test_name_lists_are_the_registries_and_each_operator_is_documented(kind: str
     assert {treeik._core.check_config(p, {})[kind] for p in treeik.PRESETS} <= set(names)
     text = (Path(__file__).parent.parent / "docs" / "algorithm.md").read_text(encoding="utf-8")
     part = text.split(f"\n{section}\n", 1)[1].split("\n## ", 1)[0]
-    assert [n for n in names if f"`{n}`" not in part] == [], f"undocumented in docs/algorithm.md {section}"
+    headings = [line for line in part.splitlines() if line.startswith("### ")]
+    # a subsection of its own: a heading that starts with the name
+    missing = [n for n in names if not any(h.startswith(f"### `{n}`") for h in headings)]
+    assert missing == [], f"no subsection in docs/algorithm.md {section}"
 
 
 def test_name_lists() -> None:
