@@ -127,6 +127,9 @@ fn a_cancelled_step_keeps_the_best_and_says_it_was_interrupted() {
 
 #[test]
 fn every_operator_is_built_from_its_registry_and_used_by_a_run() {
+    // The population each combination ends with: an alias runs as its operator, and any two
+    // combinations end differently (an operator the run ignored would give a repeat).
+    let mut runs: Vec<(String, Vec<Individual>)> = Vec::new();
     for c in crossover::REGISTRY {
         for m in mutation::REGISTRY {
             for s in selection::REGISTRY {
@@ -142,8 +145,22 @@ fn every_operator_is_built_from_its_registry_and_used_by_a_run() {
                     assert_eq!(e.config().selection, s.name);
                     assert_eq!(e.population().len(), 40);
                     assert!(e.evaluations() >= 40 * 3);
+                    let run = (
+                        format!("{} {} {}", c.name, m.name, s.name),
+                        e.population().to_vec(),
+                    );
+                    if name == s.name {
+                        runs.push(run);
+                    } else {
+                        assert!(runs.contains(&run), "{name} runs as {}", s.name);
+                    }
                 }
             }
+        }
+    }
+    for (k, (a, pa)) in runs.iter().enumerate() {
+        for (b, pb) in &runs[k + 1..] {
+            assert_ne!(pa, pb, "{a} and {b} end with the same population");
         }
     }
     for (kind, err) in [
