@@ -246,3 +246,30 @@ def test_the_api_refuses_bad_poses_at_evaluate() -> None:
         assert what in str(e.value), str(e.value)
     assert p.evaluations == 0
     assert len(p.evaluate(np.zeros(12))) == 2  # a flat array of whole poses still works
+
+
+def test_a_cancel_stops_a_next_inside_problem_evaluate() -> None:
+    """The token (what Ctrl+C fires) is looked at inside ``problem.evaluate``, not only between generations:
+    a ``next()`` that swallows every Exception still stops, without a signal."""
+    from treeik._core import CancelToken
+
+    token = CancelToken()
+
+    class Swallows:
+        def start(self, problem: Any, rng: Any) -> Any:
+            return problem.evaluate(problem.random(rng, 4))
+
+        def next(self, problem: Any, pop: Any, rng: Any) -> Any:
+            for k in range(1000):
+                try:
+                    problem.evaluate(pop.angles)
+                except Exception:
+                    pass
+                if k == 2:
+                    token.cancel()  # fired during the generation
+            raise RuntimeError("problem.evaluate did not stop at the cancel")
+
+    e = PythonEngine(treeik.load_scenario("report-example"), Swallows(), seed=1)
+    e.set_cancel(token)
+    assert e.step(1) == [] and e.interrupted and e.stop_reason == "cancelled"
+    assert e.generation == 0 and e.evaluations == 4 + 3 * 4  # the generation under way is dropped
