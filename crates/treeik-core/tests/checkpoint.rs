@@ -121,6 +121,24 @@ fn a_parameter_added_since_the_checkpoint_takes_its_presets_value() {
         assert_eq!(common::trace(&a), common::trace(&b), "{preset}");
         assert_eq!(a.population(), b.population(), "{preset}");
     }
+    // Whichever parameter is missing, it takes the value of the checkpoint's own preset.
+    for (text, preset) in [(OLD_SEED, "report"), (OLD_FAST, "fast")] {
+        let own = treeik_core::Config::of_preset(preset)
+            .unwrap()
+            .to_json_map();
+        for name in treeik_core::evolve::params::names() {
+            let mut doc: serde_json::Value =
+                serde_json::from_str(&Checkpoint::from_json(text, "old.ckpt").unwrap().to_json())
+                    .unwrap();
+            doc["config"].as_object_mut().unwrap().remove(name);
+            let older = Checkpoint::from_json(&doc.to_string(), "older.ckpt").unwrap();
+            assert_eq!(
+                older.config.to_json_map()[name],
+                own[name],
+                "{preset}: {name}"
+            );
+        }
+    }
     // A parameter the table does not know is still refused, by name.
     let mut doc: serde_json::Value = serde_json::from_str(OLD_SEED).unwrap();
     doc["config"]["populaton"] = serde_json::json!(3);
