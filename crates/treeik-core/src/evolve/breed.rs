@@ -16,7 +16,6 @@ use super::OperatorContext;
 use crate::error::Result;
 use crate::evaluate::Evaluation;
 use crate::rng::Rng;
-use rayon::prelude::*;
 use std::ops::Range;
 
 /// Individuals `range` of the initial population, drawn uniformly within the
@@ -36,12 +35,7 @@ pub fn draw_initial(problem: &Problem, seed: u64, range: Range<usize>) -> Vec<In
         let mut buf = problem.buffer();
         return range.map(|i| make(&mut buf, i)).collect();
     }
-    problem.install(|| {
-        range
-            .into_par_iter()
-            .map_init(|| problem.buffer(), make)
-            .collect()
-    })
+    problem.map_range(range, || problem.buffer(), make)
 }
 
 /// Complete the initial population of `size` individuals: draw individuals
@@ -219,6 +213,6 @@ impl Breeding {
             child
         };
         let init = || (problem.buffer(), Vec::new());
-        problem.install(|| range.into_par_iter().map_init(init, make).collect())
+        problem.map_range(range, init, make)
     }
 }

@@ -15,7 +15,6 @@ use super::strategy::{self, Flow, Strategy};
 use crate::error::{Error, Result};
 use crate::evaluate::Evaluator;
 use crate::scenario::Scenario;
-use rayon::prelude::*;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -122,14 +121,24 @@ impl Engine {
     /// Statistics of the current population at the end of a step, cut short
     /// (originality and diversity NaN) if the cancel token fires on a huge population.
     fn stepped_statistics(&self) -> Statistics {
-        Statistics::of_cancellable(
-            &self.state.population,
-            self.problem.tree(),
-            self.state.generation,
-            self.state.evaluations,
-            self.state.seconds,
-            &self.cancel,
-        )
+        let compute = || {
+            Statistics::of_cancellable(
+                &self.state.population,
+                self.problem.tree(),
+                self.state.generation,
+                self.state.evaluations,
+                self.state.seconds,
+                &self.cancel,
+            )
+        };
+        // Large statistics share their work among the problem's threads; small
+        // ones run on the caller's (no hand-off to a worker).
+        let work = self.state.population.len() * self.problem.tree().len();
+        if work >= super::stats::PARALLEL_WORK {
+            self.problem.install(compute)
+        } else {
+            compute()
+        }
     }
 
     fn prepare(
@@ -472,12 +481,11 @@ impl Engine {
                 });
             }
             let chunk: Vec<Vec<f64>> = stored.by_ref().take(step).collect();
-            population.extend(engine.problem.install(|| {
-                chunk
-                    .into_par_iter()
-                    .map_init(|| ev.buffer(), |buf, a| Individual::evaluated(a, ev, buf))
-                    .collect::<Vec<_>>()
-            }));
+            population.extend(engine.problem.map(
+                &chunk,
+                || ev.buffer(),
+                |buf, a| Individual::evaluated(a.clone(), ev, buf),
+            ));
         }
         engine.state = State {
             population,

@@ -17,7 +17,7 @@ use crate::scenario::Scenario;
 use crate::tree::Tree;
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// Children (or other units of work) made between two looks at the cancel token.
 /// Results do not depend on it: every child has its own random stream.
@@ -150,7 +150,12 @@ pub enum Flow {
 /// ```
 pub struct Problem {
     evaluator: Arc<Evaluator>,
-    pool: Option<rayon::ThreadPool>,
+    /// The worker threads asked for (None: rayon's global pool).
+    threads: Option<usize>,
+    /// The pool of `threads` workers; for one thread built only when some work
+    /// needs it ([`Problem::install`]), as the work [`Problem::map`] shares out
+    /// then runs on the caller's thread.
+    pool: OnceLock<Option<rayon::ThreadPool>>,
     evaluations: AtomicU64,
     slice: usize,
 }
@@ -183,10 +188,15 @@ impl Problem {
     /// for work outside the run (drawing, loading a checkpoint), not counted.
     pub fn new(evaluator: impl Into<Arc<Evaluator>>, threads: Option<usize>) -> Result<Problem> {
         let evaluator = evaluator.into();
-        let pool = thread_pool(threads)?;
+        let pool = OnceLock::new();
+        if threads != Some(1) {
+            // Several threads: started now (a pool that cannot start is refused here).
+            let _ = pool.set(thread_pool(threads)?);
+        }
         let slice = default_slice(evaluator.scenario().tree.len());
         Ok(Problem {
             evaluator,
+            threads,
             pool,
             evaluations: AtomicU64::new(0),
             slice,
@@ -291,14 +301,66 @@ impl Problem {
 
     /// Worker threads in use.
     pub fn threads(&self) -> usize {
-        self.install(rayon::current_num_threads)
+        match self.threads {
+            Some(t) => t,
+            None => rayon::current_num_threads(),
+        }
     }
 
-    /// Run `f` on the problem's thread pool (or rayon's global one).
+    /// Whether the work is shared out among several threads (false for one
+    /// thread: [`Problem::map`] then runs on the caller's thread).
+    pub fn parallel(&self) -> bool {
+        self.threads != Some(1)
+    }
+
+    /// Run `f` on the problem's thread pool (or rayon's global one), so that
+    /// its parallel iterators use the problem's threads. A one-thread pool is
+    /// started at the first call; should it fail to start, `f` runs on the
+    /// caller's thread with rayon's global pool (results never depend on the
+    /// threads).
     pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
-        match &self.pool {
+        let pool = self
+            .pool
+            .get_or_init(|| thread_pool(self.threads).ok().flatten());
+        match pool {
             Some(pool) => pool.install(f),
             None => f(),
+        }
+    }
+
+    /// `f` applied to each of `items`, in order, with a scratch value from
+    /// `init` (one per thread, or one in all): on the problem's threads, or on
+    /// the caller's thread when the problem has one (no hand-off to a worker,
+    /// which costs more than a small step). `f` must not depend on which
+    /// scratch value it gets, so the results never depend on the threads.
+    pub fn map<T: Sync, S, R: Send>(
+        &self,
+        items: &[T],
+        init: impl Fn() -> S + Sync + Send,
+        f: impl Fn(&mut S, &T) -> R + Sync + Send,
+    ) -> Vec<R> {
+        if self.parallel() {
+            use rayon::prelude::*;
+            self.install(|| items.par_iter().map_init(init, f).collect())
+        } else {
+            let mut scratch = init();
+            items.iter().map(|x| f(&mut scratch, x)).collect()
+        }
+    }
+
+    /// As [`Problem::map`], over the indices `range`.
+    pub fn map_range<S, R: Send>(
+        &self,
+        range: std::ops::Range<usize>,
+        init: impl Fn() -> S + Sync + Send,
+        f: impl Fn(&mut S, usize) -> R + Sync + Send,
+    ) -> Vec<R> {
+        if self.parallel() {
+            use rayon::prelude::*;
+            self.install(|| range.into_par_iter().map_init(init, f).collect())
+        } else {
+            let mut scratch = init();
+            range.map(|i| f(&mut scratch, i)).collect()
         }
     }
 }

@@ -57,6 +57,11 @@ pub const CANCELLABLE_WORK: usize = 1 << 20;
 /// Joints per block of the diversity sums (one look at the cancel token each).
 const BLOCK: usize = 1024;
 
+/// Angles read (population size x edges) below which originality and diversity
+/// are computed on the caller's thread: handing so little to worker threads
+/// costs more than the work (the figures are the same either way).
+pub const PARALLEL_WORK: usize = 1 << 15;
+
 /// The key originality compares an angle by.
 #[inline]
 fn key(a: f64) -> i64 {
@@ -80,11 +85,17 @@ fn same_keys(a: &[f64], b: &[f64]) -> bool {
 /// The number of distinct individuals (equal keys count once), or None if `stop`
 /// said so. The keys are never stored: individuals are grouped by a hash of
 /// them and compared key by key only within a group, so the count is exact.
-fn distinct(population: &[Individual], stop: &(dyn Fn() -> bool + Sync)) -> Option<usize> {
-    let hashes: Vec<Option<u64>> = population
-        .par_iter()
-        .map(|ind| (!stop()).then(|| key_hash(&ind.angles)))
-        .collect();
+fn distinct(
+    population: &[Individual],
+    parallel: bool,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Option<usize> {
+    let hash = |ind: &Individual| (!stop()).then(|| key_hash(&ind.angles));
+    let hashes: Vec<Option<u64>> = if parallel {
+        population.par_iter().map(hash).collect()
+    } else {
+        population.iter().map(hash).collect()
+    };
     let mut order: Vec<(u64, usize)> = Vec::with_capacity(population.len());
     for (i, h) in hashes.into_iter().enumerate() {
         order.push((h?, i));
@@ -121,33 +132,39 @@ fn distinct(population: &[Individual], stop: &(dyn Fn() -> bool + Sync)) -> Opti
 fn diversity(
     population: &[Individual],
     dof: usize,
+    parallel: bool,
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Option<f64> {
     let n = population.len().max(1) as f64;
-    let blocks: Vec<Option<Vec<f64>>> = (0..dof.div_ceil(BLOCK))
-        .into_par_iter()
-        .map(|b| {
-            if stop() {
-                return None;
+    let block = |b: usize| {
+        if stop() {
+            return None;
+        }
+        let js = b * BLOCK..((b + 1) * BLOCK).min(dof);
+        let mut s = vec![0.0; js.len()];
+        let mut c = vec![0.0; js.len()];
+        for ind in population {
+            for (k, j) in js.clone().enumerate() {
+                let (sj, cj) = crate::angle::sin_cos_deg(ind.angles[j]);
+                s[k] += sj;
+                c[k] += cj;
             }
-            let js = b * BLOCK..((b + 1) * BLOCK).min(dof);
-            let mut s = vec![0.0; js.len()];
-            let mut c = vec![0.0; js.len()];
-            for ind in population {
-                for (k, j) in js.clone().enumerate() {
-                    let (sj, cj) = crate::angle::sin_cos_deg(ind.angles[j]);
-                    s[k] += sj;
-                    c[k] += cj;
-                }
-            }
-            Some(
-                s.into_iter()
-                    .zip(c)
-                    .map(|(s, c)| 1.0 - (s.hypot(c) / n).min(1.0))
-                    .collect(),
-            )
-        })
-        .collect();
+        }
+        Some(
+            s.into_iter()
+                .zip(c)
+                .map(|(s, c)| 1.0 - (s.hypot(c) / n).min(1.0))
+                .collect(),
+        )
+    };
+    let blocks: Vec<Option<Vec<f64>>> = if parallel {
+        (0..dof.div_ceil(BLOCK))
+            .into_par_iter()
+            .map(block)
+            .collect()
+    } else {
+        (0..dof.div_ceil(BLOCK)).map(block).collect()
+    };
     let mut spread = 0.0;
     for block in blocks {
         for v in block? {
@@ -224,10 +241,12 @@ impl Statistics {
             .sum::<f64>()
             / n;
         let dof = tree.len();
-        let cancellable = population.len().saturating_mul(dof) > CANCELLABLE_WORK;
+        let work = population.len().saturating_mul(dof);
+        let cancellable = work > CANCELLABLE_WORK;
+        let parallel = work >= PARALLEL_WORK;
         let stop = || cancellable && cancel.is_cancelled();
-        let originality = distinct(population, &stop).map_or(f64::NAN, |d| d as f64 / n);
-        let diversity = diversity(population, dof, &stop).unwrap_or(f64::NAN);
+        let originality = distinct(population, parallel, &stop).map_or(f64::NAN, |d| d as f64 / n);
+        let diversity = diversity(population, dof, parallel, &stop).unwrap_or(f64::NAN);
         Statistics {
             generation,
             evaluations,

@@ -10,7 +10,6 @@ use crate::evolve::mutation::uniform_draw;
 use crate::evolve::problem::{Cancel, Flow, Problem};
 use crate::evolve::state::State;
 use crate::rng::Rng;
-use rayon::prelude::*;
 
 /// Polish `ind` with `iterations` Levenberg-Marquardt steps, asking `cancel`
 /// before each (the best pose so far is kept); the solver's evaluations are
@@ -43,17 +42,14 @@ pub(super) fn polish_all(
         if cancel.is_cancelled() {
             return (done, Flow::Interrupted);
         }
-        done.extend(problem.install(|| {
-            part.par_iter()
-                .map_init(
-                    || problem.buffer(),
-                    |buf, a| {
-                        let start = problem.individual(a.clone(), buf);
-                        polish(problem, &start, LIMITS.construct_iterations, buf, cancel)
-                    },
-                )
-                .collect::<Vec<_>>()
-        }));
+        done.extend(problem.map(
+            part,
+            || problem.buffer(),
+            |buf, a| {
+                let start = problem.individual(a.clone(), buf);
+                polish(problem, &start, LIMITS.construct_iterations, buf, cancel)
+            },
+        ));
     }
     (done, Flow::Done)
 }
@@ -157,19 +153,16 @@ pub(super) fn polish_population(
             break;
         }
         let pop = &state.population;
-        refined.extend(problem.install(|| {
-            part.par_iter()
-                .map_init(
-                    || problem.buffer(),
-                    |buf, &i| {
-                        (
-                            i,
-                            polish(problem, &pop[i], LIMITS.refine_iterations, buf, cancel),
-                        )
-                    },
+        refined.extend(problem.map(
+            part,
+            || problem.buffer(),
+            |buf, &i| {
+                (
+                    i,
+                    polish(problem, &pop[i], LIMITS.refine_iterations, buf, cancel),
                 )
-                .collect::<Vec<_>>()
-        }));
+            },
+        ));
     }
     for (i, r) in refined {
         state.population[i] = r;
@@ -196,19 +189,15 @@ pub(super) fn redraw(
         if cancel.is_cancelled() {
             return false;
         }
-        fresh.extend(problem.install(|| {
-            part.par_iter()
-                .map_init(
-                    || problem.buffer(),
-                    |buf, &i| {
-                        let mut rng =
-                            Rng::derive(seed ^ 0x5EED_0000_0000 ^ restarts as u64, tag, i as u64);
-                        let angles = edges.iter().map(|e| uniform_draw(e, &mut rng)).collect();
-                        problem.individual(angles, buf)
-                    },
-                )
-                .collect::<Vec<_>>()
-        }));
+        fresh.extend(problem.map(
+            part,
+            || problem.buffer(),
+            |buf, &i| {
+                let mut rng = Rng::derive(seed ^ 0x5EED_0000_0000 ^ restarts as u64, tag, i as u64);
+                let angles = edges.iter().map(|e| uniform_draw(e, &mut rng)).collect();
+                problem.individual(angles, buf)
+            },
+        ));
     }
     let best_feasible = state.best_feasible().cloned();
     state.population.truncate(1);
