@@ -396,11 +396,27 @@ impl<'a> Builder<'a> {
         let ring = self.sibling_ring(e);
         let mut raw = Vec::new();
         let mut dirs = Vec::with_capacity(LIMITS.circle_samples);
+        // Without a sibling's ring the directions are the same around every
+        // option: their sines and cosines are computed once.
+        let mut turns: Vec<(f64, f64, f64)> = Vec::with_capacity(LIMITS.circle_samples);
+        let fill = |dirs: &[f64], turns: &mut Vec<(f64, f64, f64)>| {
+            turns.clear();
+            turns.extend(dirs.iter().map(|&d| {
+                let (sn, cs) = crate::angle::sin_cos_deg(d);
+                (d, sn, cs)
+            }));
+        };
+        if ring.is_none() {
+            sample_directions(Point::default(), lc, None, offset, &mut dirs);
+            fill(&dirs, &mut turns);
+        }
         for o in 0..count {
             let (p, i) = self.option(c, o);
-            sample_directions(p, lc, ring, offset, &mut dirs);
-            for &d in &dirs {
-                let (sn, cs) = crate::angle::sin_cos_deg(d);
+            if ring.is_some() {
+                sample_directions(p, lc, ring, offset, &mut dirs);
+                fill(&dirs, &mut turns);
+            }
+            for &(d, sn, cs) in &turns {
                 let v = Point::new(p.x - lc * sn, p.y - lc * cs);
                 if !self.reachable(e, v) || !self.kids_ok(c, i, d) {
                     continue;
