@@ -89,6 +89,9 @@ pub struct FastLimits {
     pub top_last: usize,
     /// Directions sampled around a joint with a single child.
     pub circle_samples: usize,
+    /// Degrees of a sampled joint's circle within its reach of the start below
+    /// which its directions are sampled within that part only, and how many.
+    pub reach_arcs: (f64, usize),
     /// Candidates kept for a joint whose subtree holds sampled joints (beams,
     /// tried in turn until the subtree is built).
     pub beams: [usize; 3],
@@ -195,6 +198,12 @@ impl FastLimits {
         top_last: 2_048,
         // 32 directions around a single-child joint.
         circle_samples: 32,
+        // 8 directions within less than a quarter of the circle, as many as an
+        // even sampling puts into a quarter: a nearly stretched chain's joints
+        // see a few degrees of each circle within reach, which an even
+        // sampling (every 11.25 degrees) missed in most of its constructions
+        // (36 of 50 stretched-chain-20 instances before).
+        reach_arcs: (90.0, 8),
         // Beams of 25, 100, 400 candidates, tried in turn.
         beams: [25, 100, 400],
         // Keeps a failing construction of a huge chain linear (beam 400 on

@@ -10,17 +10,21 @@ use crate::evolve::strategy::fast::limits::LIMITS;
 use crate::geometry::{circle_intersections, Point};
 
 /// Directions (degrees) of a child edge of length `lc` ending at `p` to sample:
-/// `LIMITS.circle_samples` evenly around the circle, or, when the joint's sibling is a
-/// leaf whose target lies at a distance in `[near, far]` of the joint's usable
-/// positions (`ring`), evenly within the one or two arcs of the circle that
-/// lie in that ring (a uniform sampling can miss a narrow arc altogether).
+/// `LIMITS.circle_samples` evenly around the circle, or, when only the joint
+/// positions at a distance in `[near, far]` of a point are usable (`ring`: a
+/// leaf sibling's target, or the start point and the joint's reach) and they
+/// make up less than `arcs.0` degrees of the circle, `arcs.1` directions
+/// evenly within the one or two arcs of the circle that lie in that ring (a
+/// uniform sampling can miss a narrow arc altogether). Returns whether the
+/// directions are the even ones around the whole circle.
 pub(super) fn sample_directions(
     p: Point,
     lc: f64,
     ring: Option<(Point, f64, f64)>,
+    arcs: (f64, usize),
     offset: f64,
     out: &mut Vec<f64>,
-) {
+) -> bool {
     out.clear();
     if let Some((t, near, far)) = ring {
         // The joint v = p − lc·u(d); |v − t|² = |w|² + lc² − 2·lc·|w|·cos φ with
@@ -31,21 +35,26 @@ pub(super) fn sample_directions(
             let c_lo = (wn * wn + lc * lc - far * far) / (2.0 * lc * wn);
             let c_hi = (wn * wn + lc * lc - near * near) / (2.0 * lc * wn);
             if c_lo > 1.0 || c_hi < -1.0 {
-                return; // no position meets the sibling
+                return false; // no position lies in the ring
             }
-            if c_lo > -1.0 || c_hi < 1.0 {
-                let (a, b) = (
+            let partial = c_lo > -1.0 || c_hi < 1.0;
+            let (a, b) = if partial {
+                (
                     c_hi.min(1.0).acos().to_degrees(),
                     c_lo.max(-1.0).acos().to_degrees(),
-                );
+                )
+            } else {
+                (0.0, 180.0)
+            };
+            if partial && 2.0 * (b - a) < arcs.0 {
                 let base = direction(Point::default(), w);
-                let half = LIMITS.circle_samples / 2;
+                let half = arcs.1 / 2;
                 for k in 0..half {
                     let phi = a + (k as f64 + 0.5) * (b - a) / half as f64;
                     out.push(base + phi);
                     out.push(base - phi);
                 }
-                return;
+                return false;
             }
         }
     }
@@ -53,6 +62,7 @@ pub(super) fn sample_directions(
         (0..LIMITS.circle_samples)
             .map(|k| offset + 360.0 * k as f64 / LIMITS.circle_samples as f64),
     );
+    true
 }
 
 /// A splitmix64 step: a deterministic scramble of grid cells.
@@ -393,30 +403,48 @@ impl<'a> Builder<'a> {
             LIMITS.circle_samples,
             self.joint_pairs.max(LIMITS.circle_samples as u64),
         );
-        let ring = self.sibling_ring(e);
+        // Where the sibling is a leaf, the joint must meet it; else it must lie
+        // within its reach of the start (near the edge of that reach, as on a
+        // nearly stretched chain, only a narrow arc of each circle does).
+        let (ring, arcs) = match self.sibling_ring(e) {
+            Some(ring) => (Some(ring), (360.0, LIMITS.circle_samples)),
+            None => (self.reach_ring(e), LIMITS.reach_arcs),
+        };
+        let reach = arcs.0 < 360.0;
+        let (ring_near, ring_far) = ring.map_or((0.0, f64::INFINITY), |r| (r.1, r.2));
         let mut raw = Vec::new();
         let mut dirs = Vec::with_capacity(LIMITS.circle_samples);
-        // Without a sibling's ring the directions are the same around every
+        // The even directions around a whole circle are the same for every
         // option: their sines and cosines are computed once.
-        let mut turns: Vec<(f64, f64, f64)> = Vec::with_capacity(LIMITS.circle_samples);
-        let fill = |dirs: &[f64], turns: &mut Vec<(f64, f64, f64)>| {
-            turns.clear();
-            turns.extend(dirs.iter().map(|&d| {
-                let (sn, cs) = crate::angle::sin_cos_deg(d);
-                (d, sn, cs)
-            }));
+        let sines = |dirs: &[f64]| -> Vec<(f64, f64, f64)> {
+            dirs.iter()
+                .map(|&d| {
+                    let (sn, cs) = crate::angle::sin_cos_deg(d);
+                    (d, sn, cs)
+                })
+                .collect()
         };
-        if ring.is_none() {
-            sample_directions(Point::default(), lc, None, offset, &mut dirs);
-            fill(&dirs, &mut turns);
-        }
+        sample_directions(Point::default(), lc, None, (360.0, 0), offset, &mut dirs);
+        let even = sines(&dirs);
+        let mut turns: Vec<(f64, f64, f64)> = Vec::with_capacity(LIMITS.circle_samples);
         for o in 0..count {
             let (p, i) = self.option(c, o);
-            if ring.is_some() {
-                sample_directions(p, lc, ring, offset, &mut dirs);
-                fill(&dirs, &mut turns);
-            }
-            for &(d, sn, cs) in &turns {
+            // A circle all within the reach is sampled evenly (a cheap look
+            // before the arcs are worked out).
+            let whole = reach && {
+                let (s, (near, far)) = (self.start, (ring_near, ring_far));
+                let wn = ((p.x - s.x).powi(2) + (p.y - s.y).powi(2)).sqrt();
+                wn + lc < far && (wn - lc).abs() > near
+            };
+            let turns: &[(f64, f64, f64)] =
+                if whole || sample_directions(p, lc, ring, arcs, offset, &mut dirs) {
+                    &even
+                } else {
+                    turns.clear();
+                    turns.extend(sines(&dirs));
+                    &turns
+                };
+            for &(d, sn, cs) in turns {
                 let v = Point::new(p.x - lc * sn, p.y - lc * cs);
                 if !self.reachable(e, v) || !self.kids_ok(c, i, d) {
                     continue;
@@ -499,7 +527,9 @@ mod tests {
     fn spread_order_of_degenerate_boxes_is_the_round_robin_too() {
         let mut r = crate::rng::Rng::new(5);
         for n in [1usize, 2, 50, 3_000] {
-            let line: Vec<Point> = (0..n).map(|_| Point::new(r.uniform(0.0, 100.0), 7.0)).collect();
+            let line: Vec<Point> = (0..n)
+                .map(|_| Point::new(r.uniform(0.0, 100.0), 7.0))
+                .collect();
             let mut nearly = line.clone();
             nearly[n / 2].y += 1e-6;
             let same: Vec<Point> = (0..n).map(|i| Point::new((i % 3) as f64, 1.0)).collect();

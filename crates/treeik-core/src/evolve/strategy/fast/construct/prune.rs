@@ -121,6 +121,13 @@ impl<'a> Builder<'a> {
         out
     }
 
+    /// The start point and the distances from it within which the joint at
+    /// the end of `e` can lie (its reach, as [`Builder::reachable`] checks it).
+    pub(super) fn reach_ring(&self, e: usize) -> Option<(Point, f64, f64)> {
+        let near = (self.reach_min[e] - self.tol).max(0.0);
+        Some((self.start, near, self.reach_max[e] + self.tol))
+    }
+
     /// If `e`'s sibling is a leaf: its target and the distances from it between
     /// which `e`'s candidates can meet it at their common joint (two circles).
     pub(super) fn sibling_ring(&self, e: usize) -> Option<(Point, f64, f64)> {
