@@ -272,3 +272,53 @@ fn a_failing_construction_of_a_huge_chain_tries_only_the_beams_its_size_allows()
         out.pairs
     );
 }
+
+/// A chain of `edges` free edges (lengths 0.5-2) bent at most `bend` degrees at
+/// every joint, from (1, 5) towards +x, its target where that pose puts the leaf.
+fn stretched_chain(edges: usize, bend: f64, seed: u64) -> Arc<Scenario> {
+    let mut rng = Rng::new(seed);
+    let lengths: Vec<f64> = (0..edges).map(|_| rng.uniform(0.5, 2.0)).collect();
+    let mut angles: Vec<f64> = (0..edges).map(|_| rng.uniform(-bend, bend)).collect();
+    angles[0] += 90.0;
+    let mut text = String::from("60\n10\n1 5\n0 0\n");
+    for (k, l) in lengths.iter().enumerate() {
+        text += &format!("{} {l} 0 360\n", "L".repeat(k + 1));
+    }
+    let sc = Scenario::parse(&text, "stretched").expect("the chain parses");
+    let mut dirs = vec![0.0; edges];
+    let mut ends = vec![Point::default(); edges];
+    forward_into(&sc.tree, sc.start, &angles, &mut dirs, &mut ends);
+    let text = text.replacen(
+        "\n0 0\n",
+        &format!("\n{} {}\n", ends[edges - 1].x, ends[edges - 1].y),
+        1,
+    );
+    Arc::new(Scenario::parse(&text, "stretched").expect("the chain parses"))
+}
+
+/// Nearly stretched 20-edge chains (every joint within 3 degrees of straight,
+/// the suite's stretched-chain-20) are constructed, and solved to 1e-9 in
+/// generation 1 by the polish of that construction: near the edge of its reach
+/// only a few degrees of each sampled joint's circle are usable, which 32 even
+/// directions mostly missed (the evolution then took 5-15 generations).
+#[test]
+fn nearly_stretched_chains_are_solved_in_generation_1() {
+    let mut missed = Vec::new();
+    for seed in 1..=20 {
+        let sc = stretched_chain(20, 3.0, seed);
+        let config = Config {
+            threads: Some(1),
+            ..Config::of_preset("fast").unwrap()
+        };
+        let mut engine = Engine::new(sc, config, 1).unwrap();
+        engine.step();
+        if !engine.state().solved(1e-9) {
+            missed.push(seed);
+        }
+    }
+    assert_eq!(
+        missed,
+        Vec::<u64>::new(),
+        "chains not solved in generation 1"
+    );
+}

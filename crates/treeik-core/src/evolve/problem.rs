@@ -396,3 +396,50 @@ impl Counted<'_> {
         self.evaluator.buffer()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evolve::config::Config;
+    use crate::evolve::engine::Engine;
+
+    /// A chain of three unit edges from (1, 1) to a target 2 away.
+    fn chain() -> Arc<Scenario> {
+        let text = "10\n10\n1 1\n3 1\nL 1 0 360\nLL 1 0 360\nLLL 1 0 360\n";
+        Arc::new(Scenario::parse(text, "chain").unwrap())
+    }
+
+    /// With one thread, `map` runs on the caller's thread and starts no
+    /// worker; two threads give the same results, in the same order.
+    #[test]
+    fn one_thread_maps_on_the_callers_thread() {
+        let ev = Evaluator::new(chain(), Objective::Linear, false);
+        let caller = std::thread::current().id();
+        let one = Problem::new(ev.clone(), Some(1)).unwrap();
+        let two = Problem::new(ev, Some(2)).unwrap();
+        let items: Vec<u64> = (0..64).collect();
+        let square = |_: &mut (), &x: &u64| (x * x, std::thread::current().id());
+        let on_one = one.map(&items, || (), square);
+        assert!(on_one.iter().all(|r| r.1 == caller));
+        assert!(one.pool.get().is_none(), "no worker started for one thread");
+        let on_two: Vec<u64> = two.map(&items, || (), square).iter().map(|r| r.0).collect();
+        assert_eq!(on_one.iter().map(|r| r.0).collect::<Vec<_>>(), on_two);
+        let ranged = one.map_range(3..9, || 10, |s, i| *s + i);
+        assert_eq!(ranged, (13..19).collect::<Vec<_>>());
+        assert_eq!((one.threads(), two.threads()), (1, 2));
+    }
+
+    /// A fast run on one thread that the construction solves starts no worker
+    /// thread at all (engine construction, its steps and their statistics).
+    #[test]
+    fn a_one_thread_fast_run_starts_no_worker() {
+        let config = Config {
+            threads: Some(1),
+            ..Config::of_preset("fast").unwrap()
+        };
+        let mut engine = Engine::new(chain(), config, 1).unwrap();
+        engine.run(3);
+        assert!(engine.state().solved(1e-9));
+        assert!(engine.problem().pool.get().is_none());
+    }
+}
