@@ -17,7 +17,7 @@ use crate::scenario::Scenario;
 use crate::tree::Tree;
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// Children (or other units of work) made between two looks at the cancel token.
 /// Results do not depend on it: every child has its own random stream.
@@ -150,7 +150,12 @@ pub enum Flow {
 /// ```
 pub struct Problem {
     evaluator: Arc<Evaluator>,
-    pool: Option<rayon::ThreadPool>,
+    /// The worker threads asked for (None: rayon's global pool).
+    threads: Option<usize>,
+    /// The pool of `threads` workers; for one thread built only when some work
+    /// needs it ([`Problem::install`]), as the work [`Problem::map`] shares out
+    /// then runs on the caller's thread.
+    pool: OnceLock<Option<rayon::ThreadPool>>,
     evaluations: AtomicU64,
     slice: usize,
 }
@@ -183,10 +188,15 @@ impl Problem {
     /// for work outside the run (drawing, loading a checkpoint), not counted.
     pub fn new(evaluator: impl Into<Arc<Evaluator>>, threads: Option<usize>) -> Result<Problem> {
         let evaluator = evaluator.into();
-        let pool = thread_pool(threads)?;
+        let pool = OnceLock::new();
+        if threads != Some(1) {
+            // Several threads: started now (a pool that cannot start is refused here).
+            let _ = pool.set(thread_pool(threads)?);
+        }
         let slice = default_slice(evaluator.scenario().tree.len());
         Ok(Problem {
             evaluator,
+            threads,
             pool,
             evaluations: AtomicU64::new(0),
             slice,
@@ -291,14 +301,66 @@ impl Problem {
 
     /// Worker threads in use.
     pub fn threads(&self) -> usize {
-        self.install(rayon::current_num_threads)
+        match self.threads {
+            Some(t) => t,
+            None => rayon::current_num_threads(),
+        }
     }
 
-    /// Run `f` on the problem's thread pool (or rayon's global one).
+    /// Whether the work is shared out among several threads (false for one
+    /// thread: [`Problem::map`] then runs on the caller's thread).
+    pub fn parallel(&self) -> bool {
+        self.threads != Some(1)
+    }
+
+    /// Run `f` on the problem's thread pool (or rayon's global one), so that
+    /// its parallel iterators use the problem's threads. A one-thread pool is
+    /// started at the first call; should it fail to start, `f` runs on the
+    /// caller's thread with rayon's global pool (results never depend on the
+    /// threads).
     pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
-        match &self.pool {
+        let pool = self
+            .pool
+            .get_or_init(|| thread_pool(self.threads).ok().flatten());
+        match pool {
             Some(pool) => pool.install(f),
             None => f(),
+        }
+    }
+
+    /// `f` applied to each of `items`, in order, with a scratch value from
+    /// `init` (one per thread, or one in all): on the problem's threads, or on
+    /// the caller's thread when the problem has one (no hand-off to a worker,
+    /// which costs more than a small step). `f` must not depend on which
+    /// scratch value it gets, so the results never depend on the threads.
+    pub fn map<T: Sync, S, R: Send>(
+        &self,
+        items: &[T],
+        init: impl Fn() -> S + Sync + Send,
+        f: impl Fn(&mut S, &T) -> R + Sync + Send,
+    ) -> Vec<R> {
+        if self.parallel() {
+            use rayon::prelude::*;
+            self.install(|| items.par_iter().map_init(init, f).collect())
+        } else {
+            let mut scratch = init();
+            items.iter().map(|x| f(&mut scratch, x)).collect()
+        }
+    }
+
+    /// As [`Problem::map`], over the indices `range`.
+    pub fn map_range<S, R: Send>(
+        &self,
+        range: std::ops::Range<usize>,
+        init: impl Fn() -> S + Sync + Send,
+        f: impl Fn(&mut S, usize) -> R + Sync + Send,
+    ) -> Vec<R> {
+        if self.parallel() {
+            use rayon::prelude::*;
+            self.install(|| range.into_par_iter().map_init(init, f).collect())
+        } else {
+            let mut scratch = init();
+            range.map(|i| f(&mut scratch, i)).collect()
         }
     }
 }
@@ -332,5 +394,52 @@ impl Counted<'_> {
     /// A scratch buffer for evaluations.
     pub fn buffer(&self) -> Evaluation {
         self.evaluator.buffer()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evolve::config::Config;
+    use crate::evolve::engine::Engine;
+
+    /// A chain of three unit edges from (1, 1) to a target 2 away.
+    fn chain() -> Arc<Scenario> {
+        let text = "10\n10\n1 1\n3 1\nL 1 0 360\nLL 1 0 360\nLLL 1 0 360\n";
+        Arc::new(Scenario::parse(text, "chain").unwrap())
+    }
+
+    /// With one thread, `map` runs on the caller's thread and starts no
+    /// worker; two threads give the same results, in the same order.
+    #[test]
+    fn one_thread_maps_on_the_callers_thread() {
+        let ev = Evaluator::new(chain(), Objective::Linear, false);
+        let caller = std::thread::current().id();
+        let one = Problem::new(ev.clone(), Some(1)).unwrap();
+        let two = Problem::new(ev, Some(2)).unwrap();
+        let items: Vec<u64> = (0..64).collect();
+        let square = |_: &mut (), &x: &u64| (x * x, std::thread::current().id());
+        let on_one = one.map(&items, || (), square);
+        assert!(on_one.iter().all(|r| r.1 == caller));
+        assert!(one.pool.get().is_none(), "no worker started for one thread");
+        let on_two: Vec<u64> = two.map(&items, || (), square).iter().map(|r| r.0).collect();
+        assert_eq!(on_one.iter().map(|r| r.0).collect::<Vec<_>>(), on_two);
+        let ranged = one.map_range(3..9, || 10, |s, i| *s + i);
+        assert_eq!(ranged, (13..19).collect::<Vec<_>>());
+        assert_eq!((one.threads(), two.threads()), (1, 2));
+    }
+
+    /// A fast run on one thread that the construction solves starts no worker
+    /// thread at all (engine construction, its steps and their statistics).
+    #[test]
+    fn a_one_thread_fast_run_starts_no_worker() {
+        let config = Config {
+            threads: Some(1),
+            ..Config::of_preset("fast").unwrap()
+        };
+        let mut engine = Engine::new(chain(), config, 1).unwrap();
+        engine.run(3);
+        assert!(engine.state().solved(1e-9));
+        assert!(engine.problem().pool.get().is_none());
     }
 }
