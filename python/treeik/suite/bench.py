@@ -165,8 +165,8 @@ def _default_results() -> Path:
 def write_report(rows: list[dict[str, Any]], args: argparse.Namespace) -> None:
     """The Markdown section and the ECDF plot of ``rows``."""
     from treeik._files import markdown_output
+    from treeik.bench.common import environment
     from treeik.bench.report import write_section
-    from treeik.bench.runner import environment
     from treeik.suite import report
 
     # --out as for treeik bench: a folder (its performance.md) or a FILE.md; by default the results folder's.
