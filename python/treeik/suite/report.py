@@ -5,7 +5,7 @@ ECDF plot of runtime to target. It reads the rows ``treeik bench --suite`` store
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +81,15 @@ def _groups(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[str]]:
     return classes, solvers
 
 
+def _per_class(rows: Sequence[dict[str, Any]], classes: Sequence[str], solvers: Sequence[str]) -> Iterator[tuple[str, str, dict[str, Any]]]:
+    """``(class, solver, class_stats)`` for each class and solver that has rows, in order."""
+    for c in classes:
+        for s in solvers:
+            mine = [r for r in rows if r["class"] == c and r["solver"] == s]
+            if mine:
+                yield c, s, class_stats(mine)
+
+
 def class_stats(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """The figures of one (class, solver) cell."""
     n = len(rows)
@@ -126,18 +135,13 @@ def markdown(rows: Sequence[dict[str, Any]], *, command: str, environment: str, 
             "| class | solver | runs | 1e-3 | 1e-6 | 1e-9 | SGM time | SGM evaluations | median time | p99 time | ≤ 5 ms |",
             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
         ]
-        for c in reachable:
-            for s in solvers:
-                mine = [r for r in rows if r["class"] == c and r["solver"] == s]
-                if not mine:
-                    continue
-                st = class_stats(mine)
-                n = st["runs"]
-                succ = " | ".join(_pct(st["success"][t], n) for t in TOLERANCES)
-                out.append(
-                    f"| {c} | {s} | {n} | {succ} | {_ms(st['sgm_time'])} | {st['sgm_evaluations']:,.0f} | "
-                    f"{_ms(st['median_time'])} | {_ms(st['p99_time'])} | {_pct(st['within_5ms'], n)} |"
-                )
+        for c, s, st in _per_class(rows, reachable, solvers):
+            n = st["runs"]
+            succ = " | ".join(_pct(st["success"][t], n) for t in TOLERANCES)
+            out.append(
+                f"| {c} | {s} | {n} | {succ} | {_ms(st['sgm_time'])} | {st['sgm_evaluations']:,.0f} | "
+                f"{_ms(st['median_time'])} | {_ms(st['p99_time'])} | {_pct(st['within_5ms'], n)} |"
+            )
         out.append("")
     if others:
         out += [
@@ -149,17 +153,12 @@ def markdown(rows: Sequence[dict[str, Any]], *, command: str, environment: str, 
             "| class | solver | runs | feasible | median score | within 1% of best known | SGM time |",
             "|---|---|---:|---:|---:|---:|---:|",
         ]
-        for c in others:
-            for s in solvers:
-                mine = [r for r in rows if r["class"] == c and r["solver"] == s]
-                if not mine:
-                    continue
-                st = class_stats(mine)
-                n = st["runs"]
-                out.append(
-                    f"| {c} | {s} | {n} | {st['feasible']}/{n} | {st['median_score']:.4g} | "
-                    f"{_pct(st['within_best'], n)} | {_ms(st['sgm_time'])} |"
-                )
+        for c, s, st in _per_class(rows, others, solvers):
+            n = st["runs"]
+            out.append(
+                f"| {c} | {s} | {n} | {st['feasible']}/{n} | {st['median_score']:.4g} | "
+                f"{_pct(st['within_best'], n)} | {_ms(st['sgm_time'])} |"
+            )
         out.append("")
     return "\n".join(out)
 
