@@ -81,7 +81,9 @@ def _groups(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[str]]:
     return classes, solvers
 
 
-def _per_class(rows: Sequence[dict[str, Any]], classes: Sequence[str], solvers: Sequence[str]) -> Iterator[tuple[str, str, dict[str, Any]]]:
+def _per_class(
+    rows: Sequence[dict[str, Any]], classes: Sequence[str], solvers: Sequence[str]
+) -> Iterator[tuple[str, str, dict[str, Any]]]:
     """``(class, solver, class_stats)`` for each class and solver that has rows, in order."""
     for c in classes:
         for s in solvers:
