@@ -274,16 +274,18 @@ impl Strategy for Fast {
     }
 }
 
+/// Problems the fast strategy's unit tests share.
 #[cfg(test)]
-mod tests {
-    use super::*;
+pub(crate) mod testing {
     use crate::evaluate::{Evaluator, Objective};
+    use crate::evolve::problem::Problem;
     use crate::scenario::Scenario;
     use std::sync::Arc;
 
-    /// A chain of `edges` unit edges whose one target lies beyond its reach.
-    fn chain_out_of_reach(edges: usize) -> Problem {
-        let mut text = format!("{w}\n{w}\n1 1\n{x} 1\n", w = 2 * edges + 10, x = edges + 5);
+    /// A chain of `edges` unit edges from (1, 1) on a square board of side
+    /// `board`, its one target at `target`, on one thread, without walls.
+    pub(crate) fn chain(edges: usize, board: usize, target: (usize, usize)) -> Problem {
+        let mut text = format!("{board}\n{board}\n1 1\n{} {}\n", target.0, target.1);
         for k in 1..=edges {
             text += &format!("{} 1 0 360\n", "L".repeat(k));
         }
@@ -293,6 +295,16 @@ mod tests {
             Some(1),
         )
         .unwrap()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chain of `edges` unit edges whose one target lies beyond its reach.
+    fn chain_out_of_reach(edges: usize) -> Problem {
+        testing::chain(edges, 2 * edges + 10, (edges + 5, 1))
     }
 
     /// Restarts run the grid programme and split constructions up to

@@ -269,21 +269,11 @@ pub(in crate::evolve::strategy::fast) fn split_constructions(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::evaluate::{Evaluator, Objective};
-    use crate::scenario::Scenario;
-    use std::sync::Arc;
+    use crate::evolve::strategy::fast::testing;
 
+    /// A chain of `edges` unit edges whose target (2, 2) it reaches.
     fn chain(edges: usize) -> Problem {
-        let mut text = format!("{e}\n{e}\n1 1\n2 2\n", e = 2 * edges + 4);
-        for k in 1..=edges {
-            text += &format!("{} 1 0 360\n", "L".repeat(k));
-        }
-        let sc = Scenario::parse(&text, "chain").unwrap();
-        Problem::new(
-            Evaluator::new(Arc::new(sc), Objective::Linear, false),
-            Some(1),
-        )
-        .unwrap()
+        testing::chain(edges, 2 * edges + 4, (2, 2))
     }
 
     /// Every way a pair can give up to `give_max_edges` edges; one past it, the symmetric one only.
