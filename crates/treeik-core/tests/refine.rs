@@ -371,3 +371,54 @@ fn the_polish_slides_along_an_obstacle_it_runs_into() {
         );
     }
 }
+
+/// A three-edge chain on a 10 x 10 board whose target is the leaf of the pose
+/// (30, -20, 45) moved by `off` along x.
+fn chain_near(off: f64) -> (Arc<Scenario>, Vec<f64>) {
+    let angles = vec![30.0, -20.0, 45.0];
+    let text = |t: Point| {
+        format!(
+            "10\n10\n2 2\n{} {}\nL 2 0 360\nLL 1.5 0 360\nLLL 1 0 360\n",
+            t.x, t.y
+        )
+    };
+    let probe = Arc::new(Scenario::parse(&text(Point::new(5.0, 5.0)), "probe").unwrap());
+    let ev = Evaluator::new(probe, Objective::Squared, true);
+    let mut buf = ev.buffer();
+    ev.evaluate(&angles, &mut buf);
+    let leaf = buf.ends[2];
+    let sc = Scenario::parse(&text(Point::new(leaf.x + off, leaf.y)), "chain").unwrap();
+    (Arc::new(sc), angles)
+}
+
+#[test]
+fn the_polish_stops_at_the_rounding_floor_and_not_before() {
+    // Every leaf within the floor (1e-13 of the scale, here 10): nothing left to
+    // gain, so the start is returned after its one evaluation. (The polish used
+    // to stop only at a squared score of 1e-28 and moved rounding errors.)
+    let (sc, angles) = chain_near(5e-14);
+    let ev = Evaluator::new(sc, Objective::Squared, true);
+    let mut buf = ev.buffer();
+    let from = Individual::evaluated(angles, &ev, &mut buf);
+    assert!(
+        from.score > 1e-28 && from.max_distance < 1e-12,
+        "{}",
+        from.max_distance
+    );
+    let (polished, evaluations) = refine_counted(&ev, &from, 25, &mut buf, &|| false);
+    assert_eq!(evaluations, 1);
+    assert_eq!(polished.angles, from.angles);
+    // Above the floor the polish goes on until it is under it.
+    for off in [1e-11, 1e-6, 1e-2] {
+        let (sc, angles) = chain_near(off);
+        let ev = Evaluator::new(sc, Objective::Squared, true);
+        let from = Individual::evaluated(angles, &ev, &mut buf);
+        let (polished, evaluations) = refine_counted(&ev, &from, 25, &mut buf, &|| false);
+        assert!(evaluations > 1, "{off}");
+        assert!(
+            polished.max_distance <= 1e-12,
+            "{off}: {}",
+            polished.max_distance
+        );
+    }
+}

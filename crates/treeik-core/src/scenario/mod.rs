@@ -67,6 +67,17 @@ pub struct Scenario {
 }
 
 impl Scenario {
+    /// The scenario's length scale: the larger of the board's sides and the
+    /// longest path of edges from the start, at least 1. Tolerances that must
+    /// mean the same on any board are multiples of it.
+    pub fn scale(&self) -> f64 {
+        let (reach, _) = self.tree.path_reach();
+        self.width
+            .max(self.height)
+            .max(reach.iter().copied().fold(0.0, f64::max))
+            .max(1.0)
+    }
+
     /// Parse scenario text; `name` is used in error messages.
     pub fn parse(text: &str, name: &str) -> crate::Result<Scenario> {
         Ok(parse_bytes(text.as_bytes(), name, &Limits::DEFAULT)?)

@@ -26,6 +26,11 @@ pub struct FastLimits {
     pub refine_iterations: usize,
     /// Leaf distance below which a pose counts as exact (no polishing needed).
     pub exact: f64,
+    /// Leaf distance, relative to the scenario's scale, at which a polish stops
+    /// (feasible, every leaf that close): the floating-point floor of the leaf
+    /// positions, where steps only move rounding errors (never above
+    /// `exact / 1000`).
+    pub roundoff: f64,
     /// Generations without improvement before a restart.
     pub stagnation_limit: u32,
     /// Relative improvement of the best feasible score that counts as progress.
@@ -137,6 +142,11 @@ impl FastLimits {
         // 1e-9: far below the 1e-6 a leaf must reach to count as solved, so an
         // exact construction needs no polish.
         exact: 1e-9,
+        // 1e-13 of the scale: about 500 times the rounding of one coordinate, far
+        // below `exact`. The polish stopped at a squared score of 1e-28 before,
+        // which a 64-leaf tree's rounding errors alone reach: a constructed
+        // depth-6 pose at 1e-27 spent 30 evaluations moving rounding errors.
+        roundoff: 1e-13,
         // 12 generations: long enough for the polish to finish a basin, short
         // enough to restart several times in a few seconds.
         stagnation_limit: 12,
@@ -238,7 +248,7 @@ impl FastLimits {
     pub fn broken(&self) -> Vec<&'static str> {
         let l = self;
         let last_beam = *l.beams.last().unwrap_or(&0) as u64;
-        let checks: [(&'static str, bool); 19] = [
+        let checks: [(&'static str, bool); 20] = [
             (
                 "min_joint_pairs <= joint_pairs",
                 l.min_joint_pairs <= l.joint_pairs,
@@ -296,6 +306,10 @@ impl FastLimits {
             ),
             ("exact < 1e-6 (the solved tolerance)", l.exact < 1e-6),
             (
+                "0 < roundoff <= 1e-10 (far below exact at any scale)",
+                l.roundoff > 0.0 && l.roundoff <= 1e-10,
+            ),
+            (
                 "0 < guard_approach <= 1 and 0 < guard_near < 1",
                 l.guard_approach > 0.0
                     && l.guard_approach <= 1.0
@@ -323,7 +337,7 @@ mod tests {
     #[test]
     fn each_relation_breaks_just_past_its_edge() {
         let d = FastLimits::DEFAULT;
-        let cases: [(&str, FastLimits, FastLimits); 10] = [
+        let cases: [(&str, FastLimits, FastLimits); 12] = [
             (
                 "want <= keep",
                 FastLimits { want: d.keep, ..d },
@@ -427,6 +441,25 @@ mod tests {
                     ..d
                 },
                 FastLimits { exact: 1e-6, ..d },
+            ),
+            (
+                "0 < roundoff <= 1e-10 (far below exact at any scale)",
+                FastLimits {
+                    roundoff: 1e-10,
+                    ..d
+                },
+                FastLimits {
+                    roundoff: 1.01e-10,
+                    ..d
+                },
+            ),
+            (
+                "0 < roundoff <= 1e-10 (far below exact at any scale)",
+                FastLimits {
+                    roundoff: 1e-300,
+                    ..d
+                },
+                FastLimits { roundoff: 0.0, ..d },
             ),
         ];
         for (name, at, past) in cases {

@@ -175,11 +175,7 @@ pub fn construct(
                 .any(|c| limited(c) || tree.children(c).into_iter().flatten().any(limited))
         })
         .collect();
-    let scale = sc
-        .width
-        .max(sc.height)
-        .max(reach_max.iter().copied().fold(0.0, f64::max))
-        .max(1.0);
+    let scale = sc.scale();
     let mut b = Builder {
         scene,
         tree,

@@ -60,7 +60,9 @@ pub fn refine_within(
 /// solve); the result is brought back into the joints' own ranges. The start
 /// must lie in the box. With `settle > 0` the polish stops as soon as the pose
 /// is feasible with every leaf within `settle` of its target (a tracker's
-/// frame needs no more); with 0 it goes on while the score still improves.
+/// frame needs no more); with 0 it goes on while the score still improves,
+/// until the pose is feasible with every leaf within the rounding floor
+/// (`LIMITS.roundoff` times the scenario's scale, at most `LIMITS.exact / 1000`).
 /// `damping` is the first step's Levenberg-Marquardt damping (relative to
 /// the diagonal): small for a start close to an answer, where Gauss-Newton
 /// steps converge fastest.
@@ -88,7 +90,10 @@ pub fn refine_bounded(
     let mut score = buf.score;
     let mut violations = buf.violations;
     let mut ends = buf.ends.clone();
-    let mut settled = violations == 0 && buf.max_distance() <= settle;
+    // Feasible with every leaf within `settle` (asked for) or at the rounding
+    // floor of the leaf positions (nothing left to gain): done.
+    let done_at = settle.max((LIMITS.roundoff * sc.scale()).min(LIMITS.exact / 1000.0));
+    let mut settled = violations == 0 && buf.max_distance() <= done_at;
     let mut solver = TreeSolver::new(tree);
     let mut res = vec![Point::default(); k];
     let mut w = vec![1.0; k];
@@ -190,7 +195,7 @@ pub fn refine_bounded(
                 ends.copy_from_slice(&buf.ends);
                 edge_violations.copy_from_slice(&buf.edge_violations);
                 lambda = (lambda / 3.0).max(1e-12);
-                settled = violations == 0 && buf.max_distance() <= settle;
+                settled = violations == 0 && buf.max_distance() <= done_at;
                 if settle > 0.0 {
                     kept = Some(Individual {
                         angles: Vec::new(), // the pose is `x`, set at the end
