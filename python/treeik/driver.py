@@ -100,12 +100,16 @@ class Steppable(Protocol):
     def set_cancel(self, cancel: CancelToken | None, /) -> None: ...
 
 
+#: The members of :class:`Steppable`, which ``isinstance(engine, Steppable)`` looks for (asked directly:
+#: a runtime protocol check costs about 50 microseconds a run, a fifth of a small solve).
+_STEPPABLE = ("generation", "evaluations", "interrupted", "step", "solved", "set_cancel")
+
+
 def _steppable(engine: Any) -> Steppable:
-    if not isinstance(engine, Steppable):
-        members = ("generation", "evaluations", "interrupted", "step", "solved", "set_cancel")
-        missing = [m for m in members if not hasattr(engine, m)]
+    missing = [m for m in _STEPPABLE if not hasattr(engine, m)]
+    if missing:
         raise ConfigError(f"engine: {type(engine).__name__} cannot be driven: it has no {', '.join(missing)}")
-    return engine
+    return engine  # type: ignore[no-any-return]
 
 
 class Observer(Protocol):

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from treeik._core import ConfigError, Scenario, TreeikError
+from treeik.driver import Watcher
 from treeik.objective import TOLERANCES, Objective
 
 #: The adapters' SPEC prefixes and their extras (presets and strategies need none).
@@ -96,10 +97,28 @@ def _scipy_de(obj: Objective, seed: int) -> None:
         pass  # restarted when it converges, until the objective stops it
 
 
+class _Reached(Watcher):
+    """A run's watcher: when (evaluations, seconds since ``t0``) its best feasible pose first got within each
+    tolerance, into ``reached``; cancels ``token`` once ``seconds`` have passed."""
+
+    def __init__(self, reached: dict[float, tuple[int, float]], t0: float, seconds: float, token: Any) -> None:
+        self.reached, self.t0, self.seconds, self.token = reached, t0, seconds, token
+
+    def on_step(self, engine: Any, stats: Any) -> None:
+        best = engine.best_feasible
+        now = time.perf_counter() - self.t0
+        if best is not None:
+            for t in TOLERANCES:
+                if t not in self.reached and best.max_distance <= t:
+                    self.reached[t] = (int(engine.evaluations), now)
+        if now >= self.seconds:
+            self.token.cancel()
+
+
 def _engine(make: Callable[[Scenario, int], Any]) -> Callable[[Scenario, int, int, float], Result]:
     def solve(scenario: Scenario, seed: int, budget: int, seconds: float) -> Result:
         from treeik._core import CancelToken
-        from treeik.driver import Stop, Watcher, run
+        from treeik.driver import Stop, run
 
         t0 = time.perf_counter()
         engine = make(scenario, seed)
@@ -108,22 +127,10 @@ def _engine(make: Callable[[Scenario, int], Any]) -> Callable[[Scenario, int, in
         # run overshoots by at most one generation, which its time includes). The driver's own time limit
         # would start a watchdog thread per run, which costs more than a whole small solve.
         token = CancelToken()
-
-        class Reached(Watcher):
-            def on_step(self, engine: Any, stats: Any) -> None:
-                best = engine.best_feasible
-                now = time.perf_counter() - t0
-                if best is not None:
-                    for t in TOLERANCES:
-                        if t not in reached and best.max_distance <= t:
-                            reached[t] = (int(engine.evaluations), now)
-                if now >= seconds:
-                    token.cancel()
-
         if time.perf_counter() - t0 >= seconds:
             token.cancel()
         stop = Stop(max_evaluations=budget, target_distance=min(TOLERANCES))
-        run(engine, stop, [Reached()], cancel=token, started=t0)
+        run(engine, stop, [_Reached(reached, t0, seconds, token)], cancel=token, started=t0)
         result = Result(reached, int(engine.evaluations), time.perf_counter() - t0, note=f"{engine.generation} generations")
         best = engine.best_feasible
         return _finish(scenario, None if best is None else np.asarray(best.angles), result)

@@ -412,7 +412,7 @@ impl<'a> Builder<'a> {
         };
         let reach = arcs.0 < 360.0;
         let (ring_near, ring_far) = ring.map_or((0.0, f64::INFINITY), |r| (r.1, r.2));
-        let mut raw = Vec::new();
+        let mut raw = Vec::with_capacity(count * LIMITS.circle_samples);
         let mut dirs = Vec::with_capacity(LIMITS.circle_samples);
         // The even directions around a whole circle are the same for every
         // option: their sines and cosines are computed once.
@@ -446,7 +446,7 @@ impl<'a> Builder<'a> {
                 };
             for &(d, sn, cs) in turns {
                 let v = Point::new(p.x - lc * sn, p.y - lc * cs);
-                if !self.reachable(e, v) || !self.kids_ok(c, i, d) {
+                if !self.reachable(e, v) || (!self.free_kids[c] && !self.kids_ok(c, i, d)) {
                     continue;
                 }
                 raw.push(Cand {

@@ -100,6 +100,10 @@ struct Builder<'a> {
     /// Whether an edge's candidates need their child edges' directions (some
     /// joint limit among its children or grandchildren is checked with them).
     need_dirs: Vec<bool>,
+    /// Whether every child edge of an edge is free (no joint limit to check).
+    free_kids: Vec<bool>,
+    /// The board's width and height when the walls count, else None.
+    board: Option<(f64, f64)>,
     /// Whether an edge's joint candidates still need their child edges checked
     /// for obstacles (a root's child joints, checked only when matched).
     unchecked: Vec<bool>,
@@ -196,6 +200,10 @@ pub fn construct(
         sampled: vec![false; n],
         unchecked: vec![false; n],
         need_dirs,
+        free_kids: (0..n)
+            .map(|e| tree.children(e).into_iter().flatten().all(|c| !limited(c)))
+            .collect(),
+        board: scene.walls().then_some((sc.width, sc.height)),
         beam: LIMITS.beams[LIMITS.beams.len() - 1],
         approximate: false,
         limit_tol: EXACT_TOL,

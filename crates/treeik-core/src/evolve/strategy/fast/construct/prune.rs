@@ -15,17 +15,18 @@ impl<'a> Builder<'a> {
             == 0
     }
 
+    #[inline]
     pub(super) fn inside(&self, p: Point) -> bool {
-        if !self.scene.walls() {
-            return true;
+        match self.board {
+            None => true,
+            Some((w, h)) => p.x > 0.0 && p.y > 0.0 && p.x < w && p.y < h,
         }
-        let sc = self.scene.scenario();
-        p.x > 0.0 && p.y > 0.0 && p.x < sc.width && p.y < sc.height
     }
 
     /// The limits of `c`'s own children hold once `c` points along `dir_c`.
+    #[inline]
     pub(super) fn kids_ok(&self, c: usize, i: u32, dir_c: f64) -> bool {
-        if i == NONE {
+        if i == NONE || self.free_kids[c] {
             return true;
         }
         let cand = &self.cands[c][i as usize];
@@ -35,8 +36,9 @@ impl<'a> Builder<'a> {
             .flatten()
             .enumerate()
             .all(|(k, g)| {
-                fit_angle_within(&self.tree.edges()[g], cand.dirs[k] - dir_c, self.limit_tol)
-                    .is_some()
+                let edge = &self.tree.edges()[g];
+                edge.is_free()
+                    || fit_angle_within(edge, cand.dirs[k] - dir_c, self.limit_tol).is_some()
             })
     }
 
