@@ -21,6 +21,7 @@
 //!
 //! The stages, each in its own file: [`candidates`] (pairing the children's
 //! options into a joint's candidates, sampling single-child joints),
+//! [`order`] (the spread order in which a beam or a budget keeps them),
 //! [`prune`] (reach, board, joint limits, obstacles: what a candidate must
 //! pass), [`roots`] (matching a root's children on the start circle),
 //! [`extract`] (from the chosen candidates to joint angles and full poses);
@@ -29,6 +30,7 @@
 mod budget;
 mod candidates;
 mod extract;
+mod order;
 mod prune;
 mod roots;
 

@@ -2,7 +2,7 @@
 //! joint limits of every edge whose direction is already fixed, and child
 //! edges clear of the obstacles (kept candidates spread over the plane).
 
-use super::candidates::spread_order;
+use super::order::spread_order;
 use super::{Builder, Cand, NONE};
 use crate::angle::fit_angle_within;
 use crate::geometry::{Point, Segment};
