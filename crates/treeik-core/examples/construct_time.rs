@@ -20,9 +20,10 @@ fn main() {
     let dt = t.elapsed();
     let e = ev.try_evaluate(&out.angles).ok();
     println!(
-        "{path}: {:.3} ms, {} candidates, roots solved {:?}, max distance {:?}, violations {:?}",
+        "{path}: {:.3} ms, {} candidates, {} pairs, roots solved {:?}, max distance {:?}, violations {:?}",
         dt.as_secs_f64() * 1e3,
         out.candidates,
+        out.pairs,
         out.solved_roots,
         e.as_ref().map(|e| e.max_distance()),
         e.as_ref().map(|e| e.violations)

@@ -224,8 +224,12 @@ fn a_run_too_large_for_memory_is_refused_up_front_naming_population_and_tree() {
 #[test]
 fn a_failing_construction_of_a_huge_chain_tries_only_the_beams_its_size_allows() {
     use treeik_core::evolve::strategy::fast::LIMITS;
-    let (beams, beam_candidates, circle_samples) =
-        (LIMITS.beams, LIMITS.beam_candidates, LIMITS.circle_samples);
+    let (beams, beam_candidates, circle_samples, widen_most) = (
+        LIMITS.beams,
+        LIMITS.beam_candidates,
+        LIMITS.circle_samples,
+        LIMITS.widen_most as u64,
+    );
     // 1,000 unit edges from (100, 1100) to a target 990 away: the chain must be
     // nearly straight, and a wall across the straight way (going round it costs
     // about 20) leaves no pose, so every beam the construction allows fails.
@@ -239,8 +243,10 @@ fn a_failing_construction_of_a_huge_chain_tries_only_the_beams_its_size_allows()
     let ev = Evaluator::new(sc.clone(), Objective::Linear, false);
     let out = construct(ev.scene(), &vec![0.0; n as usize], &|| false);
     assert!(out.solved_roots.is_empty() && out.approximate_roots.is_empty());
-    // Each try examines at most edges x beam x samples directions; two rounds
-    // of limit tolerances, each over the beams within the bound.
+    // Each try examines at most edges x beam x samples directions, and each of
+    // its at most `widen_most` widened joints as many again with every larger
+    // beam within the bound; two rounds of limit tolerances over the beams within
+    // the bound, and the try with slack at the first beam.
     let per_try = |b: usize| n * b as u64 * circle_samples as u64;
     let allowed: Vec<usize> = beams
         .iter()
@@ -248,7 +254,17 @@ fn a_failing_construction_of_a_huge_chain_tries_only_the_beams_its_size_allows()
         .filter(|&b| per_try(b) <= beam_candidates)
         .collect();
     assert!(allowed.len() < beams.len(), "the bound drops a beam here");
-    let most: u64 = 2 * allowed.iter().map(|&b| per_try(b)).sum::<u64>();
+    let with_widening = |b: usize| {
+        per_try(b)
+            + widen_most
+                * allowed
+                    .iter()
+                    .filter(|&&w| w > b)
+                    .map(|&w| per_try(w))
+                    .sum::<u64>()
+    };
+    let most: u64 =
+        2 * allowed.iter().map(|&b| with_widening(b)).sum::<u64>() + with_widening(allowed[0]);
     assert!(
         out.pairs > 0 && out.pairs <= most,
         "{} directions examined, at most {most}",

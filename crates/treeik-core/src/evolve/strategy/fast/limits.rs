@@ -103,6 +103,12 @@ pub struct FastLimits {
     /// Most candidates one try of a subtree with sampled joints may generate
     /// (its edges times the beam times `circle_samples`).
     pub beam_candidates: u64,
+    /// How far two circles may miss each other, in mean edge lengths of the
+    /// subtree, and still give a candidate (where they come closest), in the
+    /// last try of a subtree with sampled joints.
+    pub meet_slack: f64,
+    /// Most joints widened (built again below with the larger beams) in one try.
+    pub widen_most: usize,
     /// Nearest start-circle matches tried at a root edge.
     pub root_tries: usize,
     /// Matches kept per approximately matched root.
@@ -214,12 +220,25 @@ impl FastLimits {
         // sampling (every 11.25 degrees) missed in most of its constructions
         // (36 of 50 stretched-chain-20 instances before).
         reach_arcs: (90.0, 8),
-        // Beams of 25, 100, 400 candidates, tried in turn.
+        // Beams of 25, 100, 400 candidates, tried in turn. A joint that keeps no
+        // candidate with one has its own subtree built again with the larger
+        // ones first (`widen`): on the suite's unbalanced-64 trees, 5 of 50 had
+        // a root built only by the beam of 100, in 4-13 ms; widened below the
+        // failing joint, the beam of 25 builds them in 1.6-2.8 ms.
         beams: [25, 100, 400],
         // Keeps a failing construction of a huge chain linear (beam 400 on
         // 1,000 edges cost 0.6 s a try); every beam is left to subtrees of up
         // to 625 edges.
         beam_candidates: 8_000_000,
+        // One mean edge: in the suite's unbalanced trees (joints within +-90,
+        // siblings nearly folded) a thin set of joint positions is missed by the
+        // sampled ones; taken as met where its circles come closest, the subtree
+        // is built approximately and polished exact. unbalanced-32: 45 of 50
+        // runs within 5 ms instead of 41 (0.25 edges gave 43, 2 and 4 gave 42-44).
+        meet_slack: 1.0,
+        // 4 widened joints a try: the suite's unbalanced trees widen one or two;
+        // the bound keeps a failing try's work within 5 times the beams' bound.
+        widen_most: 4,
         // 400 nearest start-circle matches at a root edge.
         root_tries: 400,
         // 6 matches kept per approximate root: each a start for the polish.
@@ -248,7 +267,7 @@ impl FastLimits {
     pub fn broken(&self) -> Vec<&'static str> {
         let l = self;
         let last_beam = *l.beams.last().unwrap_or(&0) as u64;
-        let checks: [(&'static str, bool); 20] = [
+        let checks: [(&'static str, bool); 21] = [
             (
                 "min_joint_pairs <= joint_pairs",
                 l.min_joint_pairs <= l.joint_pairs,
@@ -310,6 +329,10 @@ impl FastLimits {
                 l.roundoff > 0.0 && l.roundoff <= 1e-10,
             ),
             (
+                "0 < meet_slack <= 4 (the measured range: near enough to polish)",
+                l.meet_slack > 0.0 && l.meet_slack <= 4.0,
+            ),
+            (
                 "0 < guard_approach <= 1 and 0 < guard_near < 1",
                 l.guard_approach > 0.0
                     && l.guard_approach <= 1.0
@@ -337,7 +360,7 @@ mod tests {
     #[test]
     fn each_relation_breaks_just_past_its_edge() {
         let d = FastLimits::DEFAULT;
-        let cases: [(&str, FastLimits, FastLimits); 12] = [
+        let cases: [(&str, FastLimits, FastLimits); 14] = [
             (
                 "want <= keep",
                 FastLimits { want: d.keep, ..d },
@@ -450,6 +473,28 @@ mod tests {
                 },
                 FastLimits {
                     roundoff: 1.01e-10,
+                    ..d
+                },
+            ),
+            (
+                "0 < meet_slack <= 4 (the measured range: near enough to polish)",
+                FastLimits {
+                    meet_slack: 4.0,
+                    ..d
+                },
+                FastLimits {
+                    meet_slack: 4.01,
+                    ..d
+                },
+            ),
+            (
+                "0 < meet_slack <= 4 (the measured range: near enough to polish)",
+                FastLimits {
+                    meet_slack: 1e-9,
+                    ..d
+                },
+                FastLimits {
+                    meet_slack: 0.0,
                     ..d
                 },
             ),

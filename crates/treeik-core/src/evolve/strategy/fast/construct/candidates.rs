@@ -104,8 +104,9 @@ impl<'a> Builder<'a> {
             return true;
         }
         let (l1, l2) = (self.tree.edges()[c1].length, self.tree.edges()[c2].length);
-        let far = l1 + l2 + self.tol;
-        let near = ((l1 - l2).abs() - self.tol).max(0.0);
+        let tol = self.meet_tol();
+        let far = l1 + l2 + tol;
+        let near = ((l1 - l2).abs() - tol).max(0.0);
         let (far2, near2) = (far * far, near * near);
         let need_dirs = self.need_dirs[e];
         let cell = far.max(1e-9);
@@ -135,7 +136,7 @@ impl<'a> Builder<'a> {
                         continue;
                     }
                     examined += 1;
-                    let (pts, m) = circle_intersections(p1, l1, p2, l2, self.tol);
+                    let (pts, m) = circle_intersections(p1, l1, p2, l2, tol);
                     for &v in &pts[..m] {
                         if !self.reachable(e, v) {
                             continue;

@@ -115,6 +115,12 @@ struct Builder<'a> {
     approximate: bool,
     /// Tolerance of the joint-limit checks for the current root's subtree.
     limit_tol: f64,
+    /// How far apart two circles may miss and still give a candidate (on the
+    /// line through their centres): 0, except in the last try of a subtree
+    /// with sampled joints (`LIMITS.meet_slack`).
+    slack: f64,
+    /// Joints widened in the current try (`Builder::widen`).
+    widened: usize,
     /// Further approximate matches of the last root (edge end points).
     alternatives: Vec<Vec<(usize, Point)>>,
     cancel: &'a (dyn Fn() -> bool + Sync),
@@ -135,6 +141,13 @@ impl<'a> Builder<'a> {
         !self.cancelled && self.pairs <= self.budget
     }
 
+    /// The tolerance within which two circles meet: the construction's own,
+    /// plus the slack of an approximate try.
+    #[inline]
+    pub(super) fn meet_tol(&self) -> f64 {
+        self.tol + self.slack
+    }
+
     /// Number of options of child edge `c`: 1 for a leaf, else its candidates.
     pub(super) fn option_count(&self, c: usize) -> usize {
         match self.tree.leaf_index(c) {
@@ -151,6 +164,26 @@ impl<'a> Builder<'a> {
             None => (self.cands[c][i].p, i as u32),
         }
     }
+}
+
+/// The tries of root `r`'s subtree, in order, as (joint-limit tolerance, beam,
+/// slack): the strict limits with each beam; for a subtree with sampled joints
+/// the limits checked only to the sampling step with each beam (clamped onto
+/// the limits; the refinement closes the gap), and last, with the first beam,
+/// circles that miss by up to `LIMITS.meet_slack` of the subtree's mean edge
+/// length taken to meet where they come closest (a start for the refinement).
+fn tries(tree: &Tree, r: usize, sampled: bool, beams: &[usize]) -> Vec<(f64, usize, f64)> {
+    let strict = beams.iter().map(|&b| (EXACT_TOL, b, 0.0));
+    if !sampled {
+        return strict.collect();
+    }
+    let loose = 360.0 / LIMITS.circle_samples as f64;
+    let edges = tree.subtree(r);
+    let mean_edge = edges.clone().map(|e| tree.edges()[e].length).sum::<f64>() / edges.len() as f64;
+    strict
+        .chain(beams.iter().map(|&b| (loose, b, 0.0)))
+        .chain([(loose, beams[0], LIMITS.meet_slack * mean_edge)])
+        .collect()
 }
 
 /// Construct exact subtrees where possible; `fallback` supplies the angles of
@@ -209,6 +242,8 @@ pub fn construct(
         beam: LIMITS.beams[LIMITS.beams.len() - 1],
         approximate: false,
         limit_tol: EXACT_TOL,
+        slack: 0.0,
+        widened: 0,
         alternatives: Vec::new(),
         cancel,
         cancelled: false,
@@ -224,9 +259,8 @@ pub fn construct(
         if b.cancelled {
             break;
         }
-        // Strict joint limits first, with growing beams; a subtree with sampled
-        // joints that fails is tried again with the limits checked only to the
-        // sampling step (clamped onto the limits; the refinement closes the gap).
+        // Strict joint limits first, with growing beams, then looser tries
+        // (`tries`) for a subtree with sampled joints.
         let sampled = tree
             .subtree(r)
             .any(|e| e != r && tree.children(e).iter().flatten().count() == 1);
@@ -244,21 +278,18 @@ pub fn construct(
             &LIMITS.beams[LIMITS.beams.len() - 1..]
         };
         let mut built = None;
-        'tries: for limit_tol in [EXACT_TOL, 360.0 / LIMITS.circle_samples as f64] {
-            if limit_tol != EXACT_TOL && !sampled {
+        for (limit_tol, beam, slack) in tries(tree, r, sampled, beams) {
+            b.beam = beam;
+            b.limit_tol = limit_tol;
+            b.slack = slack;
+            b.approximate = false;
+            b.alternatives.clear();
+            built = b.root(r);
+            if built.is_some() || b.cancelled {
                 break;
             }
-            for &beam in beams {
-                b.beam = beam;
-                b.limit_tol = limit_tol;
-                b.approximate = false;
-                b.alternatives.clear();
-                built = b.root(r);
-                if built.is_some() || b.cancelled {
-                    break 'tries;
-                }
-            }
         }
+        b.slack = 0.0;
         // The candidates are not needed once the root is decided.
         for e in tree.subtree(r) {
             b.cands[e] = Vec::new();

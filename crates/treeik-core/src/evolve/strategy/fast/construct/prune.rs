@@ -143,7 +143,8 @@ impl<'a> Builder<'a> {
         let s = siblings.next()?;
         let l = self.tree.leaf_index(s)?;
         let (le, ls) = (self.tree.edges()[e].length, self.tree.edges()[s].length);
-        let near = ((le - ls).abs() - self.tol).max(0.0);
-        Some((self.targets[l], near, le + ls + self.tol))
+        let tol = self.meet_tol();
+        let near = ((le - ls).abs() - tol).max(0.0);
+        Some((self.targets[l], near, le + ls + tol))
     }
 }

@@ -111,7 +111,7 @@ impl<'a> Builder<'a> {
         let lc = self.tree.edges()[c].length;
         for o in 0..self.option_count(c) {
             let (p, i) = self.option(c, o);
-            let (pts, m) = circle_intersections(s, lr, p, lc, self.tol);
+            let (pts, m) = circle_intersections(s, lr, p, lc, self.meet_tol());
             for &v in &pts[..m] {
                 if let Some(cand) = self.root_fits(r, v, &[(c, p, i)]) {
                     return vec![(0.0, cand)];
@@ -152,7 +152,7 @@ impl<'a> Builder<'a> {
         let first = circle.points.len() as u32;
         for o in circle.options..count {
             let (p, _) = self.option(c, o);
-            let (pts, m) = circle_intersections(s, lr, p, l, self.tol);
+            let (pts, m) = circle_intersections(s, lr, p, l, self.meet_tol());
             for &v in &pts[..m] {
                 circle.points.push((v, o as u32));
             }
@@ -245,14 +245,55 @@ impl<'a> Builder<'a> {
         found
     }
 
+    /// A joint `e` whose subtree holds sampled joints and that kept no
+    /// candidate: its subtree built again with each larger beam (`LIMITS.beams`)
+    /// until it keeps some; the joints above it go on with the beam they had.
+    /// (A thin set of positions that the beam's spread missed is usually found
+    /// by a larger one below the joint, at a fraction of the cost of building
+    /// the whole root's subtree with it.) At most `LIMITS.widen_most` times a
+    /// try, so a try's work stays within that many times the larger beams'
+    /// bound (`LIMITS.beam_candidates`) beyond its own. False if none does.
+    fn widen(&mut self, e: usize) -> bool {
+        if self.cancelled || !self.sampled[e] || self.widened >= LIMITS.widen_most {
+            return false;
+        }
+        self.widened += 1;
+        let beam = self.beam;
+        let sub = self.tree.subtree(e);
+        let edges = sub.len() as u64;
+        let mut ok = false;
+        for &wider in LIMITS.beams.iter().filter(|&&b| b > beam) {
+            if edges * wider as u64 * LIMITS.circle_samples as u64 > LIMITS.beam_candidates {
+                break;
+            }
+            self.beam = wider;
+            ok = sub
+                .clone()
+                .rev()
+                .filter(|&j| self.tree.leaf_index(j).is_none())
+                .all(|j| self.joint(j));
+            if ok || self.cancelled {
+                break;
+            }
+        }
+        self.beam = beam;
+        ok
+    }
+
     /// Construct the subtree of root edge `r`; returns end points of its edges.
     pub(super) fn root(&mut self, r: usize) -> Option<Vec<(usize, Point)>> {
         self.circle = Default::default();
+        self.widened = 0;
         let kids: Vec<usize> = self.tree.children(r).into_iter().flatten().collect();
         let tops: Vec<usize> = kids.iter().copied().filter(|&c| self.is_top(c)).collect();
         let range = self.tree.subtree(r);
         for e in range.clone().rev() {
-            if e != r && self.tree.leaf_index(e).is_none() && !tops.contains(&e) && !self.joint(e) {
+            if e != r
+                && self.tree.leaf_index(e).is_none()
+                && !tops.contains(&e)
+                && !self.joint(e)
+                && !self.widen(e)
+            {
                 return None;
             }
         }
@@ -300,7 +341,7 @@ impl<'a> Builder<'a> {
         }
         let ends = best_ends?;
         let sampled = kids.iter().any(|&c| self.sampled[c]);
-        self.approximate = sampled || best_err > self.tol;
+        self.approximate = sampled || best_err > self.tol || self.slack > 0.0;
         Some(ends)
     }
 }
