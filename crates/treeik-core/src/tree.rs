@@ -72,6 +72,8 @@ pub struct Tree {
     leaf_index: Vec<u32>,
     roots: Vec<u32>,
     depth: usize,
+    /// The longest path of edges from the start (the sum of its lengths).
+    reach: f64,
 }
 
 impl Tree {
@@ -122,7 +124,7 @@ impl Tree {
             }
         }
         let depth = edges.iter().map(|e| e.path.len()).max().unwrap_or(0);
-        Tree {
+        let mut tree = Tree {
             edges,
             parent,
             children,
@@ -131,7 +133,10 @@ impl Tree {
             leaf_index,
             roots,
             depth,
-        }
+            reach: 0.0,
+        };
+        tree.reach = tree.path_reach().0.into_iter().fold(0.0, f64::max);
+        tree
     }
 
     /// Edges kept as given, with no topology: only for writing them out so that
@@ -146,6 +151,7 @@ impl Tree {
             leaf_index: Vec::new(),
             roots: Vec::new(),
             depth: 0,
+            reach: 0.0,
         }
     }
 
@@ -212,6 +218,12 @@ impl Tree {
     /// Maximal depth (the longest path).
     pub fn depth(&self) -> usize {
         self.depth
+    }
+
+    /// The longest path of edges from the start: the sum of its lengths (how
+    /// far a leaf can reach), 0 for no edges.
+    pub fn reach(&self) -> f64 {
+        self.reach
     }
 
     /// Index of the edge with `path`, if any (binary search in depth-first order).

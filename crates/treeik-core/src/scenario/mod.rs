@@ -71,11 +71,7 @@ impl Scenario {
     /// longest path of edges from the start, at least 1. Tolerances that must
     /// mean the same on any board are multiples of it.
     pub fn scale(&self) -> f64 {
-        let (reach, _) = self.tree.path_reach();
-        self.width
-            .max(self.height)
-            .max(reach.iter().copied().fold(0.0, f64::max))
-            .max(1.0)
+        self.width.max(self.height).max(self.tree.reach()).max(1.0)
     }
 
     /// Parse scenario text; `name` is used in error messages.
