@@ -8,6 +8,12 @@ use crate::tree::Tree;
 
 /// Candidates one joint below the roots' children keeps, in a tree with `inner`
 /// inner joints.
+/// Whether a try with `beam` fits a subtree of `edges` edges: its sampled
+/// directions (edges × beam × `circle_samples`) stay within `beam_candidates`.
+pub(super) fn beam_fits(edges: usize, beam: usize) -> bool {
+    edges as u64 * beam as u64 * LIMITS.circle_samples as u64 <= LIMITS.beam_candidates
+}
+
 pub(super) fn keep_per_joint(inner: u64) -> usize {
     ((LIMITS.max_stored / inner.max(1)) as usize).clamp(LIMITS.want, LIMITS.keep)
 }

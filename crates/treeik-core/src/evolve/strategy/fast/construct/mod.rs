@@ -42,7 +42,7 @@ use crate::evaluate::Scene;
 use crate::geometry::grid::IndexScratch;
 use crate::geometry::Point;
 use crate::tree::Tree;
-use budget::keep_per_joint;
+use budget::{beam_fits, keep_per_joint};
 use extract::{alternatives, subtree_angles};
 use roots::Circle;
 
@@ -265,13 +265,11 @@ pub fn construct(
             .subtree(r)
             .any(|e| e != r && tree.children(e).iter().flatten().count() == 1);
         let beams: &[usize] = if sampled {
-            let edges = tree.subtree(r).len() as u64;
+            let edges = tree.subtree(r).len();
             let fit = LIMITS
                 .beams
                 .iter()
-                .take_while(|&&b| {
-                    edges * b as u64 * LIMITS.circle_samples as u64 <= LIMITS.beam_candidates
-                })
+                .take_while(|&&b| beam_fits(edges, b))
                 .count();
             &LIMITS.beams[..fit.max(1)]
         } else {

@@ -2,6 +2,7 @@
 //! around the start point (by angle on that circle, not by pairs), in rounds
 //! of growing subsamples until the two sides meet closely enough.
 
+use super::budget::beam_fits;
 use super::{Builder, Cand, NONE};
 use crate::angle::{direction, fit_angle_within};
 use crate::evolve::strategy::fast::limits::LIMITS;
@@ -260,10 +261,9 @@ impl<'a> Builder<'a> {
         self.widened += 1;
         let beam = self.beam;
         let sub = self.tree.subtree(e);
-        let edges = sub.len() as u64;
         let mut ok = false;
         for &wider in LIMITS.beams.iter().filter(|&&b| b > beam) {
-            if edges * wider as u64 * LIMITS.circle_samples as u64 > LIMITS.beam_candidates {
+            if !beam_fits(sub.len(), wider) {
                 break;
             }
             self.beam = wider;
